@@ -1,0 +1,88 @@
+"""RBF neural-network estimator (RBFNN [37], paper eqs. (44)-(45)) of the lumped term Dw, per axis.
+
+    Dw_hat_i = w_i^T zeta(Phi_i),  Phi_i = [tau_i, x2_i]  (tau of the previous step: the loop is implicit)
+    zeta_j = exp(-||Phi_i - c_j||^2 / (2 b^2)),  j = 1..L, L = 9
+    w_i' = Gamma_w (zeta e_Omega_i - sigma_w w_i)   (sigma-modification; the paper gives no weight law)
+
+The paper's centres are all delta = [0, 0] with one width b = 70: the nine basis functions are then
+identical and the network is one basis function with a nine-fold adaptation rate, close to an integral
+action on e_Omega (zeta ~ 1 while ||Phi|| << b). Centres are parameters (c_tau_j, c_x2_j) to allow
+a real network. The weight law is integrated with forward Euler over the step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .estimator import ZERO3, check_nonnegative, check_positive
+from .linalg3 import Mat3, Vec3
+from .paramspec import par
+
+L_NODES = 9
+
+
+@dataclass(frozen=True)
+class RBFParams:
+    Gamma_w: float = par(10.0, "1", "weight adaptation rate Gamma_w of the sigma-modification law (not in the paper); > 0", 0.0, tunable=True)
+    sigma_w: float = par(0.01, "1", "sigma-modification leakage sigma_w (not in the paper); >= 0", 0.0, tunable=True)
+    b_rbf: float = par(70.0, "1", "width b_j of every basis function, eq. (45) (paper: 70); > 0", 0.0, tunable=True)
+    c_tau: tuple[float, ...] = par((0.0,) * L_NODES, "N.m", "centre component on tau (paper: delta = 0)", tunable=True)
+    c_x2: tuple[float, ...] = par((0.0,) * L_NODES, "rad/s", "centre component on x2 (paper: delta = 0)", tunable=True)
+
+    def validate(self) -> None:
+        check_positive("Gamma_w", self.Gamma_w, "1/(N.m.s)")
+        check_nonnegative("sigma_w", self.sigma_w, "1/s")
+        check_positive("b_rbf", self.b_rbf, "(1)")
+        for j in range(L_NODES):
+            for name, seq in (("c_tau", self.c_tau), ("c_x2", self.c_x2)):
+                if not math.isfinite(seq[j]):
+                    raise ValueError(f"{name}_{j + 1} = {seq[j]!r}: must be finite")
+
+
+class RBFNNEstimator:
+    """Lumped RBF network: tau = v - Dw_hat, theta_hat = 0."""
+
+    uses_theta = False
+    theta_hat: Vec3 = ZERO3
+
+    def __init__(self, params: RBFParams) -> None:
+        params.validate()
+        self.params = params
+        self.w = [[0.0] * L_NODES for _ in range(3)]
+        self.tau_prev: Vec3 = ZERO3
+        self._zeta: list[list[float]] = [[0.0] * L_NODES for _ in range(3)]
+
+    def retune(self, params: RBFParams) -> None:
+        params.validate()
+        self.params = params
+
+    def lumped(self, x2: Vec3) -> Vec3:
+        p = self.params
+        inv = 1.0 / (2.0 * p.b_rbf * p.b_rbf)
+        exp = math.exp
+        out = []
+        for i in range(3):
+            ti, xi = self.tau_prev[i], x2[i]
+            zeta = [exp(-((ti - p.c_tau[j]) ** 2 + (xi - p.c_x2[j]) ** 2) * inv) for j in range(L_NODES)]
+            self._zeta[i] = zeta
+            wi = self.w[i]
+            out.append(sum(wi[j] * zeta[j] for j in range(L_NODES)))
+        return (out[0], out[1], out[2])
+
+    def advance(self, h: float, r: Mat3, x2: Vec3, tau: Vec3, e_omega: Vec3) -> None:
+        p = self.params
+        g = h * p.Gamma_w
+        s = p.sigma_w
+        for i in range(3):
+            wi, zi, ei = self.w[i], self._zeta[i], e_omega[i]
+            self.w[i] = [wi[j] + g * (zi[j] * ei - s * wi[j]) for j in range(L_NODES)]
+        self.tau_prev = tau
+
+    def get_state(self) -> dict:
+        return {"w": [list(row) for row in self.w], "tau_prev": list(self.tau_prev), "zeta": [list(z) for z in self._zeta]}
+
+    def set_state(self, state: dict) -> None:
+        self.w = [[float(v) for v in row] for row in state["w"]]
+        self.tau_prev = tuple(float(v) for v in state["tau_prev"])
+        self._zeta = [[float(v) for v in z] for z in state["zeta"]]

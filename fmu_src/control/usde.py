@@ -1,0 +1,151 @@
+"""Unknown system dynamics estimator (USDE, paper eqs. (7), (16), (42)) and the adaptive-USDE estimator.
+
+First-order filters (.)_f = (.)/(k s + 1), discretized exactly for a step h with the input held:
+y_f <- a y_f + (1 - a) y, a = exp(-h/k). Then
+
+    G1_hat = (x2 - x2_f)/k - tau_f - G2hat_f            (16), G2hat = R diag(theta_hat) tau
+    Dw_hat = (x2 - x2_f)/k - tau_f                      (42), lumped USDE [18]
+
+In continuous time G1_hat is exactly the first-order lag of G1 + G2 - G2hat: with the exact
+theta_hat it is G1/(k s + 1). x2_f starts at the first measured x2 (the paper's x2_f(0) = 0 is the
+same in its scenario, where x2(0) = R Omega(0) = 0, and avoids a spike x2(0)/k elsewhere).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .adaptive import AdaptiveLaw, AdaptiveParams
+from .estimator import ZERO3, check_positive
+from .linalg3 import Mat3, Vec3
+from .paramspec import par
+
+
+@dataclass(frozen=True)
+class USDEParams:
+    k: float = par(0.01, "s", "USDE filter time constant k, eq. (7) (paper Table 1); > 0", 0.0, tunable=True)
+
+    def validate(self) -> None:
+        check_positive("k", self.k, "s")
+
+
+class USDEFilters:
+    """The filter bank of eq. (7) on x2, tau and (optionally) G2hat."""
+
+    def __init__(self, params: USDEParams) -> None:
+        params.validate()
+        self.params = params
+        self.x2_f: Vec3 | None = None
+        self.tau_f: Vec3 = ZERO3
+        self.g2_f: Vec3 = ZERO3
+        self._h = -1.0
+        self._a = 0.0
+
+    def retune(self, params: USDEParams) -> None:
+        params.validate()
+        self.params = params
+        self._h = -1.0
+
+    def estimate(self, x2: Vec3) -> Vec3:
+        """(x2 - x2_f)/k - tau_f - G2hat_f at t_k."""
+        if self.x2_f is None:
+            self.x2_f = x2
+        inv_k = 1.0 / self.params.k
+        xf, tf, gf = self.x2_f, self.tau_f, self.g2_f
+        return (
+            (x2[0] - xf[0]) * inv_k - tf[0] - gf[0],
+            (x2[1] - xf[1]) * inv_k - tf[1] - gf[1],
+            (x2[2] - xf[2]) * inv_k - tf[2] - gf[2],
+        )
+
+    def advance(self, h: float, x2: Vec3, tau: Vec3, g2: Vec3 | None) -> None:
+        if h != self._h:
+            self._h = h
+            self._a = math.exp(-h / self.params.k)
+        a = self._a
+        b = 1.0 - a
+        xf, tf = self.x2_f, self.tau_f
+        self.x2_f = (a * xf[0] + b * x2[0], a * xf[1] + b * x2[1], a * xf[2] + b * x2[2])
+        self.tau_f = (a * tf[0] + b * tau[0], a * tf[1] + b * tau[1], a * tf[2] + b * tau[2])
+        if g2 is not None:
+            gf = self.g2_f
+            self.g2_f = (a * gf[0] + b * g2[0], a * gf[1] + b * g2[1], a * gf[2] + b * g2[2])
+
+    def get_state(self) -> dict:
+        return {
+            "x2_f": None if self.x2_f is None else list(self.x2_f),
+            "tau_f": list(self.tau_f),
+            "g2_f": list(self.g2_f),
+        }
+
+    def set_state(self, state: dict) -> None:
+        self.x2_f = None if state["x2_f"] is None else tuple(float(v) for v in state["x2_f"])
+        self.tau_f = tuple(float(v) for v in state["tau_f"])
+        self.g2_f = tuple(float(v) for v in state["g2_f"])
+
+
+class LumpedUSDEEstimator:
+    """USDE-based control [18]: one lumped estimate Dw_hat of G1 + G2, theta_hat = 0 (eq. (42))."""
+
+    uses_theta = False
+    theta_hat: Vec3 = ZERO3
+
+    def __init__(self, params: USDEParams) -> None:
+        self.filters = USDEFilters(params)
+
+    def lumped(self, x2: Vec3) -> Vec3:
+        return self.filters.estimate(x2)
+
+    def advance(self, h: float, r: Mat3, x2: Vec3, tau: Vec3, e_omega: Vec3) -> None:
+        self.filters.advance(h, x2, tau, None)
+
+    def retune(self, params: USDEParams) -> None:
+        self.filters.retune(params)
+
+    def get_state(self) -> dict:
+        return {"filters": self.filters.get_state()}
+
+    def set_state(self, state: dict) -> None:
+        self.filters.set_state(state["filters"])
+
+
+class AdaptiveUSDEEstimator:
+    """The paper's method: USDE (16) for G1 plus the adaptive law (5) for theta."""
+
+    uses_theta = True
+
+    def __init__(self, usde: USDEParams, adaptive: AdaptiveParams) -> None:
+        self.filters = USDEFilters(usde)
+        self.law = AdaptiveLaw(adaptive)
+
+    @property
+    def theta_hat(self) -> Vec3:
+        return self.law.theta_hat
+
+    def lumped(self, x2: Vec3) -> Vec3:
+        return self.filters.estimate(x2)
+
+    def advance(self, h: float, r: Mat3, x2: Vec3, tau: Vec3, e_omega: Vec3) -> None:
+        # G2hat_k = R diag(theta_hat_k) tau_k, with the theta_hat that produced tau_k.
+        th = self.law.theta_hat
+        d = (th[0] * tau[0], th[1] * tau[1], th[2] * tau[2])
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+        g2 = (
+            r00 * d[0] + r01 * d[1] + r02 * d[2],
+            r10 * d[0] + r11 * d[1] + r12 * d[2],
+            r20 * d[0] + r21 * d[1] + r22 * d[2],
+        )
+        self.filters.advance(h, x2, tau, g2)
+        self.law.advance(h, r, tau, e_omega)
+
+    def retune(self, usde: USDEParams, adaptive: AdaptiveParams) -> None:
+        self.filters.retune(usde)
+        self.law.retune(adaptive)
+
+    def get_state(self) -> dict:
+        return {"filters": self.filters.get_state(), "law": self.law.get_state()}
+
+    def set_state(self, state: dict) -> None:
+        self.filters.set_state(state["filters"])
+        self.law.set_state(state["law"])

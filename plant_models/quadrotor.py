@@ -1,0 +1,180 @@
+"""Quadrotor attitude plant (the truth model): rigid-body Euler-angle dynamics with a switching inertia.
+
+Equations (paper eqs. (1), (2), (40); DESIGN section 2):
+
+    dTheta/dt = R(Theta) Omega
+    J dOmega/dt = -Omega x (J Omega) + tau + D(t)
+    J = diag(J_x0, J_y0, J_z0) for t < t_switch, diag(J_x1, J_y1, J_z1) after (Omega continuous)
+    D(t) = a [sin(w t) + sin(0.5 w t), cos(0.5 w t) - cos(0.8 w t), sin(w t) sin(0.5 w t)]   (a = 0.2, w = 1)
+
+tau is held over a communication step; the step is integrated with fixed-step RK4 in `substeps`
+substeps and split at t_switch so that the switch takes effect exactly. The lumped term of the
+controller design (DESIGN section 3) is exposed as truth:
+
+    G1 = dR/dt Omega + R J^-1 (-Omega x J Omega + D) + (R - I) tau
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from fmu_src.control.paramspec import par
+from fmu_src.control.linalg3 import Vec3, cross, euler_rate_matrix, euler_rate_matrix_dot, matvec
+
+
+class PlantError(ArithmeticError):
+    """The plant cannot go on (Euler-angle singularity, non-finite state)."""
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Plant parameters; every field is an FMU parameter of the same name."""
+
+    J_x0: float = par(0.16, "kg.m2", "roll inertia J_x before t_switch (paper eq. (40)); > 0", 0.0)
+    J_y0: float = par(0.16, "kg.m2", "pitch inertia J_y before t_switch (paper eq. (40)); > 0", 0.0)
+    J_z0: float = par(0.32, "kg.m2", "yaw inertia J_z before t_switch (paper eq. (40)); > 0", 0.0)
+    J_x1: float = par(0.5, "kg.m2", "roll inertia J_x from t_switch on (paper eq. (40)); > 0", 0.0)
+    J_y1: float = par(0.8, "kg.m2", "pitch inertia J_y from t_switch on (paper eq. (40)); > 0", 0.0)
+    J_z1: float = par(0.6, "kg.m2", "yaw inertia J_z from t_switch on (paper eq. (40)); > 0", 0.0)
+    t_switch: float = par(40.0, "s", "time of the inertia switch (payload attached; Omega continuous)")
+    dist_amp: float = par(0.2, "N.m", "disturbance amplitude a of D(t) (paper: 0.2)", 0.0)
+    dist_freq: float = par(1.0, "rad/s", "disturbance base frequency w of D(t) (paper: 1)", 0.0)
+    roll0: float = par(0.5, "rad", "initial roll angle (paper: 0.5)")
+    pitch0: float = par(0.5, "rad", "initial pitch angle (paper: 0.5); |pitch0| < pitch_limit")
+    yaw0: float = par(0.005, "rad", "initial yaw angle (paper: 0.005)")
+    p0: float = par(0.0, "rad/s", "initial body rate about x")
+    q0: float = par(0.0, "rad/s", "initial body rate about y")
+    r0: float = par(0.0, "rad/s", "initial body rate about z")
+    substeps: int = par(1, "1", "RK4 substeps per communication step", 1, 1000, integer=True)
+    pitch_limit: float = par(1.5533430342749532, "rad", "|pitch| beyond this (default 89 deg) stops the plant with an error: R(Theta) is singular at 90 deg", 0.0, 1.5707963267948966)
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first parameter out of its valid range."""
+        for name in ("J_x0", "J_y0", "J_z0", "J_x1", "J_y1", "J_z1"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} = {value!r} kg.m2: inertia must be finite and > 0")
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not math.isfinite(value):
+                raise ValueError(f"{f.name} = {value!r}: must be finite")
+        if self.dist_amp < 0.0:
+            raise ValueError(f"dist_amp = {self.dist_amp!r} N.m: must be >= 0")
+        if self.dist_freq < 0.0:
+            raise ValueError(f"dist_freq = {self.dist_freq!r} rad/s: must be >= 0")
+        if int(self.substeps) != self.substeps or not 1 <= self.substeps <= 1000:
+            raise ValueError(f"substeps = {self.substeps!r}: must be an integer in 1..1000")
+        if not 0.0 < self.pitch_limit < math.pi / 2:
+            raise ValueError(f"pitch_limit = {self.pitch_limit!r} rad: must be in (0, pi/2)")
+        if abs(self.pitch0) >= self.pitch_limit:
+            raise ValueError(f"pitch0 = {self.pitch0!r} rad: |pitch0| must be below pitch_limit = {self.pitch_limit!r}")
+
+
+def inertia(p: PlantParams, t: float) -> Vec3:
+    """J(t) per eq. (40): the first set before t_switch, the second from t_switch on."""
+    if t < p.t_switch:
+        return (p.J_x0, p.J_y0, p.J_z0)
+    return (p.J_x1, p.J_y1, p.J_z1)
+
+
+def disturbance(p: PlantParams, t: float) -> Vec3:
+    """External disturbance torque D(t) in N.m (paper section IV, scaled by dist_amp and dist_freq)."""
+    a, w = p.dist_amp, p.dist_freq
+    s1 = math.sin(w * t)
+    s05 = math.sin(0.5 * w * t)
+    return (a * (s1 + s05), a * (math.cos(0.5 * w * t) - math.cos(0.8 * w * t)), a * s1 * s05)
+
+
+def derivative(p: PlantParams, t: float, x: list[float], tau: Vec3, jj: Vec3) -> list[float]:
+    """Right-hand side of eq. (1) for x = [roll, pitch, yaw, p, q, r] with inertia jj held."""
+    roll, pitch, _, wp, wq, wr = x
+    sph, cph = math.sin(roll), math.cos(roll)
+    cth = math.cos(pitch)
+    tth = math.sin(pitch) / cth
+    jx, jy, jz = jj
+    d0, d1, d2 = disturbance(p, t)
+    # J dOmega = -Omega x (J Omega) + tau + D, J diagonal.
+    return [
+        wp + (sph * wq + cph * wr) * tth,
+        cph * wq - sph * wr,
+        (sph * wq + cph * wr) / cth,
+        ((jy - jz) * wq * wr + tau[0] + d0) / jx,
+        ((jz - jx) * wr * wp + tau[1] + d1) / jy,
+        ((jx - jy) * wp * wq + tau[2] + d2) / jz,
+    ]
+
+
+def _rk4(p: PlantParams, t: float, x: list[float], tau: Vec3, jj: Vec3, h: float) -> list[float]:
+    k1 = derivative(p, t, x, tau, jj)
+    h2 = 0.5 * h
+    k2 = derivative(p, t + h2, [x[i] + h2 * k1[i] for i in range(6)], tau, jj)
+    k3 = derivative(p, t + h2, [x[i] + h2 * k2[i] for i in range(6)], tau, jj)
+    k4 = derivative(p, t + h, [x[i] + h * k3[i] for i in range(6)], tau, jj)
+    h6 = h / 6.0
+    return [x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(6)]
+
+
+def lumped_g1(p: PlantParams, t: float, x: list[float], tau: Vec3) -> Vec3:
+    """True lumped term G1 (DESIGN section 3) at time t, state x and applied torque tau."""
+    roll, pitch = x[0], x[1]
+    omega = (x[3], x[4], x[5])
+    r = euler_rate_matrix(roll, pitch)
+    dtheta = matvec(r, omega)
+    rdot = euler_rate_matrix_dot(roll, pitch, dtheta[0], dtheta[1])
+    jj = inertia(p, t)
+    johm = (jj[0] * omega[0], jj[1] * omega[1], jj[2] * omega[2])
+    gyro = cross(omega, johm)
+    d = disturbance(p, t)
+    body = ((d[0] - gyro[0]) / jj[0], (d[1] - gyro[1]) / jj[1], (d[2] - gyro[2]) / jj[2])
+    a = matvec(rdot, omega)
+    b = matvec(r, body)
+    c = matvec(r, tau)
+    return (a[0] + b[0] + c[0] - tau[0], a[1] + b[1] + c[1] - tau[1], a[2] + b[2] + c[2] - tau[2])
+
+
+class QuadrotorCore:
+    """Integrates the plant over communication steps; owns the full internal state."""
+
+    def __init__(self, params: PlantParams) -> None:
+        params.validate()
+        self.params = params
+        self.t = 0.0
+        self.x = [params.roll0, params.pitch0, params.yaw0, params.p0, params.q0, params.r0]
+
+    def reset(self, t0: float) -> None:
+        p = self.params
+        self.t = t0
+        self.x = [p.roll0, p.pitch0, p.yaw0, p.p0, p.q0, p.r0]
+
+    def step(self, t: float, h: float, tau: Vec3) -> None:
+        """Advance from t to t + h with tau held (zero-order hold); split at the inertia switch."""
+        p = self.params
+        n = int(p.substeps)
+        t_end = t + h
+        segments = [(t, t_end)]
+        if t < p.t_switch < t_end:
+            segments = [(t, p.t_switch), (p.t_switch, t_end)]
+        x = self.x
+        for a, b in segments:
+            jj = inertia(p, a)
+            hs = (b - a) / n
+            for i in range(n):
+                x = _rk4(p, a + i * hs, x, tau, jj, hs)
+        self.check(t_end, x)
+        self.x = x
+        self.t = t_end
+
+    def check(self, t: float, x: list[float]) -> None:
+        """Refuse a state at the Euler-angle singularity or with non-finite entries."""
+        for v in x:
+            if not math.isfinite(v):
+                raise PlantError(f"t = {t:.6g} s: state became non-finite: {x}")
+        if abs(x[1]) > self.params.pitch_limit:
+            raise PlantError(
+                f"t = {t:.6g} s: pitch = {x[1]:.6g} rad ({math.degrees(x[1]):.3f} deg) passed "
+                f"pitch_limit = {self.params.pitch_limit:.6g} rad: Euler-angle singularity of R(Theta) at +-90 deg"
+            )
+
+    def g1_true(self, tau: Vec3) -> Vec3:
+        return lumped_g1(self.params, self.t, self.x, tau)

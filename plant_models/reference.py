@@ -1,0 +1,88 @@
+"""Attitude reference generator: Theta_d(t) with its first and second time derivatives.
+
+Modes, per axis i (roll, pitch, yaw):
+
+    sine (0):     Theta_d = offset_i + amp_i sin(omega_i t + phase_i)          (paper scenarios: 0.2 sin 0.5 t)
+    constant (1): Theta_d = offset_i
+    step (2):     Theta_d = offset_i + amp_i s((t - t_step)/t_rise), s the quintic smoothstep
+                  10u^3 - 15u^4 + 6u^5 on [0, 1] (C2: finite first and second derivative)
+
+The paper does not state its reference; the sinusoid is DESIGN section 4's assumption.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from fmu_src.control.paramspec import par
+
+MODES = {0: "sine", 1: "constant", 2: "step"}
+AXES = ("roll", "pitch", "yaw")
+
+
+@dataclass(frozen=True)
+class ReferenceParams:
+    """Reference parameters; every field is an FMU parameter of the same name."""
+
+    mode: int = par(0, "1", "0 sine, 1 constant, 2 smoothed step", 0, 2, integer=True)
+    amp_roll: float = par(0.2, "rad", "roll amplitude (sine) or step height (step)", tunable=True)
+    amp_pitch: float = par(0.2, "rad", "pitch amplitude (sine) or step height (step)", tunable=True)
+    amp_yaw: float = par(0.2, "rad", "yaw amplitude (sine) or step height (step)", tunable=True)
+    omega_roll: float = par(0.5, "rad/s", "roll angular frequency of the sine", 0.0, tunable=True)
+    omega_pitch: float = par(0.5, "rad/s", "pitch angular frequency of the sine", 0.0, tunable=True)
+    omega_yaw: float = par(0.5, "rad/s", "yaw angular frequency of the sine", 0.0, tunable=True)
+    phase_roll: float = par(0.0, "rad", "roll phase of the sine", tunable=True)
+    phase_pitch: float = par(0.0, "rad", "pitch phase of the sine", tunable=True)
+    phase_yaw: float = par(0.0, "rad", "yaw phase of the sine", tunable=True)
+    offset_roll: float = par(0.0, "rad", "roll offset (the constant in constant mode)", tunable=True)
+    offset_pitch: float = par(0.0, "rad", "pitch offset (the constant in constant mode)", tunable=True)
+    offset_yaw: float = par(0.0, "rad", "yaw offset (the constant in constant mode)", tunable=True)
+    t_step: float = par(1.0, "s", "start time of the smoothed step", tunable=True)
+    t_rise: float = par(1.0, "s", "duration of the smoothed step; > 0", 0.0, tunable=True)
+
+    def validate(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"mode = {self.mode!r}: must be one of {sorted(MODES)} ({', '.join(MODES.values())})")
+        for name, value in self.__dict__.items():
+            if not math.isfinite(value):
+                raise ValueError(f"{name} = {value!r}: must be finite")
+        if self.t_rise <= 0.0:
+            raise ValueError(f"t_rise = {self.t_rise!r} s: must be > 0")
+        for axis in AXES:
+            w = getattr(self, f"omega_{axis}")
+            if w < 0.0:
+                raise ValueError(f"omega_{axis} = {w!r} rad/s: must be >= 0")
+
+
+def evaluate(p: ReferenceParams, t: float) -> tuple[tuple[float, float, float], ...]:
+    """Return (Theta_d, dTheta_d, ddTheta_d) at time t, each a 3-tuple in rad, rad/s, rad/s2."""
+    ang, vel, acc = [], [], []
+    for axis in AXES:
+        off = getattr(p, f"offset_{axis}")
+        amp = getattr(p, f"amp_{axis}")
+        if p.mode == 0:
+            w = getattr(p, f"omega_{axis}")
+            arg = w * t + getattr(p, f"phase_{axis}")
+            s, c = math.sin(arg), math.cos(arg)
+            ang.append(off + amp * s)
+            vel.append(amp * w * c)
+            acc.append(-amp * w * w * s)
+        elif p.mode == 1:
+            ang.append(off)
+            vel.append(0.0)
+            acc.append(0.0)
+        else:
+            u = (t - p.t_step) / p.t_rise
+            if u <= 0.0:
+                s, ds, dds = 0.0, 0.0, 0.0
+            elif u >= 1.0:
+                s, ds, dds = 1.0, 0.0, 0.0
+            else:
+                s = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+                ds = 30.0 * u * u * (1.0 - u) * (1.0 - u) / p.t_rise
+                dds = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (p.t_rise * p.t_rise)
+            ang.append(off + amp * s)
+            vel.append(amp * ds)
+            acc.append(amp * dds)
+    return tuple(ang), tuple(vel), tuple(acc)
