@@ -176,5 +176,12 @@ class QuadrotorCore:
                 f"pitch_limit = {self.params.pitch_limit:.6g} rad: Euler-angle singularity of R(Theta) at +-90 deg"
             )
 
+    def get_state(self) -> dict:
+        return {"t": self.t, "x": list(self.x)}
+
+    def set_state(self, state: dict) -> None:
+        self.t = float(state["t"])
+        self.x = [float(v) for v in state["x"]]
+
     def g1_true(self, tau: Vec3) -> Vec3:
         return lumped_g1(self.params, self.t, self.x, tau)

@@ -86,3 +86,25 @@ def evaluate(p: ReferenceParams, t: float) -> tuple[tuple[float, float, float], 
             vel.append(amp * ds)
             acc.append(amp * dds)
     return tuple(ang), tuple(vel), tuple(acc)
+
+
+class ReferenceCore:
+    """Holds the time of the reference outputs; outputs at t_k + h after a step from t_k."""
+
+    def __init__(self, params: ReferenceParams, t0: float = 0.0) -> None:
+        params.validate()
+        self.params = params
+        self.t = t0
+
+    def retune(self, params: ReferenceParams) -> None:
+        params.validate()
+        self.params = params
+
+    def outputs(self) -> tuple[tuple[float, float, float], ...]:
+        return evaluate(self.params, self.t)
+
+    def get_state(self) -> dict:
+        return {"t": self.t}
+
+    def set_state(self, state: dict) -> None:
+        self.t = float(state["t"])

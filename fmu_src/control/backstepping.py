@@ -51,6 +51,7 @@ class BacksteppingController:
         self.tau: Vec3 = (0.0, 0.0, 0.0)
         self.e_theta: Vec3 = (0.0, 0.0, 0.0)
         self.lumped_hat: Vec3 = (0.0, 0.0, 0.0)
+        self.theta_used: Vec3 = estimator.theta_hat  # the theta_hat that produced tau (diagnostic)
 
     def retune(self, gains: BacksteppingGains) -> None:
         gains.validate()
@@ -93,14 +94,22 @@ class BacksteppingController:
         self.tau = tau
         self.e_theta = e_th
         self.lumped_hat = lumped
+        self.theta_used = est.theta_hat
         est.advance(h, r, x2, tau, e_om)
         return tau
 
     def get_state(self) -> dict:
-        return {"tau": self.tau, "e_theta": self.e_theta, "lumped_hat": self.lumped_hat, "estimator": self.estimator.get_state()}
+        return {
+            "tau": list(self.tau),
+            "e_theta": list(self.e_theta),
+            "lumped_hat": list(self.lumped_hat),
+            "theta_used": list(self.theta_used),
+            "estimator": self.estimator.get_state(),
+        }
 
     def set_state(self, state: dict) -> None:
         self.tau = tuple(state["tau"])
         self.e_theta = tuple(state["e_theta"])
         self.lumped_hat = tuple(state["lumped_hat"])
+        self.theta_used = tuple(state["theta_used"])
         self.estimator.set_state(state["estimator"])

@@ -55,7 +55,7 @@ CONTROLLERS: dict[str, ControllerKind] = {
     k.model_name: k
     for k in (
         ControllerKind(
-            "AdaptiveUSDEController", "Adaptive control with USDE (the paper's method)", "this paper",
+            "AdaptiveUSDEController", "Adaptive control with USDE", "(the paper's method)",
             "Backstepping (25), (29) with the USDE (16) for G1 and the adaptive law (5) for theta = 1/J - 1.",
             "G1_hat, the USDE estimate of G1 (eq. (16))",
             (USDEParams, AdaptiveParams), AdaptiveUSDEEstimator,

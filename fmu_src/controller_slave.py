@@ -1,0 +1,64 @@
+"""The FMU slave shared by the five controllers: maps FMI variables to `BacksteppingController`.
+
+Sampled-data semantics: fmi2DoStep(t_k, h) reads the inputs set at t_k, computes tau_k, publishes it
+and advances the estimator to t_k + h. The outputs therefore do not depend directly on inputs set
+after the step (ModelStructure: no direct feedthrough); the plant holds tau_k over [t_k, t_k + h].
+"""
+
+from fmu_src.control.controllers import CONTROLLERS
+from fmu_src.fmi_runtime import QuadSlave
+
+ANGLES = ("roll", "pitch", "yaw")
+RATES = ("p", "q", "r")
+
+
+class ControllerSlave(QuadSlave):
+    KIND = ""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        kind = CONTROLLERS[self.KIND]
+        self.kind = kind
+        for a in ANGLES:
+            self.add_input(a, "rad", f"measured {a} angle (from the plant)")
+        for w in RATES:
+            self.add_input(w, "rad/s", f"measured body rate {w} (from the plant)")
+        for a in ANGLES:
+            self.add_input(f"{a}_ref", "rad", f"reference {a} angle")
+        for a in ANGLES:
+            self.add_input(f"{a}_ref_dot", "rad/s", f"reference {a} rate")
+        for a in ANGLES:
+            self.add_input(f"{a}_ref_ddot", "rad/s2", f"reference {a} acceleration")
+        for a in "xyz":
+            self.add_output(f"tau_{a}", "N.m", f"control torque about body {a}, computed from the inputs at the start of the step")
+        for a in ANGLES:
+            self.add_output(f"e_{a}", "rad", f"attitude tracking error e_Theta = {a} - {a}_ref at the start of the step")
+        for a in "xyz":
+            self.add_output(f"theta_hat_{a}", "1", f"estimate of theta_{a} = 1/J_{a} - 1 used for the torque (0 if not estimated)")
+        for a in "xyz":
+            self.add_output(f"G1_hat_{a}", "rad/s2", f"lumped estimate subtracted by the control law: {kind.lumped_meaning}")
+        self.add_parameters(kind.parameters())
+
+    def make_core(self, values):
+        return self.kind.build(values)
+
+    def retune_core(self, values):
+        self.kind.retune(self.core, values)
+
+    def publish(self):
+        c = self.core
+        self.tau_x, self.tau_y, self.tau_z = c.tau
+        self.e_roll, self.e_pitch, self.e_yaw = c.e_theta
+        self.theta_hat_x, self.theta_hat_y, self.theta_hat_z = c.theta_used
+        self.G1_hat_x, self.G1_hat_y, self.G1_hat_z = c.lumped_hat
+
+    def compute(self, t, h):
+        self.core.step(
+            t, h,
+            (self.roll, self.pitch, self.yaw),
+            (self.p, self.q, self.r),
+            (self.roll_ref, self.pitch_ref, self.yaw_ref),
+            (self.roll_ref_dot, self.pitch_ref_dot, self.yaw_ref_dot),
+            (self.roll_ref_ddot, self.pitch_ref_ddot, self.yaw_ref_ddot),
+        )
+        self.publish()

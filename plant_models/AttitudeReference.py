@@ -1,0 +1,34 @@
+"""FMU slave: the attitude reference Theta_d(t) and its derivatives (plant_models/reference.py)."""
+
+from fmu_src.control.paramspec import fmu_parameters, from_flat
+import fmu_src.fmi_runtime as _rt
+from plant_models.reference import AXES, ReferenceParams, ReferenceCore
+
+
+class AttitudeReference(_rt.QuadSlave):
+    description = ("Attitude reference: sine (default, 0.2 sin(0.5 t) rad on every axis, the paper scenario's "
+                   "assumption), constant or quintic smoothed step; angle, rate and acceleration")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for a in AXES:
+            self.add_output(f"{a}_ref", "rad", f"reference {a} angle")
+        for a in AXES:
+            self.add_output(f"{a}_ref_dot", "rad/s", f"first time derivative of the reference {a} angle")
+        for a in AXES:
+            self.add_output(f"{a}_ref_ddot", "rad/s2", f"second time derivative of the reference {a} angle")
+        self.add_parameters(fmu_parameters(ReferenceParams))
+
+    def make_core(self, values):
+        return ReferenceCore(from_flat(ReferenceParams, values), self.time)
+
+    def retune_core(self, values):
+        self.core.retune(from_flat(ReferenceParams, values))
+
+    def publish(self):
+        (self.roll_ref, self.pitch_ref, self.yaw_ref), (self.roll_ref_dot, self.pitch_ref_dot, self.yaw_ref_dot), \
+            (self.roll_ref_ddot, self.pitch_ref_ddot, self.yaw_ref_ddot) = self.core.outputs()
+
+    def compute(self, t, h):
+        self.core.t = t + h
+        self.publish()

@@ -1,0 +1,65 @@
+"""FMU slave: the quadrotor attitude plant (plant_models/quadrotor.py) with its truth signals."""
+
+from fmu_src.control.paramspec import fmu_parameters, from_flat
+import fmu_src.fmi_runtime as _rt
+from plant_models.quadrotor import PlantParams, QuadrotorCore, disturbance, inertia
+
+TORQUES = ("tau_x", "tau_y", "tau_z")
+
+
+class QuadrotorPlant(_rt.QuadSlave):
+    description = ("Quadrotor rigid-body attitude dynamics (paper eqs. (1)-(2)) with an inertia switch at t_switch "
+                   "(eq. (40)) and external disturbance torques D(t); RK4 with the torque held over a step")
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._g1 = None
+        for name in TORQUES:
+            self.add_input(name, "N.m", f"control torque about body {name[-1]}, held over the step")
+        for name, what in (("roll", "roll angle phi"), ("pitch", "pitch angle theta"), ("yaw", "yaw angle psi")):
+            self.add_output(name, "rad", f"{what} (Euler angle, state)")
+        for name in ("p", "q", "r"):
+            self.add_output(name, "rad/s", f"body rate {name} (state)")
+        for a in "xyz":
+            self.add_output(f"J_{a}", "kg.m2", f"true inertia J_{a} (truth)")
+        for a in "xyz":
+            self.add_output(f"theta_true_{a}", "1", f"true theta_{a} = 1/J_{a} - 1 (truth)")
+        for a in "xyz":
+            self.add_output(f"D_{a}", "N.m", f"disturbance torque D_{a}(t) (truth)")
+        for i, a in enumerate("xyz"):
+            self.add_output(f"G1_true_{a}", "rad/s2",
+                            f"true lumped term G1_{a} = [dR/dt Omega + R J^-1(-Omega x J Omega + D) + (R - I) tau]_{a} (truth)",
+                            depends=TORQUES, getter=lambda i=i: self.g1()[i])
+        self.add_parameters(fmu_parameters(PlantParams))
+
+    def g1(self):
+        if self._g1 is None:
+            if self.core is None:
+                return (0.0, 0.0, 0.0)
+            self._g1 = self.core.g1_true((self.tau_x, self.tau_y, self.tau_z))
+        return self._g1
+
+    def make_core(self, values):
+        core = QuadrotorCore(from_flat(PlantParams, values))
+        core.reset(self.time)
+        return core
+
+    def retune_core(self, values):
+        raise ValueError("the plant has no tunable parameters")
+
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        self._g1 = None
+
+    def publish(self):
+        core = self.core
+        self.roll, self.pitch, self.yaw, self.p, self.q, self.r = core.x
+        jj = inertia(core.params, core.t)
+        self.J_x, self.J_y, self.J_z = jj
+        self.theta_true_x, self.theta_true_y, self.theta_true_z = (1.0 / jj[0] - 1.0, 1.0 / jj[1] - 1.0, 1.0 / jj[2] - 1.0)
+        self.D_x, self.D_y, self.D_z = disturbance(core.params, core.t)
+        self._g1 = None
+
+    def compute(self, t, h):
+        self.core.step(t, h, (self.tau_x, self.tau_y, self.tau_z))
+        self.publish()

@@ -1,0 +1,326 @@
+"""Builds the FMUs: bundles each slave with a collision-free copy of the core, writes a complete
+modelDescription.xml, packs a deterministic archive and validates it with FMPy.
+
+Deterministic: the same sources give byte-identical FMUs (fixed zip timestamps and order, no
+generation date, GUID derived from the content). Identity: the bundled package is named
+`qc_<hash>` and the slave module `<Model>_<hash>`, both from the content, so two different builds
+loaded in one Python process cannot run each other's code (pythonfmu imports by module name, and
+Python keeps the first module of a name for the whole process).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import html
+import importlib
+import importlib.util
+import re
+import shutil
+import sys
+import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from xml.dom import minidom
+from xml.etree import ElementTree as ET
+
+import pythonfmu
+from pythonfmu.builder import FMI2_MODEL_OPTIONS  # noqa: F401  (documents the option names we set)
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_OUT = ROOT / "build" / "fmus"
+
+# The one list of FMUs: model name -> slave script (relative to the repository root).
+MODELS: dict[str, str] = {
+    "QuadrotorPlant": "plant_models/QuadrotorPlant.py",
+    "AttitudeReference": "plant_models/AttitudeReference.py",
+    "AdaptiveUSDEController": "fmu_src/AdaptiveUSDEController.py",
+    "AdaptiveController": "fmu_src/AdaptiveController.py",
+    "USDEController": "fmu_src/USDEController.py",
+    "ESOController": "fmu_src/ESOController.py",
+    "RBFNNController": "fmu_src/RBFNNController.py",
+}
+
+# Core sources every FMU bundles (plain Python, standard library only at run time).
+BUNDLED = [
+    "fmu_src/__init__.py",
+    "fmu_src/fmi_runtime.py",
+    "fmu_src/controller_slave.py",
+    "fmu_src/control/__init__.py",
+    "fmu_src/control/linalg3.py",
+    "fmu_src/control/paramspec.py",
+    "fmu_src/control/estimator.py",
+    "fmu_src/control/backstepping.py",
+    "fmu_src/control/adaptive.py",
+    "fmu_src/control/usde.py",
+    "fmu_src/control/eso.py",
+    "fmu_src/control/rbfnn.py",
+    "fmu_src/control/controllers.py",
+    "plant_models/__init__.py",
+    "plant_models/quadrotor.py",
+    "plant_models/reference.py",
+]
+
+# SI decomposition of every unit used (FMI 2.0 BaseUnit exponents).
+UNITS: dict[str, dict[str, str]] = {
+    "rad": {"rad": "1"},
+    "rad/s": {"rad": "1", "s": "-1"},
+    "rad/s2": {"rad": "1", "s": "-2"},
+    "N.m": {"kg": "1", "m": "2", "s": "-2"},
+    "kg.m2": {"kg": "1", "m": "2"},
+    "s": {"s": "1"},
+    "1/s": {"s": "-1"},
+    "1": {},
+}
+
+DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "80.0", "stepSize": "0.001"}
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+class BuildError(RuntimeError):
+    """A build or validation failed; the message names the FMU and the reason."""
+
+
+@dataclass(frozen=True)
+class BuiltFMU:
+    name: str
+    path: Path
+    guid: str
+    identity: str
+
+
+def _content_hash(model: str, files: dict[str, bytes]) -> str:
+    h = hashlib.sha256()
+    h.update(f"{model}\0pythonfmu {pythonfmu.__version__}\0".encode())
+    for rel in sorted(files):
+        h.update(rel.encode() + b"\0" + files[rel] + b"\0")
+    return h.hexdigest()
+
+
+def _rewrite_imports(source: str, pkg: str) -> str:
+    return re.sub(r"^(\s*)(from|import) (fmu_src|plant_models)\b", rf"\1\2 {pkg}.\3", source, flags=re.M)
+
+
+def _stage(model: str, stage: Path) -> tuple[str, str, str]:
+    """Copy the slave and the core into `stage`; return (module name, package name, content hash)."""
+    script = MODELS[model]
+    sources = {rel: (ROOT / rel).read_bytes() for rel in [*BUNDLED, script]}
+    digest = _content_hash(model, sources)
+    pkg = f"qc_{digest[:16]}"
+    module = f"{model}_{digest[:16]}"
+    (stage / pkg).mkdir(parents=True)
+    (stage / pkg / "__init__.py").write_text(f'"""Core of {model}, build {digest[:16]}."""\n')
+    for rel in BUNDLED:
+        dest = stage / pkg / rel
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        dest.write_text(_rewrite_imports(sources[rel].decode(), pkg))
+    (stage / f"{module}.py").write_text(_rewrite_imports(sources[script].decode(), pkg))
+    return module, pkg, digest
+
+
+def _slave_instance(stage: Path, module: str, pkg: str, model: str):
+    """Import the staged slave (proving the bundle is self-contained) and instantiate it."""
+    sys.path.insert(0, str(stage))
+    try:
+        spec = importlib.util.spec_from_file_location(module, stage / f"{module}.py")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[module] = mod
+        spec.loader.exec_module(mod)
+        cls = getattr(mod, model)
+        return cls(instance_name="build", resources=str(stage))
+    finally:
+        sys.path.remove(str(stage))
+        # Leave nothing of the build in sys.modules: a later load of the FMU must import its own copy.
+        for name in [m for m in sys.modules if m == module or m == pkg or m.startswith(pkg + ".")]:
+            del sys.modules[name]
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x)) if not float(x).is_integer() else f"{float(x):.1f}"
+
+
+def model_description(slave, digest: str) -> bytes:
+    """modelDescription.xml: pythonfmu's, completed (units, ranges, structure, experiment, GUID)."""
+    options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
+               "canHandleVariableCommunicationStepSize": True}
+    root = slave.to_xml(options)
+    root.attrib.pop("generationDateAndTime", None)
+    root.set("version", type(slave).version)
+    root.set("description", type(slave).description)
+    cs = root.find("CoSimulation")
+    cs.set("canNotUseMemoryManagementFunctions", "true")
+    meta = slave.fmi_meta
+
+    # UnitDefinitions must precede LogCategories / DefaultExperiment / ModelVariables.
+    used = sorted({m["unit"] for m in meta.values()})
+    unknown = [u for u in used if u not in UNITS]
+    if unknown:
+        raise BuildError(f"{slave.modelName}: units without a definition: {unknown}")
+    udefs = ET.Element("UnitDefinitions")
+    for u in used:
+        ue = ET.SubElement(udefs, "Unit", {"name": u})
+        if UNITS[u]:
+            ET.SubElement(ue, "BaseUnit", UNITS[u])
+    root.insert(list(root).index(cs) + 1, udefs)
+
+    old = root.find("DefaultExperiment")
+    if old is not None:
+        root.remove(old)
+    mv = root.find("ModelVariables")
+    root.insert(list(root).index(mv), ET.Element("DefaultExperiment", DEFAULT_EXPERIMENT))
+
+    index: dict[str, int] = {}
+    outputs: list[str] = []
+    for i, sv in enumerate(mv.findall("ScalarVariable"), start=1):
+        name = sv.get("name")
+        index[name] = i
+        m = meta[name]
+        if not sv.get("description"):
+            raise BuildError(f"{slave.modelName}: variable {name} has no description")
+        typ = sv[0]
+        if typ.tag == "Real":
+            typ.set("unit", m["unit"])
+        if m.get("min") is not None:
+            typ.set("min", _fmt(m["min"]) if typ.tag == "Real" else str(int(m["min"])))
+        if m.get("max") is not None:
+            typ.set("max", _fmt(m["max"]) if typ.tag == "Real" else str(int(m["max"])))
+        if sv.get("causality") == "output":
+            outputs.append(name)
+            sv.set("initial", "calculated")  # depend on parameters: computed in initialization
+            typ.attrib.pop("start", None)
+        elif "start" in typ.attrib and typ.tag == "Real":
+            typ.set("start", _fmt(float(typ.get("start"))))
+
+    ms = root.find("ModelStructure")
+    root.remove(ms)
+    ms = ET.SubElement(root, "ModelStructure")
+    oe = ET.SubElement(ms, "Outputs")
+    for name in outputs:
+        deps = " ".join(str(index[d]) for d in meta[name].get("depends", ()))
+        ET.SubElement(oe, "Unknown", {"index": str(index[name]), "dependencies": deps})
+    ie = ET.SubElement(ms, "InitialUnknowns")
+    for name in outputs:
+        ET.SubElement(ie, "Unknown", {"index": str(index[name])})
+
+    for el in root.iter():
+        for key in [k for k, v in el.attrib.items() if v is None]:
+            raise BuildError(f"{slave.modelName}: attribute {key} of <{el.tag} {el.attrib.get('name', '')}> is None")
+    root.set("guid", "{00000000-0000-0000-0000-000000000000}")
+    body = ET.tostring(root, encoding="unicode")
+    guid = uuid.UUID(hashlib.sha256((digest + body).encode()).hexdigest()[:32], version=5)
+    root.set("guid", "{" + str(guid) + "}")
+    pretty = minidom.parseString(ET.tostring(root, encoding="unicode")).toprettyxml(indent="  ", encoding="UTF-8")
+    return pretty
+
+
+def documentation(slave, model: str, identity: str) -> bytes:
+    """documentation/index.html: equations (core docstrings), interface and parameter tables."""
+    from importlib import import_module
+
+    core_modules = {
+        "QuadrotorPlant": ["plant_models.quadrotor"],
+        "AttitudeReference": ["plant_models.reference"],
+    }.get(model)
+    if core_modules is None:
+        from fmu_src.control.controllers import CONTROLLERS
+
+        est = CONTROLLERS[model].make.__module__
+        core_modules = ["fmu_src.control.backstepping", est]
+        if est.endswith("usde") and model == "AdaptiveUSDEController":
+            core_modules.append("fmu_src.control.adaptive")
+    sections = []
+    for modname in core_modules:
+        doc = import_module(modname).__doc__ or ""
+        sections.append(f"<h3><code>{html.escape(modname)}</code></h3><pre>{html.escape(doc.strip())}</pre>")
+    rows = []
+    for v in slave.vars.values():
+        m = slave.fmi_meta[v.name]
+        start = "" if v.causality.name == "output" else repr(v.getter())
+        rng = ""
+        if m.get("min") is not None or m.get("max") is not None:
+            rng = f"[{m.get('min', '')}, {m.get('max', '')}]"
+        deps = ", ".join(m.get("depends", ())) if v.causality.name == "output" else ""
+        rows.append(
+            "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in
+                             (v.name, v.causality.name, v.variability.name if v.variability else "", m["unit"],
+                              start, rng, deps, m["description"])) + "</tr>")
+    page = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{model}</title>
+<style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}table{{border-collapse:collapse}}
+td,th{{border:1px solid #ccc;padding:2px 6px;font-size:90%}}pre{{background:#f6f6f6;padding:1em}}</style></head>
+<body><h1>{model}</h1><p>{html.escape(type(slave).description)}</p>
+<p>FMI 2.0 Co-Simulation, built with pythonfmu {pythonfmu.__version__}; build identity <code>{identity}</code>.
+The FMU runs Python code: the importing process needs a CPython 3 interpreter (on Linux a tool that is not
+itself Python must load <code>libpython3.x.so</code> with global symbols before loading the FMU).
+Controller outputs are computed in fmi2DoStep from the inputs set at the start of the step (sampled-data,
+no direct feedthrough); the plant's outputs are states, except G1_true, which depends on the torque input.</p>
+<h2>Equations</h2>{''.join(sections)}
+<h2>Variables</h2><table><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th><th>start</th>
+<th>range</th><th>direct dependencies</th><th>description</th></tr>{''.join(rows)}</table>
+</body></html>
+"""
+    return page.encode()
+
+
+def _zip_write(zf: zipfile.ZipFile, arcname: str, data: bytes, executable: bool = False) -> None:
+    info = zipfile.ZipInfo(arcname, date_time=ZIP_DATE)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = (0o755 if executable else 0o644) << 16
+    zf.writestr(info, data)
+
+
+def build_one(model: str, out_dir: Path = DEFAULT_OUT, validate: bool = True) -> BuiltFMU:
+    if model not in MODELS:
+        raise BuildError(f"unknown FMU {model!r}; known: {', '.join(MODELS)}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"build_{model}_") as tmp:
+        stage = Path(tmp) / "resources"
+        stage.mkdir()
+        module, pkg, digest = _stage(model, stage)
+        try:
+            slave = _slave_instance(stage, module, pkg, model)
+        except Exception as exc:  # a broken slave script: report it as this FMU's failure
+            raise BuildError(f"{model}: the slave script does not load: {type(exc).__name__}: {exc}") from exc
+        identity = digest[:16]
+        md = model_description(slave, digest)
+        doc = documentation(slave, model, identity)
+        files: dict[str, tuple[bytes, bool]] = {"modelDescription.xml": (md, False), "documentation/index.html": (doc, False)}
+        for f in sorted(stage.rglob("*")):
+            if f.is_file() and "__pycache__" not in f.parts:
+                files["resources/" + f.relative_to(stage).as_posix()] = (f.read_bytes(), False)
+        files["resources/slavemodule.txt"] = (module.encode(), False)
+        binaries = Path(pythonfmu.__file__).parent / "resources" / "binaries"
+        for plat, lib in (("linux64", "libpythonfmu-export.so"), ("win64", "pythonfmu-export.dll"),
+                          ("darwin64", "libpythonfmu-export.dylib")):
+            src = binaries / plat / lib
+            if src.exists():
+                ext = src.suffix
+                files[f"binaries/{plat}/{model}{ext}"] = (src.read_bytes(), True)
+        dest = out_dir / f"{model}.fmu"
+        tmp_dest = dest.with_suffix(".fmu.tmp")
+        with zipfile.ZipFile(tmp_dest, "w") as zf:
+            for arc in sorted(files):
+                data, exe = files[arc]
+                _zip_write(zf, arc, data, exe)
+    tmp_dest.replace(dest)
+    guid = ET.fromstring(md).get("guid")
+    if validate:
+        problems = validate_fmu(dest)
+        if problems:
+            raise BuildError(f"{model}: fmpy validate found {len(problems)} problem(s): " + "; ".join(problems))
+    return BuiltFMU(model, dest, guid, identity)
+
+
+def validate_fmu(path: Path) -> list[str]:
+    from fmpy.validation import validate_fmu as fmpy_validate
+
+    return [str(p) for p in fmpy_validate(str(path))]
+
+
+def build(models: list[str] | None = None, out_dir: Path = DEFAULT_OUT) -> list[BuiltFMU]:
+    return [build_one(m, out_dir) for m in (models or list(MODELS))]
+
+
+def fmu_path(model: str, fmu_dir: Path | None = None) -> Path:
+    return (fmu_dir or DEFAULT_OUT) / f"{model}.fmu"

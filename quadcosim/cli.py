@@ -1,0 +1,44 @@
+"""The `quadcosim` command line: one subcommand per job; user mistakes give one message and exit status 2."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from pathlib import Path
+
+from .scenario import ScenarioError
+
+# Subcommand name -> module that defines `add_parser(subparsers)`; each module's handler returns an exit code.
+COMMANDS = {
+    "build": "quadcosim.cmd_build",
+    "run": "quadcosim.cmd_run",
+}
+
+
+class UsageError(Exception):
+    """A user mistake on the command line or in an input file (exit status 2)."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="quadcosim", description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, module in COMMANDS.items():
+        importlib.import_module(module).add_parser(sub)
+    args = ap.parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except (ScenarioError, UsageError) as exc:
+        print(f"quadcosim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"quadcosim {args.command}: interrupted; no partial result file was left behind", file=sys.stderr)
+        return 130
+
+
+def out_dir_for(args, name: str) -> Path:
+    return Path(args.out) if args.out else Path("results") / name
+
+
+if __name__ == "__main__":
+    sys.exit(main())

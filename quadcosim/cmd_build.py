@@ -1,0 +1,32 @@
+"""`quadcosim build [MODEL ...]`: the same as `python build_fmu.py`."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .build import DEFAULT_OUT, MODELS, BuildError, build_one
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("build", help="build the FMUs into build/fmus (or --out)")
+    p.add_argument("models", nargs="*", metavar="MODEL", help=f"default: all of {', '.join(MODELS)}")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    p.set_defaults(handler=handle)
+
+
+def handle(args) -> int:
+    from .cli import UsageError
+
+    unknown = [m for m in args.models if m not in MODELS]
+    if unknown:
+        raise UsageError(f"unknown FMU(s) {', '.join(unknown)}; known: {', '.join(MODELS)}")
+    failed = 0
+    for model in args.models or list(MODELS):
+        try:
+            built = build_one(model, args.out)
+            print(f"built {built.path}  (identity {built.identity}, fmpy validate: 0 problems)")
+        except BuildError as exc:
+            print(f"FAILED {exc}", file=sys.stderr)
+            failed += 1
+    return 1 if failed else 0

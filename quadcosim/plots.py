@@ -1,0 +1,103 @@
+"""Figures of a run (PNG): attitude tracking, tracking errors, torques, theta_hat vs truth, G1_hat vs truth."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .metrics import AXES, VEC, SignalMap, lumped_truth  # noqa: E402
+from .results import atomic_write_bytes  # noqa: E402
+
+MAX_POINTS = 8000
+
+
+def _decimate(n: int) -> slice:
+    return slice(None, None, max(1, n // MAX_POINTS))
+
+
+def _save(fig, path: Path) -> None:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def figures(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str, controller_model: str) -> list[Path]:
+    """Write the standard figures of one run into `out`; return their paths."""
+    s = _decimate(len(time))
+    t = time[s]
+    d = data[s]
+    paths = []
+
+    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for i, ax in enumerate(axs):
+        ax.plot(t, np.degrees(d[:, sm.ref[i]]), "k--", lw=1, label="reference")
+        ax.plot(t, np.degrees(d[:, sm.angle[i]]), lw=1, label="plant")
+        ax.set_ylabel(f"{AXES[i]} [deg]")
+    axs[0].legend(loc="upper right")
+    axs[0].set_title(f"{title}: attitude tracking")
+    axs[-1].set_xlabel("time [s]")
+    paths.append(out / "tracking.png")
+    _save(fig, paths[-1])
+
+    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for i, ax in enumerate(axs):
+        ax.plot(t, np.degrees(d[:, sm.angle[i]] - d[:, sm.ref[i]]), lw=0.8)
+        ax.set_ylabel(f"e_{AXES[i]} [deg]")
+        steady = (t >= 2.0)
+        if steady.any():
+            lim = np.abs(np.degrees(d[steady, sm.angle[i]] - d[steady, sm.ref[i]])).max()
+            inset = ax.inset_axes([0.55, 0.5, 0.43, 0.45])
+            inset.plot(t[steady], np.degrees(d[steady, sm.angle[i]] - d[steady, sm.ref[i]]), lw=0.6)
+            inset.set_ylim(-1.1 * lim, 1.1 * lim)
+            inset.tick_params(labelsize=7)
+    axs[0].set_title(f"{title}: attitude tracking errors (inset: t >= 2 s)")
+    axs[-1].set_xlabel("time [s]")
+    paths.append(out / "errors.png")
+    _save(fig, paths[-1])
+
+    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for i, ax in enumerate(axs):
+        ax.plot(t, d[:, sm.tau[i]], lw=0.8)
+        ax.set_ylabel(f"tau_{VEC[i]} [N.m]")
+    axs[0].set_title(f"{title}: control torques")
+    axs[-1].set_xlabel("time [s]")
+    paths.append(out / "torques.png")
+    _save(fig, paths[-1])
+
+    if sm.theta_hat and sm.theta_true and np.any(d[:, sm.theta_hat]):
+        fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+        for i, ax in enumerate(axs):
+            ax.plot(t, d[:, sm.theta_true[i]], "k--", lw=1, label="true 1/J - 1")
+            ax.plot(t, d[:, sm.theta_hat[i]], lw=1, label="theta_hat")
+            ax.set_ylabel(f"theta_{i + 1}")
+        axs[0].legend(loc="upper right")
+        axs[0].set_title(f"{title}: parameter estimates")
+        axs[-1].set_xlabel("time [s]")
+        paths.append(out / "theta_hat.png")
+        _save(fig, paths[-1])
+
+    truth = lumped_truth(d, sm, controller_model)
+    if truth is not None and sm.g1_hat:
+        lumped = controller_model not in ("AdaptiveUSDEController",)
+        label = "Dw = G1 + G2" if lumped else "G1"
+        fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+        for i, ax in enumerate(axs):
+            ax.plot(t, truth[:, i], "k--", lw=1, label=f"true {label}")
+            ax.plot(t, d[:, sm.g1_hat[i]], lw=0.8, label="estimate")
+            lim = np.percentile(np.abs(truth[t >= 1.0, i]), 99.5) * 1.5 if (t >= 1.0).any() else None
+            if lim:
+                ax.set_ylim(-lim, lim)
+            ax.set_ylabel(f"{label.split(' ')[0]}_{i + 1} [rad/s2]")
+        axs[0].legend(loc="upper right")
+        axs[0].set_title(f"{title}: lumped-term estimate vs truth (y axis clipped to t >= 1 s)")
+        axs[-1].set_xlabel("time [s]")
+        paths.append(out / "G1_hat.png")
+        _save(fig, paths[-1])
+    return paths

@@ -1,0 +1,320 @@
+"""Scenario files (TOML): loading and validation into a runnable description of FMUs, parameters and wiring.
+
+A scenario names its FMUs, their parameters, the connections (or the standard wiring), the time grid
+and the master algorithm. Every mistake is reported once, as `ScenarioError`, naming the file, the key
+and what is allowed; the command line turns it into exit status 2 without a traceback.
+
+    [scenario]
+    name = "paper"                 # results folder name (default: the file's stem)
+    description = "..."
+    start = 0.0                    # s
+    stop = 80.0                    # s
+    step = 0.001                   # s, communication step
+    algorithm = "gauss-seidel"     # or "jacobi"
+    fmu_dir = "build/fmus"         # optional; relative to the scenario file's project, else the working folder
+
+    [components.plant]             # instance name
+    fmu = "QuadrotorPlant"         # a model name in fmu_dir, or a path to a .fmu file
+    role = "plant"                 # plant | controller | reference (inferred for this project's FMUs)
+    parameters = { J_x1 = 0.5 }
+
+    connections = "standard"       # top level: the standard wiring, or a list of { from = "a.x", to = "b.u" }
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from .build import DEFAULT_OUT, MODELS
+from .master import ALGORITHMS, ComponentSpec, Connection, Master
+
+ROLES = ("plant", "controller", "reference")
+CONTROLLER_MODELS = ("AdaptiveUSDEController", "AdaptiveController", "USDEController", "ESOController", "RBFNNController")
+KNOWN_ROLES = {"QuadrotorPlant": "plant", "AttitudeReference": "reference", **{m: "controller" for m in CONTROLLER_MODELS}}
+
+SCENARIO_KEYS = {"name": str, "description": str, "start": float, "stop": float, "step": float, "algorithm": str,
+                 "fmu_dir": str, "paper_table": str}
+COMPONENT_KEYS = {"fmu": str, "role": str, "parameters": dict}
+TOP_KEYS = {"scenario", "components", "connections"}
+
+ANGLES = ("roll", "pitch", "yaw")
+
+
+class ScenarioError(ValueError):
+    """A scenario file is wrong; str() is the one message for the user."""
+
+    def __init__(self, source: str | Path, key: str, message: str) -> None:
+        self.source, self.key, self.detail = str(source), key, message
+        where = f"{self.source}: {key}: " if key else f"{self.source}: "
+        super().__init__(where + message)
+
+
+@dataclass
+class ComponentDef:
+    name: str
+    model: str
+    fmu: Path
+    role: str
+    parameters: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class Scenario:
+    name: str
+    description: str
+    source: Path | None
+    start: float
+    stop: float
+    step: float
+    algorithm: str
+    components: dict[str, ComponentDef]
+    connections: list[Connection]
+    paper_table: str = ""  # which row of the paper's tables this scenario corresponds to, if any
+
+    def role(self, role: str) -> ComponentDef | None:
+        return next((c for c in self.components.values() if c.role == role), None)
+
+    @property
+    def controller(self) -> ComponentDef | None:
+        return self.role("controller")
+
+    def master(self) -> Master:
+        comps = [ComponentSpec(c.name, c.fmu, c.role, dict(c.parameters)) for c in self.components.values()]
+        return Master(comps, self.connections, step=self.step, start=self.start, stop=self.stop, algorithm=self.algorithm)
+
+    def with_parameters(self, overrides: dict[str, float], where: str = "override") -> Scenario:
+        """A copy with `instance.parameter = value` overrides applied and validated."""
+        new = copy.deepcopy(self)
+        for key, value in overrides.items():
+            inst, _, pname = key.partition(".")
+            if inst not in new.components or not pname:
+                raise ScenarioError(where, key, f"expected 'instance.parameter' with instance one of {sorted(new.components)}")
+            comp = new.components[inst]
+            comp.parameters[pname] = value
+            _check_parameters(where, f"{key}", comp, {pname: value})
+        return new
+
+    def with_settings(self, **kw: Any) -> Scenario:
+        return replace(copy.deepcopy(self), **kw)
+
+
+def fmu_dir_default() -> Path:
+    env = os.environ.get("QUADCOSIM_FMU_DIR")
+    if env:
+        return Path(env)
+    local = Path.cwd() / "build" / "fmus"
+    return local if local.is_dir() else DEFAULT_OUT
+
+
+def standard_connections(ctrl: str, plant: str, ref: str) -> list[Connection]:
+    """The paper's wiring: plant -> controller (attitude, rates), reference -> controller, controller -> plant."""
+    conns = [Connection(f"{plant}.{v}", f"{ctrl}.{v}") for v in (*ANGLES, "p", "q", "r")]
+    conns += [Connection(f"{ref}.{a}_ref{s}", f"{ctrl}.{a}_ref{s}") for s in ("", "_dot", "_ddot") for a in ANGLES]
+    conns += [Connection(f"{ctrl}.tau_{a}", f"{plant}.tau_{a}") for a in "xyz"]
+    return conns
+
+
+def _type_name(t: type) -> str:
+    return {str: "a string", float: "a number", dict: "a table", int: "an integer", list: "a list"}.get(t, t.__name__)
+
+
+def _expect(source, key, value, typ):
+    if typ is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(source, key, f"expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ScenarioError(source, key, f"expected a finite number, got {value!r}")
+        return float(value)
+    if not isinstance(value, typ):
+        raise ScenarioError(source, key, f"expected {_type_name(typ)}, got {value!r}")
+    return value
+
+
+def _unknown(source, prefix, table: dict, allowed) -> None:
+    for k in table:
+        if k not in allowed:
+            raise ScenarioError(source, f"{prefix}{k}", f"unknown key; allowed: {', '.join(sorted(allowed))}")
+
+
+def _model_variables(fmu: Path):
+    from fmpy import read_model_description
+
+    return {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+
+
+_MD_CACHE: dict[tuple[str, float], dict] = {}
+
+
+def _variables(fmu: Path) -> dict:
+    key = (str(fmu.resolve()), fmu.stat().st_mtime)
+    if key not in _MD_CACHE:
+        _MD_CACHE[key] = _model_variables(fmu)
+    return _MD_CACHE[key]
+
+
+def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]) -> None:
+    variables = _variables(comp.fmu)
+    for pname, value in params.items():
+        key = f"{prefix}" if prefix.endswith(pname) else f"{prefix}.{pname}"
+        v = variables.get(pname)
+        if v is None or v.causality != "parameter":
+            names = sorted(n for n, x in variables.items() if x.causality == "parameter")
+            raise ScenarioError(source, key, f"{comp.model} has no parameter {pname!r}; its parameters: {', '.join(names)}")
+        if v.type == "Integer":
+            if isinstance(value, bool) or not (isinstance(value, int) or (isinstance(value, float) and value.is_integer())):
+                raise ScenarioError(source, key, f"expected an integer, got {value!r}")
+            value = int(value)
+        elif v.type == "Real":
+            value = _expect(source, key, value, float)
+        lo = float(v.min) if v.min is not None else None
+        hi = float(v.max) if v.max is not None else None
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            raise ScenarioError(source, key, f"{value!r} is outside the allowed range [{v.min}, {v.max}] ({v.unit or ''}; {v.description})")
+        params[pname] = value
+    # Cross-parameter constraints that a user meets most often, checked here rather than at FMU start.
+    merged = {n: (float(x.start) if x.start is not None else None) for n, x in variables.items() if x.causality == "parameter"}
+    merged.update(comp.parameters)
+    merged.update(params)
+    for a in "xyz":
+        lo, hi = merged.get(f"theta_min_{a}"), merged.get(f"theta_max_{a}")
+        if lo is not None and hi is not None and not lo < hi:
+            raise ScenarioError(source, f"components.{comp.name}.parameters.theta_min_{a}",
+                                f"theta_min_{a} = {lo} must be below theta_max_{a} = {hi}")
+        th0 = merged.get(f"theta_hat0_{a}")
+        if th0 is not None and lo is not None and hi is not None and not lo <= th0 <= hi:
+            raise ScenarioError(source, f"components.{comp.name}.parameters.theta_hat0_{a}",
+                                f"theta_hat0_{a} = {th0} must lie in [theta_min_{a}, theta_max_{a}] = [{lo}, {hi}]")
+    for name in ("k", "Gamma", "k_Theta", "k_Omega", "omega0", "J_x0", "J_y0", "J_z0", "J_x1", "J_y1", "J_z1",
+                 "Gamma_w", "b_rbf", "t_rise"):
+        if name in params and not params[name] > 0:
+            raise ScenarioError(source, f"components.{comp.name}.parameters.{name}", f"{params[name]!r}: must be > 0")
+
+
+def parse(data: dict[str, Any], source: str | Path = "<scenario>", fmu_dir: Path | None = None,
+          base_dir: Path | None = None) -> Scenario:
+    """Validate a parsed TOML document and return the Scenario."""
+    _unknown(source, "", data, TOP_KEYS)
+    sc = data.get("scenario", {})
+    if not isinstance(sc, dict):
+        raise ScenarioError(source, "scenario", "expected a table [scenario]")
+    _unknown(source, "scenario.", sc, SCENARIO_KEYS)
+    vals = {k: _expect(source, f"scenario.{k}", v, SCENARIO_KEYS[k]) for k, v in sc.items()}
+    start = vals.get("start", 0.0)
+    stop = vals.get("stop", 80.0)
+    step = vals.get("step", 0.001)
+    if step <= 0:
+        raise ScenarioError(source, "scenario.step", f"{step!r}: must be > 0")
+    if stop <= start:
+        raise ScenarioError(source, "scenario.stop", f"{stop!r}: must be greater than start = {start!r}")
+    n = round((stop - start) / step)
+    if not math.isclose(n * step, stop - start, rel_tol=1e-9, abs_tol=1e-12):
+        raise ScenarioError(source, "scenario.step", f"stop - start = {stop - start} s is not a whole number of steps of {step} s")
+    algorithm = vals.get("algorithm", "gauss-seidel")
+    if algorithm not in ALGORITHMS:
+        raise ScenarioError(source, "scenario.algorithm", f"{algorithm!r}: must be one of {', '.join(ALGORITHMS)}")
+    if "fmu_dir" in vals and fmu_dir is None:
+        d = Path(vals["fmu_dir"])
+        fmu_dir = d if d.is_absolute() else ((base_dir or Path.cwd()) / d)
+        if not fmu_dir.is_dir() and not d.is_absolute():
+            fmu_dir = Path.cwd() / d
+    fmu_dir = fmu_dir or fmu_dir_default()
+
+    comps_raw = data.get("components")
+    if not isinstance(comps_raw, dict) or not comps_raw:
+        raise ScenarioError(source, "components", "expected at least one [components.NAME] table")
+    components: dict[str, ComponentDef] = {}
+    for cname, craw in comps_raw.items():
+        prefix = f"components.{cname}"
+        if not isinstance(craw, dict):
+            raise ScenarioError(source, prefix, "expected a table")
+        _unknown(source, prefix + ".", craw, COMPONENT_KEYS)
+        if "fmu" not in craw:
+            raise ScenarioError(source, prefix + ".fmu", f"missing; give a model name ({', '.join(MODELS)}) or a .fmu path")
+        fmu_ref = _expect(source, prefix + ".fmu", craw["fmu"], str)
+        if fmu_ref.endswith(".fmu"):
+            p = Path(fmu_ref)
+            path = p if p.is_absolute() else (base_dir or Path.cwd()) / p
+            model = path.stem
+        else:
+            if fmu_ref not in MODELS:
+                raise ScenarioError(source, prefix + ".fmu", f"unknown model {fmu_ref!r}; known: {', '.join(MODELS)} (or a path to a .fmu file)")
+            model, path = fmu_ref, fmu_dir / f"{fmu_ref}.fmu"
+        if not path.is_file():
+            raise ScenarioError(source, prefix + ".fmu", f"{path} not found; build the FMUs first: python build_fmu.py")
+        role = craw.get("role", KNOWN_ROLES.get(model))
+        if role is None:
+            raise ScenarioError(source, prefix + ".role", f"missing for FMU {model}; one of {', '.join(ROLES)}")
+        role = _expect(source, prefix + ".role", role, str)
+        if role not in ROLES:
+            raise ScenarioError(source, prefix + ".role", f"{role!r}: must be one of {', '.join(ROLES)}")
+        comp = ComponentDef(cname, model, path, role, {})
+        params = dict(_expect(source, prefix + ".parameters", craw.get("parameters", {}), dict))
+        _check_parameters(source, prefix + ".parameters", comp, params)
+        comp.parameters = params
+        components[cname] = comp
+
+    conns_raw = data.get("connections", "standard")
+    if conns_raw == "standard":
+        roles = {r: [c.name for c in components.values() if c.role == r] for r in ROLES}
+        missing = [r for r in ROLES if len(roles[r]) != 1]
+        if missing:
+            raise ScenarioError(source, "connections", "the standard wiring needs exactly one plant, one controller and "
+                                f"one reference (found {', '.join(f'{len(roles[r])} {r}' for r in ROLES)}); list the connections")
+        connections = standard_connections(roles["controller"][0], roles["plant"][0], roles["reference"][0])
+    elif isinstance(conns_raw, list):
+        connections = []
+        for i, c in enumerate(conns_raw):
+            key = f"connections[{i}]"
+            if not isinstance(c, dict):
+                raise ScenarioError(source, key, "expected a table { from = \"a.x\", to = \"b.u\" }")
+            _unknown(source, key + ".", c, {"from", "to"})
+            for side in ("from", "to"):
+                if side not in c:
+                    raise ScenarioError(source, f"{key}.{side}", "missing")
+            connections.append(Connection(_expect(source, key + ".from", c["from"], str), _expect(source, key + ".to", c["to"], str)))
+    else:
+        raise ScenarioError(source, "connections", f"expected \"standard\" or a list of tables, got {conns_raw!r}")
+    seen_dst: set[str] = set()
+    for i, c in enumerate(connections):
+        for side, ref, causality in (("from", c.src, "output"), ("to", c.dst, "input")):
+            inst, _, var = ref.partition(".")
+            key = f"connections[{i}].{side}"
+            if inst not in components:
+                raise ScenarioError(source, key, f"{ref!r}: no component {inst!r}; components: {', '.join(components)}")
+            v = _variables(components[inst].fmu).get(var)
+            if v is None or v.causality != causality:
+                names = sorted(n for n, x in _variables(components[inst].fmu).items() if x.causality == causality)
+                raise ScenarioError(source, key, f"{ref!r}: {components[inst].model} has no {causality} {var!r}; its {causality}s: {', '.join(names)}")
+        if c.dst in seen_dst:
+            raise ScenarioError(source, f"connections[{i}].to", f"{c.dst!r} is connected twice")
+        seen_dst.add(c.dst)
+
+    name = vals.get("name") or (Path(source).stem if str(source) != "<scenario>" else "scenario")
+    return Scenario(name=name, description=vals.get("description", ""), source=Path(source) if str(source) != "<scenario>" else None,
+                    start=start, stop=stop, step=step, algorithm=algorithm, components=components,
+                    connections=connections, paper_table=vals.get("paper_table", ""))
+
+
+def load(path: str | Path, fmu_dir: Path | None = None) -> Scenario:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(path, "", "file not found")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(path, "", f"not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(path, "", f"not UTF-8 text: {exc}") from None
+    base = path.resolve().parent
+    # Relative paths in a scenario under scenarios/ are relative to the project (its parent).
+    project = base.parent if base.name in ("scenarios", "sweeps") or base.parent.name == "scenarios" else base
+    if base.parent.name == "scenarios":
+        project = base.parent.parent
+    return parse(data, path, fmu_dir, project)
