@@ -300,15 +300,21 @@ class Master:
                 if gs:
                     for j, (inst, do_step, get_real, set_real, comp, ovrs, nout, optr, sidx, ivrs, nin, ibuf, iview,
                             is_plant) in enumerate(steps):
-                        if nin:
-                            take(cur, sidx, out=iview)
-                            if set_real(comp, ivrs, nin, ibuf) > 1:
-                                raise SimulationError(inst.failure("fmi2SetReal", 3, t), t, inst.name)
                         if j == snap_at:
+                            # Every plant takes its torque now (controllers have stepped), then the snapshot.
+                            for d in direct:
+                                if d[10]:
+                                    take(cur, d[8], out=d[12])
+                                    if d[3](d[4], d[9], d[10], d[11]) > 1:
+                                        raise SimulationError(d[0].failure("fmi2SetReal", 3, t), t, d[0].name)
                             for d in direct:
                                 d[2](d[4], d[5], d[6], d[7])
                             buf_t[fill] = t
                             buf[fill] = cur
+                        elif nin and not is_plant:
+                            take(cur, sidx, out=iview)
+                            if set_real(comp, ivrs, nin, ibuf) > 1:
+                                raise SimulationError(inst.failure("fmi2SetReal", 3, t), t, inst.name)
                         st = do_step(comp, t, h, 1)
                         if st > 1:
                             raise SimulationError(inst.failure("fmi2DoStep", st, t), t, inst.name)
