@@ -1,7 +1,15 @@
 """Unknown system dynamics estimator (USDE, paper eqs. (7), (16), (42)) and the adaptive-USDE estimator.
 
-First-order filters (.)_f = (.)/(k s + 1), discretized exactly for a step h with the input held:
-y_f <- a y_f + (1 - a) y, a = exp(-h/k). Then
+First-order filters (.)_f = (.)/(k s + 1), discretized exactly over a step h, a = exp(-h/k):
+
+- tau and G2hat are held over the step (zero-order hold), so y_f <- a y_f + (1 - a) y is exact for them;
+- x2 is a sampled continuous state, not a held signal: with the zero-order-hold update G1_hat carries a
+  relative error of about h/(2k) (5 % at the paper's h = 1 ms, k = 10 ms, measured in the tests), so x2_f
+  uses the first-order-hold (ramp-invariant) update, exact for x2 linear over the step:
+  x2_f(t_k) = a x2_f(t_{k-1}) + (1 - a) x2_{k-1} + c (x2_k - x2_{k-1}),  c = 1 - (k/h)(1 - a),
+  applied when x2_k arrives (the estimate at t_k uses x2_f(t_k)).
+
+Then
 
     G1_hat = (x2 - x2_f)/k - tau_f - G2hat_f            (16), G2hat = R diag(theta_hat) tau
     Dw_hat = (x2 - x2_f)/k - tau_f                      (42), lumped USDE [18]
@@ -31,26 +39,47 @@ class USDEParams:
 
 
 class USDEFilters:
-    """The filter bank of eq. (7) on x2, tau and (optionally) G2hat."""
+    """The filter bank of eq. (7) on x2 (first-order hold), tau and G2hat (zero-order hold)."""
 
     def __init__(self, params: USDEParams) -> None:
         params.validate()
         self.params = params
         self.x2_f: Vec3 | None = None
+        self.x2_prev: Vec3 | None = None
+        self.h_prev = 0.0
         self.tau_f: Vec3 = ZERO3
         self.g2_f: Vec3 = ZERO3
         self._h = -1.0
         self._a = 0.0
+        self._c = 0.0
 
     def retune(self, params: USDEParams) -> None:
         params.validate()
         self.params = params
         self._h = -1.0
 
+    def _coefficients(self, h: float) -> tuple[float, float]:
+        if h != self._h:
+            k = self.params.k
+            self._h = h
+            self._a = math.exp(-h / k)
+            self._c = 1.0 - (k / h) * (1.0 - self._a)
+        return self._a, self._c
+
     def estimate(self, x2: Vec3) -> Vec3:
-        """(x2 - x2_f)/k - tau_f - G2hat_f at t_k."""
+        """(x2 - x2_f)/k - tau_f - G2hat_f at t_k; brings x2_f to t_k with the new sample first."""
         if self.x2_f is None:
             self.x2_f = x2
+        elif self.x2_prev is not None:
+            a, c = self._coefficients(self.h_prev)
+            b = 1.0 - a
+            xf, xp = self.x2_f, self.x2_prev
+            self.x2_f = (
+                a * xf[0] + b * xp[0] + c * (x2[0] - xp[0]),
+                a * xf[1] + b * xp[1] + c * (x2[1] - xp[1]),
+                a * xf[2] + b * xp[2] + c * (x2[2] - xp[2]),
+            )
+            self.x2_prev = None  # consumed: a repeated estimate at t_k does not advance x2_f again
         inv_k = 1.0 / self.params.k
         xf, tf, gf = self.x2_f, self.tau_f, self.g2_f
         return (
@@ -60,13 +89,11 @@ class USDEFilters:
         )
 
     def advance(self, h: float, x2: Vec3, tau: Vec3, g2: Vec3 | None) -> None:
-        if h != self._h:
-            self._h = h
-            self._a = math.exp(-h / self.params.k)
-        a = self._a
+        a, _ = self._coefficients(h)
         b = 1.0 - a
-        xf, tf = self.x2_f, self.tau_f
-        self.x2_f = (a * xf[0] + b * x2[0], a * xf[1] + b * x2[1], a * xf[2] + b * x2[2])
+        self.x2_prev = x2
+        self.h_prev = h
+        tf = self.tau_f
         self.tau_f = (a * tf[0] + b * tau[0], a * tf[1] + b * tau[1], a * tf[2] + b * tau[2])
         if g2 is not None:
             gf = self.g2_f
@@ -75,12 +102,16 @@ class USDEFilters:
     def get_state(self) -> dict:
         return {
             "x2_f": None if self.x2_f is None else list(self.x2_f),
+            "x2_prev": None if self.x2_prev is None else list(self.x2_prev),
+            "h_prev": self.h_prev,
             "tau_f": list(self.tau_f),
             "g2_f": list(self.g2_f),
         }
 
     def set_state(self, state: dict) -> None:
         self.x2_f = None if state["x2_f"] is None else tuple(float(v) for v in state["x2_f"])
+        self.x2_prev = None if state["x2_prev"] is None else tuple(float(v) for v in state["x2_prev"])
+        self.h_prev = float(state["h_prev"])
         self.tau_f = tuple(float(v) for v in state["tau_f"])
         self.g2_f = tuple(float(v) for v in state["g2_f"])
 

@@ -1,0 +1,60 @@
+"""Small FMPy helpers for tests that drive single FMUs directly."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+
+class Driven:
+    """One FMU instance driven by hand through FMPy, with its log captured."""
+
+    def __init__(self, fmu: Path, name: str = "inst", params: dict | None = None, start: float = 0.0) -> None:
+        self.md = read_model_description(str(fmu))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.unzip = extract(str(fmu))
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.messages: list[str] = []
+        from fmpy.fmi2 import (
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+        from fmpy.fmi1 import calloc, free
+
+        self._cb = fmi2CallbackFunctions()
+        self._cb.logger = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: self.messages.append(
+            f"{status}:{msg.decode() if msg else ''}"))
+        self._cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.slave.instantiate(callbacks=self._cb, loggingOn=True)
+        self.slave.setupExperiment(startTime=start)
+        self.slave.enterInitializationMode()
+        for k, v in (params or {}).items():
+            self.set(k, v)
+        self.slave.exitInitializationMode()
+        self.t = start
+
+    def set(self, name: str, value) -> None:
+        if self.types[name] == "Integer":
+            self.slave.setInteger([self.vr[name]], [int(value)])
+        else:
+            self.slave.setReal([self.vr[name]], [float(value)])
+
+    def get(self, *names: str) -> list[float]:
+        return self.slave.getReal([self.vr[n] for n in names])
+
+    def step(self, h: float) -> None:
+        self.slave.doStep(self.t, h)
+        self.t += h
+
+    def free(self) -> None:
+        try:
+            self.slave.terminate()
+        finally:
+            self.slave.freeInstance()
