@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from typing import Any
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -27,6 +28,13 @@ from fmu_src.control.paramspec import ParamInfo
 
 FMU_VERSION = "1.0.0"
 
+# pythonfmu 0.7's fmi2Instantiate (findClass) re-executes the slave script in its module's namespace and
+# then releases one reference to that namespace it never owned. A slave module without functions of its
+# own (the controller scripts) loses its namespace at the first instantiation and the second one in the
+# same process fails or crashes. Every class statement of a slave runs __init_subclass__, at import and
+# at each re-execution: holding one reference there balances the one released.
+_NAMESPACE_PINS: list[dict] = []
+
 
 class QuadSlave(Fmi2Slave):
     """Base of every FMU slave in this project."""
@@ -34,6 +42,12 @@ class QuadSlave(Fmi2Slave):
     author = "quadcosim"
     license = "MIT"
     version = FMU_VERSION
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            _NAMESPACE_PINS.append(vars(module))
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
