@@ -123,6 +123,8 @@ class QuadSlave(Fmi2Slave):
         self.time = start_time
 
     def exit_initialization_mode(self) -> None:
+        if self._failed is not None:  # a non-finite parameter or start value was refused by set_real
+            self._fatal(self._failed)
         values = self.param_values()
         for p in self._params:
             v = values[p.name]
