@@ -118,12 +118,8 @@ class Instance:
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(self._callbacks))
-        except Exception:  # pragma: no cover - the proxy only matters for printf-style messages
-            pass
+        # No fmpy.logging.addLoggerProxy: it keeps one global Python logger, so every instance's messages
+        # would reach the last instance registered. pythonfmu passes plain messages (no printf arguments).
         self.outputs = [v for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
         self.inputs = {v.name: v for v in self.md.modelVariables if v.causality == "input"}
         f = self.slave._functions
@@ -133,7 +129,10 @@ class Instance:
 
     def _logger(self, env, instance_name, status, category, message) -> None:
         text = message.decode("utf-8", "replace") if message else ""
-        self.log.append(f"[{STATUS[status] if 0 <= status < len(STATUS) else status}] {self.name}: {text}")
+        who = instance_name.decode("utf-8", "replace") if instance_name else self.name
+        if text.startswith(who + ": "):  # our FMUs already name the instance
+            text = text[len(who) + 2:]
+        self.log.append(f"[{STATUS[status] if 0 <= status < len(STATUS) else status}] {who}: {text}")
 
     def call(self, fname: str, *args) -> int:
         status = self._f[fname](*args)
