@@ -13,6 +13,7 @@ from .scenario import ScenarioError
 COMMANDS = {
     "build": "quadcosim.cmd_build",
     "run": "quadcosim.cmd_run",
+    "export-ssp": "quadcosim.cmd_export_ssp",
 }
 
 

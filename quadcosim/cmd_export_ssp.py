@@ -1,0 +1,32 @@
+"""`quadcosim export-ssp SCENARIO.toml -o FILE.ssp`: the scenario as an SSP 1.0 archive for other tools."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from . import scenario as S
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 archive (SystemStructure.ssd + FMUs)")
+    p.add_argument("scenario", help="scenario TOML file")
+    p.add_argument("-o", "--output", type=Path, help="the .ssp file to write (default: <scenario name>.ssp)")
+    p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
+    p.set_defaults(handler=handle)
+
+
+def handle(args) -> int:
+    from .cli import UsageError
+    from .ssp import export_ssp
+
+    sc = S.load(args.scenario, args.fmu_dir)
+    out = args.output if args.output is not None else Path(f"{sc.name}.ssp")
+    if out.suffix != ".ssp":
+        # libcosim (and other SSP importers) recognise an archive by its extension.
+        raise UsageError(f"-o {out}: the file name must end in .ssp")
+    if out.is_dir():
+        raise UsageError(f"-o {out}: is a folder; give a file name ending in .ssp")
+    export_ssp(sc, out)
+    print(f"wrote {out}  ({len(sc.components)} components, {len(sc.connections)} connections, "
+          f"{sc.start:g}-{sc.stop:g} s, step {sc.step:g} s)")
+    return 0

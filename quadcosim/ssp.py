@@ -1,0 +1,173 @@
+"""SSP 1.0 export of a scenario: one .ssp archive with SystemStructure.ssd and the FMUs under resources/.
+
+The SystemStructure.ssd holds
+
+- one `ssd:Component` per scenario instance, `source="resources/<Model>.fmu"`, with a connector for
+  every input, output and parameter of its FMU (kind and type, the unit of every real);
+- the scenario's connections (`ssd:Connection`, output -> input);
+- the parameter values inline (`ssd:ParameterBinding` / `ssd:ParameterValues` / `ssv:ParameterSet`):
+  every parameter of every component with the value the scenario runs it with (the scenario's value
+  where it sets one, else the FMU's default), so the archive is a complete, frozen experiment;
+- `ssd:Units` for every unit the connectors use (copied from the FMUs' UnitDefinitions);
+- `ssd:DefaultExperiment` (start, stop) with the OSP annotation that OSP libcosim's SSP loader reads
+  for its fixed-step master: `ssc:Annotation type="com.opensimulationplatform"` /
+  `osp:Algorithm` / `osp:FixedStepAlgorithm baseStepSize="<step>"` (libcosim's ssp_parser.cpp);
+- a root annotation `type="org.quadcosim"` recording the scenario's master algorithm (gauss-seidel or
+  jacobi) and its Gauss-Seidel order. SSP has no standard element for it; libcosim always runs its
+  fixed-step (Jacobi) algorithm.
+
+The archive is deterministic (fixed zip timestamps and order, no generation date) and written
+atomically. The SSD validates against the SSP 1.0 schemas that FMPy ships (fmpy/ssp/schema).
+"""
+
+from __future__ import annotations
+
+import io
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from .master import ROLE_ORDER
+from .results import atomic_write_bytes
+from .scenario import Scenario
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+QC = "urn:quadcosim:ssp-annotations"
+# libcosim's parser matches the literal prefixes "ssd:", "ssc:", "ssv:", "osp:": keep exactly these.
+PREFIXES = {"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP, "qc": QC}
+FMU_MIME = "application/x-fmu-sharedlibrary"
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+KINDS = ("input", "output", "parameter")
+BASE_UNIT_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
+
+
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{PREFIXES[prefix]}}}{tag}"
+
+
+def _fmt(value: float) -> str:
+    return repr(float(value))
+
+
+def _fmu_xml(fmu: Path) -> ET.Element:
+    with zipfile.ZipFile(fmu) as zf:
+        return ET.fromstring(zf.read("modelDescription.xml"))
+
+
+def _resource_names(sc: Scenario) -> dict[Path, str]:
+    """resources/<name>.fmu for each distinct FMU file; the model name unless two files share it."""
+    names: dict[Path, str] = {}
+    used: set[str] = set()
+    for comp in sc.components.values():
+        key = comp.fmu.resolve()
+        if key in names:
+            continue
+        base, name, n = comp.fmu.stem, comp.fmu.stem, 1
+        while name in used:
+            n += 1
+            name = f"{base}_{n}"
+        used.add(name)
+        names[key] = f"resources/{name}.fmu"
+    return names
+
+
+def system_structure(sc: Scenario) -> bytes:
+    """SystemStructure.ssd of `sc` (UTF-8 XML)."""
+    for prefix, uri in PREFIXES.items():
+        ET.register_namespace(prefix, uri)
+    sources = _resource_names(sc)
+    root = ET.Element(_q("ssd", "SystemStructureDescription"),
+                      {"name": sc.name, "version": "1.0", "generationTool": "quadcosim export-ssp"})
+    sys_attrs = {"name": sc.name, **({"description": sc.description} if sc.description else {})}
+    system = ET.SubElement(root, _q("ssd", "System"), sys_attrs)
+    elements = ET.SubElement(system, _q("ssd", "Elements"))
+    units: dict[str, dict[str, str]] = {}
+    for comp in sc.components.values():
+        md = _fmu_xml(comp.fmu)
+        for u in md.iter("Unit"):
+            bu = u.find("BaseUnit")
+            units.setdefault(u.get("name"), {k: v for k, v in (bu.attrib if bu is not None else {}).items()
+                                              if k in BASE_UNIT_KEYS})
+        ce = ET.SubElement(elements, _q("ssd", "Component"),
+                           {"name": comp.name, "type": FMU_MIME, "source": sources[comp.fmu.resolve()]})
+        connectors = ET.SubElement(ce, _q("ssd", "Connectors"))
+        values: list[tuple[str, str, str]] = []  # (name, ssv type, value text)
+        for sv in md.find("ModelVariables").findall("ScalarVariable"):
+            kind = sv.get("causality")
+            if kind not in KINDS:
+                continue
+            typ = sv[0]
+            cn = ET.SubElement(connectors, _q("ssd", "Connector"),
+                               {"name": sv.get("name"), "kind": kind,
+                                **({"description": sv.get("description")} if sv.get("description") else {})})
+            attrs = {"unit": typ.get("unit")} if typ.tag == "Real" and typ.get("unit") else {}
+            ET.SubElement(cn, _q("ssc", typ.tag), attrs)
+            if kind == "parameter":
+                given = comp.parameters.get(sv.get("name"))
+                if typ.tag == "Real":
+                    values.append((sv.get("name"), "Real", _fmt(given if given is not None else float(typ.get("start")))))
+                elif typ.tag == "Integer":
+                    values.append((sv.get("name"), "Integer", str(int(given if given is not None else int(typ.get("start"))))))
+                elif typ.tag == "Boolean":
+                    b = bool(given) if given is not None else typ.get("start") in ("true", "1")
+                    values.append((sv.get("name"), "Boolean", "true" if b else "false"))
+                elif typ.tag == "String":
+                    values.append((sv.get("name"), "String", str(given if given is not None else typ.get("start", ""))))
+        if values:
+            pb = ET.SubElement(ET.SubElement(ce, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"))
+            what = f"every parameter of {comp.model}: the scenario's values, the FMU's defaults elsewhere"
+            pset = ET.SubElement(ET.SubElement(pb, _q("ssd", "ParameterValues")), _q("ssv", "ParameterSet"),
+                                 {"version": "1.0", "name": comp.name, "description": what})
+            params = ET.SubElement(pset, _q("ssv", "Parameters"))
+            for name, typ_name, text in values:
+                pe = ET.SubElement(params, _q("ssv", "Parameter"), {"name": name})
+                ET.SubElement(pe, _q("ssv", typ_name), {"value": text})
+    conns = ET.SubElement(system, _q("ssd", "Connections"))
+    for c in sc.connections:
+        (se, sc_), (ee, ec) = c.src.split(".", 1), c.dst.split(".", 1)
+        ET.SubElement(conns, _q("ssd", "Connection"),
+                      {"startElement": se, "startConnector": sc_, "endElement": ee, "endConnector": ec})
+
+    ue = ET.SubElement(root, _q("ssd", "Units"))
+    for name in sorted(units):
+        u = ET.SubElement(ue, _q("ssc", "Unit"), {"name": name})
+        ET.SubElement(u, _q("ssc", "BaseUnit"), units[name])
+    de = ET.SubElement(root, _q("ssd", "DefaultExperiment"), {"startTime": _fmt(sc.start), "stopTime": _fmt(sc.stop)})
+    ann = ET.SubElement(ET.SubElement(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
+                        {"type": "com.opensimulationplatform"})
+    # numWorkerThreads = 0: libcosim steps the FMUs one after the other in the calling thread. Python
+    # FMUs cannot run in parallel (one interpreter lock), and libcosim's worker threads busy-wait:
+    # with them the paper loop ran 3x slower here and kept every core busy.
+    ET.SubElement(ET.SubElement(ann, _q("osp", "Algorithm")), _q("osp", "FixedStepAlgorithm"),
+                  {"baseStepSize": _fmt(sc.step), "numWorkerThreads": "0"})
+    order = sorted(sc.components.values(), key=lambda c: ROLE_ORDER.get(c.role, 1))
+    qa = ET.SubElement(ET.SubElement(root, _q("ssd", "Annotations")), _q("ssc", "Annotation"), {"type": "org.quadcosim"})
+    ET.SubElement(qa, _q("qc", "Master"), {"algorithm": sc.algorithm, "stepSize": _fmt(sc.step),
+                                           "gaussSeidelOrder": " ".join(c.name for c in order)})
+    ET.indent(root, "  ")
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8", xml_declaration=False) + b"\n"
+
+
+def ssp_bytes(sc: Scenario) -> bytes:
+    """The .ssp archive of `sc` (deterministic)."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        entries = {"SystemStructure.ssd": system_structure(sc)}
+        for fmu, arc in _resource_names(sc).items():
+            entries[arc] = fmu.read_bytes()
+        for arc in sorted(entries):
+            info = zipfile.ZipInfo(arc, date_time=ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, entries[arc])
+    return buf.getvalue()
+
+
+def export_ssp(sc: Scenario, path: str | Path) -> Path:
+    """Write the SSP archive of `sc` to `path` (atomically: a complete file or none) and return the path."""
+    path = Path(path)
+    atomic_write_bytes(path, ssp_bytes(sc))
+    return path
