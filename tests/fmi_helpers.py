@@ -11,14 +11,15 @@ from fmpy.fmi2 import FMU2Slave
 class Driven:
     """One FMU instance driven by hand through FMPy, with its log captured."""
 
-    def __init__(self, fmu: Path, name: str = "inst", params: dict | None = None, start: float = 0.0) -> None:
+    def __init__(self, fmu: Path, name: str = "inst", params: dict | None = None, start: float = 0.0,
+                 log: list[str] | None = None) -> None:
         self.md = read_model_description(str(fmu))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
         self.unzip = extract(str(fmu))
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
                                modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self.messages: list[str] = []
+        self.messages: list[str] = [] if log is None else log
         from fmpy.fmi2 import (
             fmi2CallbackAllocateMemoryTYPE,
             fmi2CallbackFreeMemoryTYPE,

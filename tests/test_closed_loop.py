@@ -1,0 +1,114 @@
+"""The paper scenario closed loop through real FMUs and the FMPy master (integration tier)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadcosim import metrics as M
+from quadcosim import scenario as S
+from quadcosim.runner import run, signal_map
+
+ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def paper_run(fmu_dir):
+    """The paper scenario (80 s, 1 ms, Gauss-Seidel, defaults) with the adaptive-USDE controller."""
+    sc = S.load(ROOT / "scenarios" / "paper.toml", fmu_dir)
+    return run(sc, None, plots=False, progress=False)
+
+
+def test_paper_loop_stays_finite(paper_run):
+    """The loop runs all 80 000 steps with every recorded signal finite."""
+    assert paper_run.result.error is None
+    assert paper_run.result.rows == 80000
+    assert np.all(np.isfinite(paper_run.result.data))
+
+
+@pytest.mark.parametrize("window", ["2-40", "42-80"])
+def test_paper_loop_tracks_within_0_01_deg(paper_run, window):
+    """Tracking RMSE per axis stays below 0.01 deg in both steady windows."""
+    tr = paper_run.metrics["tracking"][window]
+    for axis in ("roll", "pitch", "yaw"):
+        assert tr[axis]["rmse_deg"] < 0.01, (window, axis, tr[axis]["rmse_deg"])
+
+
+def test_metrics_match_a_direct_computation(paper_run):
+    """The streamed metrics equal sigma_e, RMSE and IAE computed directly from the record."""
+    r, sc = paper_run.result, paper_run.scenario
+    names = [c.name for c in r.columns]
+    e = r.data[:, names.index("plant.pitch")] - r.data[:, names.index("reference.pitch_ref")]
+    w = (r.time >= 2.0) & (r.time < 40.0)
+    got = paper_run.metrics["tracking"]["2-40"]["pitch"]
+    assert got["sigma_e_rad"] == pytest.approx(np.std(np.abs(e[w])), rel=1e-9)
+    assert got["rmse_rad"] == pytest.approx(np.sqrt(np.mean(e[w] ** 2)), rel=1e-12)
+    assert got["iae"] == pytest.approx(np.sum(np.abs(e[w])) * sc.step, rel=1e-12)
+
+
+def _g2_tilde(data, sm):
+    """R diag(theta_true - theta_hat) tau: the part of G2 that theta_hat leaves to the USDE."""
+    roll, pitch = data[:, sm.angle[0]], data[:, sm.angle[1]]
+    sph, cph, tth, sec = np.sin(roll), np.cos(roll), np.tan(pitch), 1.0 / np.cos(pitch)
+    d = (data[:, sm.theta_true] - data[:, sm.theta_hat]) * data[:, sm.tau]
+    return np.stack([d[:, 0] + sph * tth * d[:, 1] + cph * tth * d[:, 2], cph * d[:, 1] - sph * d[:, 2],
+                     sph * sec * d[:, 1] + cph * sec * d[:, 2]], axis=1)
+
+
+def test_g1_hat_is_the_lag_of_g1_plus_the_parameter_error(paper_run):
+    """G1_hat equals G1_true + G2 - G2_hat through the filter 1/(k s + 1), to under 1 % of the signal."""
+    r = paper_run.result
+    sm = signal_map(paper_run.scenario, r.columns)
+    target = M.lumped_truth(r.data, sm, "AdaptiveUSDEController") + _g2_tilde(r.data, sm)
+    a = np.exp(-paper_run.scenario.step / 0.01)
+    lag, z = np.empty_like(target), np.zeros(3)
+    for i in range(len(target)):
+        lag[i] = z
+        z = a * z + (1 - a) * target[i]
+    for lo, hi in ((2.0, 40.0), (42.0, 80.0)):
+        w = (r.time >= lo) & (r.time < hi)
+        err = np.sqrt(np.mean((r.data[w][:, sm.g1_hat] - lag[w]) ** 2, axis=0))
+        assert np.all(err < 0.01 * np.std(target[w], axis=0)), (lo, err)
+
+
+def test_g1_hat_follows_g1_true(paper_run):
+    """G1_hat follows G1_true (correlation above 0.9 in both steady windows); the rest is the parameter error."""
+    r = paper_run.result
+    sm = signal_map(paper_run.scenario, r.columns)
+    truth = M.lumped_truth(r.data, sm, "AdaptiveUSDEController")
+    g2t = _g2_tilde(r.data, sm)
+    for lo, hi in ((2.0, 40.0), (42.0, 80.0)):
+        w = (r.time >= lo) & (r.time < hi)
+        for i in range(3):
+            est, tru = r.data[w, sm.g1_hat[i]], truth[w, i]
+            assert np.corrcoef(est, tru)[0, 1] > 0.9, (lo, i)
+            # The deviation from G1_true is the unidentified part of G2 (theta_hat has not converged).
+            dev = np.sqrt(np.mean((est - tru) ** 2))
+            assert dev == pytest.approx(np.sqrt(np.mean(g2t[w, i] ** 2)), rel=0.1), (lo, i)
+
+
+def test_theta_hat_stays_within_bounds(paper_run):
+    """theta_hat never leaves [theta_min, theta_max] (discrete projection)."""
+    r = paper_run.result
+    sm = signal_map(paper_run.scenario, r.columns)
+    th = r.data[:, sm.theta_hat]
+    assert th.min() >= 0.0 and th.max() <= 10.0
+
+
+def test_run_writes_results_atomically(fmu_dir, tmp_path):
+    """`run` with an output folder writes timeseries.csv with units, metrics.json and figures, and no temp file."""
+    sc = S.load(ROOT / "scenarios" / "paper.toml", fmu_dir).with_settings(stop=3.0)
+    out = tmp_path / "res"
+    summary = run(sc, out, plots=True, progress=False)
+    assert summary.ok
+    header = (out / "timeseries.csv").read_text().splitlines()[0]
+    assert header.startswith("time [s],") and "plant.roll [rad]" in header and "controller.tau_x [N.m]" in header
+    rows = (out / "timeseries.csv").read_text().count("\n") - 1
+    assert rows == 3000
+    assert (out / "metrics.json").stat().st_size > 0
+    for fig in ("tracking.png", "errors.png", "torques.png", "theta_hat.png", "G1_hat.png"):
+        assert (out / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
