@@ -194,6 +194,7 @@ class QuadSlave(Fmi2Slave):
             "time": self.time,
             "failed": self._failed,
             "initialized": self._initialized,
+            "dirty": self._dirty,  # a tunable change set before the save still takes effect at the next step
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
@@ -203,12 +204,12 @@ class QuadSlave(Fmi2Slave):
         self._failed = state["failed"]
         self._initialized = state["initialized"]
         if state["core"] is not None:
-            if self.core is None:
-                self.core = self.make_core(self.param_values())
-            else:
-                self.retune_core(self.param_values())
+            # A fresh core from the restored parameters (the plant has no retune), then its saved state;
+            # publish() refreshes the outputs and any cached output (the plant's G1_true).
+            self.core = self.make_core(self.param_values())
             self.set_core_state(state["core"])
-        self._dirty = False
+            self.publish()
+        self._dirty = bool(state.get("dirty", False))
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:

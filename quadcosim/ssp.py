@@ -139,8 +139,8 @@ def system_structure(sc: Scenario) -> bytes:
     ann = ET.SubElement(ET.SubElement(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
                         {"type": "com.opensimulationplatform"})
     # numWorkerThreads = 0: libcosim steps the FMUs one after the other in the calling thread. Python
-    # FMUs cannot run in parallel (one interpreter lock), and libcosim's worker threads busy-wait:
-    # with them the paper loop ran 3x slower here and kept every core busy.
+    # FMUs cannot run in parallel (one interpreter lock), and libcosim's worker threads wait in a
+    # yield loop: with them 2 s of the paper loop took 0.82 s instead of 0.24 s on our 2-core machine.
     ET.SubElement(ET.SubElement(ann, _q("osp", "Algorithm")), _q("osp", "FixedStepAlgorithm"),
                   {"baseStepSize": _fmt(sc.step), "numWorkerThreads": "0"})
     order = sorted(sc.components.values(), key=lambda c: ROLE_ORDER.get(c.role, 1))
