@@ -24,7 +24,9 @@ import ctypes
 import math
 import os
 import shutil
+import signal
 import tempfile
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -210,11 +212,19 @@ class Master:
         """Run the loop. Rows go to `sink` chunk by chunk and, if `keep`, into the returned arrays."""
         log: list[str] = []
         insts: list[Instance] = []
+        # Ctrl-C would otherwise land inside an FMU's Python code, which pythonfmu turns into fmi2Fatal:
+        # note it here and stop between steps instead.
+        self._interrupted: list[int] = []
+        previous = None
+        if threading.current_thread() is threading.main_thread():
+            previous = signal.signal(signal.SIGINT, lambda signum, frame: self._interrupted.append(signum))
         try:
             for spec in self.components:
                 insts.append(Instance(spec, log))
             return self._run(insts, log, sink, keep, chunk, progress)
         finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
             for inst in insts:
                 try:
                     inst.free()
@@ -292,6 +302,7 @@ class Master:
                   p["in_buf"], p["in_view"], p["inst"].role == "plant") for p in order]
         direct = [s for s in steps if s[13]]  # plants: re-read outputs (G1_true depends on tau)
         every = max(1, n // 200)
+        interrupted = self._interrupted
         k = 0
         try:
             for k in range(n):
@@ -342,6 +353,8 @@ class Master:
                             is_plant in steps:
                         get_real(comp, ovrs, nout, optr)
                 fill += 1
+                if interrupted:
+                    raise KeyboardInterrupt
                 if fill == chunk:
                     self._flush(buf_t, buf, fill, k + 1, keep_time, keep_data, sink)
                     fill = 0

@@ -112,3 +112,46 @@ def test_run_writes_results_atomically(fmu_dir, tmp_path):
     for fig in ("tracking.png", "errors.png", "torques.png", "theta_hat.png", "G1_hat.png"):
         assert (out / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_failed_run_keeps_complete_rows_and_reports(fmu_dir, tmp_path, capsys):
+    """A run the plant stops (paper-literal theta_min, Gamma = 25) exits 1 and keeps every complete row."""
+    import json
+
+    from quadcosim.cli import main
+
+    text = (ROOT / "scenarios" / "paper.toml").read_text().replace("stop = 80.0", "stop = 1.0")
+    text += "parameters = { theta_min_x = -5.0, theta_min_y = -5.0, theta_min_z = -5.0 }\n"
+    path = tmp_path / "literal.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--fmu-dir", str(fmu_dir), "--out", str(out), "--no-plots"]) == 1
+    assert "simulation stopped" in capsys.readouterr().err
+    mets = json.loads((out / "metrics.json").read_text())
+    assert mets["completed"] is False and "pitch" in mets["error"]
+    lines = (out / "timeseries.csv").read_text().splitlines()
+    assert len(lines) - 1 == mets["rows"] > 100
+    assert "nan" not in (out / "timeseries.csv").read_text().lower()
+
+
+def test_interrupted_run_leaves_no_partial_file(fmu_dir, tmp_path):
+    """Ctrl-C during `quadcosim run` exits 130 and leaves neither a temporary nor a half-written file."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    long = tmp_path / "long.toml"
+    long.write_text((ROOT / "scenarios" / "paper.toml").read_text().replace("stop = 80.0", "stop = 2000.0"))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "quadcosim.cli", "run", str(long), "--fmu-dir", str(fmu_dir),
+                             "--out", str(out)], stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (out.exists() and any(out.iterdir())):
+        time.sleep(0.05)  # wait until the streamed CSV has started
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert list(out.iterdir()) == []
