@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from operator import attrgetter
 from typing import Any
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -61,11 +62,20 @@ class QuadSlave(Fmi2Slave):
         self._initialized = False
         self.core: Any = None
         self.time = 0.0
+        # Fast get/set: a plan per value-reference list the importer uses (it repeats the same few lists).
+        self._attr_reals: dict[int, str] = {}  # Real variables held as plain attributes
+        self._lazy: set[int] = set()  # outputs computed on demand by refresh_outputs()
+        self._lazy_stale = True
+        self._get_plans: dict[tuple[int, ...], tuple[Any, bool] | None] = {}
+        self._set_plans: dict[tuple[int, ...], tuple[str, ...] | None] = {}
 
     # -- declaration --------------------------------------------------------------------------------
     def _register(self, name: str, var: Any, unit: str, description: str, **meta: Any) -> int:
+        custom_getter = var.getter is not None
         self.register_variable(var)
         self.fmi_meta[name] = {"unit": unit, "description": description, **meta}
+        if isinstance(var, Real) and not custom_getter:
+            self._attr_reals[var.value_reference] = name
         return var.value_reference
 
     def add_input(self, name: str, unit: str, description: str, start: float = 0.0) -> None:
@@ -75,13 +85,28 @@ class QuadSlave(Fmi2Slave):
         self._input_names[vr] = name
 
     def add_output(self, name: str, unit: str, description: str, depends: tuple[str, ...] = (),
-                   getter: Any = None) -> None:
-        """An output; `depends` names the inputs it depends on directly (FMI ModelStructure)."""
+                   getter: Any = None, lazy: bool = False) -> None:
+        """An output held in the attribute `name`; `depends` names the inputs it depends on directly (FMI
+        ModelStructure). A `lazy` output is computed on demand: reading it calls `refresh_outputs()` first
+        when an input was set or `publish()` ran since the last refresh (mark_outputs_stale)."""
         if getter is None:
             setattr(self, name, 0.0)
-        self._register(name, Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                  initial=Fmi2Initial.exact, description=description, getter=getter),
-                       unit, description, depends=tuple(depends))
+            if lazy:
+                getter = self._lazy_getter(name)
+        vr = self._register(name, Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                       initial=Fmi2Initial.exact, description=description, getter=getter),
+                            unit, description, depends=tuple(depends))
+        if lazy:
+            self._attr_reals[vr] = name
+            self._lazy.add(vr)
+
+    def _lazy_getter(self, name: str) -> Any:
+        def get() -> float:
+            if self._lazy_stale:
+                self.refresh_outputs()
+            return getattr(self, name)
+
+        return get
 
     def add_parameters(self, infos: list[ParamInfo]) -> None:
         for p in infos:
@@ -105,6 +130,14 @@ class QuadSlave(Fmi2Slave):
 
     def publish(self) -> None:
         """Copy core outputs into the output attributes (called after initialization and every step)."""
+
+    def refresh_outputs(self) -> None:
+        """Compute the lazy outputs into their attributes (a slave with lazy outputs overrides this)."""
+        self._lazy_stale = False
+
+    def mark_outputs_stale(self) -> None:
+        """The lazy outputs must be recomputed before they are read next."""
+        self._lazy_stale = True
 
     def compute(self, t: float, h: float) -> None:
         raise NotImplementedError
@@ -144,10 +177,44 @@ class QuadSlave(Fmi2Slave):
         self.log(f"{self.instance_name}: {msg}", Fmi2Status.error)
         raise ValueError(msg)
 
+    # The importer calls these once per FMI call; pythonfmu's defaults run one Python lambda per variable.
+    def get_real(self, vrs: list[int]) -> list[float]:
+        key = tuple(vrs)
+        plan = self._get_plans.get(key, False)
+        if plan is False:
+            plan = self._get_plans[key] = self._plan_get(key)
+        if plan is None:
+            return super().get_real(vrs)
+        fetch, lazy = plan
+        if lazy and self._lazy_stale:
+            self.refresh_outputs()
+        return list(fetch(self))
+
+    def _plan_get(self, vrs: tuple[int, ...]) -> tuple[Any, bool] | None:
+        """(attribute fetcher returning a tuple, reads a lazy output) for Real attributes; None: pythonfmu's path."""
+        names = [self._attr_reals.get(vr) for vr in vrs]
+        if not names or None in names:
+            return None
+        if len(names) == 1:
+            one = attrgetter(names[0])
+            fetch = lambda obj: (one(obj),)  # noqa: E731
+        else:
+            fetch = attrgetter(*names)
+        return fetch, any(vr in self._lazy for vr in vrs)
+
     def set_real(self, vrs: list[int], values: list[float]) -> None:
+        self._lazy_stale = True
+        key = tuple(vrs)
+        names = self._set_plans.get(key, False)
+        if names is False:
+            names = self._set_plans[key] = self._plan_set(key)
+        # Fast path: inputs only, every value finite (a non-finite sum sends them one by one through the checks).
+        if names is not None and math.isfinite(sum(values)):
+            self.__dict__.update(zip(names, values, strict=True))
+            return None
         isfinite = math.isfinite
         names = self.vars
-        for vr, value in zip(vrs, values):
+        for vr, value in zip(vrs, values, strict=True):
             name = names[vr].name
             if not isfinite(value):
                 msg = f"{self.instance_name}: t = {self.time:.6g} s: non-finite value {value!r} at {name}; value refused"
@@ -159,6 +226,13 @@ class QuadSlave(Fmi2Slave):
             if vr in self._param_names and self._initialized:
                 self._dirty = True
         return None
+
+    def _plan_set(self, vrs: tuple[int, ...]) -> tuple[str, ...] | None:
+        """The attribute names when every value reference is a distinct input; None: the checked path."""
+        names = tuple(self._input_names.get(vr) for vr in vrs)
+        if not names or None in names or len(set(names)) != len(names):
+            return None
+        return names  # type: ignore[return-value]
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         super().set_integer(vrs, values)

@@ -1,8 +1,8 @@
 """FMU slave: the attitude reference Theta_d(t) and its derivatives (plant_models/reference.py)."""
 
-from fmu_src.control.paramspec import fmu_parameters, from_flat
 import fmu_src.fmi_runtime as _rt
-from plant_models.reference import AXES, ReferenceParams, ReferenceCore
+from fmu_src.control.paramspec import fmu_parameters, from_flat
+from plant_models.reference import AXES, ReferenceCore, ReferenceParams
 
 
 class AttitudeReference(_rt.QuadSlave):

@@ -1,8 +1,8 @@
 """FMU slave: the quadrotor attitude plant (plant_models/quadrotor.py) with its truth signals."""
 
-from fmu_src.control.paramspec import fmu_parameters, from_flat
 import fmu_src.fmi_runtime as _rt
-from plant_models.quadrotor import PlantParams, QuadrotorCore, disturbance, inertia
+from fmu_src.control.paramspec import fmu_parameters, from_flat
+from plant_models.quadrotor import PlantParams, QuadrotorCore
 
 TORQUES = ("tau_x", "tau_y", "tau_z")
 
@@ -13,7 +13,6 @@ class QuadrotorPlant(_rt.QuadSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._g1 = None
         for name in TORQUES:
             self.add_input(name, "N.m", f"control torque about body {name[-1]}, held over the step")
         for name, what in (("roll", "roll angle phi"), ("pitch", "pitch angle theta"), ("yaw", "yaw angle psi")):
@@ -26,18 +25,17 @@ class QuadrotorPlant(_rt.QuadSlave):
             self.add_output(f"theta_true_{a}", "1", f"true theta_{a} = 1/J_{a} - 1 (truth)")
         for a in "xyz":
             self.add_output(f"D_{a}", "N.m", f"disturbance torque D_{a}(t) (truth)")
-        for i, a in enumerate("xyz"):
+        for a in "xyz":
             self.add_output(f"G1_true_{a}", "rad/s2",
                             f"true lumped term G1_{a} = [dR/dt Omega + R J^-1(-Omega x J Omega + D) + (R - I) tau]_{a} (truth)",
-                            depends=TORQUES, getter=lambda i=i: self.g1()[i])
+                            depends=TORQUES, lazy=True)
         self.add_parameters(fmu_parameters(PlantParams))
 
-    def g1(self):
-        if self._g1 is None:
-            if self.core is None:
-                return (0.0, 0.0, 0.0)
-            self._g1 = self.core.g1_true((self.tau_x, self.tau_y, self.tau_z))
-        return self._g1
+    def refresh_outputs(self):
+        # G1_true depends on the torque set after the step: computed when read, once per new torque or state.
+        if self.core is not None:
+            self.G1_true_x, self.G1_true_y, self.G1_true_z = self.core.g1_true((self.tau_x, self.tau_y, self.tau_z))
+        self._lazy_stale = False
 
     def make_core(self, values):
         core = QuadrotorCore(from_flat(PlantParams, values))
@@ -47,18 +45,13 @@ class QuadrotorPlant(_rt.QuadSlave):
     def retune_core(self, values):
         raise ValueError("the plant has no tunable parameters")
 
-    def set_real(self, vrs, values):
-        super().set_real(vrs, values)
-        self._g1 = None
-
     def publish(self):
         core = self.core
         self.roll, self.pitch, self.yaw, self.p, self.q, self.r = core.x
-        jj = inertia(core.params, core.t)
-        self.J_x, self.J_y, self.J_z = jj
-        self.theta_true_x, self.theta_true_y, self.theta_true_z = (1.0 / jj[0] - 1.0, 1.0 / jj[1] - 1.0, 1.0 / jj[2] - 1.0)
-        self.D_x, self.D_y, self.D_z = disturbance(core.params, core.t)
-        self._g1 = None
+        self.J_x, self.J_y, self.J_z = core.inertia_now()
+        self.theta_true_x, self.theta_true_y, self.theta_true_z = core.theta_true_now()
+        self.D_x, self.D_y, self.D_z = core.disturbance_now()
+        self._lazy_stale = True
 
     def compute(self, t, h):
         self.core.step(t, h, (self.tau_x, self.tau_y, self.tau_z))

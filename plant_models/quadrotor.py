@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from fmu_src.control.paramspec import par
 from fmu_src.control.linalg3 import Vec3, cross, euler_rate_matrix, euler_rate_matrix_dot, matvec
+from fmu_src.control.paramspec import par
 
 
 class PlantError(ArithmeticError):
@@ -47,7 +47,8 @@ class PlantParams:
     q0: float = par(0.0, "rad/s", "initial body rate about y")
     r0: float = par(0.0, "rad/s", "initial body rate about z")
     substeps: int = par(1, "1", "RK4 substeps per communication step", 1, 1000, integer=True)
-    pitch_limit: float = par(1.5533430342749532, "rad", "|pitch| beyond this (default 89 deg) stops the plant with an error: R(Theta) is singular at 90 deg", 0.0, 1.5707963267948966)
+    pitch_limit: float = par(1.5533430342749532, "rad", "|pitch| beyond this (default 89 deg) stops the plant with an error: "
+                             "R(Theta) is singular at 90 deg", 0.0, 1.5707963267948966)
 
     def validate(self) -> None:
         """Raise ValueError naming the first parameter out of its valid range."""
@@ -115,8 +116,8 @@ def _rk4(p: PlantParams, t: float, x: list[float], tau: Vec3, jj: Vec3, h: float
     return [x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]) for i in range(6)]
 
 
-def lumped_g1(p: PlantParams, t: float, x: list[float], tau: Vec3) -> Vec3:
-    """True lumped term G1 (DESIGN section 3) at time t, state x and applied torque tau."""
+def lumped_g1(p: PlantParams, t: float, x: list[float], tau: Vec3, d: Vec3 | None = None) -> Vec3:
+    """True lumped term G1 (DESIGN section 3) at time t, state x and applied torque tau (d: D(t) if known)."""
     roll, pitch = x[0], x[1]
     omega = (x[3], x[4], x[5])
     r = euler_rate_matrix(roll, pitch)
@@ -125,7 +126,8 @@ def lumped_g1(p: PlantParams, t: float, x: list[float], tau: Vec3) -> Vec3:
     jj = inertia(p, t)
     johm = (jj[0] * omega[0], jj[1] * omega[1], jj[2] * omega[2])
     gyro = cross(omega, johm)
-    d = disturbance(p, t)
+    if d is None:
+        d = disturbance(p, t)
     body = ((d[0] - gyro[0]) / jj[0], (d[1] - gyro[1]) / jj[1], (d[2] - gyro[2]) / jj[2])
     a = matvec(rdot, omega)
     b = matvec(r, body)
@@ -134,42 +136,117 @@ def lumped_g1(p: PlantParams, t: float, x: list[float], tau: Vec3) -> Vec3:
 
 
 class QuadrotorCore:
-    """Integrates the plant over communication steps; owns the full internal state."""
+    """Integrates the plant over communication steps; owns the full internal state.
+
+    `step` is `_rk4` unrolled over the six states with the same floating-point operations in the same
+    order (bit-identical results), and D(t) is evaluated once per distinct stage time (a stage time
+    repeats: k2 and k3, and the end of a step is where the truth outputs and G1 are read).
+    """
 
     def __init__(self, params: PlantParams) -> None:
         params.validate()
         self.params = params
         self.t = 0.0
         self.x = [params.roll0, params.pitch0, params.yaw0, params.p0, params.q0, params.r0]
+        self._dcache: dict[float, Vec3] = {}
 
     def reset(self, t0: float) -> None:
         p = self.params
         self.t = t0
         self.x = [p.roll0, p.pitch0, p.yaw0, p.p0, p.q0, p.r0]
 
+    def _dist(self, t: float) -> Vec3:
+        cache = self._dcache
+        d = cache.get(t)
+        if d is None:
+            if len(cache) > 8:
+                cache.clear()
+            d = cache[t] = disturbance(self.params, t)
+        return d
+
     def step(self, t: float, h: float, tau: Vec3) -> None:
         """Advance from t to t + h with tau held (zero-order hold); split at the inertia switch."""
         p = self.params
         n = int(p.substeps)
         t_end = t + h
-        segments = [(t, t_end)]
-        if t < p.t_switch < t_end:
-            segments = [(t, p.t_switch), (p.t_switch, t_end)]
+        ts = p.t_switch
+        segments = ((t, ts), (ts, t_end)) if t < ts < t_end else ((t, t_end),)
         x = self.x
         for a, b in segments:
             jj = inertia(p, a)
             hs = (b - a) / n
             for i in range(n):
-                x = _rk4(p, a + i * hs, x, tau, jj, hs)
+                x = self._rk4(a + i * hs, x, tau, jj, hs)
         self.check(t_end, x)
         self.x = x
         self.t = t_end
 
+    def _rk4(self, t: float, x: list[float], tau: Vec3, jj: Vec3, h: float) -> list[float]:
+        """`_rk4(params, t, x, tau, jj, h)` with `derivative` inlined (same operations, same order)."""
+        sin, cos = math.sin, math.cos
+        jx, jy, jz = jj
+        cyz, czx, cxy = jy - jz, jz - jx, jx - jy
+        u0, u1, u2 = tau
+        x0, x1, x2, x3, x4, x5 = x
+        h2 = 0.5 * h
+        # k1 at t
+        d0, d1, d2 = self._dist(t)
+        sph, cph = sin(x0), cos(x0)
+        cth = cos(x1)
+        tth = sin(x1) / cth
+        a = sph * x4 + cph * x5
+        k10, k11, k12 = x3 + a * tth, cph * x4 - sph * x5, a / cth
+        k13 = (cyz * x4 * x5 + u0 + d0) / jx
+        k14 = (czx * x5 * x3 + u1 + d1) / jy
+        k15 = (cxy * x3 * x4 + u2 + d2) / jz
+        # k2 at t + h/2
+        d0, d1, d2 = self._dist(t + h2)
+        y0, y1, y3, y4, y5 = x0 + h2 * k10, x1 + h2 * k11, x3 + h2 * k13, x4 + h2 * k14, x5 + h2 * k15
+        sph, cph = sin(y0), cos(y0)
+        cth = cos(y1)
+        tth = sin(y1) / cth
+        a = sph * y4 + cph * y5
+        k20, k21, k22 = y3 + a * tth, cph * y4 - sph * y5, a / cth
+        k23 = (cyz * y4 * y5 + u0 + d0) / jx
+        k24 = (czx * y5 * y3 + u1 + d1) / jy
+        k25 = (cxy * y3 * y4 + u2 + d2) / jz
+        # k3 at t + h/2 (same D)
+        y0, y1, y3, y4, y5 = x0 + h2 * k20, x1 + h2 * k21, x3 + h2 * k23, x4 + h2 * k24, x5 + h2 * k25
+        sph, cph = sin(y0), cos(y0)
+        cth = cos(y1)
+        tth = sin(y1) / cth
+        a = sph * y4 + cph * y5
+        k30, k31, k32 = y3 + a * tth, cph * y4 - sph * y5, a / cth
+        k33 = (cyz * y4 * y5 + u0 + d0) / jx
+        k34 = (czx * y5 * y3 + u1 + d1) / jy
+        k35 = (cxy * y3 * y4 + u2 + d2) / jz
+        # k4 at t + h
+        d0, d1, d2 = self._dist(t + h)
+        y0, y1, y3, y4, y5 = x0 + h * k30, x1 + h * k31, x3 + h * k33, x4 + h * k34, x5 + h * k35
+        sph, cph = sin(y0), cos(y0)
+        cth = cos(y1)
+        tth = sin(y1) / cth
+        a = sph * y4 + cph * y5
+        k40, k41, k42 = y3 + a * tth, cph * y4 - sph * y5, a / cth
+        k43 = (cyz * y4 * y5 + u0 + d0) / jx
+        k44 = (czx * y5 * y3 + u1 + d1) / jy
+        k45 = (cxy * y3 * y4 + u2 + d2) / jz
+        h6 = h / 6.0
+        return [
+            x0 + h6 * (k10 + 2.0 * (k20 + k30) + k40),
+            x1 + h6 * (k11 + 2.0 * (k21 + k31) + k41),
+            x2 + h6 * (k12 + 2.0 * (k22 + k32) + k42),
+            x3 + h6 * (k13 + 2.0 * (k23 + k33) + k43),
+            x4 + h6 * (k14 + 2.0 * (k24 + k34) + k44),
+            x5 + h6 * (k15 + 2.0 * (k25 + k35) + k45),
+        ]
+
     def check(self, t: float, x: list[float]) -> None:
         """Refuse a state at the Euler-angle singularity or with non-finite entries."""
-        for v in x:
-            if not math.isfinite(v):
-                raise PlantError(f"t = {t:.6g} s: state became non-finite: {x}")
+        if not math.isfinite(sum(x)):  # a finite sum means every entry is finite
+            for v in x:
+                if not math.isfinite(v):
+                    raise PlantError(f"t = {t:.6g} s: state became non-finite: {x}")
         if abs(x[1]) > self.params.pitch_limit:
             raise PlantError(
                 f"t = {t:.6g} s: pitch = {x[1]:.6g} rad ({math.degrees(x[1]):.3f} deg) passed "
@@ -184,4 +261,17 @@ class QuadrotorCore:
         self.x = [float(v) for v in state["x"]]
 
     def g1_true(self, tau: Vec3) -> Vec3:
-        return lumped_g1(self.params, self.t, self.x, tau)
+        return lumped_g1(self.params, self.t, self.x, tau, self._dist(self.t))
+
+    def inertia_now(self) -> Vec3:
+        """J at the core's time."""
+        return inertia(self.params, self.t)
+
+    def theta_true_now(self) -> Vec3:
+        """theta = 1/J - 1 at the core's time."""
+        jj = inertia(self.params, self.t)
+        return (1.0 / jj[0] - 1.0, 1.0 / jj[1] - 1.0, 1.0 / jj[2] - 1.0)
+
+    def disturbance_now(self) -> Vec3:
+        """D at the core's time."""
+        return self._dist(self.t)

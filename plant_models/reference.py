@@ -13,6 +13,7 @@ The paper does not state its reference; the sinusoid is DESIGN section 4's assum
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from fmu_src.control.paramspec import par
@@ -55,8 +56,52 @@ class ReferenceParams:
                 raise ValueError(f"omega_{axis} = {w!r} rad/s: must be >= 0")
 
 
-def evaluate(p: ReferenceParams, t: float) -> tuple[tuple[float, float, float], ...]:
+Outputs = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+_COMPILED: dict[int, tuple[ReferenceParams, Callable[[float], Outputs]]] = {}
+
+
+def evaluate(p: ReferenceParams, t: float) -> Outputs:
     """Return (Theta_d, dTheta_d, ddTheta_d) at time t, each a 3-tuple in rad, rad/s, rad/s2."""
+    hit = _COMPILED.get(id(p))
+    if hit is None or hit[0] is not p:
+        if len(_COMPILED) > 64:
+            _COMPILED.clear()
+        hit = _COMPILED[id(p)] = (p, _compile(p))
+    return hit[1](t)
+
+
+def _compile(p: ReferenceParams) -> Callable[[float], Outputs]:
+    """A function of t for these parameters: the sine with its per-axis constants folded (the same
+    operations in the same order as `_evaluate`, so bit-identical), one sine and cosine when every
+    axis has the same frequency and phase; `_evaluate` for the other modes."""
+    if p.mode != 0:
+        return lambda t: _evaluate(p, t)
+    sin, cos = math.sin, math.cos
+    axes = []
+    for axis in AXES:
+        off, amp = getattr(p, f"offset_{axis}"), getattr(p, f"amp_{axis}")
+        w, ph = getattr(p, f"omega_{axis}"), getattr(p, f"phase_{axis}")
+        axes.append((off, amp, w, ph, amp * w, -amp * w * w))
+    (o0, a0, w0, p0, v0, q0), (o1, a1, w1, p1, v1, q1), (o2, a2, w2, p2, v2, q2) = axes
+    if w0 == w1 == w2 and p0 == p1 == p2:
+        def same(t: float) -> Outputs:
+            arg = w0 * t + p0
+            s, c = sin(arg), cos(arg)
+            return (o0 + a0 * s, o1 + a1 * s, o2 + a2 * s), (v0 * c, v1 * c, v2 * c), (q0 * s, q1 * s, q2 * s)
+
+        return same
+
+    def each(t: float) -> Outputs:
+        g0, g1, g2 = w0 * t + p0, w1 * t + p1, w2 * t + p2
+        s0, s1, s2 = sin(g0), sin(g1), sin(g2)
+        c0, c1, c2 = cos(g0), cos(g1), cos(g2)
+        return (o0 + a0 * s0, o1 + a1 * s1, o2 + a2 * s2), (v0 * c0, v1 * c1, v2 * c2), (q0 * s0, q1 * s1, q2 * s2)
+
+    return each
+
+
+def _evaluate(p: ReferenceParams, t: float) -> Outputs:
+    """The reference, axis by axis, straight from the parameters (the definition `_compile` folds)."""
     ang, vel, acc = [], [], []
     for axis in AXES:
         off = getattr(p, f"offset_{axis}")
@@ -85,7 +130,7 @@ def evaluate(p: ReferenceParams, t: float) -> tuple[tuple[float, float, float], 
             ang.append(off + amp * s)
             vel.append(amp * ds)
             acc.append(amp * dds)
-    return tuple(ang), tuple(vel), tuple(acc)
+    return (ang[0], ang[1], ang[2]), (vel[0], vel[1], vel[2]), (acc[0], acc[1], acc[2])
 
 
 class ReferenceCore:
