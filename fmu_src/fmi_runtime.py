@@ -278,11 +278,13 @@ class QuadSlave(Fmi2Slave):
         self._failed = state["failed"]
         self._initialized = state["initialized"]
         if state["core"] is not None:
-            # A fresh core from the restored parameters (the plant has no retune), then its saved state;
-            # publish() refreshes the outputs and any cached output (the plant's G1_true).
+            # A fresh core from the restored parameters (the plant has no retune), then its saved state.
+            # The outputs are the restored variables (not published again: a pending tunable change
+            # must not show before the next step).
             self.core = self.make_core(self.param_values())
             self.set_core_state(state["core"])
-            self.publish()
+        # Inputs and core state were replaced: outputs computed on demand (the plant's G1_true) are recomputed.
+        self.mark_outputs_stale()
         self._dirty = bool(state.get("dirty", False))
 
     @staticmethod

@@ -10,12 +10,11 @@ Python keeps the first module of a name for the whole process).
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import html
-import importlib
 import importlib.util
 import re
-import shutil
 import sys
 import tempfile
 import uuid
@@ -102,10 +101,10 @@ def _rewrite_imports(source: str, pkg: str) -> str:
     return re.sub(r"^(\s*)(from|import) (fmu_src|plant_models)\b", rf"\1\2 {pkg}.\3", source, flags=re.M)
 
 
-def _stage(model: str, stage: Path) -> tuple[str, str, str]:
-    """Copy the slave and the core into `stage`; return (module name, package name, content hash)."""
+def _stage(model: str, stage: Path, root: Path = ROOT) -> tuple[str, str, str]:
+    """Copy the slave and the core from `root` into `stage`; return (module name, package name, content hash)."""
     script = MODELS[model]
-    sources = {rel: (ROOT / rel).read_bytes() for rel in [*BUNDLED, script]}
+    sources = {rel: (root / rel).read_bytes() for rel in [*BUNDLED, script]}
     digest = _content_hash(model, sources)
     pkg = f"qc_{digest[:16]}"
     module = f"{model}_{digest[:16]}"
@@ -153,7 +152,9 @@ def model_description(slave, digest: str) -> bytes:
     meta = slave.fmi_meta
 
     # UnitDefinitions must precede LogCategories / DefaultExperiment / ModelVariables.
-    used = sorted({m["unit"] for m in meta.values()})
+    # Only Real variables carry a unit in FMI 2.0 (Integer has none): define exactly the units they use.
+    reals = {sv.get("name") for sv in root.find("ModelVariables").findall("ScalarVariable") if sv[0].tag == "Real"}
+    used = sorted({m["unit"] for name, m in meta.items() if name in reals})
     unknown = [u for u in used if u not in UNITS]
     if unknown:
         raise BuildError(f"{slave.modelName}: units without a definition: {unknown}")
@@ -190,7 +191,9 @@ def model_description(slave, digest: str) -> bytes:
             sv.set("initial", "calculated")  # depend on parameters: computed in initialization
             typ.attrib.pop("start", None)
         elif "start" in typ.attrib and typ.tag == "Real":
-            typ.set("start", _fmt(float(typ.get("start"))))
+            # pythonfmu writes 16 significant digits, which does not round-trip every double (the plant's
+            # pitch_limit lost its last digit): write the slave's own value, shortest exact repr.
+            typ.set("start", _fmt(slave.vars[int(sv.get("valueReference"))].getter()))
 
     ms = root.find("ModelStructure")
     root.remove(ms)
@@ -214,24 +217,25 @@ def model_description(slave, digest: str) -> bytes:
     return pretty
 
 
-def documentation(slave, model: str, identity: str) -> bytes:
+def _core_modules(slave, model: str) -> list[str]:
+    """The core modules whose docstrings state this FMU's equations."""
+    fixed = {"QuadrotorPlant": ["plant_models.quadrotor"], "AttitudeReference": ["plant_models.reference"]}
+    if model in fixed:
+        return fixed[model]
+    # The staged slave's own registry entry, named qc_<hash>.fmu_src.control.<estimator>: strip the package.
+    est = slave.kind.make.__module__.split(".", 1)[1]
+    mods = ["fmu_src.control.backstepping", est]
+    if model == "AdaptiveUSDEController":
+        mods.append("fmu_src.control.adaptive")
+    return mods
+
+
+def documentation(slave, model: str, identity: str, root: Path = ROOT) -> bytes:
     """documentation/index.html: equations (core docstrings), interface and parameter tables."""
-    from importlib import import_module
-
-    core_modules = {
-        "QuadrotorPlant": ["plant_models.quadrotor"],
-        "AttitudeReference": ["plant_models.reference"],
-    }.get(model)
-    if core_modules is None:
-        from fmu_src.control.controllers import CONTROLLERS
-
-        est = CONTROLLERS[model].make.__module__
-        core_modules = ["fmu_src.control.backstepping", est]
-        if est.endswith("usde") and model == "AdaptiveUSDEController":
-            core_modules.append("fmu_src.control.adaptive")
     sections = []
-    for modname in core_modules:
-        doc = import_module(modname).__doc__ or ""
+    for modname in _core_modules(slave, model):
+        source = (root / (modname.replace(".", "/") + ".py")).read_text(encoding="utf-8")
+        doc = ast.get_docstring(ast.parse(source)) or ""
         sections.append(f"<h3><code>{html.escape(modname)}</code></h3><pre>{html.escape(doc.strip())}</pre>")
     rows = []
     for v in slave.vars.values():
@@ -270,21 +274,24 @@ def _zip_write(zf: zipfile.ZipFile, arcname: str, data: bytes, executable: bool 
     zf.writestr(info, data)
 
 
-def build_one(model: str, out_dir: Path = DEFAULT_OUT, validate: bool = True) -> BuiltFMU:
+def build_one(model: str, out_dir: Path = DEFAULT_OUT, validate: bool = True, source_root: Path | None = None) -> BuiltFMU:
+    """Build `model` into `out_dir`/<model>.fmu from the sources under `source_root` (default: this repository)."""
     if model not in MODELS:
         raise BuildError(f"unknown FMU {model!r}; known: {', '.join(MODELS)}")
+    root = Path(source_root) if source_root is not None else ROOT
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"build_{model}_") as tmp:
         stage = Path(tmp) / "resources"
         stage.mkdir()
-        module, pkg, digest = _stage(model, stage)
+        module, pkg, digest = _stage(model, stage, root)
         try:
             slave = _slave_instance(stage, module, pkg, model)
         except Exception as exc:  # a broken slave script: report it as this FMU's failure
             raise BuildError(f"{model}: the slave script does not load: {type(exc).__name__}: {exc}") from exc
         identity = digest[:16]
         md = model_description(slave, digest)
-        doc = documentation(slave, model, identity)
+        doc = documentation(slave, model, identity, root)
         files: dict[str, tuple[bytes, bool]] = {"modelDescription.xml": (md, False), "documentation/index.html": (doc, False)}
         for f in sorted(stage.rglob("*")):
             if f.is_file() and "__pycache__" not in f.parts:
@@ -318,8 +325,8 @@ def validate_fmu(path: Path) -> list[str]:
     return [str(p) for p in fmpy_validate(str(path))]
 
 
-def build(models: list[str] | None = None, out_dir: Path = DEFAULT_OUT) -> list[BuiltFMU]:
-    return [build_one(m, out_dir) for m in (models or list(MODELS))]
+def build(models: list[str] | None = None, out_dir: Path = DEFAULT_OUT, source_root: Path | None = None) -> list[BuiltFMU]:
+    return [build_one(m, out_dir, source_root=source_root) for m in (models or list(MODELS))]
 
 
 def fmu_path(model: str, fmu_dir: Path | None = None) -> Path:
