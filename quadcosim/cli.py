@@ -14,6 +14,7 @@ COMMANDS = {
     "build": "quadcosim.cmd_build",
     "run": "quadcosim.cmd_run",
     "export-ssp": "quadcosim.cmd_export_ssp",
+    "reproduce": "quadcosim.cmd_reproduce",
 }
 
 
