@@ -128,20 +128,21 @@ def run_scenario_libcosim(scenario: Scenario, ssp_path: str | Path | None = None
                     raise LibcosimError(f"libcosim stopped before t = {target * 1e-9:.6g} s: {_last_error()}",
                                         time=ex.status().current_time * 1e-9)
                 m = end - done
+                expected = t0_ns + np.arange(done, end, dtype=np.int64) * h_ns
                 for j, (col, idx, vr) in enumerate(observed):
                     row = data[j, done:end]
                     got = get(obs_ptr, idx, vr, done, m, row.ctypes.data, steps.ctypes.data, tpts.ctypes.data)
+                    if j == 0 and got > 0 and not np.array_equal(tpts[:got], expected[:got]):
+                        k = done + int(np.argmax(tpts[:got] != expected[:got]))
+                        raise LibcosimError(f"{ssp_path}: libcosim's step {k} is at {tpts[k - done] / 1e9:.9g} s, the "
+                                            f"scenario's at {expected[k - done] / 1e9:.9g} s: the SSP's step size or "
+                                            "start time is not the scenario's")
                     if got != m or steps[0] != done or steps[m - 1] != end - 1:
                         raise LibcosimError(f"libcosim observer returned {got} samples of {col} from step {done} "
                                             f"(wanted {m}, steps {done}..{end - 1})")
                     if j == 0:
                         times[done:end] = tpts[:m]
                 done = end
-            expected = t0_ns + np.arange(n, dtype=np.int64) * h_ns
-            if not np.array_equal(times, expected):
-                k = int(np.argmax(times != expected))
-                raise LibcosimError(f"{ssp_path}: libcosim's step {k} is at {times[k] * 1e-9:.9g} s, the scenario's at "
-                                    f"{expected[k] * 1e-9:.9g} s: the SSP's step size or start time is not the scenario's")
         finally:
             del ex
             del obs
