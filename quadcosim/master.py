@@ -129,6 +129,13 @@ class Instance:
         self._f = f
         self.instantiated = False
 
+    def direct_outputs(self) -> set[str]:
+        """Names of the Real outputs that depend directly on an input (ModelStructure; unknown counts as direct)."""
+        if not self.inputs:
+            return set()
+        deps = {u.variable.name: u.dependencies for u in self.md.outputs}
+        return {v.name for v in self.outputs if deps.get(v.name) is None or len(deps[v.name]) > 0}
+
     def _logger(self, env, instance_name, status, category, message) -> None:
         text = message.decode("utf-8", "replace") if message else ""
         who = instance_name.decode("utf-8", "replace") if instance_name else self.name
@@ -146,7 +153,8 @@ class Instance:
         when = f" at t = {t:.6g} s" if t is not None else ""
         msgs = [m for m in self.log if f"] {self.name}:" in m]
         detail = ("; FMU log: " + " | ".join(msgs[-3:])) if msgs else ""
-        return f"{self.name} ({self.md.modelName}): {fname} returned {STATUS[status] if status < len(STATUS) else status}{when}{detail}"
+        code = STATUS[status] if status < len(STATUS) else status
+        return f"{self.name} ({self.md.modelName}): {fname} returned {code}{when}{detail}"
 
     def instantiate(self, t0: float, t_end: float) -> None:
         s = self.slave
@@ -175,6 +183,120 @@ class Instance:
                 self._f["fmi2FreeInstance"](self.comp)
                 self.slave.freeLibrary()
             self.instantiated = False
+
+
+class _Wired:
+    """One instance in the loop: raw FMI functions and every argument of its calls, built once.
+
+    The functions are fresh ctypes function objects on the FMU's library; getReal and setReal have no
+    argtypes and are called with ctypes objects only (pointers, sizes), which ctypes passes as they are."""
+
+    def __init__(self, inst: Instance, first: int) -> None:
+        self.inst = inst
+        self.name = inst.name
+        self.is_plant = inst.role == "plant"
+        self.first = first  # index of its first output in the output vector
+        lib = ctypes.CDLL(inst.slave.dll._name, handle=inst.slave.dll._handle)
+        self.do, self.get, self.set = lib.fmi2DoStep, lib.fmi2GetReal, lib.fmi2SetReal
+        for f in (self.do, self.get, self.set):
+            f.restype = ctypes.c_int
+        self.do.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]  # Python floats need them
+        self.set_args: tuple | None = None
+        self.src_idx = np.zeros(0, dtype=np.intp)
+        self.in_view = np.zeros(0)
+        self.post: tuple[tuple, ...] = ()
+        self.direct: tuple[tuple, ...] = ()
+
+    def call_args(self, set_inputs: bool = True) -> tuple:
+        return (self.name, self.set, self.set_args if set_inputs else None, self.src_idx, self.in_view,
+                self.do, self.comp, self.get, self.post)
+
+
+class Wiring:
+    """The output vector (every Real output of every instance, instance by instance: the record's columns)
+    and, per instance, the getReal calls that fill it and the gather + setReal of its inputs.
+
+    A plant's outputs with direct feedthrough (ModelStructure dependencies on an input, or unknown) are
+    read at the snapshot, after its inputs are set; after its fmi2DoStep only the other outputs are read,
+    plus any direct one another FMU is connected to. The rest read every output after their step."""
+
+    def __init__(self, insts: list[Instance], connections: list[Connection]) -> None:
+        self.insts = insts
+        self.by_name = {i.name: i for i in insts}
+        self.connections = connections
+        columns: list[Column] = []
+        offsets: dict[str, int] = {}
+        for inst in insts:
+            offsets[inst.name] = len(columns)
+            for v in inst.outputs:
+                columns.append(Column(f"{inst.name}.{v.name}", v.unit or (v.declaredType.unit if v.declaredType else "") or "",
+                                      inst.name, v.name))
+        self.columns = columns
+        self.offsets = offsets
+        self.index = {c.name: i for i, c in enumerate(columns)}
+        for c in connections:
+            if c.dst.split(".", 1)[0] not in self.by_name:
+                raise ValueError(f"connection {c.src} -> {c.dst}: no component {c.dst.split('.', 1)[0]!r}")
+            if c.src not in self.index:
+                raise ValueError(f"connection {c.src} -> {c.dst}: {c.src} is not an output")
+            inst = self.by_name[c.dst.split(".", 1)[0]]
+            if c.dst.split(".", 1)[1] not in inst.inputs:
+                raise ValueError(f"connection {c.src} -> {c.dst}: {c.dst.split('.', 1)[1]} is not an input of {inst.name}")
+        self.cur = np.zeros(len(columns))
+        self.wired: list[_Wired] = []
+        self.order: list[_Wired] = []
+
+    def connect(self) -> None:
+        """Build every call's arguments (after instantiation) and read the initial outputs."""
+        base = self.cur.ctypes.data
+        dsize = ctypes.sizeof(ctypes.c_double)
+        sources = {c.src for c in self.connections}
+        for inst in self.insts:
+            w = _Wired(inst, self.offsets[inst.name])
+            w.comp = ctypes.c_void_p(inst.comp)
+            conns = [c for c in self.connections if c.dst.split(".", 1)[0] == inst.name]
+            if conns:
+                n_in = len(conns)
+                in_vrs = (fmi2ValueReference * n_in)(*[inst.inputs[c.dst.split(".", 1)[1]].valueReference for c in conns])
+                in_buf = (fmi2Real * n_in)()
+                w.in_view = np.frombuffer(in_buf, dtype=np.float64, count=n_in)
+                w.src_idx = np.array([self.index[c.src] for c in conns], dtype=np.intp)
+                w.set_args = (w.comp, in_vrs, ctypes.c_size_t(n_in), in_buf)
+                w._keep = (in_vrs, in_buf)
+            direct = inst.direct_outputs() if w.is_plant else set()
+            post = [j for j, v in enumerate(inst.outputs)
+                    if v.name not in direct or f"{inst.name}.{v.name}" in sources]
+            snap = [j for j, v in enumerate(inst.outputs) if v.name in direct]
+
+            def runs(positions: list[int], w: _Wired = w, inst: Instance = inst) -> tuple[tuple, ...]:
+                out = []
+                for run in _contiguous(positions):
+                    vrs = (fmi2ValueReference * len(run))(*[inst.outputs[j].valueReference for j in run])
+                    ptr = ctypes.c_void_p(base + (w.first + run[0]) * dsize)
+                    out.append((w.comp, vrs, ctypes.c_size_t(len(run)), ptr))
+                return tuple(out)
+
+            w.post, w.direct = runs(post), runs(snap)
+            every = runs(list(range(len(inst.outputs))))
+            for a in every:
+                if w.get(*a) > 1:
+                    raise self.failure(w.name, "fmi2GetReal", 3, None)
+            self.wired.append(w)
+        self.order = sorted(self.wired, key=lambda w: ROLE_ORDER.get(w.inst.role, 1))
+
+    def failure(self, name: str, call: str, status: int, t: float | None) -> SimulationError:
+        return SimulationError(self.by_name[name].failure(call, status, t), t, name)
+
+
+def _contiguous(positions: list[int]) -> list[list[int]]:
+    """[0, 1, 2, 5, 6] -> [[0, 1, 2], [5, 6]]"""
+    out: list[list[int]] = []
+    for j in positions:
+        if out and out[-1][-1] == j - 1:
+            out[-1].append(j)
+        else:
+            out.append([j])
+    return out
 
 
 @dataclass
@@ -233,146 +355,110 @@ class Master:
 
     def _run(self, insts: list[Instance], log: list[str], sink: Sink | None, keep: bool, chunk: int,
              progress: Callable[[int], None] | None) -> RunResult:
-        by_name = {i.name: i for i in insts}
-        # Output vector: every Real output of every instance, instance by instance.
-        columns: list[Column] = []
-        offsets: dict[str, int] = {}
-        for inst in insts:
-            offsets[inst.name] = len(columns)
-            for v in inst.outputs:
-                columns.append(Column(f"{inst.name}.{v.name}", v.unit or (v.declaredType.unit if v.declaredType else "") or "",
-                                      inst.name, v.name))
-        index = {c.name: i for i, c in enumerate(columns)}
+        wiring = Wiring(insts, self.connections)
+        columns = wiring.columns
         if sink is not None and hasattr(sink, "set_columns"):
             sink.set_columns(columns)
-        n_out = len(columns)
-        cur = np.zeros(n_out)
-        base = cur.ctypes.data
-        dsize = ctypes.sizeof(ctypes.c_double)
-
-        # Per instance: getReal of all its outputs straight into `cur`; gather + setReal of its inputs.
-        plan = []
-        for inst in insts:
-            vrs = (fmi2ValueReference * len(inst.outputs))(*[v.valueReference for v in inst.outputs])
-            out_ptr = ctypes.cast(base + offsets[inst.name] * dsize, ctypes.POINTER(fmi2Real))
-            conns = [c for c in self.connections if c.dst.split(".", 1)[0] == inst.name]
-            src_idx, dst_vrs = [], []
-            for c in conns:
-                if c.src not in index:
-                    raise ValueError(f"connection {c.src} -> {c.dst}: {c.src} is not an output")
-                dvar = c.dst.split(".", 1)[1]
-                if dvar not in inst.inputs:
-                    raise ValueError(f"connection {c.src} -> {c.dst}: {dvar} is not an input of {inst.name}")
-                src_idx.append(index[c.src])
-                dst_vrs.append(inst.inputs[dvar].valueReference)
-            n_in = len(dst_vrs)
-            in_buf = (fmi2Real * max(n_in, 1))()
-            in_view = np.frombuffer(in_buf, dtype=np.float64, count=max(n_in, 1))[:n_in]
-            plan.append({
-                "inst": inst,
-                "out_vrs": vrs, "n_outs": len(inst.outputs), "out_ptr": out_ptr,
-                "src_idx": np.array(src_idx, dtype=np.intp), "in_vrs": (fmi2ValueReference * max(n_in, 1))(*dst_vrs),
-                "n_in": n_in, "in_buf": in_buf, "in_view": in_view,
-            })
-        for c in self.connections:
-            if c.dst.split(".", 1)[0] not in by_name:
-                raise ValueError(f"connection {c.src} -> {c.dst}: no component {c.dst.split('.', 1)[0]!r}")
-
         for inst in insts:
             inst.instantiate(self.start, self.stop)
-        for p in plan:
-            p["inst"].call("fmi2GetReal", p["inst"].comp, p["out_vrs"], p["n_outs"], p["out_ptr"])
-
-        order = sorted(plan, key=lambda p: ROLE_ORDER.get(p["inst"].role, 1))
+        wiring.connect()
+        cur = wiring.cur
+        n_out = len(columns)
         n = self.n_steps
         h = self.step
         t0 = self.start
         keep_time = np.empty(n) if keep else None
         keep_data = np.empty((n, n_out)) if keep else None
+        chunk = max(1, min(chunk, n))
         buf_t = np.empty(chunk)
         buf = np.empty((chunk, n_out))
-        fill = 0
         error: SimulationError | None = None
-        gs = self.algorithm == "gauss-seidel"
-        # Snapshot point in Gauss-Seidel: right before the first plant steps.
-        snap_at = next((j for j, p in enumerate(order) if p["inst"].role == "plant"), len(order))
-        take = np.take
-        steps = [(p["inst"], p["inst"]._f["fmi2DoStep"], p["inst"]._f["fmi2GetReal"], p["inst"]._f["fmi2SetReal"],
-                  p["inst"].comp, p["out_vrs"], p["n_outs"], p["out_ptr"], p["src_idx"], p["in_vrs"], p["n_in"],
-                  p["in_buf"], p["in_view"], p["inst"].role == "plant") for p in order]
-        direct = [s for s in steps if s[13]]  # plants: re-read outputs (G1_true depends on tau)
-        every = max(1, n // 200)
         interrupted = self._interrupted
-        k = 0
+        take = np.take
+        order = wiring.order
+        plants = [w for w in order if w.is_plant]
+        # Gauss-Seidel: the FMUs before the first plant step on their inputs; then every plant takes its
+        # inputs and its direct-feedthrough outputs are read: the row is taken; then the plants and the
+        # rest step (the rest on inputs set right before their own step).
+        snap_at = next((j for j, w in enumerate(order) if w.is_plant), len(order))
+        before = [w.call_args() for w in order[:snap_at]]
+        after = [w.call_args(set_inputs=not w.is_plant) for w in order[snap_at:]]
+        take_in = [w.call_args() for w in plants]
+        direct = [(w.name, w.get, a) for w in plants for a in w.direct]
+        everyone = [w.call_args() for w in order]
+        gs = self.algorithm == "gauss-seidel"
+        k = k0 = 0
         try:
-            for k in range(n):
-                t = t0 + k * h
-                if gs:
-                    for j, (inst, do_step, get_real, set_real, comp, ovrs, nout, optr, sidx, ivrs, nin, ibuf, iview,
-                            is_plant) in enumerate(steps):
-                        if j == snap_at:
-                            # Every plant takes its torque now (controllers have stepped), then the snapshot.
-                            for d in direct:
-                                if d[10]:
-                                    take(cur, d[8], out=d[12])
-                                    if d[3](d[4], d[9], d[10], d[11]) > 1:
-                                        raise SimulationError(d[0].failure("fmi2SetReal", 3, t), t, d[0].name)
-                            for d in direct:
-                                d[2](d[4], d[5], d[6], d[7])
-                            buf_t[fill] = t
-                            buf[fill] = cur
-                        elif nin and not is_plant:
-                            take(cur, sidx, out=iview)
-                            if set_real(comp, ivrs, nin, ibuf) > 1:
-                                raise SimulationError(inst.failure("fmi2SetReal", 3, t), t, inst.name)
-                        st = do_step(comp, t, h, 1)
-                        if st > 1:
-                            raise SimulationError(inst.failure("fmi2DoStep", st, t), t, inst.name)
-                        if get_real(comp, ovrs, nout, optr) > 1:
-                            raise SimulationError(inst.failure("fmi2GetReal", 3, t), t, inst.name)
-                    if snap_at == len(steps):
-                        buf_t[fill] = t
-                        buf[fill] = cur
-                else:
-                    for inst, do_step, get_real, set_real, comp, ovrs, nout, optr, sidx, ivrs, nin, ibuf, iview, \
-                            is_plant in steps:
-                        if nin:
-                            take(cur, sidx, out=iview)
-                            if set_real(comp, ivrs, nin, ibuf) > 1:
-                                raise SimulationError(inst.failure("fmi2SetReal", 3, t), t, inst.name)
-                    for d in direct:
-                        d[2](d[4], d[5], d[6], d[7])
-                    buf_t[fill] = t
-                    buf[fill] = cur
-                    for inst, do_step, get_real, set_real, comp, ovrs, nout, optr, sidx, ivrs, nin, ibuf, iview, \
-                            is_plant in steps:
-                        st = do_step(comp, t, h, 1)
-                        if st > 1:
-                            raise SimulationError(inst.failure("fmi2DoStep", st, t), t, inst.name)
-                    for inst, do_step, get_real, set_real, comp, ovrs, nout, optr, sidx, ivrs, nin, ibuf, iview, \
-                            is_plant in steps:
-                        get_real(comp, ovrs, nout, optr)
-                fill += 1
-                if interrupted:
-                    raise KeyboardInterrupt
-                if fill == chunk:
-                    self._flush(buf_t, buf, fill, k + 1, keep_time, keep_data, sink)
-                    fill = 0
-                if progress is not None and (k + 1) % every == 0:
-                    progress(k + 1)
+            while k0 < n:
+                k1 = min(k0 + chunk, n)
+                for k in range(k0, k1):
+                    t = t0 + k * h
+                    if gs:
+                        for name, set_real, args, sidx, iview, do_step, comp, get_real, post in before:
+                            if args is not None:
+                                take(cur, sidx, out=iview)
+                                if set_real(*args) > 1:
+                                    raise wiring.failure(name, "fmi2SetReal", 3, t)
+                            st = do_step(comp, t, h, 1)
+                            if st > 1:
+                                raise wiring.failure(name, "fmi2DoStep", st, t)
+                            for a in post:
+                                if get_real(*a) > 1:
+                                    raise wiring.failure(name, "fmi2GetReal", 3, t)
+                        for name, set_real, args, sidx, iview, _, _, _, _ in take_in:
+                            if args is not None:
+                                take(cur, sidx, out=iview)
+                                if set_real(*args) > 1:
+                                    raise wiring.failure(name, "fmi2SetReal", 3, t)
+                        for name, get_real, a in direct:
+                            if get_real(*a) > 1:
+                                raise wiring.failure(name, "fmi2GetReal", 3, t)
+                        buf_t[k - k0] = t
+                        buf[k - k0] = cur
+                        for name, set_real, args, sidx, iview, do_step, comp, get_real, post in after:
+                            if args is not None:
+                                take(cur, sidx, out=iview)
+                                if set_real(*args) > 1:
+                                    raise wiring.failure(name, "fmi2SetReal", 3, t)
+                            st = do_step(comp, t, h, 1)
+                            if st > 1:
+                                raise wiring.failure(name, "fmi2DoStep", st, t)
+                            for a in post:
+                                if get_real(*a) > 1:
+                                    raise wiring.failure(name, "fmi2GetReal", 3, t)
+                    else:
+                        for name, set_real, args, sidx, iview, _, _, _, _ in everyone:
+                            if args is not None:
+                                take(cur, sidx, out=iview)
+                                if set_real(*args) > 1:
+                                    raise wiring.failure(name, "fmi2SetReal", 3, t)
+                        for name, get_real, a in direct:
+                            if get_real(*a) > 1:
+                                raise wiring.failure(name, "fmi2GetReal", 3, t)
+                        buf_t[k - k0] = t
+                        buf[k - k0] = cur
+                        for name, _, _, _, _, do_step, comp, _, _ in everyone:
+                            st = do_step(comp, t, h, 1)
+                            if st > 1:
+                                raise wiring.failure(name, "fmi2DoStep", st, t)
+                        for name, _, _, _, _, _, _, get_real, post in everyone:
+                            for a in post:
+                                if get_real(*a) > 1:
+                                    raise wiring.failure(name, "fmi2GetReal", 3, t)
+                    if interrupted:
+                        raise KeyboardInterrupt
+                self._flush(buf_t, buf, k1 - k0, k1, keep_time, keep_data, sink)
+                k0 = k1
+                if progress is not None:
+                    progress(k1)
             k = n
         except SimulationError as exc:
             error = exc
-            # The row of the failed step was filled before the failing call only in part: drop it.
-            fill = fill
-        rows = k if error is None else k
-        if error is not None:
-            # Rows 0..k-1 are complete; row k (the failing step) is dropped.
-            self._flush(buf_t, buf, fill, k, keep_time, keep_data, sink)
-        elif fill:
-            self._flush(buf_t, buf, fill, n, keep_time, keep_data, sink)
-        if progress is not None:
-            progress(rows)
+            # Rows k0..k-1 of this chunk are complete; row k (the failing step) is dropped.
+            self._flush(buf_t, buf, k - k0, k, keep_time, keep_data, sink)
+            if progress is not None:
+                progress(k)
+        rows = k
         return RunResult(columns, keep_time[:rows] if keep else None, keep_data[:rows] if keep else None,
                          rows, log, error)
 
