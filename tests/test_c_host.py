@@ -107,3 +107,13 @@ def test_without_pythonfmu_on_the_path_instantiation_fails(host, tmp_path):
     proc = run_host(host, 0.01, tmp_path / "x.csv", env=env)
     assert proc.returncode == 1
     assert "No module named 'pythonfmu'" in proc.stderr and "fmi2Instantiate failed" in proc.stderr
+
+
+def test_ld_preload_is_an_alternative_to_the_dlopen(host, tmp_path):
+    """For a tool that cannot be changed, LD_PRELOAD=libpython gives the same run as the host's own RTLD_GLOBAL dlopen."""
+    env = host_environment() | {"LD_PRELOAD": str(libpython())}
+    proc = run_host(host, 0.05, tmp_path / "preloaded.csv", lib=Path("libm.so.6"), env=env)
+    assert proc.returncode == 0, proc.stderr
+    reference = run_host(host, 0.05, tmp_path / "dlopened.csv")
+    assert reference.returncode == 0, reference.stderr
+    assert (tmp_path / "preloaded.csv").read_bytes() == (tmp_path / "dlopened.csv").read_bytes()
