@@ -13,6 +13,7 @@ from .scenario import ScenarioError
 COMMANDS = {
     "build": "quadcosim.cmd_build",
     "run": "quadcosim.cmd_run",
+    "sweep": "quadcosim.cmd_sweep",
     "export-ssp": "quadcosim.cmd_export_ssp",
     "reproduce": "quadcosim.cmd_reproduce",
 }

@@ -1,0 +1,376 @@
+"""Runs a sweep on Dask: one task per run, executed in a fresh child process of the worker, recorded durably.
+
+Why a child process per run: a pythonfmu 0.7 FMU cannot be instantiated a second time in the same
+process (the second fmi2Instantiate fails with "module has no attribute ..." or crashes: NTNU-IHB/PythonFMU
+issue 228), and a sweep runs the same FMUs hundreds of times. A child also keeps an FMU crash (a
+segfault) from taking the worker down: it becomes one run recorded with its error. It costs about
+0.3 s of Python start-up per run (measured: `time python -c "import quadcosim.runner"`).
+
+FMUs travel as files. Every task carries the paths the client resolved; the workers must be able to
+read them (a shared filesystem, same path), or `upload=True` ships the .fmu files once per worker
+through a WorkerPlugin into the worker's local directory and the tasks use those copies.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import hashlib
+import json
+import logging
+import os
+import pickle
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .results import atomic_write_json
+from .scenario import Scenario
+from .sweep import RunSpec, SweepDef
+from .sweep_child import CHILD_IN, CHILD_OUT
+from .sweep_record import RecordError, RunRecord, columns_for
+
+UPLOAD_DIR = "quadcosim-fmus"
+
+
+class SweepSetupError(Exception):
+    """The cluster cannot run this sweep (no dask, unreachable scheduler, FMUs the workers cannot read)."""
+
+
+# ------------------------------------------------------------------------------------------ worker side
+
+
+def _worker_name() -> str:
+    try:
+        from distributed import get_worker
+
+        w = get_worker()
+        return str(w.name if w.name is not None else w.address)
+    except (ImportError, ValueError):
+        return socket.gethostname()
+
+
+def _upload_dir(tag: str) -> Path:
+    from distributed import get_worker
+
+    return Path(get_worker().local_directory) / UPLOAD_DIR / tag
+
+
+def _localize(sc: Scenario, upload: dict[str, Any]) -> Scenario:
+    """The scenario with every FMU path replaced by this worker's uploaded copy."""
+    sc = copy.deepcopy(sc)
+    d = _upload_dir(upload["tag"])
+    for c in sc.components.values():
+        local = upload["files"].get(str(c.fmu))
+        if local is not None:
+            c.fmu = d / local
+    return sc
+
+
+def _tail(text: str, n: int = 600) -> str:
+    text = " | ".join(line.strip() for line in text.strip().splitlines() if line.strip())
+    return text if len(text) <= n else "..." + text[-n:]
+
+
+def run_task(run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: float | None) -> dict[str, Any]:
+    """One run, in a child process; returns {status, error, fail_time_s, wall_s, worker, metrics} and never raises."""
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {"id": run_id, "status": "error", "error": None, "fail_time_s": None, "wall_s": None,
+                           "worker": _worker_name(), "metrics": None}
+    try:
+        if upload:
+            sc = _localize(sc, upload)
+        missing = [str(c.fmu) for c in sc.components.values() if not os.access(c.fmu, os.R_OK)]
+        if missing:
+            out["error"] = (f"worker {out['worker']} cannot read {', '.join(missing)}: give the workers a shared --fmu-dir "
+                            "or use --upload-fmus")
+            return out
+        with tempfile.TemporaryDirectory(prefix=f"qc_run_{run_id}_") as d:
+            with open(Path(d) / CHILD_IN, "wb") as f:
+                pickle.dump(sc, f)
+            env = dict(os.environ, TMPDIR=d)  # the child's FMU extraction goes here and is removed with it
+            try:
+                proc = subprocess.run([sys.executable, "-m", "quadcosim.sweep_child", d], env=env, capture_output=True,
+                                      text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+            except subprocess.TimeoutExpired:
+                out["error"] = f"the run exceeded the sweep's timeout of {timeout:g} s and was stopped"
+                return out
+            result_file = Path(d) / CHILD_OUT
+            if proc.returncode != 0 or not result_file.is_file():
+                how = (f"signal {signal.Signals(-proc.returncode).name}" if proc.returncode < 0
+                       else f"exit status {proc.returncode}")
+                out["error"] = f"the simulation process ended with {how}: {_tail(proc.stderr) or 'no message'}"
+                return out
+            res = json.loads(result_file.read_text(encoding="utf-8"))
+        out.update(res)
+        return out
+    except Exception as exc:  # an infrastructure fault is this run's result, never the sweep's end
+        out["error"] = f"{type(exc).__name__}: {exc}"
+        return out
+    finally:
+        out["wall_s"] = time.perf_counter() - t0
+
+
+def readable(paths: list[str]) -> list[str]:
+    """The paths this process cannot read (run on every worker before a sweep)."""
+    return [p for p in paths if not os.access(p, os.R_OK)]
+
+
+try:
+    from distributed.diagnostics.plugin import WorkerPlugin as _WorkerPlugin
+except ImportError:  # pragma: no cover - dask is an optional extra
+    _WorkerPlugin = object  # type: ignore[assignment,misc]
+
+
+class FmuUpload(_WorkerPlugin):  # type: ignore[misc,valid-type]
+    """Writes the sweep's .fmu files into each worker's local directory (also on workers that join later)."""
+
+    def __init__(self, tag: str, files: dict[str, bytes]) -> None:
+        self.tag = tag
+        self.files = files
+
+    def setup(self, worker) -> None:
+        d = Path(worker.local_directory) / UPLOAD_DIR / self.tag
+        d.mkdir(parents=True, exist_ok=True)
+        for name, data in self.files.items():
+            dest = d / name
+            if dest.is_file() and dest.stat().st_size == len(data):
+                continue
+            tmp = d / f".{name}.tmp{os.getpid()}"
+            tmp.write_bytes(data)
+            os.replace(tmp, dest)
+
+
+# ------------------------------------------------------------------------------------------ client side
+
+
+@dataclass
+class SweepOutcome:
+    planned: int
+    recorded_before: int
+    ran: int
+    counts: dict[str, int]  # status -> runs recorded in total
+    stale: int  # rows in the record whose id is not in this sweep file's plan
+    wall: float
+    complete: bool
+
+
+def metric_value(metrics: dict | None, path: str) -> float | None:
+    node: Any = metrics
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return float(node) if isinstance(node, (int, float)) and not isinstance(node, bool) else None
+
+
+def row_for(sweep: SweepDef, spec: RunSpec, res: dict[str, Any]) -> dict[str, Any]:
+    row: dict[str, Any] = {"id": spec.id, "controller": spec.controller, "draw": spec.draw, **spec.values}
+    for k in ("status", "error", "fail_time_s", "wall_s", "worker"):
+        row[k] = res.get(k)
+    ok = res.get("status") == "ok"
+    for m in sweep.recorded_metrics:
+        row[m] = metric_value(res.get("metrics"), m) if ok else None
+    return row
+
+
+@contextlib.contextmanager
+def _deferred_sigint() -> Iterator[None]:
+    """Hold Ctrl-C while one run is being recorded, so that a row and its JSON are written whole."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    old = signal.signal(signal.SIGINT, lambda s, f: got.append(s))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+        if got:
+            if callable(old):
+                old(signal.SIGINT, None)
+            elif old == signal.SIG_DFL:
+                raise KeyboardInterrupt
+
+
+def _resolved(sc: Scenario) -> Scenario:
+    sc = copy.deepcopy(sc)
+    for c in sc.components.values():
+        c.fmu = c.fmu.resolve()
+    return sc
+
+
+def _connect(scheduler: str | None, workers: int | None):
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise SweepSetupError("quadcosim sweep needs Dask: pip install 'quadcosim[dist]' (dask[distributed])") from None
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError) as exc:
+            raise SweepSetupError(f"cannot connect to the Dask scheduler at {scheduler}: {exc}") from None
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    try:
+        return Client(cluster), cluster
+    except BaseException:
+        cluster.close()
+        raise
+
+
+def _prepare_workers(client, files: list[Path], upload: bool, echo: Callable[[str], None]) -> dict[str, Any] | None:
+    if not client.scheduler_info().get("workers"):
+        echo("note: the scheduler has no workers yet; the runs wait until some connect")
+    if upload:
+        blobs: dict[str, bytes] = {}
+        names: dict[str, str] = {}
+        for p in files:
+            data = p.read_bytes()
+            local = f"{hashlib.sha256(data).hexdigest()[:16]}-{p.name}"
+            blobs[local] = data
+            names[str(p)] = local
+        tag = hashlib.sha256("\0".join(sorted(blobs)).encode()).hexdigest()[:16]
+        client.register_plugin(FmuUpload(tag, blobs), name=f"quadcosim-fmus-{tag}")
+        return {"tag": tag, "files": names}
+    missing = client.run(readable, [str(p) for p in files])
+    bad = {w: m for w, m in missing.items() if m}
+    if bad:
+        w, m = next(iter(bad.items()))
+        raise SweepSetupError(f"{len(bad)} worker(s) cannot read the FMUs (e.g. {w}: {', '.join(m)}); give the workers a "
+                              "shared folder with --fmu-dir, or pass --upload-fmus")
+    return None
+
+
+def _fmu_guids(files: list[Path]) -> dict[str, str]:
+    from fmpy import read_model_description
+
+    return {str(p): read_model_description(str(p)).guid for p in files}
+
+
+def run_sweep(sweep: SweepDef, out_dir: Path, *, scheduler: str | None = None, workers: int | None = None,
+              resume: bool = False, upload: bool = False, progress: bool | None = None,
+              echo: Callable[[str], None] = print) -> SweepOutcome:
+    """Run every run of `sweep` not yet in out_dir/runs.csv, record each as it finishes, then summarise."""
+    from .sweep_summary import write_summary
+
+    t0 = time.perf_counter()
+    plan = sweep.plan()
+    columns = columns_for(sweep.varied, sweep.recorded_metrics)
+    record = RunRecord(out_dir / "runs.csv", columns, resume=resume)
+    try:
+        planned = {r.id for r in plan}
+        stale = sum(1 for i in record.rows if i not in planned)
+        todo = [r for r in plan if r.id not in record]
+        before = len(plan) - len(todo)
+        files = sweep.fmu_files()
+        meta_path = out_dir / "sweep.json"
+        guids = _fmu_guids(files)
+        if resume and meta_path.is_file():
+            old = json.loads(meta_path.read_text(encoding="utf-8")).get("fmus", {})
+            changed = sorted(Path(p).stem for p, g in guids.items() if p in old and old[p] != g)
+            if changed:
+                echo(f"warning: {', '.join(changed)} changed since the recorded runs were made; the record mixes two builds")
+        atomic_write_json(meta_path, {
+            "name": sweep.name, "source": str(sweep.source), "base": str(sweep.base_path), "seed": sweep.seed,
+            "draws": sweep.draws, "controllers": sweep.controllers, "stop": sweep.stop, "runs": len(plan),
+            "varied": sweep.varied, "metrics": sweep.recorded_metrics, "fmus": guids,
+        })
+        note = f"; {stale} recorded run(s) are not in this sweep file and are left out of the summary" if stale else ""
+        if record.torn:
+            note += "; a torn last row (interrupted write) was cut off and that run is done again"
+        echo(f"{sweep.name}: {len(plan)} runs; {before} already recorded, {len(todo)} to run{note}")
+        if todo:
+            _execute(sweep, todo, record, out_dir, scheduler, workers, upload, progress, echo)
+    finally:
+        record.close()
+    counts = {s: 0 for s in ("ok", "failed", "error")}
+    for r in plan:
+        row = record.rows.get(r.id)
+        if row is not None:
+            counts[row["status"]] = counts.get(row["status"], 0) + 1
+    complete = all(r.id in record for r in plan)
+    write_summary(sweep, out_dir, record.rows)
+    return SweepOutcome(len(plan), before, len(todo), counts, stale, time.perf_counter() - t0, complete)
+
+
+def _execute(sweep: SweepDef, todo: list[RunSpec], record: RunRecord, out_dir: Path, scheduler: str | None,
+             workers: int | None, upload: bool, progress: bool | None, echo: Callable[[str], None]) -> None:
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    client, cluster = _connect(scheduler, workers)
+    futures: dict[Any, RunSpec] = {}
+    bar = None
+    try:
+        n_workers = len(client.scheduler_info().get("workers", {}))
+        where = f"Dask scheduler {scheduler}" if scheduler else "a local Dask cluster"
+        echo(f"running on {where} with {n_workers} worker(s)")
+        remap = _prepare_workers(client, sweep.fmu_files(), upload, echo)
+        for r in todo:
+            fut = client.submit(run_task, r.id, _resolved(r.scenario), remap, sweep.timeout, key=f"quadcosim-run-{r.id}")
+            futures[fut] = r
+        total = len(sweep.plan())
+        done = total - len(todo)
+        planned = {r.id for r in sweep.plan()}
+        failed = sum(1 for row in record.rows.values() if row["status"] != "ok" and row["id"] in planned)
+        bar = tqdm(total=total, initial=done, unit="run", desc=sweep.name, disable=progress is False,
+                   mininterval=0.5, dynamic_ncols=True)
+        bar.set_postfix(failed=failed, left=len(todo))
+        left = len(todo)
+        runs_dir = out_dir / "runs"
+        for fut in as_completed(list(futures)):
+            spec = futures[fut]
+            try:
+                res = fut.result()
+            except Exception as exc:  # KilledWorker after repeated worker deaths, cancellation by the scheduler...
+                res = {"status": "error", "error": f"{type(exc).__name__}: {exc}", "metrics": None}
+            row = row_for(sweep, spec, res)
+            with _deferred_sigint():
+                if spec.id not in record:
+                    atomic_write_json(runs_dir / f"{spec.id}.json", {
+                        "id": spec.id, "controller": spec.controller, "draw": spec.draw, "values": spec.values,
+                        "status": row["status"], "error": row["error"], "worker": row["worker"],
+                        "run": spec.description(), "metrics": _finite(res.get("metrics"))})
+                    if record.append(row):
+                        left -= 1
+                        failed += row["status"] != "ok"
+                        bar.set_postfix(failed=failed, left=left, refresh=False)
+                        bar.update(1)
+            fut.release()
+    finally:
+        if bar is not None:
+            bar.close()
+        pending = [f for f in futures if not f.done()]
+        if pending:
+            with contextlib.suppress(Exception):
+                client.cancel(pending)
+        with contextlib.suppress(Exception):
+            client.close(timeout=10)
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close(timeout=20)
+
+
+def _finite(obj: Any) -> Any:
+    """The metrics with non-finite numbers as None (strict JSON)."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) and not (obj == obj and abs(obj) != float("inf")):
+        return None
+    return obj
+
+
+__all__ = ["run_sweep", "run_task", "SweepOutcome", "SweepSetupError", "RecordError", "FmuUpload", "row_for", "metric_value"]
+

@@ -1,0 +1,278 @@
+"""Summary of a sweep from its record: per controller the distribution of each metric, failure and
+divergence rates, box plots, heat maps over two grid parameters; summary.md (self-contained, figures
+beside it), summary.json and PNGs, each written atomically.
+
+Definitions (also printed in summary.md): over the completed runs of a controller, median, IQR =
+q3 - q1 (linear interpolation of the sorted values, numpy's default) and worst = the largest value (every
+summarised metric is an error, an effort or an estimation error: larger is worse). A run *failed* when
+the simulation stopped (an FMU refused a step: Euler singularity, singular algebraic loop) or could not
+run at all; it *diverged* when it failed or completed with a metric above a bound of [summary.divergence].
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .results import atomic_write_bytes, atomic_write_json
+from .sweep import RunSpec, SweepDef
+from .sweep_record import parse_float
+
+REFERENCE_NOTE = ("The attitude reference is the base scenario's; the paper does not state its reference, the project "
+                  "assumes Theta_d(t) = 0.2 sin(0.5 t) [1, 1, 1] rad (DESIGN section 4).")
+
+
+def _stats(values: Sequence[float]) -> dict[str, float | int | None]:
+    if not values:
+        return {"n": 0, "median": None, "q1": None, "q3": None, "iqr": None, "min": None, "max": None, "worst": None,
+                "mean": None}
+    a = np.asarray(values, dtype=float)
+    q1, med, q3 = (float(x) for x in np.percentile(a, [25, 50, 75]))
+    return {"n": int(a.size), "median": med, "q1": q1, "q3": q3, "iqr": q3 - q1, "min": float(a.min()),
+            "max": float(a.max()), "worst": float(a.max()), "mean": float(a.mean())}
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", text).strip("_")
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _diverged(sweep: SweepDef, row: dict[str, str]) -> bool:
+    for m, bound in sweep.divergence.items():
+        v = parse_float(row.get(m))
+        if v is not None and v > bound:
+            return True
+    return False
+
+
+def summarise(sweep: SweepDef, rows: dict[str, dict[str, str]]) -> dict[str, Any]:
+    """The summary as a JSON-ready dict (no files written)."""
+    plan = sweep.plan()
+    by_ctrl: dict[str, list[RunSpec]] = {m: [] for m in sweep.controllers}
+    for r in plan:
+        by_ctrl[r.controller].append(r)
+    out: dict[str, Any] = {
+        "sweep": sweep.name, "description": sweep.description, "source": str(sweep.source), "base": str(sweep.base_path),
+        "stop_s": sweep.stop, "seed": sweep.seed, "draws": sweep.draws, "controllers": sweep.controllers,
+        "grid": sweep.grid, "random": {k: d.describe() for k, d in sweep.random.items()},
+        "metrics": sweep.metrics, "divergence": sweep.divergence, "runs": {}, "per_controller": {}, "heatmaps": [],
+    }
+    total = {"planned": len(plan), "recorded": 0, "ok": 0, "failed": 0, "error": 0}
+    for model, specs in by_ctrl.items():
+        recorded = [rows[r.id] for r in specs if r.id in rows]
+        ok = [row for row in recorded if row["status"] == "ok"]
+        n_failed = sum(1 for row in recorded if row["status"] == "failed")
+        n_error = sum(1 for row in recorded if row["status"] == "error")
+        n_div = sum(1 for row in ok if _diverged(sweep, row))
+        n = len(recorded)
+        entry: dict[str, Any] = {
+            "runs": len(specs), "recorded": n, "ok": len(ok), "failed": n_failed, "error": n_error, "diverged": n_div,
+            "failure_rate": (n_failed + n_error) / n if n else None,
+            "divergence_rate": (n_failed + n_error + n_div) / n if n else None,
+            "metrics": {m: _stats([v for v in (parse_float(row.get(m)) for row in ok) if v is not None]) for m in sweep.metrics},
+            "failures": [{"id": row["id"], "status": row["status"], "error": row["error"]}
+                         for row in recorded if row["status"] != "ok"][:3],
+        }
+        out["per_controller"][model] = entry
+        total["recorded"] += n
+        total["ok"] += len(ok)
+        total["failed"] += n_failed
+        total["error"] += n_error
+    total["pending"] = total["planned"] - total["recorded"]
+    out["runs"] = total
+    out["complete"] = total["pending"] == 0
+    if sweep.heatmap:
+        kx, ky = sweep.heatmap
+        xs, ys = sweep.grid[kx], sweep.grid[ky]
+        for model, specs in by_ctrl.items():
+            for m in sweep.metrics:
+                med = [[None] * len(xs) for _ in ys]
+                fails = [[0] * len(xs) for _ in ys]
+                for j, yv in enumerate(ys):
+                    for i, xv in enumerate(xs):
+                        cell = [rows[r.id] for r in specs if r.id in rows and r.values[kx] == xv and r.values[ky] == yv]
+                        vals = [v for v in (parse_float(row.get(m)) for row in cell if row["status"] == "ok") if v is not None]
+                        med[j][i] = float(np.median(vals)) if vals else None
+                        fails[j][i] = sum(1 for row in cell if row["status"] != "ok")
+                out["heatmaps"].append({"controller": model, "metric": m, "x": kx, "y": ky, "x_values": xs, "y_values": ys,
+                                        "median": med, "failed": fails,
+                                        "figure": f"heat_{_slug(model)}_{_slug(m)}.png"})
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ figures
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    return buf.getvalue()
+
+
+def _box_plot(summary: dict[str, Any], sweep: SweepDef, rows: dict[str, dict[str, str]], metric: str) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data, labels = [], []
+    for model in sweep.controllers:
+        specs = [r for r in sweep.plan() if r.controller == model]
+        vals = [v for v in (parse_float(rows[r.id].get(metric)) for r in specs if r.id in rows and rows[r.id]["status"] == "ok")
+                if v is not None]
+        e = summary["per_controller"][model]
+        data.append(vals)
+        labels.append(f"{model.replace('Controller', '')}\n{e['ok']} ok, {e['failed'] + e['error']} failed")
+    fig, ax = plt.subplots(figsize=(1.9 * max(len(data), 2) + 1, 4.2))
+    present = [d for d in data if d]
+    if present:
+        ax.boxplot([d if d else [math.nan] for d in data], whis=1.5, widths=0.55)
+        lo = min(min(d) for d in present)
+        hi = max(max(d) for d in present)
+        if lo > 0 and hi / lo > 50:
+            ax.set_yscale("log")
+    ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
+    ax.set_ylabel(metric)
+    ax.set_title(f"{sweep.name}: {metric}", fontsize=10)
+    ax.grid(True, axis="y", alpha=0.3)
+    png = _png(fig)
+    plt.close(fig)
+    return png
+
+
+def _heat_map(h: dict[str, Any], sweep: SweepDef) -> bytes:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+
+    z = np.array([[math.nan if v is None else v for v in row] for row in h["median"]], dtype=float)
+    fig, ax = plt.subplots(figsize=(1.1 * len(h["x_values"]) + 2.5, 0.8 * len(h["y_values"]) + 2))
+    finite = z[np.isfinite(z)]
+    norm = None
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 50:
+        norm = LogNorm(finite.min(), finite.max())
+    im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis", norm=norm)
+    fig.colorbar(im, ax=ax, label=f"median {h['metric']}")
+    ax.set_xticks(range(len(h["x_values"])), [f"{v:g}" for v in h["x_values"]])
+    ax.set_yticks(range(len(h["y_values"])), [f"{v:g}" for v in h["y_values"]])
+    ax.set_xlabel(h["x"])
+    ax.set_ylabel(h["y"])
+    for j in range(z.shape[0]):
+        for i in range(z.shape[1]):
+            text = "stopped" if not np.isfinite(z[j, i]) else f"{z[j, i]:.3g}"
+            if h["failed"][j][i] and np.isfinite(z[j, i]):
+                text += f"\n({h['failed'][j][i]} failed)"
+            ax.text(i, j, text, ha="center", va="center", fontsize=7, color="w" if np.isfinite(z[j, i]) else "k")
+    ax.set_title(f"{h['controller']}: {h['metric']}", fontsize=10)
+    png = _png(fig)
+    plt.close(fig)
+    return png
+
+
+# ---------------------------------------------------------------------------------------------- markdown
+
+
+def _markdown(summary: dict[str, Any], sweep: SweepDef, figures: dict[str, str]) -> str:
+    runs = summary["runs"]
+    parts = [f"# Sweep `{sweep.name}`", ""]
+    if sweep.description:
+        parts += [sweep.description, ""]
+    n_grid = math.prod(len(v) for v in sweep.grid.values()) if sweep.grid else 1
+    shape = f"{len(sweep.controllers)} controller(s) x {n_grid} grid point(s) x {sweep.draws or 1} draw(s)"
+    parts += [
+        f"- Sweep file: `{sweep.source}`; base scenario: `{sweep.base_path}`; stop time {sweep.stop:g} s "
+        f"(step {sweep.base.step:g} s, {sweep.base.algorithm}).",
+        f"- Runs: {runs['planned']} ({shape}); recorded {runs['recorded']}: {runs['ok']} completed, "
+        f"{runs['failed']} stopped, {runs['error']} could not run"
+        + ("." if summary["complete"] else f"; **incomplete: {runs['pending']} run(s) not done yet** "
+                                             "(`quadcosim sweep ... --resume` finishes them)."),
+        "- Reproduce: `quadcosim sweep " + str(sweep.source) + "` (add `--resume` to continue an interrupted sweep).",
+    ]
+    for k, vals in sweep.grid.items():
+        parts.append(f"- Grid `{k}`: {', '.join(f'{v:g}' for v in vals)}.")
+    if sweep.random:
+        parts.append(f"- Random (seed {sweep.seed}, {sweep.draws} draws, the same draws for every controller): "
+                     + "; ".join(f"`{k}` ~ {d.describe()}" for k, d in sweep.random.items())
+                     + (". `inertia_scale_a` multiplies the plant's J_a0 and J_a1." if any(k.startswith("inertia_scale")
+                                                                                         for k in sweep.random) else "."))
+    if sweep.divergence:
+        bounds = " or ".join(f"`{m}` > {b:g}" for m, b in sweep.divergence.items())
+        parts.append(f"- Diverged: stopped, or completed with {bounds}.")
+    parts += [f"- {REFERENCE_NOTE}", "",
+              "Median, IQR (q3 - q1) and worst (largest value) are over the completed runs of each controller. "
+              "Failure rate: share of the recorded runs that stopped or could not run; divergence rate: failed or "
+              "above a divergence bound.", "", "## Runs per controller", "",
+              "| controller | runs | recorded | completed | stopped | could not run | diverged | failure rate "
+              "| divergence rate |",
+              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for model in sweep.controllers:
+        e = summary["per_controller"][model]
+        fr = "-" if e["failure_rate"] is None else f"{100 * e['failure_rate']:.1f} %"
+        dr = "-" if e["divergence_rate"] is None else f"{100 * e['divergence_rate']:.1f} %"
+        parts.append(f"| {model} | {e['runs']} | {e['recorded']} | {e['ok']} | {e['failed']} | {e['error']} | "
+                     f"{e['diverged']} | {fr} | {dr} |")
+    for m in sweep.metrics:
+        parts += ["", f"## `{m}`", "", "| controller | n | median | q1 | q3 | IQR | worst |",
+                  "|---|---:|---:|---:|---:|---:|---:|"]
+        for model in sweep.controllers:
+            s = summary["per_controller"][model]["metrics"][m]
+            parts.append(f"| {model} | {s['n']} | {_fmt(s['median'])} | {_fmt(s['q1'])} | {_fmt(s['q3'])} | "
+                         f"{_fmt(s['iqr'])} | {_fmt(s['worst'])} |")
+        if m in figures:
+            parts += ["", f"![{m}]({figures[m]})"]
+    if summary["heatmaps"]:
+        parts += ["", "## Heat maps", "", "Median of the metric over the runs of each grid cell; "
+                  "cells where every run stopped are marked."]
+        for h in summary["heatmaps"]:
+            parts += ["", f"### {h['controller']}: `{h['metric']}`", "",
+                      f"| {h['y']} \\ {h['x']} | " + " | ".join(f"{v:g}" for v in h["x_values"]) + " |",
+                      "|---|" + "---:|" * len(h["x_values"])]
+            for j, yv in enumerate(h["y_values"]):
+                cells = []
+                for i in range(len(h["x_values"])):
+                    v, f = h["median"][j][i], h["failed"][j][i]
+                    cells.append(("stopped" if v is None else f"{v:.4g}") + (f" ({f} failed)" if f and v is not None else ""))
+                parts.append(f"| {yv:g} | " + " | ".join(cells) + " |")
+            if h["figure"] in summary.get("figures", []):
+                parts += ["", f"![{h['controller']} {h['metric']}]({h['figure']})"]
+    examples = [(model, f) for model in sweep.controllers for f in summary["per_controller"][model]["failures"]]
+    if examples:
+        parts += ["", "## Failures (first examples per controller)", ""]
+        for model, f in examples:
+            msg = (f["error"] or "").replace("|", "/")
+            parts.append(f"- {model}, run `{f['id']}` ({f['status']}): {msg[:300]}")
+    parts += ["", "Files beside this page: `runs.csv` (one row per run), `runs/<id>.json` (each run's full metrics and "
+              "parameters), `summary.json`.", ""]
+    return "\n".join(parts)
+
+
+def write_summary(sweep: SweepDef, out_dir: Path, rows: dict[str, dict[str, str]]) -> dict[str, Any]:
+    """Write summary.json, summary.md and the figures into out_dir; return the summary."""
+    summary = summarise(sweep, rows)
+    figures: dict[str, str] = {}
+    if summary["runs"]["recorded"]:
+        for m in sweep.metrics:
+            name = f"box_{_slug(m)}.png"
+            atomic_write_bytes(out_dir / name, _box_plot(summary, sweep, rows, m))
+            figures[m] = name
+        for h in summary["heatmaps"]:
+            atomic_write_bytes(out_dir / h["figure"], _heat_map(h, sweep))
+    summary["figures"] = sorted([*figures.values(), *(h["figure"] for h in summary["heatmaps"] if figures)])
+    atomic_write_json(out_dir / "summary.json", summary)
+    atomic_write_bytes(out_dir / "summary.md", _markdown(summary, sweep, figures).encode())
+    return summary
