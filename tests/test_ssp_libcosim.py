@@ -86,6 +86,9 @@ def test_export_ssp_writes_a_complete_valid_archive(fmu_dir, tmp_path, capsys):
     assert float(algo.get("baseStepSize")) == 0.0005
     units = {u.get("name") for u in root.iterfind("ssd:Units/ssc:Unit", NS)}
     assert {c[0].get("unit") for c in root.iterfind(".//ssd:Connector", NS)} - {None} <= units
+    again = tmp_path / "again.ssp"
+    assert cli_main(["export-ssp", str(scenario_file(tmp_path, params=TUNED)), "-o", str(again), "--fmu-dir", str(fmu_dir)]) == 0
+    assert again.read_bytes() == out.read_bytes()  # deterministic: no dates, fixed order
 
 
 @pytest.mark.parametrize("args, needle", [
@@ -127,6 +130,7 @@ def test_failed_export_leaves_the_previous_archive_intact(fmu_dir, tmp_path, mon
 
 def test_libcosim_applies_the_ssp_parameters_and_step(fmu_dir, tmp_path):
     """libcosim on the exported SSP (0.5 ms step, tuned parameters) matches our Jacobi master with them, unlike the defaults."""
+    pytest.importorskip("libcosimpy")
     from quadcosim.libcosim import run_scenario_libcosim
 
     tuned = S.load(scenario_file(tmp_path, params=TUNED), fmu_dir)
@@ -144,6 +148,7 @@ def test_libcosim_applies_the_ssp_parameters_and_step(fmu_dir, tmp_path):
 
 def test_libcosim_refuses_an_ssp_with_another_step(fmu_dir, tmp_path):
     """Running an SSP whose base step is not the scenario's stops with a message naming both times."""
+    pytest.importorskip("libcosimpy")
     from quadcosim.libcosim import LibcosimError, run_scenario_libcosim
 
     sc = S.load(scenario_file(tmp_path, stop=0.1, step=0.002), fmu_dir)
@@ -162,6 +167,7 @@ def euler_rate_matrices(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
 @pytest.fixture(scope="module")
 def paper_both(fmu_dir):
     """The paper scenario, 80 s at 1 ms, in OSP libcosim (via its exported SSP) and in our master with Jacobi ordering."""
+    pytest.importorskip("libcosimpy")
     from quadcosim.libcosim import run_scenario_libcosim
 
     sc = S.load(ROOT / "scenarios" / "paper.toml", fmu_dir).with_settings(algorithm="jacobi")
