@@ -1,0 +1,200 @@
+"""Contract over every controller: the same FMI interface (names, units, causality, parameters where the
+meaning is the same) in every built controller FMU, the same slave-script shape, and one estimator
+interface (fmu_src/control/estimator.py) implemented by every estimator."""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import json
+import math
+
+import pytest
+from fmpy import read_model_description
+
+from fmu_src.control.adaptive import AdaptiveParams
+from fmu_src.control.controllers import CONTROLLERS
+from fmu_src.control.estimator import Estimator
+from fmu_src.control.linalg3 import euler_rate_matrix, matvec
+from quadcosim.build import MODELS
+
+CONTROLLER_MODELS = list(CONTROLLERS)
+ANGLES = ("roll", "pitch", "yaw")
+# The public interface of DESIGN section 1: name -> unit, for every controller FMU.
+INPUTS = {**{a: "rad" for a in ANGLES}, **{w: "rad/s" for w in ("p", "q", "r")},
+          **{f"{a}_ref": "rad" for a in ANGLES}, **{f"{a}_ref_dot": "rad/s" for a in ANGLES},
+          **{f"{a}_ref_ddot": "rad/s2" for a in ANGLES}}
+OUTPUTS = {**{f"tau_{v}": "N.m" for v in "xyz"}, **{f"e_{a}": "rad" for a in ANGLES},
+           **{f"theta_hat_{v}": "1" for v in "xyz"}, **{f"G1_hat_{v}": "rad/s2" for v in "xyz"}}
+# Which controller carries which key parameter (DESIGN section 1), by the meaning it has.
+KEY_PARAMETERS = {
+    "k_Theta": set(CONTROLLER_MODELS),
+    "k_Omega": set(CONTROLLER_MODELS),
+    "k": {"AdaptiveUSDEController", "USDEController"},
+    "Gamma": {"AdaptiveUSDEController", "AdaptiveController"},
+    **{f"{p}_{v}": {"AdaptiveUSDEController", "AdaptiveController"}
+       for p in ("theta_hat0", "theta_min", "theta_max") for v in "xyz"},
+    "omega0": {"ESOController"},
+    "Gamma_w": {"RBFNNController"},
+    "sigma_w": {"RBFNNController"},
+    "b_rbf": {"RBFNNController"},
+}
+
+
+@pytest.fixture(scope="module")
+def descriptions(fmu_dir):
+    return {m: read_model_description(str(fmu_dir / f"{m}.fmu")) for m in MODELS}
+
+
+def _vars(md, causality: str) -> dict:
+    return {v.name: v for v in md.modelVariables if v.causality == causality}
+
+
+def _unit(v) -> str:
+    return v.unit or (v.declaredType.unit if v.declaredType is not None else "") or ""
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("model", CONTROLLER_MODELS)
+def test_controller_fmu_has_the_public_inputs_and_outputs_with_their_units(descriptions, model):
+    """Every controller FMU has exactly the public inputs and outputs of DESIGN section 1, Real, with the documented units."""
+    md = descriptions[model]
+    ins, outs = _vars(md, "input"), _vars(md, "output")
+    assert {n: _unit(v) for n, v in ins.items()} == INPUTS
+    assert {n: _unit(v) for n, v in outs.items()} == OUTPUTS
+    assert all(v.type == "Real" for v in [*ins.values(), *outs.values()])
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("model", CONTROLLER_MODELS)
+def test_controller_outputs_have_no_direct_feedthrough(descriptions, model):
+    """A controller is sampled-data: ModelStructure lists every output with no direct dependency on an input."""
+    md = descriptions[model]
+    listed = {u.variable.name: u for u in md.outputs}
+    assert set(listed) == set(OUTPUTS)
+    assert all(not u.dependencies for u in listed.values())
+
+
+@pytest.mark.integration
+def test_parameters_shared_by_name_have_the_same_unit_start_and_range(descriptions):
+    """A parameter name that two controller FMUs share has the same unit, start value and range in both."""
+    seen: dict[str, tuple] = {}
+    for model in CONTROLLER_MODELS:
+        for name, v in _vars(descriptions[model], "parameter").items():
+            sig = (_unit(v), float(v.start), v.min, v.max, v.type)
+            assert seen.setdefault(name, sig) == sig, f"{model}.{name}: {sig} differs from {seen[name]}"
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("name", sorted(KEY_PARAMETERS))
+def test_key_parameter_is_present_exactly_where_it_has_its_meaning(descriptions, name):
+    """Each key parameter of DESIGN section 1 is a parameter of exactly the controllers whose law it belongs to."""
+    holders = {m for m in CONTROLLER_MODELS if name in _vars(descriptions[m], "parameter")}
+    assert holders == KEY_PARAMETERS[name]
+
+
+@pytest.mark.integration
+def test_controllers_wire_to_plant_and_reference_with_matching_units(descriptions):
+    """Plant outputs feed the controllers' measurement inputs, the reference's outputs their reference inputs, and the
+    controllers' torques the plant's inputs, each pair with the same unit."""
+    plant_out = _vars(descriptions["QuadrotorPlant"], "output")
+    plant_in = _vars(descriptions["QuadrotorPlant"], "input")
+    ref_out = _vars(descriptions["AttitudeReference"], "output")
+    for model in CONTROLLER_MODELS:
+        ins, outs = _vars(descriptions[model], "input"), _vars(descriptions[model], "output")
+        for name, v in ins.items():
+            src = ref_out if "_ref" in name else plant_out
+            assert _unit(src[name]) == _unit(v), (model, name)
+        for name in plant_in:
+            assert _unit(outs[name]) == _unit(plant_in[name]), (model, name)
+
+
+@pytest.mark.parametrize("model", CONTROLLER_MODELS)
+def test_slave_script_is_thin_and_names_its_controller(model):
+    """Each controller's slave script defines one class named like the FMU, over the shared ControllerSlave, bound to
+    its entry in CONTROLLERS."""
+    from fmu_src.controller_slave import ControllerSlave
+
+    assert MODELS[model] == f"fmu_src/{model}.py"
+    mod = importlib.import_module(f"fmu_src.{model}")
+    cls = getattr(mod, model)
+    assert issubclass(cls, ControllerSlave) and cls is not ControllerSlave
+    assert cls.KIND == model
+    own = {n for n, v in vars(cls).items() if inspect.isfunction(v)}
+    assert own == set(), f"{model} slave adds methods {own}: the mapping belongs in ControllerSlave"
+
+
+PROTOCOL_METHODS = {n: inspect.signature(getattr(Estimator, n)) for n in ("lumped", "advance", "get_state", "set_state")}
+
+
+@pytest.mark.parametrize("model", CONTROLLER_MODELS)
+def test_estimator_implements_the_estimator_interface(model):
+    """Every estimator has uses_theta, theta_hat, lumped, advance, retune, get_state and set_state with the protocol's
+    parameters, and theta_hat is a 3-vector of floats (zero for estimators that do not use it)."""
+    kind = CONTROLLERS[model]
+    est = kind.build().estimator
+    assert isinstance(est.uses_theta, bool)
+    assert est.uses_theta == (AdaptiveParams in kind.groups)
+    th = est.theta_hat
+    assert len(th) == 3 and all(isinstance(x, float) for x in th)
+    if not est.uses_theta:
+        assert th == (0.0, 0.0, 0.0)
+    for name, sig in PROTOCOL_METHODS.items():
+        impl = inspect.signature(getattr(est, name))
+        assert list(impl.parameters) == [p for p in sig.parameters if p != "self"], name
+    assert callable(est.retune)
+
+
+def _drive(ctrl, steps: int, start: int = 0) -> list[tuple]:
+    out = []
+    for k in range(start, start + steps):
+        t = k * 1e-3
+        s = 0.2 * math.sin(0.5 * t)
+        out.append(ctrl.step(t, 1e-3, (0.3 + s, 0.2 - s, 0.01), (0.1, -0.2, 0.05), (s, s, s), (0.1, 0.1, 0.1), (0.0, 0.0, 0.0)))
+    return out
+
+
+@pytest.mark.parametrize("model", CONTROLLER_MODELS)
+def test_estimator_state_is_plain_data_and_restores_exactly(model):
+    """get_state() is JSON-serialisable and set_state() of it makes the estimator continue exactly as the original."""
+    kind = CONTROLLERS[model]
+    a = kind.build()
+    _drive(a, 50)
+    state = json.loads(json.dumps(a.estimator.get_state()))
+    b = kind.build()
+    b.estimator.set_state(state)
+    b.tau = a.tau
+    assert _drive(b, 20, 50) == _drive(a, 20, 50)
+
+
+@pytest.mark.parametrize("model", CONTROLLER_MODELS)
+def test_estimator_lumped_and_advance_work_on_plain_3_vectors(model):
+    """lumped(x2) returns three finite floats, and advance(h, R, x2, tau, e_Omega) changes what lumped returns next
+    for every estimator except adaptive-only (whose lumped term is zero by definition)."""
+    est = CONTROLLERS[model].build().estimator
+    r = euler_rate_matrix(0.3, 0.2)
+    x2 = matvec(r, (0.1, -0.2, 0.05))
+    first = est.lumped(x2)
+    assert len(first) == 3 and all(isinstance(v, float) and math.isfinite(v) for v in first)
+    for _ in range(10):
+        est.advance(1e-3, r, x2, (0.5, -0.4, 0.2), (0.05, -0.03, 0.02))
+        x2 = (x2[0] + 1e-3, x2[1], x2[2])
+    later = est.lumped(x2)
+    if model == "AdaptiveController":
+        assert later == (0.0, 0.0, 0.0)
+    else:
+        assert later != first
+
+
+@pytest.mark.parametrize("model", CONTROLLER_MODELS)
+def test_estimator_retunes_from_the_flat_parameter_values(model):
+    """ControllerKind.retune applies flat FMU parameter values to a running controller and its estimator."""
+    kind = CONTROLLERS[model]
+    ctrl = kind.build()
+    _drive(ctrl, 5)
+    values = {p.name: p.default for p in kind.parameters()}
+    values["k_Omega"] = 12.0
+    kind.retune(ctrl, values)
+    assert ctrl.gains.k_Omega == 12.0
+    with pytest.raises(ValueError):
+        kind.retune(ctrl, {**values, "k_Omega": -1.0})
