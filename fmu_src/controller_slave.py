@@ -30,11 +30,13 @@ class ControllerSlave(QuadSlave):
         for a in ANGLES:
             self.add_input(f"{a}_ref_ddot", "rad/s2", f"reference {a} acceleration")
         for a in "xyz":
-            self.add_output(f"tau_{a}", "N.m", f"control torque about body {a}, computed from the inputs at the start of the step")
+            self.add_output(f"tau_{a}", "N.m",
+                            f"control torque about body {a}, computed from the inputs at the start of the step")
         for a in ANGLES:
             self.add_output(f"e_{a}", "rad", f"attitude tracking error e_Theta = {a} - {a}_ref at the start of the step")
         for a in "xyz":
-            self.add_output(f"theta_hat_{a}", "1", f"estimate of theta_{a} = 1/J_{a} - 1 used for the torque (0 if not estimated)")
+            self.add_output(f"theta_hat_{a}", "1",
+                            f"estimate of theta_{a} = 1/J_{a} - 1 used for the torque (0 if not estimated)")
         for a in "xyz":
             self.add_output(f"G1_hat_{a}", "rad/s2", f"lumped estimate subtracted by the control law: {kind.lumped_meaning}")
         self.add_parameters(kind.parameters())
@@ -47,18 +49,13 @@ class ControllerSlave(QuadSlave):
 
     def publish(self):
         c = self.core
-        self.tau_x, self.tau_y, self.tau_z = c.tau
-        self.e_roll, self.e_pitch, self.e_yaw = c.e_theta
-        self.theta_hat_x, self.theta_hat_y, self.theta_hat_z = c.theta_used
-        self.G1_hat_x, self.G1_hat_y, self.G1_hat_z = c.lumped_hat
+        y = self._y  # outputs in declaration order: tau, e, theta_hat, G1_hat
+        y[0:3] = c.tau
+        y[3:6] = c.e_theta
+        y[6:9] = c.theta_used
+        y[9:12] = c.lumped_hat
 
     def compute(self, t, h):
-        self.core.step(
-            t, h,
-            (self.roll, self.pitch, self.yaw),
-            (self.p, self.q, self.r),
-            (self.roll_ref, self.pitch_ref, self.yaw_ref),
-            (self.roll_ref_dot, self.pitch_ref_dot, self.yaw_ref_dot),
-            (self.roll_ref_ddot, self.pitch_ref_ddot, self.yaw_ref_ddot),
-        )
+        u = self._u  # inputs in declaration order: angles, rates, reference, its rate and acceleration
+        self.core.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15])
         self.publish()

@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import math
 import sys
-from operator import attrgetter
+from operator import attrgetter, itemgetter
 from typing import Any
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -62,43 +62,68 @@ class QuadSlave(Fmi2Slave):
         self._initialized = False
         self.core: Any = None
         self.time = 0.0
-        # Fast get/set: a plan per value-reference list the importer uses (it repeats the same few lists).
-        self._attr_reals: dict[int, str] = {}  # Real variables held as plain attributes
+        # Inputs and outputs live in two flat lists, in declaration order (`self.name` reads and writes its
+        # slot through a class property): the slave reads `_u`, publishes into `_y`, and get_real/set_real
+        # move whole lists. Parameters stay plain attributes.
+        self._u: list[float] = []
+        self._y: list[float] = []
+        self._in_pos: dict[int, int] = {}  # value reference -> slot in _u
+        self._out_pos: dict[int, int] = {}  # value reference -> slot in _y
+        self._attr_reals: dict[int, str] = {}  # other Real variables held as plain attributes
         self._lazy: set[int] = set()  # outputs computed on demand by refresh_outputs()
         self._lazy_stale = True
-        self._get_plans: dict[tuple[int, ...], tuple[Any, bool] | None] = {}
-        self._set_plans: dict[tuple[int, ...], tuple[str, ...] | None] = {}
+        # A plan per value-reference list the importer uses (it repeats the same few lists): the last one of
+        # each length is checked first, by list equality.
+        self._get_last: dict[int, tuple] = {}
+        self._set_last: dict[int, tuple] = {}
+        self._plans: dict[tuple[str, tuple[int, ...]], tuple] = {}
 
     # -- declaration --------------------------------------------------------------------------------
     def _register(self, name: str, var: Any, unit: str, description: str, **meta: Any) -> int:
         custom_getter = var.getter is not None
         self.register_variable(var)
         self.fmi_meta[name] = {"unit": unit, "description": description, **meta}
-        if isinstance(var, Real) and not custom_getter:
+        if isinstance(var, Real) and not custom_getter and var.causality != Fmi2Causality.output:
             self._attr_reals[var.value_reference] = name
         return var.value_reference
 
+    def _slot(self, name: str, store: str, pos: int) -> None:
+        """`self.name` is slot `pos` of the list `self.<store>` (a property on the slave class)."""
+        cls = type(self)
+        if name not in cls.__dict__:
+            setattr(cls, name, property(lambda obj: getattr(obj, store)[pos],
+                                        lambda obj, value: getattr(obj, store).__setitem__(pos, value)))
+
     def add_input(self, name: str, unit: str, description: str, start: float = 0.0) -> None:
-        setattr(self, name, start)
+        """An input, slot len(_u) of `self._u` (inputs in declaration order)."""
+        pos = len(self._u)
+        self._slot(name, "_u", pos)
+        self._u.append(start)
         vr = self._register(name, Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
                                        description=description), unit, description)
         self._input_names[vr] = name
+        self._in_pos[vr] = pos
 
     def add_output(self, name: str, unit: str, description: str, depends: tuple[str, ...] = (),
-                   getter: Any = None, lazy: bool = False) -> None:
-        """An output held in the attribute `name`; `depends` names the inputs it depends on directly (FMI
-        ModelStructure). A `lazy` output is computed on demand: reading it calls `refresh_outputs()` first
-        when an input was set or `publish()` ran since the last refresh (mark_outputs_stale)."""
+                   getter: Any = None, lazy: bool = False) -> int:
+        """An output, slot len(_y) of `self._y` (returned; outputs in declaration order), unless `getter`
+        serves it. `depends` names the inputs it depends on directly (FMI ModelStructure). A `lazy` output
+        is computed on demand: reading it calls `refresh_outputs()` first when an input was set or
+        `mark_outputs_stale()` was called since the last refresh."""
+        pos = len(self._y)
         if getter is None:
-            setattr(self, name, 0.0)
+            self._slot(name, "_y", pos)
+            self._y.append(0.0)
             if lazy:
                 getter = self._lazy_getter(name)
         vr = self._register(name, Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
                                        initial=Fmi2Initial.exact, description=description, getter=getter),
                             unit, description, depends=tuple(depends))
-        if lazy:
-            self._attr_reals[vr] = name
-            self._lazy.add(vr)
+        if len(self._y) > pos:
+            self._out_pos[vr] = pos
+            if lazy:
+                self._lazy.add(vr)
+        return pos
 
     def _lazy_getter(self, name: str) -> Any:
         def get() -> float:
@@ -178,39 +203,60 @@ class QuadSlave(Fmi2Slave):
         raise ValueError(msg)
 
     # The importer calls these once per FMI call; pythonfmu's defaults run one Python lambda per variable.
+    # Plans: (vrs, kind, a, b, lazy). get: kind 1 = outputs a..b-1 in order (a slice of _y), 2 = other
+    # outputs (itemgetter `a` on _y), 3 = other attributes (attrgetter `a`), 0 = pythonfmu's path.
     def get_real(self, vrs: list[int]) -> list[float]:
-        key = tuple(vrs)
-        plan = self._get_plans.get(key, False)
-        if plan is False:
-            plan = self._get_plans[key] = self._plan_get(key)
-        if plan is None:
-            return super().get_real(vrs)
-        fetch, lazy = plan
-        if lazy and self._lazy_stale:
+        plan = self._get_last.get(len(vrs))
+        if plan is None or plan[0] != vrs:
+            plan = self._plan("get", vrs)
+        kind = plan[1]
+        if plan[4] and self._lazy_stale:
             self.refresh_outputs()
-        return list(fetch(self))
+        if kind == 1:
+            return self._y[plan[2]:plan[3]]
+        if kind == 2:
+            return list(plan[2](self._y))
+        if kind == 3:
+            return list(plan[2](self))
+        return super().get_real(vrs)
 
-    def _plan_get(self, vrs: tuple[int, ...]) -> tuple[Any, bool] | None:
-        """(attribute fetcher returning a tuple, reads a lazy output) for Real attributes; None: pythonfmu's path."""
+    def _plan(self, what: str, vrs: list[int]) -> tuple:
+        key = (what, tuple(vrs))
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._plans[key] = (list(vrs), *(self._plan_get(key[1]) if what == "get" else self._plan_set(key[1])))
+        (self._get_last if what == "get" else self._set_last)[len(vrs)] = plan
+        return plan
+
+    def _plan_get(self, vrs: tuple[int, ...]) -> tuple:
+        out = self._out_pos
+        lazy = any(vr in self._lazy for vr in vrs)
+        if vrs and all(vr in out for vr in vrs):
+            pos = [out[vr] for vr in vrs]
+            if pos == list(range(pos[0], pos[0] + len(pos))):
+                return 1, pos[0], pos[0] + len(pos), lazy
+            return 2, _tuple_getter(itemgetter, pos), None, lazy
         names = [self._attr_reals.get(vr) for vr in vrs]
-        if not names or None in names:
-            return None
-        if len(names) == 1:
-            one = attrgetter(names[0])
-            fetch = lambda obj: (one(obj),)  # noqa: E731
-        else:
-            fetch = attrgetter(*names)
-        return fetch, any(vr in self._lazy for vr in vrs)
+        if vrs and None not in names:
+            return 3, _tuple_getter(attrgetter, names), None, False
+        return 0, None, None, False
 
+    # set: kind 1 = every input in declaration order (the list is taken as it is), 2 = inputs (slots `a`),
+    # 0 = the checked path (parameters, repeated references).
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         self._lazy_stale = True
-        key = tuple(vrs)
-        names = self._set_plans.get(key, False)
-        if names is False:
-            names = self._set_plans[key] = self._plan_set(key)
-        # Fast path: inputs only, every value finite (a non-finite sum sends them one by one through the checks).
-        if names is not None and math.isfinite(sum(values)):
-            self.__dict__.update(zip(names, values, strict=True))
+        plan = self._set_last.get(len(vrs))
+        if plan is None or plan[0] != vrs:
+            plan = self._plan("set", vrs)
+        kind = plan[1]
+        # Fast path: every value finite (a non-finite sum sends them one by one through the checks).
+        if kind and math.isfinite(sum(values)):
+            if kind == 1:
+                self._u = values
+            else:
+                u = self._u
+                for pos, value in zip(plan[2], values, strict=True):
+                    u[pos] = value
             return None
         isfinite = math.isfinite
         names = self.vars
@@ -227,12 +273,13 @@ class QuadSlave(Fmi2Slave):
                 self._dirty = True
         return None
 
-    def _plan_set(self, vrs: tuple[int, ...]) -> tuple[str, ...] | None:
-        """The attribute names when every value reference is a distinct input; None: the checked path."""
-        names = tuple(self._input_names.get(vr) for vr in vrs)
-        if not names or None in names or len(set(names)) != len(names):
-            return None
-        return names  # type: ignore[return-value]
+    def _plan_set(self, vrs: tuple[int, ...]) -> tuple:
+        pos = [self._in_pos.get(vr) for vr in vrs]
+        if not pos or None in pos or len(set(pos)) != len(pos):
+            return 0, None, None, False
+        if pos == list(range(len(self._u))):
+            return 1, None, None, False
+        return 2, tuple(pos), None, False
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         super().set_integer(vrs, values)
@@ -294,3 +341,11 @@ class QuadSlave(Fmi2Slave):
     @staticmethod
     def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
         return json.loads(state.decode("utf-8"))
+
+
+def _tuple_getter(getter: Any, keys: list) -> Any:
+    """itemgetter/attrgetter that always returns a tuple (one key alone returns the bare value)."""
+    if len(keys) == 1:
+        one = getter(keys[0])
+        return lambda obj: (one(obj),)
+    return getter(*keys)

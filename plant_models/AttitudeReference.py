@@ -26,8 +26,11 @@ class AttitudeReference(_rt.QuadSlave):
         self.core.retune(from_flat(ReferenceParams, values))
 
     def publish(self):
-        (self.roll_ref, self.pitch_ref, self.yaw_ref), (self.roll_ref_dot, self.pitch_ref_dot, self.yaw_ref_dot), \
-            (self.roll_ref_ddot, self.pitch_ref_ddot, self.yaw_ref_ddot) = self.core.outputs()
+        ang, vel, acc = self.core.outputs()
+        y = self._y  # outputs in declaration order: angles, rates, accelerations
+        y[0:3] = ang
+        y[3:6] = vel
+        y[6:9] = acc
 
     def compute(self, t, h):
         self.core.t = t + h

@@ -34,7 +34,7 @@ class QuadrotorPlant(_rt.QuadSlave):
     def refresh_outputs(self):
         # G1_true depends on the torque set after the step: computed when read, once per new torque or state.
         if self.core is not None:
-            self.G1_true_x, self.G1_true_y, self.G1_true_z = self.core.g1_true((self.tau_x, self.tau_y, self.tau_z))
+            self._y[15:18] = self.core.g1_true(self._u)
         self._lazy_stale = False
 
     def make_core(self, values):
@@ -47,12 +47,13 @@ class QuadrotorPlant(_rt.QuadSlave):
 
     def publish(self):
         core = self.core
-        self.roll, self.pitch, self.yaw, self.p, self.q, self.r = core.x
-        self.J_x, self.J_y, self.J_z = core.inertia_now()
-        self.theta_true_x, self.theta_true_y, self.theta_true_z = core.theta_true_now()
-        self.D_x, self.D_y, self.D_z = core.disturbance_now()
+        y = self._y  # outputs in declaration order: states, J, theta_true, D, G1_true (lazy)
+        y[0:6] = core.x
+        y[6:9] = core.inertia_now()
+        y[9:12] = core.theta_true_now()
+        y[12:15] = core.disturbance_now()
         self._lazy_stale = True
 
     def compute(self, t, h):
-        self.core.step(t, h, (self.tau_x, self.tau_y, self.tau_z))
+        self.core.step(t, h, self._u)  # _u: the torque, held over the step
         self.publish()
