@@ -16,6 +16,7 @@ COMMANDS = {
     "sweep": "quadcosim.cmd_sweep",
     "export-ssp": "quadcosim.cmd_export_ssp",
     "reproduce": "quadcosim.cmd_reproduce",
+    "bench": "quadcosim.cmd_bench",
 }
 
 

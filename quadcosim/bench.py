@@ -1,0 +1,375 @@
+"""The speed benchmark: our master against a naive FMPy loop, the in-process floor and OSP libcosim.
+
+All four run the same scenario (default: the paper scenario) in one process, interleaved round by
+round, and the median wall time of the rounds is reported (the machine is shared: interleaving and
+medians keep the ratios fair). Every run records every output of every FMU at every step.
+
+- naive: FMPy's FMU2Slave API as in the FMPy examples: per step and FMU setReal(list), doStep,
+  getReal(list), values in a dict, one list per row, numpy at the end.
+- master: `Scenario.master().run()` (quadcosim.master), the engine of `quadcosim run`.
+- floor: the same plant, controller and reference cores called in process with no FMI in between
+  (`QuadrotorCore.step`, `BacksteppingController.step`, the reference, the plant's truth outputs),
+  recording the same signals into a preallocated array: the cost of the model itself.
+- libcosim: OSP libcosim through libcosimpy (`quadcosim.libcosim.run_scenario_libcosim`). libcosim
+  always runs the Jacobi ordering, so it is compared with our master in Jacobi ordering too.
+
+Ratios: vs_naive = naive / master, vs_libcosim = libcosim / master(jacobi) (how many times faster our
+master is), vs_floor = master / floor (what the FMI costs on top of the model). Also measured: the
+cost of each FMU call per step, each controller's compute per step (quadcosim.costs), the whole
+`quadcosim run` process (a subprocess: wall time and peak RSS).
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .master import ROLE_ORDER, Instance
+from .scenario import Scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "scenarios" / "paper.toml"
+Trajectory = tuple[np.ndarray, np.ndarray, list[str]]  # time, data (rows x columns), column names
+
+
+# -- the four engines -------------------------------------------------------------------------------------
+def run_master(sc: Scenario) -> Trajectory:
+    res = sc.master().run(keep=True)
+    if res.error is not None:
+        raise res.error
+    return res.time, res.data, [c.name for c in res.columns]
+
+
+def run_naive(sc: Scenario) -> Trajectory:
+    """A straightforward FMPy loop (FMU2Slave getReal/setReal/doStep with Python lists), same ordering."""
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    comps = list(sc.components.values())
+    fmus, outs, ins = {}, {}, {}
+    for c in comps:
+        md = read_model_description(str(c.fmu))
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=_unzipped(c.fmu), modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName=c.name)
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=sc.start)
+        fmu.enterInitializationMode()
+        variables = {v.name: v for v in md.modelVariables}
+        for name, value in c.parameters.items():
+            v = variables[name]
+            if v.type == "Integer":
+                fmu.setInteger([v.valueReference], [int(value)])
+            else:
+                fmu.setReal([v.valueReference], [float(value)])
+        fmu.exitInitializationMode()
+        fmus[c.name] = fmu
+        outs[c.name] = ([v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"],
+                        [f"{c.name}.{v.name}" for v in md.modelVariables if v.causality == "output" and v.type == "Real"])
+        conns = [x for x in sc.connections if x.dst.split(".", 1)[0] == c.name]
+        ins[c.name] = ([variables[x.dst.split(".", 1)[1]].valueReference for x in conns], [x.src for x in conns])
+    values: dict[str, float] = {}
+    for c in comps:
+        values.update(zip(outs[c.name][1], fmus[c.name].getReal(outs[c.name][0]), strict=True))
+    columns = [name for c in comps for name in outs[c.name][1]]
+    order = sorted(comps, key=lambda c: ROLE_ORDER.get(c.role, 1))
+    n = int(round((sc.stop - sc.start) / sc.step))
+    h = sc.step
+    rows = []
+    try:
+        for k in range(n):
+            t = sc.start + k * h
+            if sc.algorithm == "gauss-seidel":
+                snapped = False
+                for c in order:
+                    fmu = fmus[c.name]
+                    if ins[c.name][0]:
+                        fmu.setReal(ins[c.name][0], [values[s] for s in ins[c.name][1]])
+                    if c.role == "plant" and not snapped:  # the row: after the torque is set, before the plant steps
+                        values.update(zip(outs[c.name][1], fmu.getReal(outs[c.name][0]), strict=True))
+                        rows.append([t] + [values[x] for x in columns])
+                        snapped = True
+                    fmu.doStep(t, h)
+                    values.update(zip(outs[c.name][1], fmu.getReal(outs[c.name][0]), strict=True))
+            else:
+                for c in order:
+                    if ins[c.name][0]:
+                        fmus[c.name].setReal(ins[c.name][0], [values[s] for s in ins[c.name][1]])
+                for c in order:
+                    if c.role == "plant":
+                        values.update(zip(outs[c.name][1], fmus[c.name].getReal(outs[c.name][0]), strict=True))
+                rows.append([t] + [values[x] for x in columns])
+                for c in order:
+                    fmus[c.name].doStep(t, h)
+                for c in order:
+                    values.update(zip(outs[c.name][1], fmus[c.name].getReal(outs[c.name][0]), strict=True))
+    finally:
+        for fmu in fmus.values():
+            fmu.terminate()
+            fmu.freeInstance()
+            fmu.freeLibrary()
+    a = np.array(rows)
+    return a[:, 0], a[:, 1:], columns
+
+
+def run_floor(sc: Scenario) -> Trajectory:
+    """The model without FMI: the cores of the three FMUs called in process, the same row recorded."""
+    from fmu_src.control.controllers import CONTROLLERS
+    from fmu_src.control.paramspec import from_flat
+    from plant_models.quadrotor import PlantParams, QuadrotorCore
+    from plant_models.reference import ReferenceCore, ReferenceParams
+
+    plant_def, ref_def, ctrl_def = sc.role("plant"), sc.role("reference"), sc.controller
+    if plant_def is None or ref_def is None or ctrl_def is None or len(sc.components) != 3:
+        raise ValueError("the floor runs the standard loop: one plant, one reference, one controller")
+    plant = QuadrotorCore(from_flat(PlantParams, plant_def.parameters))
+    plant.reset(sc.start)
+    ref = ReferenceCore(from_flat(ReferenceParams, ref_def.parameters), sc.start)
+    ctrl = CONTROLLERS[ctrl_def.model].build(ctrl_def.parameters)
+    n = int(round((sc.stop - sc.start) / sc.step))
+    h, t0 = sc.step, sc.start
+    times = np.empty(n)
+    data = np.empty((n, 39))
+    gs = sc.algorithm == "gauss-seidel"
+    step, plant_step, g1_true, outputs = ctrl.step, plant.step, plant.g1_true, ref.outputs
+    inertia, theta_true, dist = plant.inertia_now, plant.theta_true_now, plant.disturbance_now
+    held = ctrl.tau  # Jacobi: the torque of the previous exchange
+    for k in range(n):
+        t = t0 + k * h
+        x = plant.x
+        r, dr, ddr = outputs()
+        if gs:
+            held = step(t, h, (x[0], x[1], x[2]), (x[3], x[4], x[5]), r, dr, ddr)
+            row_ctrl = (*held, *ctrl.e_theta, *ctrl.theta_used, *ctrl.lumped_hat)
+        else:
+            row_ctrl = (*held, *ctrl.e_theta, *ctrl.theta_used, *ctrl.lumped_hat)
+        times[k] = t
+        data[k] = (*x, *inertia(), *theta_true(), *dist(), *g1_true(held), *r, *dr, *ddr, *row_ctrl)
+        if not gs:
+            new = step(t, h, (x[0], x[1], x[2]), (x[3], x[4], x[5]), r, dr, ddr)
+        plant_step(t, h, held)
+        ref.t = t + h
+        if not gs:
+            held = new
+    names = ([f"{plant_def.name}.{v}" for v in (*("roll", "pitch", "yaw", "p", "q", "r"),
+                                                *(f"{s}_{a}" for s in ("J", "theta_true", "D", "G1_true") for a in "xyz"))]
+             + [f"{ref_def.name}.{a}_ref{s}" for s in ("", "_dot", "_ddot") for a in ("roll", "pitch", "yaw")]
+             + [f"{ctrl_def.name}.{v}" for v in (*(f"tau_{a}" for a in "xyz"), *(f"e_{a}" for a in ("roll", "pitch", "yaw")),
+                                                 *(f"{s}_{a}" for s in ("theta_hat", "G1_hat") for a in "xyz"))])
+    return times, data, names
+
+
+def run_libcosim(sc: Scenario) -> Trajectory:
+    from .libcosim import run_scenario_libcosim
+
+    t, cols = run_scenario_libcosim(sc)
+    names = list(cols)
+    return t, np.column_stack([cols[c] for c in names]), names
+
+
+_UNZIPPED: dict[Path, str] = {}
+
+
+def _unzipped(fmu: Path) -> str:
+    from fmpy import extract
+
+    key = fmu.resolve()
+    if key not in _UNZIPPED:
+        _UNZIPPED[key] = extract(str(key), unzipdir=tempfile.mkdtemp(prefix=f"qc_bench_{key.stem}_"))
+    return _UNZIPPED[key]
+
+
+def max_difference(a: Trajectory, b: Trajectory) -> float:
+    """Largest absolute difference over the columns both trajectories have (inf if the times differ by more
+    than 1e-12 s: libcosim counts time in integer nanoseconds)."""
+    if a[0].shape != b[0].shape or not np.allclose(a[0], b[0], rtol=0.0, atol=1e-12):
+        return float("inf")
+    ib = {n: j for j, n in enumerate(b[2])}
+    common = [(i, ib[n]) for i, n in enumerate(a[2]) if n in ib]
+    return float(max(np.max(np.abs(a[1][:, i] - b[1][:, j])) for i, j in common))
+
+
+# -- per-FMU call costs ---------------------------------------------------------------------------------
+def fmu_call_costs(sc: Scenario, n_steps: int = 5000) -> dict[str, dict[str, float]]:
+    """Microseconds per step spent in each FMU's setReal, doStep and getReal (the master's calls, timed)."""
+    from .master import Wiring
+
+    sc = sc.with_settings(stop=sc.start + n_steps * sc.step)
+    log: list[str] = []
+    insts = [Instance(spec, log) for spec in sc.master().components]
+    try:
+        wiring = Wiring(insts, sc.connections)
+        for inst in insts:
+            inst.instantiate(sc.start, sc.stop)
+        wiring.connect()
+        cur, h, clock = wiring.cur, sc.step, time.perf_counter
+        acc = {w.name: {"setReal": 0.0, "doStep": 0.0, "getReal": 0.0} for w in wiring.order}
+        for k in range(n_steps):
+            t = sc.start + k * h
+            for w in wiring.order:
+                a = acc[w.name]
+                c0 = clock()
+                if w.set_args is not None:
+                    np.take(cur, w.src_idx, out=w.in_view)
+                    w.set(*w.set_args)
+                c1 = clock()
+                for args in w.direct:
+                    w.get(*args)
+                c2 = clock()
+                w.do(w.comp, t, h, 1)
+                c3 = clock()
+                for args in w.post:
+                    w.get(*args)
+                c4 = clock()
+                a["setReal"] += c1 - c0
+                a["getReal"] += (c2 - c1) + (c4 - c3)
+                a["doStep"] += c3 - c2
+        return {name: {call: v / n_steps * 1e6 for call, v in calls.items()} for name, calls in acc.items()}
+    finally:
+        for inst in insts:
+            inst.free()
+
+
+# -- the whole `quadcosim run` process --------------------------------------------------------------------
+def run_process(scenario: Path, extra: list[str] | None = None, fmu_dir: Path | None = None) -> dict[str, float]:
+    """Wall time and peak RSS (MB) of `quadcosim run SCENARIO` in a subprocess."""
+    with tempfile.TemporaryDirectory(prefix="qc_bench_run_") as out:
+        cmd = [sys.executable, "-m", "quadcosim.cli", "run", str(scenario), "--out", out, *(extra or [])]
+        if fmu_dir is not None:
+            cmd += ["--fmu-dir", str(fmu_dir)]
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        err = proc.stderr.read().decode() if proc.stderr else ""
+        if proc.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {err[-2000:]}")
+    return {"wall_s": wall, "peak_mb": usage.ru_maxrss / 1024.0}
+
+
+def peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+# -- the benchmark ------------------------------------------------------------------------------------------
+def _timed(fn: Callable[[], Trajectory]) -> tuple[float, Trajectory]:
+    t0 = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t0, out
+
+
+def benchmark(sc: Scenario, repeat: int = 3, libcosim: bool = True, process: bool = True,
+              scenario_path: Path = PAPER, fmu_dir: Path | None = None, costs_steps: int = 5000) -> dict:
+    """Run every engine `repeat` times, interleaved; medians, ratios and the side measurements."""
+    from .costs import estimator_costs, estimator_only_costs
+
+    jac = sc.with_settings(algorithm="jacobi")
+    engines: dict[str, Callable[[], Trajectory]] = {
+        "naive": lambda: run_naive(sc),
+        "master": lambda: run_master(sc),
+        "floor": lambda: run_floor(sc),
+    }
+    if libcosim:
+        engines["master_jacobi"] = lambda: run_master(jac)
+        engines["libcosim"] = lambda: run_libcosim(jac)
+    walls: dict[str, list[float]] = {name: [] for name in engines}
+    last: dict[str, Trajectory] = {}
+    for _ in range(repeat):
+        for name, fn in engines.items():
+            w, last[name] = _timed(fn)
+            walls[name].append(w)
+    med = {name: statistics.median(ws) for name, ws in walls.items()}
+    sim = sc.stop - sc.start
+    n = int(round(sim / sc.step))
+    out: dict = {
+        "scenario": sc.name, "steps": n, "simulated_s": sim, "repeat": repeat,
+        "wall_s": med, "walls_s": walls,
+        "rtf": sim / med["master"],
+        "rtf_each": {name: sim / w for name, w in med.items()},
+        "us_per_step": {name: w / n * 1e6 for name, w in med.items()},
+        "vs_naive": med["naive"] / med["master"],
+        "vs_floor": med["master"] / med["floor"],
+        "vs_libcosim": (med["libcosim"] / med["master_jacobi"]) if libcosim else None,
+        "max_abs_difference_vs_master": {name: max_difference(last["master"], tr) for name, tr in last.items()
+                                         if name not in ("master", "master_jacobi", "libcosim")},
+    }
+    if libcosim:
+        out["max_abs_difference_vs_master"]["libcosim (vs master jacobi, without G1_true)"] = max_difference(
+            last["master_jacobi"], (last["libcosim"][0], last["libcosim"][1],
+                                    [c if "G1_true" not in c else "-" for c in last["libcosim"][2]]))
+    del last
+    out["fmu_call_us_per_step"] = fmu_call_costs(sc, costs_steps)
+    out["controller_step_us"] = estimator_costs(costs_steps)
+    out["estimator_only_us"] = estimator_only_costs(costs_steps)
+    out["bench_peak_mb"] = peak_rss_mb()
+    if process:
+        runs = [run_process(scenario_path, fmu_dir=fmu_dir) for _ in range(repeat)]
+        out["run_wall_s"] = statistics.median(r["wall_s"] for r in runs)
+        out["run_rtf"] = sim / out["run_wall_s"] if sc.stop - sc.start == 80.0 else None
+        out["peak_mb"] = max(r["peak_mb"] for r in runs)
+        out["run_walls_s"] = [r["wall_s"] for r in runs]
+        out["run_scenario"] = str(scenario_path)
+    else:
+        out["peak_mb"] = out["bench_peak_mb"]
+    return out
+
+
+def report(r: dict) -> str:
+    lines = [f"scenario {r['scenario']}: {r['steps']} steps ({r['simulated_s']:g} s simulated), median of {r['repeat']} "
+             "interleaved rounds"]
+    lines.append(f"  {'engine':16s} {'wall [s]':>9s} {'x real time':>12s} {'us/step':>9s}")
+    for name, w in r["wall_s"].items():
+        lines.append(f"  {name:16s} {w:9.3f} {r['rtf_each'][name]:12.1f} {r['us_per_step'][name]:9.2f}")
+    lines.append(f"  master vs naive FMPy loop: {r['vs_naive']:.2f}x faster (target >= 1.5)")
+    lines.append(f"  master vs in-process floor: {r['vs_floor']:.2f}x the floor's time (target <= 1.5)")
+    if r.get("vs_libcosim") is not None:
+        lines.append(f"  master (jacobi) vs OSP libcosim: {r['vs_libcosim']:.2f}x faster (target > 1)")
+    lines.append("  same trajectory: max |difference| vs master: " + ", ".join(
+        f"{k} {v:.3g}" for k, v in r["max_abs_difference_vs_master"].items()))
+    lines.append("  FMU calls in the master [us per step]:")
+    for name, calls in r["fmu_call_us_per_step"].items():
+        lines.append(f"    {name:12s} " + "  ".join(f"{c} {v:5.2f}" for c, v in calls.items())
+                     + f"  total {sum(calls.values()):5.2f}")
+    lines.append("  controller compute in process [us per step]: step (estimator alone)")
+    for m, v in r["controller_step_us"].items():
+        lines.append(f"    {m:24s} {v:6.2f}  ({r['estimator_only_us'][m]:5.2f})")
+    if "run_wall_s" in r:
+        rtf = f" = {r['run_rtf']:.1f}x real time (target >= 20)" if r.get("run_rtf") else ""
+        lines.append(f"  quadcosim run {Path(r['run_scenario']).name} (whole process, CSV + metrics + figures): "
+                     f"{r['run_wall_s']:.2f} s{rtf}; peak RSS {r['peak_mb']:.0f} MB (target < 300)")
+    lines.append(f"  this benchmark process: peak RSS {r['bench_peak_mb']:.0f} MB")
+    return "\n".join(lines)
+
+
+def memory_growth(scenario: Path = PAPER, stops: tuple[float, ...] = (80.0, 400.0, 1200.0, 3600.0),
+                  fmu_dir: Path | None = None) -> list[dict[str, float]]:
+    """Peak RSS of `quadcosim run --stream-only` for runs of growing length (flat memory means streaming works)."""
+    from .scenario import load
+
+    sc = load(scenario, fmu_dir)
+    out = []
+    with tempfile.TemporaryDirectory(prefix="qc_bench_mem_") as tmp:
+        for stop in stops:
+            path = Path(tmp) / f"{scenario.stem}_{stop:g}.toml"
+            path.write_text(_with_stop(scenario.read_text(encoding="utf-8"), stop), encoding="utf-8")
+            r = run_process(path, ["--stream-only"], fmu_dir=fmu_dir)
+            out.append({"stop_s": stop, "steps": int(round((stop - sc.start) / sc.step)), **r})
+    return out
+
+
+def _with_stop(toml_text: str, stop: float) -> str:
+    lines = toml_text.splitlines()
+    for i, line in enumerate(lines):
+        if line.strip().startswith("stop ") or line.strip().startswith("stop="):
+            lines[i] = f"stop = {stop!r}"
+            return "\n".join(lines) + "\n"
+    raise ValueError("the scenario has no 'stop =' line")
