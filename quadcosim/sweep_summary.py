@@ -38,6 +38,14 @@ def _stats(values: Sequence[float]) -> dict[str, float | int | None]:
             "max": float(a.max()), "worst": float(a.max()), "mean": float(a.mean())}
 
 
+def _shown(path: Path) -> str:
+    """A path as the reader can use it: relative to the working folder when it lies inside it."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]+", "_", text).strip("_")
 
@@ -65,7 +73,7 @@ def summarise(sweep: SweepDef, rows: dict[str, dict[str, str]]) -> dict[str, Any
     for r in plan:
         by_ctrl[r.controller].append(r)
     out: dict[str, Any] = {
-        "sweep": sweep.name, "description": sweep.description, "source": str(sweep.source), "base": str(sweep.base_path),
+        "sweep": sweep.name, "description": sweep.description, "source": _shown(sweep.source), "base": _shown(sweep.base_path),
         "stop_s": sweep.stop, "seed": sweep.seed, "draws": sweep.draws, "controllers": sweep.controllers,
         "grid": sweep.grid, "random": {k: d.describe() for k, d in sweep.random.items()},
         "metrics": sweep.metrics, "divergence": sweep.divergence, "runs": {}, "per_controller": {}, "heatmaps": [],
@@ -92,6 +100,7 @@ def summarise(sweep: SweepDef, rows: dict[str, dict[str, str]]) -> dict[str, Any
         total["failed"] += n_failed
         total["error"] += n_error
     total["pending"] = total["planned"] - total["recorded"]
+    total["run_time_s"] = sum(parse_float(rows[r.id].get("wall_s")) or 0.0 for r in plan if r.id in rows)
     out["runs"] = total
     out["complete"] = total["pending"] == 0
     if sweep.heatmap:
@@ -195,13 +204,14 @@ def _markdown(summary: dict[str, Any], sweep: SweepDef, figures: dict[str, str])
     n_grid = math.prod(len(v) for v in sweep.grid.values()) if sweep.grid else 1
     shape = f"{len(sweep.controllers)} controller(s) x {n_grid} grid point(s) x {sweep.draws or 1} draw(s)"
     parts += [
-        f"- Sweep file: `{sweep.source}`; base scenario: `{sweep.base_path}`; stop time {sweep.stop:g} s "
+        f"- Sweep file: `{_shown(sweep.source)}`; base scenario: `{_shown(sweep.base_path)}`; stop time {sweep.stop:g} s "
         f"(step {sweep.base.step:g} s, {sweep.base.algorithm}).",
         f"- Runs: {runs['planned']} ({shape}); recorded {runs['recorded']}: {runs['ok']} completed, "
         f"{runs['failed']} stopped, {runs['error']} could not run"
         + ("." if summary["complete"] else f"; **incomplete: {runs['pending']} run(s) not done yet** "
                                              "(`quadcosim sweep ... --resume` finishes them)."),
-        "- Reproduce: `quadcosim sweep " + str(sweep.source) + "` (add `--resume` to continue an interrupted sweep).",
+        f"- Reproduce: `quadcosim sweep {_shown(sweep.source)}` (add `--resume` to continue an interrupted sweep); "
+        f"the runs took {summary['runs']['run_time_s']:.0f} s of worker time in all.",
     ]
     for k, vals in sweep.grid.items():
         parts.append(f"- Grid `{k}`: {', '.join(f'{v:g}' for v in vals)}.")
