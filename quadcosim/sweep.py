@@ -481,11 +481,11 @@ def _plan(sweep: SweepDef) -> list[RunSpec]:
                 raise ScenarioError(sweep.source, f"random.{_quoted(key)}", f"draw {i}: {exc}") from None
     for model in sweep.controllers:
         base = _base_for(sweep, model)
-        base = _apply(sweep, base, sweep.parameters, "parameters", model)
-        if model in sweep.controller_parameters:
-            ctrl = base.controller.name
-            base = _apply(sweep, base, {f"{ctrl}.{k}": v for k, v in sweep.controller_parameters[model].items()},
-                          f"controller_parameters.{model}", model)
+        for k, v in sweep.parameters.items():  # one key at a time, so that an error names the key
+            base = _apply(sweep, base, {k: v}, f"parameters.{_quoted(k)}", model)
+        ctrl = base.controller.name
+        for k, v in sweep.controller_parameters.get(model, {}).items():
+            base = _apply(sweep, base, {f"{ctrl}.{k}": v}, f"controller_parameters.{model}.{k}", model)
         for point in grid_points:
             gvals = dict(zip(sweep.grid, point, strict=True))
             sc_g = base

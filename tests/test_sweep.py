@@ -241,6 +241,10 @@ MISTAKES = [
     ("unknown metric quantity", "roll.rmse_deg", "roll.rmse_furlongs", "summary.metrics[0]", "is not one of"),
     ("stop off the step grid", "stop = 2.0", "stop = 2.0005", "sweep.stop", "whole number of steps"),
     ("grid not a list", "[5, 25]", "5", 'grid."controller.Gamma"', "list"),
+    ("fixed parameter out of range", "[grid]", '[parameters]\n"plant.substeps" = 0\n\n[grid]', 'parameters."plant.substeps"',
+     "outside the allowed range"),
+    ("controller parameter unknown", "[grid]", "[controller_parameters.AdaptiveUSDEController]\nomega0 = 5.0\n\n[grid]",
+     "controller_parameters.AdaptiveUSDEController.omega0", "has no parameter"),
     ("not TOML", "[grid]", "[grid", "", "not valid TOML"),
 ]
 
