@@ -13,14 +13,16 @@ Row k of the record is taken after the inputs of step k are set and before the p
 states at t_k, the reference at t_k, the torque the plant holds over [t_k, t_k + h] and the plant's
 G1_true for it. (In Jacobi the controller's diagnostics in row k are those it computed at t_{k-1}.)
 
-The hot loop calls the FMI functions through ctypes directly with pre-built argument arrays; every
-FMU writes its outputs straight into one numpy vector, from which inputs are gathered with np.take
-and rows are copied into a preallocated chunk that is handed to a sink (memory stays flat).
+The hot loop calls the FMI functions through ctypes directly with pre-built argument objects; every
+FMU writes its outputs straight into one numpy vector; an FMU whose inputs are consecutive outputs
+there reads them in place, the others get them copied block by block (memcpy) into their input
+buffer. Rows are copied into a preallocated chunk that is handed to a sink (memory stays flat).
 """
 
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 import os
 import shutil
@@ -200,16 +202,14 @@ class _Wired:
         self.do, self.get, self.set = lib.fmi2DoStep, lib.fmi2GetReal, lib.fmi2SetReal
         for f in (self.do, self.get, self.set):
             f.restype = ctypes.c_int
-        self.do.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]  # Python floats need them
         self.set_args: tuple | None = None
-        self.src_idx = np.zeros(0, dtype=np.intp)
-        self.in_view = np.zeros(0)
+        self.gather: tuple[tuple[Callable, tuple], ...] = ()  # (function, arguments): inputs into the set buffer
         self.post: tuple[tuple, ...] = ()
         self.direct: tuple[tuple, ...] = ()
 
     def call_args(self, set_inputs: bool = True) -> tuple:
-        return (self.name, self.set, self.set_args if set_inputs else None, self.src_idx, self.in_view,
-                self.do, self.comp, self.get, self.post)
+        return (self.name, self.set, self.set_args if set_inputs else None, self.gather, self.do, self.comp,
+                self.get, self.post)
 
 
 class Wiring:
@@ -258,11 +258,24 @@ class Wiring:
             if conns:
                 n_in = len(conns)
                 in_vrs = (fmi2ValueReference * n_in)(*[inst.inputs[c.dst.split(".", 1)[1]].valueReference for c in conns])
-                in_buf = (fmi2Real * n_in)()
-                w.in_view = np.frombuffer(in_buf, dtype=np.float64, count=n_in)
-                w.src_idx = np.array([self.index[c.src] for c in conns], dtype=np.intp)
-                w.set_args = (w.comp, in_vrs, ctypes.c_size_t(n_in), in_buf)
-                w._keep = (in_vrs, in_buf)
+                src = [self.index[c.src] for c in conns]
+                runs = _contiguous(src)
+                if len(runs) == 1:  # the sources are consecutive outputs: setReal reads them in place
+                    w.set_args = (w.comp, in_vrs, ctypes.c_size_t(n_in), ctypes.c_void_p(base + src[0] * dsize))
+                else:
+                    in_buf = (fmi2Real * n_in)()
+                    w.set_args = (w.comp, in_vrs, ctypes.c_size_t(n_in), in_buf)
+                    if len(runs) <= 4:  # a few blocks: one memcpy each
+                        ops, at = [], 0
+                        for run in runs:
+                            ops.append((_MEMCPY, (ctypes.c_void_p(ctypes.addressof(in_buf) + at * dsize),
+                                                  ctypes.c_void_p(base + run[0] * dsize), ctypes.c_size_t(len(run) * dsize))))
+                            at += len(run)
+                        w.gather = tuple(ops)
+                    else:
+                        view = np.frombuffer(in_buf, dtype=np.float64, count=n_in)
+                        w.gather = ((functools.partial(np.take, self.cur, np.array(src, dtype=np.intp), out=view), ()),)
+                w._keep = (in_vrs, w.set_args[3])
             direct = inst.direct_outputs() if w.is_plant else set()
             post = [j for j, v in enumerate(inst.outputs)
                     if v.name not in direct or f"{inst.name}.{v.name}" in sources]
@@ -286,6 +299,10 @@ class Wiring:
 
     def failure(self, name: str, call: str, status: int, t: float | None) -> SimulationError:
         return SimulationError(self.by_name[name].failure(call, status, t), t, name)
+
+
+_MEMCPY = ctypes.CDLL(None).memcpy
+_MEMCPY.restype = None
 
 
 def _contiguous(positions: list[int]) -> list[list[int]]:
@@ -374,7 +391,6 @@ class Master:
         buf = np.empty((chunk, n_out))
         error: SimulationError | None = None
         interrupted = self._interrupted
-        take = np.take
         order = wiring.order
         plants = [w for w in order if w.is_plant]
         # Gauss-Seidel: the FMUs before the first plant step on their inputs; then every plant takes its
@@ -387,27 +403,32 @@ class Master:
         direct = [(w.name, w.get, a) for w in plants for a in w.direct]
         everyone = [w.call_args() for w in order]
         gs = self.algorithm == "gauss-seidel"
+        # fmi2DoStep without argtypes: the time goes in one shared c_double, updated once per step.
+        tc, hc = ctypes.c_double(t0), ctypes.c_double(h)
         k = k0 = 0
         try:
             while k0 < n:
                 k1 = min(k0 + chunk, n)
                 for k in range(k0, k1):
                     t = t0 + k * h
+                    tc.value = t
                     if gs:
-                        for name, set_real, args, sidx, iview, do_step, comp, get_real, post in before:
+                        for name, set_real, args, gather, do_step, comp, get_real, post in before:
                             if args is not None:
-                                take(cur, sidx, out=iview)
+                                for fn, a in gather:
+                                    fn(*a)
                                 if set_real(*args) > 1:
                                     raise wiring.failure(name, "fmi2SetReal", 3, t)
-                            st = do_step(comp, t, h, 1)
+                            st = do_step(comp, tc, hc, 1)
                             if st > 1:
                                 raise wiring.failure(name, "fmi2DoStep", st, t)
                             for a in post:
                                 if get_real(*a) > 1:
                                     raise wiring.failure(name, "fmi2GetReal", 3, t)
-                        for name, set_real, args, sidx, iview, _, _, _, _ in take_in:
+                        for name, set_real, args, gather, _, _, _, _ in take_in:
                             if args is not None:
-                                take(cur, sidx, out=iview)
+                                for fn, a in gather:
+                                    fn(*a)
                                 if set_real(*args) > 1:
                                     raise wiring.failure(name, "fmi2SetReal", 3, t)
                         for name, get_real, a in direct:
@@ -415,21 +436,23 @@ class Master:
                                 raise wiring.failure(name, "fmi2GetReal", 3, t)
                         buf_t[k - k0] = t
                         buf[k - k0] = cur
-                        for name, set_real, args, sidx, iview, do_step, comp, get_real, post in after:
+                        for name, set_real, args, gather, do_step, comp, get_real, post in after:
                             if args is not None:
-                                take(cur, sidx, out=iview)
+                                for fn, a in gather:
+                                    fn(*a)
                                 if set_real(*args) > 1:
                                     raise wiring.failure(name, "fmi2SetReal", 3, t)
-                            st = do_step(comp, t, h, 1)
+                            st = do_step(comp, tc, hc, 1)
                             if st > 1:
                                 raise wiring.failure(name, "fmi2DoStep", st, t)
                             for a in post:
                                 if get_real(*a) > 1:
                                     raise wiring.failure(name, "fmi2GetReal", 3, t)
                     else:
-                        for name, set_real, args, sidx, iview, _, _, _, _ in everyone:
+                        for name, set_real, args, gather, _, _, _, _ in everyone:
                             if args is not None:
-                                take(cur, sidx, out=iview)
+                                for fn, a in gather:
+                                    fn(*a)
                                 if set_real(*args) > 1:
                                     raise wiring.failure(name, "fmi2SetReal", 3, t)
                         for name, get_real, a in direct:
@@ -437,11 +460,11 @@ class Master:
                                 raise wiring.failure(name, "fmi2GetReal", 3, t)
                         buf_t[k - k0] = t
                         buf[k - k0] = cur
-                        for name, _, _, _, _, do_step, comp, _, _ in everyone:
-                            st = do_step(comp, t, h, 1)
+                        for name, _, _, _, do_step, comp, _, _ in everyone:
+                            st = do_step(comp, tc, hc, 1)
                             if st > 1:
                                 raise wiring.failure(name, "fmi2DoStep", st, t)
-                        for name, _, _, _, _, _, _, get_real, post in everyone:
+                        for name, _, _, _, _, _, get_real, post in everyone:
                             for a in post:
                                 if get_real(*a) > 1:
                                     raise wiring.failure(name, "fmi2GetReal", 3, t)
