@@ -64,10 +64,15 @@ def fmt(x: Any, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
+def _cell(c: Any) -> str:
+    return (c if isinstance(c, str) else fmt(c)).replace("|", "\\|")
+
+
 def table(header: list[str], rows: list[list[Any]]) -> str:
-    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    """A Markdown pipe table; numbers through fmt(), pipes inside cells escaped."""
+    out = ["| " + " | ".join(_cell(h) for h in header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for r in rows:
-        out.append("| " + " | ".join(c if isinstance(c, str) else fmt(c) for c in r) + " |")
+        out.append("| " + " | ".join(_cell(c) for c in r) + " |")
     return "\n".join(out)
 
 
@@ -490,10 +495,12 @@ def findings(tables: dict) -> list[str]:
         spread = {a: (min(r["sigma_e_deg"][a] for r in comp), max(r["sigma_e_deg"][a] for r in comp)) for a in AXES}
         steady = {w: {r["scenario"]: max(_sig(runs[r["scenario"]], w, a, "rmse_deg") or 0.0 for a in AXES) for r in comp}
                   for w in ("2-40", "42-80")}
+        e0 = _sig(runs[main], "0-2", "roll", "max_abs_deg")
+        y0 = _sig(runs[main], "0-2", "yaw", "max_abs_deg")
         if shares:
             txt = (f"**Why the whole-run numbers barely separate the methods.** The first 2 s hold {_pct(min(shares))} to "
                    f"{_pct(max(shares))} of the squared roll and pitch error of the whole run for every controller: "
-                   "sigma_e over 0-80 s mostly measures how the initial error of 0.5 rad (28.6 deg) decays, which the "
+                   f"sigma_e over 0-80 s mostly measures how the initial error of {fmt(e0, 3)} deg decays, which the "
                    "backstepping gains k_Theta and k_Omega (shared by all five) set, not the estimator. ")
             rel = max((hi - lo) / lo for lo, hi in (spread["roll"], spread["pitch"]))
             txt += (f"Across the five controllers whole-run sigma_e differs by at most {_pct(rel)} on roll and pitch, "
@@ -507,8 +514,8 @@ def findings(tables: dict) -> list[str]:
                 txt += (f"The smallest whole-run roll sigma_e ({names[best]}) goes with the smallest over 0-2 s "
                         f"({fmt(s02[best], 4)} deg against {fmt(min(v for k, v in s02.items() if k != best), 4)} deg for the "
                         "next), i.e. with the shape of the initial transient. ")
-            txt += ("Yaw starts at its reference (0.005 rad), so on yaw the whole-run numbers do reflect the estimators, and "
-                    "the yaw ranking is the informative one.")
+            txt += (f"Yaw starts only {fmt(y0, 3)} deg from its reference, so on yaw the whole-run numbers do reflect the "
+                    "estimators, and the yaw ranking is the informative one.")
             out.append(txt)
 
         # 3. Steady windows: disturbance rejection.
@@ -554,10 +561,10 @@ def findings(tables: dict) -> list[str]:
             if 0.67 < lo and hi < 1.5:
                 txt += ("The scaling holds: the adaptive law makes the USDE's job harder in proportion to how much control "
                         "effectiveness it attributes to the plant, and a perfectly identified inertia (theta_hat = theta, "
-                        "the last row if present) is the worst case, because USDE only, by assuming b_hat = 1 well below "
-                        "the true 1/J, runs its estimation loop at a gain b/b_hat > 1. That gain costs delay margin "
-                        "(see the one-step-delay finding). The paper's claim that identifying theta relieves the USDE is "
-                        "not borne out in this scenario.")
+                        "the last row if present) is worse still. USDE only, by assuming b_hat = 1, below the true 1/J, "
+                        "runs its estimation loop at a gain b/b_hat > 1; that gain costs delay margin (see the "
+                        "one-step-delay finding). The paper's claim that identifying theta relieves the USDE is not borne "
+                        "out in this scenario.")
             else:
                 txt += ("The scaling holds only roughly here; other effects (the coupling through R, the filters' initial "
                         "states) matter.")
@@ -639,7 +646,8 @@ def findings(tables: dict) -> list[str]:
                         f"(RMSE at most {fmt(a, 3)} rad/s2 per axis) far more closely than the G1 it is meant to estimate "
                         f"(RMSE at least {fmt(b, 3)} rad/s2). With the mismatch compensated, e_Omega is small, and the "
                         "adaptive law, driven by sigma = phi^T e_Omega, has almost nothing left to learn from: theta_hat "
-                        "stops wherever the transient left it. Figs. 5-7 of the paper show convergence; we do not see it.")
+                        "stops wherever the transient left it. The paper's text and Figs. 5-7 say the estimates approach "
+                        "the real values; ours do not.")
             else:
                 txt += (f"G1_hat's RMSE against G1 + R diag(theta - theta_hat) tau ({fmt(a, 3)}) is not below its RMSE "
                         f"against G1 ({fmt(b, 3)}): the absorption explanation is not supported here.")
@@ -648,7 +656,7 @@ def findings(tables: dict) -> list[str]:
             if len(tvs) >= 2 and all(isinstance(x, float) for x in tvs):
                 spread = (max(tvs) - min(tvs)) / min(tvs)
                 rising = all(tvs[i] < tvs[i + 1] for i in range(len(tvs) - 1))
-                how = (f"is the same for every Gamma (within {_pct(spread)})" if spread < 0.01 else
+                how = (f"is the same for every Gamma (within {fmt(100.0 * spread, 2)} %)" if spread < 0.01 else
                        f"grows with Gamma, by {_pct(spread)} from the smallest to the largest" if rising else
                        "does not grow monotonically with Gamma")
                 txt += f" The torque's total variation over {w} {how} (" + ", ".join(fmt(x, 4) for x in tvs) + " N.m)."
@@ -680,16 +688,23 @@ def findings(tables: dict) -> list[str]:
             else:
                 s += f"; whole-run sigma_e roll {fmt(_sig(r, 'all', 'roll'), 4)} deg, steady RMSE (2-40 s, worst axis) " \
                      f"{fmt(max(_sig(r, '2-40', a, 'rmse_deg') or 0.0 for a in AXES), 3)} deg"
+                twin = next((g for g in tables.get("gamma_runs", []) if runs.get(g, {}).get("completed") and
+                             runs[g]["parameters"].get("Gamma") == r["parameters"].get("Gamma")), None)
+                mins = ev.get("theta_hat_min", {})
+                if twin and mins and min(mins.values()) > 0.0:
+                    same = all(_sig(r, "all", a, "rmse_rad") == _sig(runs[twin], "all", a, "rmse_rad") for a in AXES)
+                    s += (f"; theta_hat never went below 0, so theta_min = -5 never acted and the run is "
+                          f"{'identical to' if same else 'not identical to'} the safeguarded one (`{twin}`)")
             items.append(s + ".")
         stopped = [n for n in lit if not runs[n].get("completed")]
         lead = ("**The paper-literal parameters (theta_min = -5).** With theta_min below -1 nothing keeps theta_hat "
                 "from a zero or negative estimate of the inverse inertia 1 + theta = 1/J. ")
         if stopped:
-            lead += ("Once theta_hat passes -1 the control law inverts the wrong sign of the control effectiveness, the "
-                     "torque grows without bound and the attitude runs away until an FMU refuses to go on (here the "
-                     "plant, at its Euler-angle singularity check; the algebraic-loop matrix is singular only at "
-                     "theta_hat = -1 exactly, which a discrete update steps over). This is why the FMUs' default is "
-                     "theta_min = 0.")
+            lead += ("Once theta_hat passes -1 the control law assumes the wrong sign of the control effectiveness, the "
+                     "torque grows without bound and the attitude runs away until an FMU refuses to go on. The FMU log "
+                     "below names which one: the matrix I + R diag(theta_hat) of the algebraic loop is exactly singular "
+                     "only on a thin set of theta_hat, which the discrete update can step over, so the controller's "
+                     "singularity check need not be the one that fires. This is why the FMUs' default is theta_min = 0.")
         else:
             lead += "In these runs none stopped."
         out.append(lead + "\n\n" + "\n".join(items))
@@ -730,7 +745,11 @@ def findings(tables: dict) -> list[str]:
                          max((_sig(runs[gs], "2-40", a, "rmse_deg") or 0.0) for a in AXES) if gs in runs else None,
                          max((_sig(r, "42-80", a, "rmse_deg") or 0.0) for a in AXES) if r.get("completed") else None,
                          max((_sig(runs[gs], "42-80", a, "rmse_deg") or 0.0) for a in AXES) if gs in runs else None])
-        txt = ("**One step of loop delay (Jacobi master, every default).**\n\n" + table(
+        rel = [abs(r[2] / r[3] - 1.0) for r in rows if r[2] and r[3]] + [abs(r[4] / r[5] - 1.0) for r in rows if r[4] and r[5]]
+        done = sum(1 for n in jac if runs[n].get("completed"))
+        txt = (f"**One step of loop delay (Jacobi master, every default).** {done} of {len(jac)} controllers complete "
+               "the paper scenario under Jacobi" + (f"; their steady RMSE is within {_pct(max(rel))} of Gauss-Seidel's"
+                                                    if rel else "") + ".\n\n" + table(
             ["controller", "outcome", "RMSE 2-40 s worst axis, Jacobi [deg]", "Gauss-Seidel", "RMSE 42-80 s, Jacobi [deg]",
              "Gauss-Seidel"], rows))
         out.append(txt)
@@ -780,7 +799,8 @@ def findings(tables: dict) -> list[str]:
 
             bad = [s for s in scan if (s["outcome"] == "stable") != (s["theta_min"] > limit(s))]
             txt += ("\n\nIn-process theta_min scan of the nonlinear loop (paper scenario, first "
-                    f"{fmt(scan[0]['horizon_s'])} s; diverged = the plant or the controller stopped, as an FMU would):\n\n" +
+                    f"{fmt(scan[0]['horizon_s'])} s; diverged = the plant or the controller stopped, as an FMU would, "
+                    "or |tau| > 1e6 N.m):\n\n" +
                     table(["master", "theta_min", "outcome", "diverged at [s]", "theta_hat reached theta_min at [s]", "reason"],
                           srows))
             txt += ("\n\nEvery scanned value falls on the side of the linearised limit that its outcome says." if not bad else
@@ -934,7 +954,10 @@ def to_html(md: str, base: Path, title: str = "Reproduction study") -> str:
         if line.startswith("|"):
             rows = []
             while i < len(lines) and lines[i].startswith("|"):
-                rows.append([c.strip() for c in lines[i].strip().strip("|").split("|")])
+                row = lines[i].strip()[1:]
+                row = row[:-1] if row.endswith("|") and not row.endswith("\\|") else row
+                cells = re.split(r"(?<!\\)\|", row)
+                rows.append([c.strip().replace("\\|", "|") for c in cells])
                 i += 1
             head, body = rows[0], [r for r in rows[1:] if not all(re.fullmatch(r":?-+:?", c) for c in r)]
             out.append("<table><thead><tr>" + "".join(f"<th>{_inline(c)}</th>" for c in head) + "</tr></thead><tbody>" +

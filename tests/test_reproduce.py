@@ -1,0 +1,273 @@
+"""`quadcosim reproduce`, run once for the session: the files it promises, the behaviour the study must show,
+and every number of tables.json recomputed from the time series with a plain numpy implementation."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from quadcosim import report
+from quadcosim.cli import main
+from quadcosim.reproduce import STUDY, scenario_dir_default
+from quadcosim.results import read_csv
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
+AXES = ("roll", "pitch", "yaw")
+VEC = ("x", "y", "z")
+WINDOWS = {"0-2": (0.0, 2.0), "2-40": (2.0, 40.0), "40-42": (40.0, 42.0), "42-80": (42.0, 80.0), "all": (0.0, 80.0)}
+H = 0.001
+FIGURES = ["fig03_tracking", "fig04_errors", "fig05_07_theta_hat", "fig08_10_G1_hat", "fig11_gamma", "fig11_gamma_torques",
+           "fig12_13_adaptive", "fig14_15_usde", "fig_eso", "fig_rbfnn", "fig_comparison_errors", "fig_literal", "fig_delay",
+           "fig_jacobi_errors", *[f"torques_{n}" for n in ("paper", "paper_adaptive", "paper_usde", "paper_eso", "paper_rbfnn")]]
+
+
+@pytest.fixture(scope="session")
+def study(fmu_dir, tmp_path_factory):
+    """The whole study, run once through the command line into a temporary folder, with one sweep folder to include."""
+    tmp = tmp_path_factory.mktemp("reproduce")
+    sweep = tmp / "sweeps" / "demo"
+    sweep.mkdir(parents=True)
+    (sweep / "summary.md").write_text("# Demo sweep\n\n| k | worst RMSE [deg] |\n|---|---|\n| 0.01 | 0.0042 |\n")
+    out = tmp / "out"
+    code = main(["reproduce", "--out", str(out), "--fmu-dir", str(fmu_dir), "--sweeps", str(sweep)])
+    tables = json.loads((out / "tables.json").read_text())
+    return {"code": code, "out": out, "tables": tables, "csv": {}}
+
+
+def series(study, name: str) -> dict[str, np.ndarray]:
+    """The run's time series by column name (read once per session)."""
+    if name not in study["csv"]:
+        names, _units, data = read_csv(study["out"] / "runs" / name / "timeseries.csv")
+        study["csv"][name] = {n: data[:, i] for i, n in enumerate(names)}
+    return study["csv"][name]
+
+
+def window(t: np.ndarray, w: str) -> np.ndarray:
+    a, b = WINDOWS[w]
+    return (t >= a) & ((t <= b) if b >= 80.0 else (t < b))
+
+
+def errors(s: dict[str, np.ndarray]) -> np.ndarray:
+    return np.column_stack([s[f"plant.{a}"] - s[f"reference.{a}_ref"] for a in AXES])
+
+
+def rmse_deg(study, name: str, w: str) -> np.ndarray:
+    s = series(study, name)
+    e = errors(s)[window(s["time"], w)]
+    return np.degrees(np.sqrt(np.mean(e ** 2, axis=0)))
+
+
+def test_reproduce_completes_and_writes_every_promised_file(study):
+    """The command exits 0 and writes report.md, report.html (figures inline), tables.json, the study figures and, per
+    scenario, timeseries.csv and metrics.json, leaving no temporary file behind."""
+    out = study["out"]
+    assert study["code"] == 0
+    for f in ("report.md", "report.html", "tables.json"):
+        assert (out / f).stat().st_size > 0
+    figs = study["tables"]["figures"]
+    assert set(FIGURES) <= set(figs)
+    for f in figs.values():
+        assert (out / f["file"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for e in STUDY:
+        assert (out / "runs" / e.scenario / "timeseries.csv").is_file()
+        assert (out / "runs" / e.scenario / "metrics.json").is_file()
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == len(figs)
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name]
+
+
+def test_report_states_the_reference_assumption_before_any_result(study):
+    """The report opens with the assumptions: the reference trajectory comes before the main table and the findings."""
+    md = (study["out"] / "report.md").read_text()
+    assert md.index("0.2 sin(0.5 t) rad") < md.index("## Main table") < md.index("## Findings")
+    for needle in ("phi^T e_Omega", "(R - I) tau", "theta_min", "x2_f(0) = x2(0)", "x2hat(0) = x2(0)", "Gamma_w", "sigma_w",
+                   "Jacobi"):
+        assert needle in md[:md.index("## Main table")], needle
+
+
+def test_all_five_controllers_stay_finite_on_the_paper_scenario(study):
+    """With every default, each of the five controllers completes the 80 s paper scenario with finite signals only."""
+    for row in study["tables"]["comparison"]:
+        run = study["tables"]["runs"][row["scenario"]]
+        assert run["completed"] and run["rows"] == 80000, row["scenario"]
+        s = series(study, row["scenario"])
+        assert all(np.isfinite(v).all() for v in s.values()), row["scenario"]
+
+
+@pytest.mark.parametrize("name", ["paper_usde", "paper_eso"])
+@pytest.mark.parametrize("w", ["2-40", "42-80"])
+def test_usde_only_and_eso_track_within_a_hundredth_of_a_degree(study, name, w):
+    """USDE-only and ESO keep the RMS tracking error below 0.01 deg on every axis in both steady windows."""
+    assert (rmse_deg(study, name, w) < 0.01).all()
+
+
+@pytest.mark.parametrize("w", ["2-40", "42-80"])
+def test_adaptive_only_is_at_least_ten_times_worse_than_adaptive_usde(study, w):
+    """Without a disturbance estimate the adaptive-only controller's steady RMSE is at least ten times the adaptive-USDE
+    controller's on every axis."""
+    assert (rmse_deg(study, "paper_adaptive", w) >= 10.0 * rmse_deg(study, "paper", w)).all()
+
+
+def test_paper_literal_gamma_25_stops_with_its_partial_series_and_the_fmu_message(study):
+    """The paper-literal run at Gamma = 25 stops early; its time series up to the stop and the FMU's error message are
+    kept and reported."""
+    run = study["tables"]["runs"]["paper_literal"]
+    assert not run["completed"] and 0.0 < run["stop_time_s"] < 80.0
+    s = series(study, "paper_literal")
+    assert len(s["time"]) == run["rows"] > 0
+    assert run["fmu_log_errors"] and "t = " in run["fmu_log_errors"][0]
+    md = (study["out"] / "report.md").read_text()
+    assert run["fmu_log_errors"][0] in md
+
+
+def test_theta_min_minus_half_diverges_only_with_loop_delay(study):
+    """theta_min = -0.5 completes under Gauss-Seidel and stops under Jacobi, while the default completes under Jacobi."""
+    runs = study["tables"]["runs"]
+    assert runs["theta_min_m05"]["completed"]
+    assert not runs["jacobi_theta_min_m05"]["completed"]
+    assert runs["jacobi_adaptive_usde"]["completed"]
+
+
+def test_tables_json_numbers_are_recomputed_from_the_time_series(study):
+    """Every tracking and effort number in tables.json, for every run and window, equals a plain numpy recomputation
+    from that run's timeseries.csv (np.std(np.abs(e)), sqrt(mean(e^2)), sums times h, np.diff)."""
+    checked = 0
+    for name, run in study["tables"]["runs"].items():
+        s = series(study, name)
+        t, e = s["time"], errors(s)
+        tau = np.column_stack([s[f"controller.tau_{v}"] for v in VEC])
+        for w, per_axis in run["tracking"].items():
+            m = window(t, w)
+            assert m.any()
+            for i, a in enumerate(AXES):
+                ew = e[m, i]
+                want = {"sigma_e_rad": np.std(np.abs(ew)), "rmse_rad": np.sqrt(np.mean(ew ** 2)),
+                        "iae": np.sum(np.abs(ew)) * H, "itae": np.sum(t[m] * np.abs(ew)) * H,
+                        "max_abs_deg": np.degrees(np.max(np.abs(ew)))}
+                want["sigma_e_deg"] = np.degrees(want["sigma_e_rad"])
+                want["rmse_deg"] = np.degrees(want["rmse_rad"])
+                for key, value in want.items():
+                    assert per_axis[a][key] == pytest.approx(value, rel=1e-7, abs=1e-14), (name, w, a, key)
+                    checked += 1
+            for i, v in enumerate(VEC):
+                tw = tau[m, i]
+                want = {"effort": np.sum(tw ** 2) * H, "peak": np.max(np.abs(tw)), "tv": np.sum(np.abs(np.diff(tw)))}
+                for key, value in want.items():
+                    assert run["effort"][w][f"tau_{v}"][key] == pytest.approx(value, rel=1e-7, abs=1e-14), (name, w, v, key)
+                    checked += 1
+    assert checked > 1000
+
+
+def _r_diag_tau(s: dict[str, np.ndarray], theta: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """R(Theta) diag(theta) tau per row, R of the paper's eq. (2), written out."""
+    ph, th = s["plant.roll"], s["plant.pitch"]
+    d = theta * tau
+    return np.column_stack([d[:, 0] + np.sin(ph) * np.tan(th) * d[:, 1] + np.cos(ph) * np.tan(th) * d[:, 2],
+                            np.cos(ph) * d[:, 1] - np.sin(ph) * d[:, 2],
+                            np.sin(ph) / np.cos(th) * d[:, 1] + np.cos(ph) / np.cos(th) * d[:, 2]])
+
+
+def test_estimation_numbers_are_recomputed_from_the_time_series(study):
+    """theta_hat RMSE and end values, and G1_hat RMSE against its truth (G1 for adaptive-USDE, G1 + G2 for the lumped
+    estimators), equal a numpy recomputation for every run and window."""
+    for name, run in study["tables"]["runs"].items():
+        s = series(study, name)
+        t = s["time"]
+        th = np.column_stack([s[f"controller.theta_hat_{v}"] for v in VEC])
+        tt = np.column_stack([s[f"plant.theta_true_{v}"] for v in VEC])
+        g1h = np.column_stack([s[f"controller.G1_hat_{v}"] for v in VEC])
+        g1 = np.column_stack([s[f"plant.G1_true_{v}"] for v in VEC])
+        tau = np.column_stack([s[f"controller.tau_{v}"] for v in VEC])
+        truth = {"AdaptiveUSDEController": g1, "AdaptiveController": None}.get(run["controller"], g1 + _r_diag_tau(s, tt, tau))
+        for w, est in run["estimation"].items():
+            m = window(t, w)
+            for i, v in enumerate(VEC):
+                assert est["theta_rmse"][v] == pytest.approx(np.sqrt(np.mean((th[m, i] - tt[m, i]) ** 2)), rel=1e-7, abs=1e-14)
+                assert est["theta_hat_end"][v] == th[m][-1, i]
+                assert est["theta_true_end"][v] == tt[m][-1, i]
+                if truth is None:
+                    assert "G1_rmse" not in est
+                else:
+                    want = np.sqrt(np.mean((g1h[m, i] - truth[m, i]) ** 2))
+                    assert est["G1_rmse"][v] == pytest.approx(want, rel=1e-7, abs=1e-14), (name, w, v)
+
+
+def test_reported_events_are_recomputed_from_the_time_series(study):
+    """The literal run's first time theta_hat reached -1 and the check that G1_hat follows G1 + R diag(theta - theta_hat) tau
+    (paper run, 2-40 s) equal a numpy recomputation."""
+    runs = study["tables"]["runs"]
+    s = series(study, "paper_literal")
+    for v in VEC:
+        hit = np.flatnonzero(s[f"controller.theta_hat_{v}"] <= -1.0)
+        got = runs["paper_literal"]["events"]["theta_hat_below_minus1"][v]
+        assert got == (float(s["time"][hit[0]]) if hit.size else None)
+    s = series(study, "paper")
+    m = window(s["time"], "2-40")
+    th = np.column_stack([s[f"controller.theta_hat_{v}"] for v in VEC])
+    tt = np.column_stack([s[f"plant.theta_true_{v}"] for v in VEC])
+    tau = np.column_stack([s[f"controller.tau_{v}"] for v in VEC])
+    target = np.column_stack([s[f"plant.G1_true_{v}"] for v in VEC]) + _r_diag_tau(s, tt - th, tau)
+    chk = runs["paper"]["events"]["G1_hat_rmse"]["2-40"]["vs_G1_plus_G2_mismatch"]
+    for i, v in enumerate(VEC):
+        want = np.sqrt(np.mean((s[f"controller.G1_hat_{v}"][m] - target[m, i]) ** 2))
+        assert chk[v] == pytest.approx(want, rel=1e-7)
+
+
+def test_main_table_prints_the_recomputed_sigma_e_beside_the_paper(study):
+    """Each row of the report's main table shows the paper's printed values and our whole-run sigma_e (deg and rad),
+    which equals np.std(np.abs(e)) of the run's time series."""
+    md = (study["out"] / "report.md").read_text()
+    main_table = md[md.index("## Main table"):md.index("## Findings")]
+    rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+            for line in main_table.splitlines() if line.startswith("| ") and "---" not in line}
+    for row in study["tables"]["comparison"]:
+        cells = rows[row["paper_table"]]
+        s = series(study, row["scenario"])
+        sig = np.std(np.abs(errors(s)), axis=0)
+        assert cells[:3] == [report.fmt(row["paper"][a]) for a in AXES]
+        assert cells[3:6] == [report.fmt(float(np.degrees(x))) for x in sig]
+        assert cells[6:9] == [report.fmt(float(x)) for x in sig]
+
+
+def test_requested_sweep_summary_is_included(study):
+    """A sweep folder given with --sweeps appears as a section of the report, its headings demoted under 'Sweeps'."""
+    md = (study["out"] / "report.md").read_text()
+    sweeps = md[md.index("## Sweeps"):md.index("## Figures")]
+    assert "### Demo sweep" in sweeps and "| 0.01 | 0.0042 |" in sweeps
+
+
+def test_without_sweeps_the_report_says_how_to_produce_them(tmp_path):
+    """With no sweep results the sweeps section says so and names the command that produces them."""
+    text = "\n".join(report.sweeps_section({"sweeps": []}, tmp_path))
+    assert "No sweep results" in text and "quadcosim sweep scenarios/sweeps/" in text
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--jobs", "0"], "--jobs 0"),
+    (["--fmu-dir", "/nonexistent/fmus"], "/nonexistent/fmus"),
+])
+def test_bad_command_line_gives_one_message_and_status_2(tmp_path, capsys, args, needle):
+    """A bad option value ends with exit status 2 and one message naming it, before anything runs."""
+    assert main(["reproduce", "--out", str(tmp_path / "o"), *args]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_bad_scenario_file_is_named_with_key_and_value_before_any_run(fmu_dir, tmp_path, capsys):
+    """A study scenario with an invalid value stops the command with status 2 and a message naming the file, the key
+    and the value; no run starts and no output folder appears."""
+    scen = tmp_path / "scenarios"
+    shutil.copytree(scenario_dir_default(), scen)
+    bad = scen / "paper_eso.toml"
+    bad.write_text(bad.read_text().replace('fmu = "ESOController"', 'fmu = "ESOController"\nparameters = { omega0 = -3.0 }'))
+    out = tmp_path / "o"
+    code = main(["reproduce", "--out", str(out), "--fmu-dir", str(fmu_dir), "--scenario-dir", str(scen)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "paper_eso.toml" in err and "omega0" in err and "-3.0" in err and "Traceback" not in err
+    assert not out.exists()
