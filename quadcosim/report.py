@@ -724,7 +724,7 @@ def findings(tables: dict) -> list[str]:
         else:
             txt += "The centres in this run differ, so the nine basis functions are distinct. "
         if zmin is not None:
-            txt += (f"With width b = {fmt(ev['b_rbf'])} and inputs |tau|, |x2| of a few units, zeta stays between "
+            txt += (f"With width b = {fmt(ev['b_rbf'])} and the torques and rates met here, zeta stays between "
                     f"{fmt(zmin, 6)} and 1 over the whole run ({fmt(zmin2, 6)} to 1 over 2-40 s): the estimate "
                     f"Dw_hat = sum(w) zeta is almost sum(w), which the weight law integrates from e_Omega with gain about "
                     f"L Gamma_w = {fmt(9 * p.get('Gamma_w', 10.0))} 1/s and leakage sigma_w = {fmt(p.get('sigma_w', 0.01))}. "
