@@ -21,6 +21,7 @@ cost of each FMU call per step, each controller's compute per step (quadcosim.co
 
 from __future__ import annotations
 
+import ctypes
 import os
 import resource
 import statistics
@@ -210,21 +211,23 @@ def fmu_call_costs(sc: Scenario, n_steps: int = 5000) -> dict[str, dict[str, flo
         for inst in insts:
             inst.instantiate(sc.start, sc.stop)
         wiring.connect()
-        cur, h, clock = wiring.cur, sc.step, time.perf_counter
+        h, clock = sc.step, time.perf_counter
+        tc, hc = ctypes.c_double(sc.start), ctypes.c_double(h)
         acc = {w.name: {"setReal": 0.0, "doStep": 0.0, "getReal": 0.0} for w in wiring.order}
         for k in range(n_steps):
-            t = sc.start + k * h
+            tc.value = sc.start + k * h
             for w in wiring.order:
                 a = acc[w.name]
                 c0 = clock()
                 if w.set_args is not None:
-                    np.take(cur, w.src_idx, out=w.in_view)
+                    for fn, args in w.gather:
+                        fn(*args)
                     w.set(*w.set_args)
                 c1 = clock()
                 for args in w.direct:
                     w.get(*args)
                 c2 = clock()
-                w.do(w.comp, t, h, 1)
+                w.do(w.comp, tc, hc, 1)
                 c3 = clock()
                 for args in w.post:
                     w.get(*args)
@@ -261,10 +264,11 @@ def peak_rss_mb() -> float:
 
 
 # -- the benchmark ------------------------------------------------------------------------------------------
-def _timed(fn: Callable[[], Trajectory]) -> tuple[float, Trajectory]:
-    t0 = time.perf_counter()
+def _timed(fn: Callable[[], Trajectory]) -> tuple[float, float, Trajectory]:
+    """(wall s, CPU s of this process, all threads, result)."""
+    c0, t0 = time.process_time(), time.perf_counter()
     out = fn()
-    return time.perf_counter() - t0, out
+    return time.perf_counter() - t0, time.process_time() - c0, out
 
 
 def benchmark(sc: Scenario, repeat: int = 3, libcosim: bool = True, process: bool = True,
@@ -282,23 +286,30 @@ def benchmark(sc: Scenario, repeat: int = 3, libcosim: bool = True, process: boo
         engines["master_jacobi"] = lambda: run_master(jac)
         engines["libcosim"] = lambda: run_libcosim(jac)
     walls: dict[str, list[float]] = {name: [] for name in engines}
+    cpus: dict[str, list[float]] = {name: [] for name in engines}
     last: dict[str, Trajectory] = {}
     for _ in range(repeat):
         for name, fn in engines.items():
-            w, last[name] = _timed(fn)
+            w, c, last[name] = _timed(fn)
             walls[name].append(w)
+            cpus[name].append(c)
     med = {name: statistics.median(ws) for name, ws in walls.items()}
+    cpu = {name: statistics.median(cs) for name, cs in cpus.items()}
     sim = sc.stop - sc.start
     n = int(round(sim / sc.step))
     out: dict = {
         "scenario": sc.name, "steps": n, "simulated_s": sim, "repeat": repeat,
-        "wall_s": med, "walls_s": walls,
+        "wall_s": med, "walls_s": walls, "cpu_s": cpu,
         "rtf": sim / med["master"],
         "rtf_each": {name: sim / w for name, w in med.items()},
         "us_per_step": {name: w / n * 1e6 for name, w in med.items()},
         "vs_naive": med["naive"] / med["master"],
         "vs_floor": med["master"] / med["floor"],
         "vs_libcosim": (med["libcosim"] / med["master_jacobi"]) if libcosim else None,
+        # the same ratios in CPU time (steadier on a shared machine; libcosim's counts its worker threads)
+        "cpu_vs_naive": cpu["naive"] / cpu["master"],
+        "cpu_vs_floor": cpu["master"] / cpu["floor"],
+        "cpu_vs_libcosim": (cpu["libcosim"] / cpu["master_jacobi"]) if libcosim else None,
         "max_abs_difference_vs_master": {name: max_difference(last["master"], tr) for name, tr in last.items()
                                          if name not in ("master", "master_jacobi", "libcosim")},
     }
@@ -326,13 +337,15 @@ def benchmark(sc: Scenario, repeat: int = 3, libcosim: bool = True, process: boo
 def report(r: dict) -> str:
     lines = [f"scenario {r['scenario']}: {r['steps']} steps ({r['simulated_s']:g} s simulated), median of {r['repeat']} "
              "interleaved rounds"]
-    lines.append(f"  {'engine':16s} {'wall [s]':>9s} {'x real time':>12s} {'us/step':>9s}")
+    lines.append(f"  {'engine':16s} {'wall [s]':>9s} {'x real time':>12s} {'us/step':>9s} {'CPU [s]':>9s}")
     for name, w in r["wall_s"].items():
-        lines.append(f"  {name:16s} {w:9.3f} {r['rtf_each'][name]:12.1f} {r['us_per_step'][name]:9.2f}")
-    lines.append(f"  master vs naive FMPy loop: {r['vs_naive']:.2f}x faster (target >= 1.5)")
-    lines.append(f"  master vs in-process floor: {r['vs_floor']:.2f}x the floor's time (target <= 1.5)")
+        lines.append(f"  {name:16s} {w:9.3f} {r['rtf_each'][name]:12.1f} {r['us_per_step'][name]:9.2f} {r['cpu_s'][name]:9.3f}")
+    lines.append(f"  master vs naive FMPy loop: {r['vs_naive']:.2f}x faster (CPU time: {r['cpu_vs_naive']:.2f}x; target >= 1.5)")
+    lines.append(f"  master vs in-process floor: {r['vs_floor']:.2f}x the floor's time (CPU time: {r['cpu_vs_floor']:.2f}x; "
+                 "target <= 1.5)")
     if r.get("vs_libcosim") is not None:
-        lines.append(f"  master (jacobi) vs OSP libcosim: {r['vs_libcosim']:.2f}x faster (target > 1)")
+        lines.append(f"  master (jacobi) vs OSP libcosim: {r['vs_libcosim']:.2f}x faster (CPU time: {r['cpu_vs_libcosim']:.2f}x; "
+                     "target > 1)")
     lines.append("  same trajectory: max |difference| vs master: " + ", ".join(
         f"{k} {v:.3g}" for k, v in r["max_abs_difference_vs_master"].items()))
     lines.append("  FMU calls in the master [us per step]:")
