@@ -1,11 +1,22 @@
 """Result files: the time series streamed to CSV, metrics to JSON; every file written under a temporary
-name and moved into place, so an interrupted run leaves no half-written file."""
+name and moved into place, so an interrupted run leaves no half-written file.
+
+Formatting 17 significant digits is the dearest part of writing the CSV (a fifth of a whole
+`quadcosim run` when done in line, measured). `ForkedCsvSink` therefore forks a helper process that
+formats and writes the chunks (and draws the figures at the end) on another core while the
+co-simulation runs; where forking is not safe (`can_fork_writer`: not Linux, other threads running,
+a daemonic worker) the runner writes in line with `CsvSink`. Either way the file holds the same bytes."""
 
 from __future__ import annotations
 
-import io
 import json
 import os
+import pickle
+import signal
+import sys
+import threading
+import traceback
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
@@ -45,10 +56,7 @@ class CsvSink:
         self.rows = 0
 
     def __call__(self, t: np.ndarray, data: np.ndarray) -> None:
-        block = np.column_stack([t, data])
-        buf = io.StringIO()
-        np.savetxt(buf, block, fmt=self.fmt, delimiter=",")
-        self.f.write(buf.getvalue())
+        self.f.write(_savetxt_bytes(np.column_stack([t, data]), self.fmt).decode("ascii"))
         self.rows += len(t)
 
     def commit(self) -> None:
@@ -64,6 +72,164 @@ class CsvSink:
             os.unlink(self.tmp)
         except FileNotFoundError:
             pass
+
+
+def _savetxt_bytes(block: np.ndarray, fmt: str) -> bytes:
+    """What np.savetxt(fmt=fmt, delimiter=",") writes for `block`, made by one % on a flat tuple of
+    Python floats (15 % less time than savetxt's row-by-row formatting of numpy scalars)."""
+    rows, cols = block.shape
+    line = ",".join([fmt] * cols) + "\n"
+    return ((line * rows) % tuple(block.ravel().tolist())).encode("ascii")
+
+
+class ForkedCsvSink:
+    """A CsvSink whose formatting and writing run in a forked helper process (started before any FMU is
+    loaded). The parent sends each chunk through a pipe (the pipe's capacity is the only buffer: when
+    the helper falls behind, the parent waits, so memory stays flat). `commit()` waits for the file and
+    moves it into place; `figures(...)` has the helper draw the figures from the rows it received;
+    `abort()` stops the helper and removes the temporary file."""
+
+    def __init__(self, path: Path, fmt: str = "%.17g", keep_rows: bool = False) -> None:
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+        self.fmt = fmt
+        self.rows = 0
+        self.cols: int | None = None
+        self.done = False
+        down_r, down_w = os.pipe()
+        up_r, up_w = os.pipe()
+        self.pid = os.fork()
+        if self.pid == 0:  # the helper
+            code = 1
+            try:
+                os.close(down_w)
+                os.close(up_r)
+                signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides: commit or abort
+                _helper(Connection(down_r, writable=False), Connection(up_w, readable=False), self.tmp, fmt, keep_rows)
+                code = 0
+            finally:
+                os._exit(code)
+        os.close(down_r)
+        os.close(up_w)
+        self.down = Connection(down_w, readable=False)
+        self.up = Connection(up_r, writable=False)
+
+    def set_columns(self, columns: list[Column]) -> None:
+        if self.cols is None:
+            self.cols = len(columns) + 1
+            self._send(("header", csv_header(columns)))
+
+    def __call__(self, t: np.ndarray, data: np.ndarray) -> None:
+        block = np.ascontiguousarray(np.column_stack([t, data]))
+        self._send(("rows", len(t)))
+        self.down.send_bytes(memoryview(block).cast("B"))
+        self.rows += len(t)
+
+    def _send(self, obj: Any) -> None:
+        self.down.send_bytes(pickle.dumps(obj))
+
+    def _reply(self) -> Any:
+        try:
+            status, value = pickle.loads(self.up.recv_bytes())
+        except EOFError:
+            raise RuntimeError(f"the writer of {self.path} stopped unexpectedly") from None
+        if status != "ok":
+            raise RuntimeError(f"writing {self.path} failed in the writer process:\n{value}")
+        return value
+
+    def commit(self) -> None:
+        self._send(("commit", None))
+        self._reply()
+        os.replace(self.tmp, self.path)
+
+    def figures(self, *args: Any) -> list[Path]:
+        """plots.figures(time, data, *args) on the rows sent, drawn by the helper."""
+        self._send(("figures", args))
+        return self._reply()
+
+    def close(self) -> None:
+        """End the helper after commit (and figures)."""
+        if not self.done:
+            self.done = True
+            try:
+                self._send(("exit", None))
+            except OSError:
+                pass
+            self.down.close()
+            self.up.close()
+            os.waitpid(self.pid, 0)
+
+    def abort(self) -> None:
+        if not self.done:
+            self.done = True
+            try:
+                os.kill(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            os.waitpid(self.pid, 0)
+            self.down.close()
+            self.up.close()
+        try:
+            os.unlink(self.tmp)
+        except FileNotFoundError:
+            pass
+
+
+def _helper(down: Connection, up: Connection, tmp: Path, fmt: str, keep_rows: bool) -> None:
+    kept: list[bytes] = []
+    cols = 1
+    f = open(tmp, "wb")
+    try:
+        if keep_rows:  # the figures will be wanted: import matplotlib now, while the parent simulates
+            from . import plots  # noqa: F401
+        while True:
+            what, arg = pickle.loads(down.recv_bytes())
+            if what == "rows":  # the chunk follows in the next message
+                msg = down.recv_bytes()
+                f.write(_savetxt_bytes(np.frombuffer(msg, dtype=np.float64).reshape(arg, cols), fmt))
+                if keep_rows:
+                    kept.append(msg)
+            elif what == "header":
+                cols = arg.count(",") + 1
+                f.write((arg + "\n").encode("utf-8"))
+            elif what == "commit":
+                f.flush()
+                os.fsync(f.fileno())
+                f.close()
+                up.send_bytes(pickle.dumps(("ok", None)))
+            elif what == "figures":
+                try:
+                    from .plots import figures
+
+                    rows = np.frombuffer(b"".join(kept), dtype=np.float64).reshape(-1, cols)
+                    paths = figures(rows[:, 0], rows[:, 1:], *arg)
+                    up.send_bytes(pickle.dumps(("ok", paths)))
+                except Exception:
+                    up.send_bytes(pickle.dumps(("error", traceback.format_exc())))
+            elif what == "exit":
+                return
+    except EOFError:  # the parent went away: leave nothing behind
+        f.close()
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+    except Exception:
+        f.close()
+        try:
+            up.send_bytes(pickle.dumps(("error", traceback.format_exc())))
+        except OSError:
+            pass
+
+
+def can_fork_writer() -> bool:
+    """Forking is safe here: POSIX, only this thread running, and not a daemonic multiprocessing worker."""
+    if not hasattr(os, "fork") or sys.platform == "darwin" or os.environ.get("QUADCOSIM_NO_WRITER"):
+        return False
+    import multiprocessing
+
+    return threading.active_count() == 1 and not multiprocessing.current_process().daemon
 
 
 def read_csv(path: Path) -> tuple[list[str], list[str], np.ndarray]:

@@ -11,7 +11,7 @@ import numpy as np
 
 from . import metrics as M
 from .master import RunResult, SimulationError
-from .results import CsvSink, atomic_write_json
+from .results import CsvSink, ForkedCsvSink, atomic_write_json, can_fork_writer
 from .scenario import Scenario
 
 
@@ -54,38 +54,47 @@ def run(sc: Scenario, out_dir: Path | None = None, *, plots: bool = True, progre
         keep: bool = True) -> RunSummary:
     """Run `sc`; with `out_dir`, stream timeseries.csv and write metrics.json (+ figures) atomically."""
     master = sc.master()
+    draw = plots and keep
+    # The CSV writer (and, at the end, the figures) in a helper process on another core; forked first,
+    # before any FMU is loaded or a progress thread runs.
+    forked = ForkedCsvSink(out_dir / "timeseries.csv", keep_rows=draw) if out_dir is not None and can_fork_writer() else None
+    sink: ForkedCsvSink | CsvSink | None = forked
     bar = None
-    if progress is None:
-        progress = sys.stderr.isatty()
-    cb = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=master.n_steps, unit="step", unit_scale=True, desc=sc.name, leave=False)
-        last = [0]
-
-        def cb(k: int) -> None:
-            bar.update(k - last[0])
-            last[0] = k
-
-    sink = None
-    acc: list[M.MetricsAccumulator] = []
-
-    def stream(t: np.ndarray, data: np.ndarray) -> None:
-        nonlocal sink
-        if not acc:
-            acc.append(M.MetricsAccumulator(signal_map(sc, result_columns[0]), sc.step, sc.start, sc.stop,
-                                            sc.controller.model if sc.controller else ""))
-        acc[0].update(t, data)
-        if out_dir is not None:
-            if sink is None:
-                sink = CsvSink(out_dir / "timeseries.csv", result_columns[0])
-            sink(t, data)
-
-    result_columns: list = []
-    t0 = _time.perf_counter()
     try:
-        result = master.run(sink=_ColumnsAware(result_columns, stream), keep=keep, progress=cb)
+        if progress is None:
+            progress = sys.stderr.isatty()
+        cb = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=master.n_steps, unit="step", unit_scale=True, desc=sc.name, leave=False)
+            last = [0]
+
+            def cb(k: int) -> None:
+                bar.update(k - last[0])
+                last[0] = k
+
+        acc: list[M.MetricsAccumulator] = []
+        result_columns: list = []
+
+        def columns_known(columns) -> None:
+            result_columns[:] = [columns]
+            if forked is not None:
+                forked.set_columns(columns)
+
+        def stream(t: np.ndarray, data: np.ndarray) -> None:
+            nonlocal sink
+            if not acc:
+                acc.append(M.MetricsAccumulator(signal_map(sc, result_columns[0]), sc.step, sc.start, sc.stop,
+                                                sc.controller.model if sc.controller else ""))
+            acc[0].update(t, data)
+            if out_dir is not None:
+                if sink is None:
+                    sink = CsvSink(out_dir / "timeseries.csv", result_columns[0])
+                sink(t, data)
+
+        t0 = _time.perf_counter()
+        result = master.run(sink=_ColumnsAware(columns_known, stream), keep=keep, progress=cb)
         wall = _time.perf_counter() - t0
         if acc:
             mets = acc[0].result()
@@ -98,13 +107,20 @@ def run(sc: Scenario, out_dir: Path | None = None, *, plots: bool = True, progre
         if out_dir is not None:
             if sink is None:  # failed before the first chunk: still an (empty) valid table
                 sink = CsvSink(out_dir / "timeseries.csv", result.columns)
+            elif forked is not None:
+                forked.set_columns(result.columns)
             sink.commit()
-            sink = None
-            if plots and keep and result.rows > 1:
-                from .plots import figures
+            if draw and result.rows > 1:
+                args = (signal_map(sc, result.columns), out_dir, sc.name, sc.controller.model if sc.controller else "")
+                if forked is not None:
+                    forked.figures(*args)
+                else:
+                    from .plots import figures
 
-                figures(result.time, result.data, signal_map(sc, result.columns), out_dir, sc.name,
-                        sc.controller.model if sc.controller else "")
+                    figures(result.time, result.data, *args)
+            if forked is not None:
+                forked.close()
+            sink = None
             atomic_write_json(out_dir / "metrics.json", mets)
         return RunSummary(sc, result, mets, out_dir, wall)
     finally:
@@ -117,12 +133,12 @@ def run(sc: Scenario, out_dir: Path | None = None, *, plots: bool = True, progre
 class _ColumnsAware:
     """A sink that learns the record's columns from the master before the first chunk."""
 
-    def __init__(self, holder: list, fn) -> None:
-        self.holder = holder
+    def __init__(self, on_columns, fn) -> None:
+        self.on_columns = on_columns
         self.fn = fn
 
     def set_columns(self, columns) -> None:
-        self.holder[:] = [columns]
+        self.on_columns(columns)
 
     def __call__(self, t, data) -> None:
         self.fn(t, data)
