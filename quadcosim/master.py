@@ -198,7 +198,9 @@ class _Wired:
         self.name = inst.name
         self.is_plant = inst.role == "plant"
         self.first = first  # index of its first output in the output vector
-        lib = ctypes.CDLL(inst.slave.dll._name, handle=inst.slave.dll._handle)
+        # PyDLL: the GIL stays held across the call; pythonfmu's wrapper takes it again right away, so
+        # releasing it in between (CDLL) only costs two lock round trips per call.
+        lib = ctypes.PyDLL(inst.slave.dll._name, handle=inst.slave.dll._handle)
         self.do, self.get, self.set = lib.fmi2DoStep, lib.fmi2GetReal, lib.fmi2SetReal
         for f in (self.do, self.get, self.set):
             f.restype = ctypes.c_int
