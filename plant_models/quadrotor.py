@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from fmu_src.control.linalg3 import Vec3, cross, euler_rate_matrix, euler_rate_matrix_dot, matvec
+from fmu_src.control.linalg3 import Vec3, euler_rate_matrix, euler_rate_matrix_dot
 from fmu_src.control.paramspec import par
 
 
@@ -117,22 +117,28 @@ def _rk4(p: PlantParams, t: float, x: list[float], tau: Vec3, jj: Vec3, h: float
 
 
 def lumped_g1(p: PlantParams, t: float, x: list[float], tau: Vec3, d: Vec3 | None = None) -> Vec3:
-    """True lumped term G1 (DESIGN section 3) at time t, state x and applied torque tau (d: D(t) if known)."""
+    """True lumped term G1 (DESIGN section 3) at time t, state x and applied torque tau (d: D(t) if known).
+
+    The matrix products are written out over scalars with the operation order of `matvec`, `cross` and
+    `euler_rate_matrix(_dot)` (bit-identical to composing them)."""
     roll, pitch = x[0], x[1]
-    omega = (x[3], x[4], x[5])
-    r = euler_rate_matrix(roll, pitch)
-    dtheta = matvec(r, omega)
-    rdot = euler_rate_matrix_dot(roll, pitch, dtheta[0], dtheta[1])
-    jj = inertia(p, t)
-    johm = (jj[0] * omega[0], jj[1] * omega[1], jj[2] * omega[2])
-    gyro = cross(omega, johm)
+    w0, w1, w2 = x[3], x[4], x[5]
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = euler_rate_matrix(roll, pitch)
+    dth0 = r00 * w0 + r01 * w1 + r02 * w2  # dTheta = R Omega
+    dth1 = r10 * w0 + r11 * w1 + r12 * w2
+    (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = euler_rate_matrix_dot(roll, pitch, dth0, dth1)
+    j0, j1, j2 = inertia(p, t)
+    h0, h1, h2 = j0 * w0, j1 * w1, j2 * w2  # J Omega
+    g0, g1, g2 = w1 * h2 - w2 * h1, w2 * h0 - w0 * h2, w0 * h1 - w1 * h0  # Omega x J Omega
     if d is None:
         d = disturbance(p, t)
-    body = ((d[0] - gyro[0]) / jj[0], (d[1] - gyro[1]) / jj[1], (d[2] - gyro[2]) / jj[2])
-    a = matvec(rdot, omega)
-    b = matvec(r, body)
-    c = matvec(r, tau)
-    return (a[0] + b[0] + c[0] - tau[0], a[1] + b[1] + c[1] - tau[1], a[2] + b[2] + c[2] - tau[2])
+    b0, b1, b2 = (d[0] - g0) / j0, (d[1] - g1) / j1, (d[2] - g2) / j2
+    u0, u1, u2 = tau
+    return (
+        (q00 * w0 + q01 * w1 + q02 * w2) + (r00 * b0 + r01 * b1 + r02 * b2) + (r00 * u0 + r01 * u1 + r02 * u2) - u0,
+        (q10 * w0 + q11 * w1 + q12 * w2) + (r10 * b0 + r11 * b1 + r12 * b2) + (r10 * u0 + r11 * u1 + r12 * u2) - u1,
+        (q20 * w0 + q21 * w1 + q22 * w2) + (r20 * b0 + r21 * b1 + r22 * b2) + (r20 * u0 + r21 * u1 + r22 * u2) - u2,
+    )
 
 
 class QuadrotorCore:

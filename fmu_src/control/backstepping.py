@@ -20,8 +20,8 @@ import math
 from dataclasses import dataclass
 
 from .estimator import ControllerError, Estimator
+from .linalg3 import SingularMatrixError, Vec3, euler_rate_matrix, solve_i_plus_r_diag
 from .paramspec import par
-from .linalg3 import SingularMatrixError, Vec3, euler_rate_matrix, matvec, solve_i_plus_r_diag
 
 
 @dataclass(frozen=True)
@@ -59,26 +59,33 @@ class BacksteppingController:
 
     def step(self, t: float, h: float, theta: Vec3, omega: Vec3, ref: Vec3, dref: Vec3, ddref: Vec3) -> Vec3:
         """Compute tau_k from the measurements at t_k, then advance the estimator to t_k + h."""
+        # Scalars unpacked once; every expression keeps the operation order of the formulas (bit-identical).
         g = self.gains
         kt, ko = g.k_Theta, g.k_Omega
-        r = euler_rate_matrix(theta[0], theta[1])
-        x2 = matvec(r, omega)
-        e_th = (theta[0] - ref[0], theta[1] - ref[1], theta[2] - ref[2])
-        e_om = (
-            x2[0] + kt * e_th[0] - dref[0],
-            x2[1] + kt * e_th[1] - dref[1],
-            x2[2] + kt * e_th[2] - dref[2],
-        )
-        v = (
-            -ko * e_om[0] - kt * (x2[0] - dref[0]) + ddref[0] - e_th[0],
-            -ko * e_om[1] - kt * (x2[1] - dref[1]) + ddref[1] - e_th[1],
-            -ko * e_om[2] - kt * (x2[2] - dref[2]) + ddref[2] - e_th[2],
-        )
+        th0, th1, th2 = theta
+        w0, w1, w2 = omega
+        c0, c1, c2 = ref
+        d0, d1, d2 = dref
+        r = euler_rate_matrix(th0, th1)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+        x20 = r00 * w0 + r01 * w1 + r02 * w2  # x2 = R(Theta) Omega
+        x21 = r10 * w0 + r11 * w1 + r12 * w2
+        x22 = r20 * w0 + r21 * w1 + r22 * w2
+        x2 = (x20, x21, x22)
+        e0, e1, e2 = th0 - c0, th1 - c1, th2 - c2  # (24)
+        e_th = (e0, e1, e2)
+        o0 = x20 + kt * e0 - d0  # e_Omega = x2 - xbar2, (25)
+        o1 = x21 + kt * e1 - d1
+        o2 = x22 + kt * e2 - d2
+        e_om = (o0, o1, o2)
+        dd0, dd1, dd2 = ddref
         est = self.estimator
-        lumped = est.lumped(x2)
-        rhs = (v[0] - lumped[0], v[1] - lumped[1], v[2] - lumped[2])
+        l0, l1, l2 = lumped = est.lumped(x2)
+        rhs = (-ko * o0 - kt * (x20 - d0) + dd0 - e0 - l0,  # v - G1_hat, (29)
+               -ko * o1 - kt * (x21 - d1) + dd1 - e1 - l1,
+               -ko * o2 - kt * (x22 - d2) + dd2 - e2 - l2)
+        th = est.theta_hat
         if est.uses_theta:
-            th = est.theta_hat
             try:
                 tau = solve_i_plus_r_diag(r, th, rhs, g.cond_max)
             except SingularMatrixError as exc:
@@ -89,12 +96,13 @@ class BacksteppingController:
                 ) from None
         else:
             tau = rhs
-        if not (math.isfinite(tau[0]) and math.isfinite(tau[1]) and math.isfinite(tau[2])):
-            raise ControllerError(f"t = {t:.6g} s: torque became non-finite: {tau}")
+        if not math.isfinite(tau[0] + tau[1] + tau[2]):  # a finite sum means every entry is finite
+            if not (math.isfinite(tau[0]) and math.isfinite(tau[1]) and math.isfinite(tau[2])):
+                raise ControllerError(f"t = {t:.6g} s: torque became non-finite: {tau}")
         self.tau = tau
         self.e_theta = e_th
         self.lumped_hat = lumped
-        self.theta_used = est.theta_hat
+        self.theta_used = th
         est.advance(h, r, x2, tau, e_om)
         return tau
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import mul
 
 from .estimator import ZERO3, check_nonnegative, check_positive
 from .linalg3 import Mat3, Vec3
@@ -24,7 +25,8 @@ L_NODES = 9
 
 @dataclass(frozen=True)
 class RBFParams:
-    Gamma_w: float = par(10.0, "1", "weight adaptation rate Gamma_w of the sigma-modification law (not in the paper); > 0", 0.0, tunable=True)
+    Gamma_w: float = par(10.0, "1", "weight adaptation rate Gamma_w of the sigma-modification law (not in the paper); > 0",
+                         0.0, tunable=True)
     sigma_w: float = par(0.01, "1", "sigma-modification leakage sigma_w (not in the paper); >= 0", 0.0, tunable=True)
     b_rbf: float = par(70.0, "1", "width b_j of every basis function, eq. (45) (paper: 70); > 0", 0.0, tunable=True)
     c_tau: tuple[float, ...] = par((0.0,) * L_NODES, "N.m", "centre component on tau (paper: delta = 0)", tunable=True)
@@ -61,13 +63,13 @@ class RBFNNEstimator:
         p = self.params
         inv = 1.0 / (2.0 * p.b_rbf * p.b_rbf)
         exp = math.exp
+        centres = tuple(zip(p.c_tau, p.c_x2, strict=True))
         out = []
         for i in range(3):
             ti, xi = self.tau_prev[i], x2[i]
-            zeta = [exp(-((ti - p.c_tau[j]) ** 2 + (xi - p.c_x2[j]) ** 2) * inv) for j in range(L_NODES)]
+            zeta = [exp(-((ti - ct) ** 2 + (xi - cx) ** 2) * inv) for ct, cx in centres]
             self._zeta[i] = zeta
-            wi = self.w[i]
-            out.append(sum(wi[j] * zeta[j] for j in range(L_NODES)))
+            out.append(sum(map(mul, self.w[i], zeta)))  # the same left-to-right sum from 0 as sum(w_j zeta_j)
         return (out[0], out[1], out[2])
 
     def advance(self, h: float, r: Mat3, x2: Vec3, tau: Vec3, e_omega: Vec3) -> None:
@@ -76,7 +78,7 @@ class RBFNNEstimator:
         s = p.sigma_w
         for i in range(3):
             wi, zi, ei = self.w[i], self._zeta[i], e_omega[i]
-            self.w[i] = [wi[j] + g * (zi[j] * ei - s * wi[j]) for j in range(L_NODES)]
+            self.w[i] = [w + g * (z * ei - s * w) for w, z in zip(wi, zi, strict=True)]
         self.tau_prev = tau
 
     def get_state(self) -> dict:
