@@ -145,8 +145,8 @@ class QuadrotorCore:
     """Integrates the plant over communication steps; owns the full internal state.
 
     `step` is `_rk4` unrolled over the six states with the same floating-point operations in the same
-    order (bit-identical results), and D(t) is evaluated once per distinct stage time (a stage time
-    repeats: k2 and k3, and the end of a step is where the truth outputs and G1 are read).
+    order (bit-identical results); D(t) is evaluated once per stage time (k2 and k3 share one) and the
+    last one is kept: the end of a step is where the truth outputs and G1 are read.
     """
 
     def __init__(self, params: PlantParams) -> None:
@@ -154,7 +154,8 @@ class QuadrotorCore:
         self.params = params
         self.t = 0.0
         self.x = [params.roll0, params.pitch0, params.yaw0, params.p0, params.q0, params.r0]
-        self._dcache: dict[float, Vec3] = {}
+        self._d_t = math.nan  # the time of the last D evaluated, and its value
+        self._d = (0.0, 0.0, 0.0)
 
     def reset(self, t0: float) -> None:
         p = self.params
@@ -162,13 +163,10 @@ class QuadrotorCore:
         self.x = [p.roll0, p.pitch0, p.yaw0, p.p0, p.q0, p.r0]
 
     def _dist(self, t: float) -> Vec3:
-        cache = self._dcache
-        d = cache.get(t)
-        if d is None:
-            if len(cache) > 8:
-                cache.clear()
-            d = cache[t] = disturbance(self.params, t)
-        return d
+        if t != self._d_t:
+            self._d_t = t
+            self._d = disturbance(self.params, t)
+        return self._d
 
     def step(self, t: float, h: float, tau: Vec3) -> None:
         """Advance from t to t + h with tau held (zero-order hold); split at the inertia switch."""
