@@ -22,6 +22,7 @@ cost of each FMU call per step, each controller's compute per step (quadcosim.co
 from __future__ import annotations
 
 import ctypes
+import gc
 import os
 import resource
 import statistics
@@ -31,6 +32,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -140,32 +142,49 @@ def run_floor(sc: Scenario) -> Trajectory:
     times = np.empty(n)
     data = np.empty((n, 39))
     gs = sc.algorithm == "gauss-seidel"
+    held = ctrl.tau  # Jacobi: the torque of the previous exchange
+    gc_was_on = gc.isenabled()
+    gc.disable()  # as in the master's loop: the ratio measures the FMI, not the garbage collector
+    try:
+        _floor_loop(n, t0, h, gs, times, data, plant, ref, ctrl, held)
+    finally:
+        if gc_was_on:
+            gc.enable()
+    names = _floor_names(plant_def.name, ref_def.name, ctrl_def.name)
+    return times, data, names
+
+
+def _floor_loop(n: int, t0: float, h: float, gs: bool, times: np.ndarray, data: np.ndarray, plant: Any, ref: Any,
+                ctrl: Any, held: tuple) -> None:
+    """The master's row semantics: plant and reference at t_k, the torque the plant holds over the step
+    (Gauss-Seidel: tau_k, computed first; Jacobi: tau_{k-1}, the controller steps after the row)."""
     step, plant_step, g1_true, outputs = ctrl.step, plant.step, plant.g1_true, ref.outputs
     inertia, theta_true, dist = plant.inertia_now, plant.theta_true_now, plant.disturbance_now
-    held = ctrl.tau  # Jacobi: the torque of the previous exchange
     for k in range(n):
         t = t0 + k * h
         x = plant.x
         r, dr, ddr = outputs()
         if gs:
             held = step(t, h, (x[0], x[1], x[2]), (x[3], x[4], x[5]), r, dr, ddr)
-            row_ctrl = (*held, *ctrl.e_theta, *ctrl.theta_used, *ctrl.lumped_hat)
-        else:
-            row_ctrl = (*held, *ctrl.e_theta, *ctrl.theta_used, *ctrl.lumped_hat)
         times[k] = t
-        data[k] = (*x, *inertia(), *theta_true(), *dist(), *g1_true(held), *r, *dr, *ddr, *row_ctrl)
-        if not gs:
+        data[k] = (*x, *inertia(), *theta_true(), *dist(), *g1_true(held), *r, *dr, *ddr,
+                   *held, *ctrl.e_theta, *ctrl.theta_used, *ctrl.lumped_hat)
+        if gs:
+            plant_step(t, h, held)
+        else:
             new = step(t, h, (x[0], x[1], x[2]), (x[3], x[4], x[5]), r, dr, ddr)
-        plant_step(t, h, held)
-        ref.t = t + h
-        if not gs:
+            plant_step(t, h, held)
             held = new
-    names = ([f"{plant_def.name}.{v}" for v in (*("roll", "pitch", "yaw", "p", "q", "r"),
-                                                *(f"{s}_{a}" for s in ("J", "theta_true", "D", "G1_true") for a in "xyz"))]
-             + [f"{ref_def.name}.{a}_ref{s}" for s in ("", "_dot", "_ddot") for a in ("roll", "pitch", "yaw")]
-             + [f"{ctrl_def.name}.{v}" for v in (*(f"tau_{a}" for a in "xyz"), *(f"e_{a}" for a in ("roll", "pitch", "yaw")),
-                                                 *(f"{s}_{a}" for s in ("theta_hat", "G1_hat") for a in "xyz"))])
-    return times, data, names
+        ref.t = t + h
+
+
+def _floor_names(plant: str, ref: str, ctrl: str) -> list[str]:
+    angles = ("roll", "pitch", "yaw")
+    return ([f"{plant}.{v}" for v in (*angles, "p", "q", "r")]
+            + [f"{plant}.{s}_{a}" for s in ("J", "theta_true", "D", "G1_true") for a in "xyz"]
+            + [f"{ref}.{a}_ref{s}" for s in ("", "_dot", "_ddot") for a in angles]
+            + [f"{ctrl}.tau_{a}" for a in "xyz"] + [f"{ctrl}.e_{a}" for a in angles]
+            + [f"{ctrl}.{s}_{a}" for s in ("theta_hat", "G1_hat") for a in "xyz"])
 
 
 def run_libcosim(sc: Scenario) -> Trajectory:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import gc
 import math
 import os
 import shutil
@@ -407,6 +408,11 @@ class Master:
         gs = self.algorithm == "gauss-seidel"
         # fmi2DoStep without argtypes: the time goes in one shared c_double, updated once per step.
         tc, hc = ctypes.c_double(t0), ctypes.c_double(h)
+        # No cyclic garbage collection in the loop: a step allocates only acyclic objects (lists, floats),
+        # which reference counting frees, while the collector's periodic full passes over every object of
+        # the process cost about a tenth of the loop (measured).
+        gc_was_on = gc.isenabled()
+        gc.disable()
         k = k0 = 0
         try:
             while k0 < n:
@@ -483,6 +489,9 @@ class Master:
             self._flush(buf_t, buf, k - k0, k, keep_time, keep_data, sink)
             if progress is not None:
                 progress(k)
+        finally:
+            if gc_was_on:
+                gc.enable()
         rows = k
         return RunResult(columns, keep_time[:rows] if keep else None, keep_data[:rows] if keep else None,
                          rows, log, error)
