@@ -75,11 +75,29 @@ class CsvSink:
 
 
 def _savetxt_bytes(block: np.ndarray, fmt: str) -> bytes:
-    """What np.savetxt(fmt=fmt, delimiter=",") writes for `block`, made by one % on a flat tuple of
-    Python floats (15 % less time than savetxt's row-by-row formatting of numpy scalars)."""
+    """What np.savetxt(fmt=fmt, delimiter=",") writes for `block`, with each distinct column formatted
+    once (a constant column: one value) by one % over a tuple of Python floats, then joined row by row.
+    Formatting is the cost: the paper scenario's record has 12 repeated or constant columns of 40."""
     rows, cols = block.shape
-    line = ",".join([fmt] * cols) + "\n"
-    return ((line * rows) % tuple(block.ravel().tolist())).encode("ascii")
+    if rows == 0:
+        return b""
+    texts: dict[bytes, list[str]] = {}
+    columns = []
+    line = fmt + "\n"
+    for j in range(cols):
+        col = np.ascontiguousarray(block[:, j])
+        key = col.tobytes()
+        text = texts.get(key)
+        if text is None:
+            bits = col.view(np.int64)
+            if (bits == bits[0]).all():
+                text = [fmt % col[0].item()] * rows
+            else:
+                text = ((line * rows) % tuple(col.tolist())).split("\n", rows - 1)
+                text[-1] = text[-1][:-1]
+            texts[key] = text
+        columns.append(text)
+    return ("\n".join(map(",".join, zip(*columns, strict=True))) + "\n").encode("ascii")
 
 
 class ForkedCsvSink:
