@@ -28,13 +28,24 @@ def _save(fig, path: Path) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
-def figures(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str, controller_model: str) -> list[Path]:
-    """Write the standard figures of one run into `out`; return their paths."""
+def figures(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str, controller_model: str,
+            only: set[str] | None = None) -> list[Path]:
+    """Write the standard figures of one run into `out` (those named in `only`, if given); return their paths."""
     s = _decimate(len(time))
     t = time[s]
     d = data[s]
     paths = []
+    for name, draw in FIGURES.items():
+        if only is not None and name not in only:
+            continue
+        fig = draw(t, d, sm, title, controller_model)
+        if fig is not None:
+            paths.append(out / name)
+            _save(fig, paths[-1])
+    return paths
 
+
+def _tracking(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
     fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for i, ax in enumerate(axs):
         ax.plot(t, np.degrees(d[:, sm.ref[i]]), "k--", lw=1, label="reference")
@@ -43,9 +54,10 @@ def figures(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title:
     axs[0].legend(loc="upper right")
     axs[0].set_title(f"{title}: attitude tracking")
     axs[-1].set_xlabel("time [s]")
-    paths.append(out / "tracking.png")
-    _save(fig, paths[-1])
+    return fig
 
+
+def _errors(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
     fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for i, ax in enumerate(axs):
         ax.plot(t, np.degrees(d[:, sm.angle[i]] - d[:, sm.ref[i]]), lw=0.8)
@@ -59,45 +71,53 @@ def figures(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title:
             inset.tick_params(labelsize=7)
     axs[0].set_title(f"{title}: attitude tracking errors (inset: t >= 2 s)")
     axs[-1].set_xlabel("time [s]")
-    paths.append(out / "errors.png")
-    _save(fig, paths[-1])
+    return fig
 
+
+def _torques(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
     fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     for i, ax in enumerate(axs):
         ax.plot(t, d[:, sm.tau[i]], lw=0.8)
         ax.set_ylabel(f"tau_{VEC[i]} [N.m]")
     axs[0].set_title(f"{title}: control torques")
     axs[-1].set_xlabel("time [s]")
-    paths.append(out / "torques.png")
-    _save(fig, paths[-1])
+    return fig
 
-    if sm.theta_hat and sm.theta_true and np.any(d[:, sm.theta_hat]):
-        fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-        for i, ax in enumerate(axs):
-            ax.plot(t, d[:, sm.theta_true[i]], "k--", lw=1, label="true 1/J - 1")
-            ax.plot(t, d[:, sm.theta_hat[i]], lw=1, label="theta_hat")
-            ax.set_ylabel(f"theta_{i + 1}")
-        axs[0].legend(loc="upper right")
-        axs[0].set_title(f"{title}: parameter estimates")
-        axs[-1].set_xlabel("time [s]")
-        paths.append(out / "theta_hat.png")
-        _save(fig, paths[-1])
 
+def _theta_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
+    if not (sm.theta_hat and sm.theta_true and np.any(d[:, sm.theta_hat])):
+        return None
+    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for i, ax in enumerate(axs):
+        ax.plot(t, d[:, sm.theta_true[i]], "k--", lw=1, label="true 1/J - 1")
+        ax.plot(t, d[:, sm.theta_hat[i]], lw=1, label="theta_hat")
+        ax.set_ylabel(f"theta_{i + 1}")
+    axs[0].legend(loc="upper right")
+    axs[0].set_title(f"{title}: parameter estimates")
+    axs[-1].set_xlabel("time [s]")
+    return fig
+
+
+def _g1_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
     truth = lumped_truth(d, sm, controller_model)
-    if truth is not None and sm.g1_hat:
-        lumped = controller_model not in ("AdaptiveUSDEController",)
-        label = "Dw = G1 + G2" if lumped else "G1"
-        fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-        for i, ax in enumerate(axs):
-            ax.plot(t, truth[:, i], "k--", lw=1, label=f"true {label}")
-            ax.plot(t, d[:, sm.g1_hat[i]], lw=0.8, label="estimate")
-            lim = np.percentile(np.abs(truth[t >= 1.0, i]), 99.5) * 1.5 if (t >= 1.0).any() else None
-            if lim:
-                ax.set_ylim(-lim, lim)
-            ax.set_ylabel(f"{label.split(' ')[0]}_{i + 1} [rad/s2]")
-        axs[0].legend(loc="upper right")
-        axs[0].set_title(f"{title}: lumped-term estimate vs truth (y axis clipped to t >= 1 s)")
-        axs[-1].set_xlabel("time [s]")
-        paths.append(out / "G1_hat.png")
-        _save(fig, paths[-1])
-    return paths
+    if truth is None or not sm.g1_hat:
+        return None
+    lumped = controller_model not in ("AdaptiveUSDEController",)
+    label = "Dw = G1 + G2" if lumped else "G1"
+    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    for i, ax in enumerate(axs):
+        ax.plot(t, truth[:, i], "k--", lw=1, label=f"true {label}")
+        ax.plot(t, d[:, sm.g1_hat[i]], lw=0.8, label="estimate")
+        lim = np.percentile(np.abs(truth[t >= 1.0, i]), 99.5) * 1.5 if (t >= 1.0).any() else None
+        if lim:
+            ax.set_ylim(-lim, lim)
+        ax.set_ylabel(f"{label.split(' ')[0]}_{i + 1} [rad/s2]")
+    axs[0].legend(loc="upper right")
+    axs[0].set_title(f"{title}: lumped-term estimate vs truth (y axis clipped to t >= 1 s)")
+    axs[-1].set_xlabel("time [s]")
+    return fig
+
+
+# The figures, in order; each draws one or returns None when the run has nothing to show for it.
+FIGURES = {"tracking.png": _tracking, "errors.png": _errors, "torques.png": _torques, "theta_hat.png": _theta_hat,
+           "G1_hat.png": _g1_hat}

@@ -218,11 +218,8 @@ def _helper(down: Connection, up: Connection, tmp: Path, fmt: str, keep_rows: bo
                 up.send_bytes(pickle.dumps(("ok", None)))
             elif what == "figures":
                 try:
-                    from .plots import figures
-
                     rows = np.frombuffer(b"".join(kept), dtype=np.float64).reshape(-1, cols)
-                    paths = figures(rows[:, 0], rows[:, 1:], *arg)
-                    up.send_bytes(pickle.dumps(("ok", paths)))
+                    up.send_bytes(pickle.dumps(("ok", _figures_in_two(rows[:, 0], rows[:, 1:], arg))))
                 except Exception:
                     up.send_bytes(pickle.dumps(("error", traceback.format_exc())))
             elif what == "exit":
@@ -239,6 +236,41 @@ def _helper(down: Connection, up: Connection, tmp: Path, fmt: str, keep_rows: bo
             up.send_bytes(pickle.dumps(("error", traceback.format_exc())))
         except OSError:
             pass
+
+
+def _figures_in_two(time: np.ndarray, data: np.ndarray, args: tuple) -> list[Path]:
+    """plots.figures drawn by this helper and a second forked one, about half each (2 cores)."""
+    from .plots import FIGURES, figures
+
+    names = list(FIGURES)
+    mine, theirs = set(names[:2]), set(names[2:])  # tracking + errors (insets) | torques, theta_hat, G1_hat
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            os.close(r)
+            try:
+                reply = ("ok", figures(time, data, *args, only=theirs))
+            except Exception:
+                reply = ("error", traceback.format_exc())
+            with os.fdopen(w, "wb") as f:
+                f.write(pickle.dumps(reply))
+            code = 0
+        finally:
+            os._exit(code)
+    os.close(w)
+    try:
+        paths = figures(time, data, *args, only=mine)
+    finally:
+        with os.fdopen(r, "rb") as f:
+            raw = f.read()
+        os.waitpid(pid, 0)
+    status, value = pickle.loads(raw) if raw else ("error", "the second figure process stopped unexpectedly")
+    if status != "ok":
+        raise RuntimeError(value)
+    got = {p.name: p for p in [*paths, *value]}
+    return [got[n] for n in names if n in got]
 
 
 def can_fork_writer() -> bool:
