@@ -107,7 +107,8 @@ class ForkedCsvSink:
     moves it into place; `figures(...)` has the helper draw the figures from the rows it received;
     `abort()` stops the helper and removes the temporary file."""
 
-    def __init__(self, path: Path, fmt: str = "%.17g", keep_rows: bool = False) -> None:
+    def __init__(self, path: Path, fmt: str = "%.17g", keep_rows: int = 0) -> None:
+        """keep_rows: the number of rows expected, kept by the helper for the figures (0: none kept)."""
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         self.tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
@@ -194,8 +195,9 @@ class ForkedCsvSink:
             pass
 
 
-def _helper(down: Connection, up: Connection, tmp: Path, fmt: str, keep_rows: bool) -> None:
-    kept: list[bytes] = []
+def _helper(down: Connection, up: Connection, tmp: Path, fmt: str, keep_rows: int) -> None:
+    kept: list[np.ndarray] = []  # one preallocated block for the expected rows, more blocks beyond
+    filled = 0
     cols = 1
     f = open(tmp, "wb")
     try:
@@ -204,10 +206,16 @@ def _helper(down: Connection, up: Connection, tmp: Path, fmt: str, keep_rows: bo
         while True:
             what, arg = pickle.loads(down.recv_bytes())
             if what == "rows":  # the chunk follows in the next message
-                msg = down.recv_bytes()
-                f.write(_savetxt_bytes(np.frombuffer(msg, dtype=np.float64).reshape(arg, cols), fmt))
+                block = np.frombuffer(down.recv_bytes(), dtype=np.float64).reshape(arg, cols)
+                f.write(_savetxt_bytes(block, fmt))
                 if keep_rows:
-                    kept.append(msg)
+                    if not kept:
+                        kept.append(np.empty((keep_rows, cols)))
+                    room = min(arg, keep_rows - filled)
+                    kept[0][filled:filled + room] = block[:room]
+                    if room < arg:
+                        kept.append(block[room:].copy())
+                    filled += room
             elif what == "header":
                 cols = arg.count(",") + 1
                 f.write((arg + "\n").encode("utf-8"))
@@ -218,7 +226,7 @@ def _helper(down: Connection, up: Connection, tmp: Path, fmt: str, keep_rows: bo
                 up.send_bytes(pickle.dumps(("ok", None)))
             elif what == "figures":
                 try:
-                    rows = np.frombuffer(b"".join(kept), dtype=np.float64).reshape(-1, cols)
+                    rows = np.concatenate([kept[0][:filled], *kept[1:]]) if len(kept) > 1 else kept[0][:filled]
                     up.send_bytes(pickle.dumps(("ok", _figures_in_two(rows[:, 0], rows[:, 1:], arg))))
                 except Exception:
                     up.send_bytes(pickle.dumps(("error", traceback.format_exc())))

@@ -57,7 +57,9 @@ def run(sc: Scenario, out_dir: Path | None = None, *, plots: bool = True, progre
     draw = plots and keep
     # The CSV writer (and, at the end, the figures) in a helper process on another core; forked first,
     # before any FMU is loaded or a progress thread runs.
-    forked = ForkedCsvSink(out_dir / "timeseries.csv", keep_rows=draw) if out_dir is not None and can_fork_writer() else None
+    forked = None
+    if out_dir is not None and can_fork_writer():
+        forked = ForkedCsvSink(out_dir / "timeseries.csv", keep_rows=master.n_steps if draw else 0)
     sink: ForkedCsvSink | CsvSink | None = forked
     bar = None
     try:
