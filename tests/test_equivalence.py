@@ -1,4 +1,5 @@
-"""Trajectories of the current code equal the golden trajectories recorded before the speed work (issue 5).
+"""The speed work (issue 5) changed no result: trajectories equal the golden ones recorded before it, the
+benchmark's engines compute the same trajectory, and the fast CSV and figure writers write the same bytes.
 
 The golden files in tests/golden/ were recorded with the code of commit a06b2bc (before any
 optimisation) through `quadcosim.master.Master`: every 10th row of the record (time and every output
@@ -10,6 +11,9 @@ of every FMU). Regenerate them only on purpose:
 from __future__ import annotations
 
 import argparse
+import gc
+import io
+import math
 import sys
 from pathlib import Path
 
@@ -84,6 +88,124 @@ def test_controller_fmu_instantiates_repeatedly_in_one_process(fmu_dir: Path) ->
             assert inst.call("fmi2DoStep", inst.comp, 0.0, 0.001, 1) == 0, log
         finally:
             inst.free()
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_floor_and_naive_loop_compute_the_masters_trajectory(algorithm: str, fmu_dir: Path) -> None:
+    """The benchmark's in-process floor and naive FMPy loop give the master's trajectory bit for bit."""
+    from quadcosim import bench as B
+
+    sc = case_scenario("adaptive_usde_gs_80s", fmu_dir).with_settings(stop=1.0, algorithm=algorithm)
+    master = B.run_master(sc)
+    for other in (B.run_floor(sc), B.run_naive(sc)):
+        assert other[2] == master[2]
+        np.testing.assert_array_equal(other[0], master[0])
+        np.testing.assert_array_equal(other[1], master[1])
+
+
+@pytest.mark.integration
+def test_master_leaves_the_garbage_collector_as_it_found_it(fmu_dir: Path) -> None:
+    """The master switches cyclic garbage collection off only for its loop."""
+    sc = case_scenario("adaptive_gs_10s", fmu_dir).with_settings(stop=0.01)
+    assert gc.isenabled()
+    sc.master().run()
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        sc.master().run()
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+
+
+@pytest.mark.integration
+def test_nan_among_inputs_set_in_one_call_is_refused(fmu_dir: Path) -> None:
+    """A NaN among all inputs set in one fmi2SetReal (the fast path) is refused and named; the step fails."""
+    from fmpy.fmi1 import FMICallException
+
+    from .fmi_helpers import Driven
+
+    d = Driven(fmu_dir / "AdaptiveUSDEController.fmu", "ctrl")
+    try:
+        names = [v.name for v in d.md.modelVariables if v.causality == "input"]
+        values = [0.1] * len(names)
+        values[4] = math.nan
+        d.slave.setReal([d.vr[n] for n in names], values)
+        with pytest.raises(FMICallException, match="discard"):
+            d.slave.doStep(0.0, 0.001)
+        assert any(f"at {names[4]}" in m and "nan" in m for m in d.messages), d.messages
+        assert d.get(names[3])[0] == 0.1  # the finite ones were taken
+    finally:
+        d.free()
+
+
+def _savetxt(block: np.ndarray) -> bytes:
+    buf = io.StringIO()
+    np.savetxt(buf, block, fmt="%.17g", delimiter=",")
+    return buf.getvalue().encode()
+
+
+def test_csv_text_is_what_numpy_savetxt_writes() -> None:
+    """The CSV formatter writes np.savetxt's bytes for random bit patterns, constant, repeated and special columns."""
+    from quadcosim.results import _savetxt_bytes
+
+    rng = np.random.default_rng(5)
+    bits = rng.integers(0, 2**64 - 1, size=(500, 8), dtype=np.uint64).view(np.float64)
+    special = np.array([0.0, -0.0, math.nan, math.inf, -math.inf, 5e-324, 1.7976931348623157e308, 1e16, 1e-5, 0.1])
+    block = np.column_stack([bits, np.full(500, 0.25), np.full(500, -0.0), bits[:, 3], rng.standard_normal(500),
+                             np.resize(special, 500)])
+    assert _savetxt_bytes(block, "%.17g") == _savetxt(block)
+    assert _savetxt_bytes(block[:1], "%.17g") == _savetxt(block[:1])
+
+
+@pytest.mark.integration
+def test_forked_writer_writes_the_same_files_as_the_in_line_one(fmu_dir: Path, tmp_path: Path, monkeypatch) -> None:
+    """The CSV and every figure written by the forked helper equal, byte for byte, those written in line."""
+    from quadcosim.results import can_fork_writer
+    from quadcosim.runner import run
+
+    if not can_fork_writer():
+        pytest.skip("forking a writer is not possible here")
+    sc = case_scenario("adaptive_usde_gs_80s", fmu_dir).with_settings(stop=0.5)
+    run(sc, tmp_path / "forked", progress=False)
+    monkeypatch.setenv("QUADCOSIM_NO_WRITER", "1")
+    run(sc, tmp_path / "inline", progress=False)
+    files = sorted(p.name for p in (tmp_path / "inline").iterdir() if p.name != "metrics.json")
+    assert sorted(p.name for p in (tmp_path / "forked").iterdir() if p.name != "metrics.json") == files
+    assert "timeseries.csv" in files and "tracking.png" in files
+    for name in files:
+        assert (tmp_path / "forked" / name).read_bytes() == (tmp_path / "inline" / name).read_bytes(), name
+
+
+def test_estimator_costs_cover_every_controller() -> None:
+    """costs.estimator_costs gives a positive finite per-step cost (microseconds) for each of the five controllers."""
+    from fmu_src.control.controllers import CONTROLLERS
+    from quadcosim.costs import estimator_costs, estimator_only_costs
+
+    for costs in (estimator_costs(200, rounds=1), estimator_only_costs(200, rounds=1)):
+        assert sorted(costs) == sorted(CONTROLLERS)
+        assert all(math.isfinite(v) and v > 0 for v in costs.values())
+
+
+@pytest.mark.integration
+def test_bench_json_has_the_issue_keys(fmu_dir: Path) -> None:
+    """The benchmark's result holds rtf, vs_naive, vs_floor, vs_libcosim and peak_mb, and its engines agree."""
+    from quadcosim import bench as B
+
+    try:
+        import libcosimpy  # noqa: F401
+        with_libcosim = True
+    except ImportError:
+        with_libcosim = False
+    sc = case_scenario("adaptive_usde_gs_80s", fmu_dir).with_settings(stop=0.05)
+    r = B.benchmark(sc, repeat=1, libcosim=with_libcosim, process=False, costs_steps=100)
+    for key in ("rtf", "vs_naive", "vs_floor", "peak_mb"):
+        assert math.isfinite(r[key]) and r[key] > 0, key
+    assert (r["vs_libcosim"] is not None) == with_libcosim
+    assert r["max_abs_difference_vs_master"]["naive"] == 0.0
+    assert r["max_abs_difference_vs_master"]["floor"] == 0.0
+    assert sorted(r["fmu_call_us_per_step"]) == sorted(sc.components)
 
 
 def record(fmu_dir: Path, names: list[str]) -> None:
