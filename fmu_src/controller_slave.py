@@ -57,5 +57,10 @@ class ControllerSlave(QuadSlave):
 
     def compute(self, t, h):
         u = self._u  # inputs in declaration order: angles, rates, reference, its rate and acceleration
-        self.core.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15])
-        self.publish()
+        c = self.core
+        c.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15])
+        y = self._y  # publish(), inlined on the hot path
+        y[0:3] = c.tau
+        y[3:6] = c.e_theta
+        y[6:9] = c.theta_used
+        y[9:12] = c.lumped_hat

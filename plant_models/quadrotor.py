@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from fmu_src.control.linalg3 import Vec3, euler_rate_matrix, euler_rate_matrix_dot
+from fmu_src.control.linalg3 import Vec3
 from fmu_src.control.paramspec import par
 
 
@@ -119,14 +119,24 @@ def _rk4(p: PlantParams, t: float, x: list[float], tau: Vec3, jj: Vec3, h: float
 def lumped_g1(p: PlantParams, t: float, x: list[float], tau: Vec3, d: Vec3 | None = None) -> Vec3:
     """True lumped term G1 (DESIGN section 3) at time t, state x and applied torque tau (d: D(t) if known).
 
-    The matrix products are written out over scalars with the operation order of `matvec`, `cross` and
-    `euler_rate_matrix(_dot)` (bit-identical to composing them)."""
+    R, dR/dt and the matrix products are written out over scalars with the operation order of
+    `euler_rate_matrix`, `euler_rate_matrix_dot`, `matvec` and `cross` (bit-identical to composing
+    them), sharing one sine and cosine of roll and pitch."""
     roll, pitch = x[0], x[1]
     w0, w1, w2 = x[3], x[4], x[5]
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = euler_rate_matrix(roll, pitch)
-    dth0 = r00 * w0 + r01 * w1 + r02 * w2  # dTheta = R Omega
-    dth1 = r10 * w0 + r11 * w1 + r12 * w2
-    (q00, q01, q02), (q10, q11, q12), (q20, q21, q22) = euler_rate_matrix_dot(roll, pitch, dth0, dth1)
+    sph, cph = math.sin(roll), math.cos(roll)
+    cth = math.cos(pitch)
+    tth = math.sin(pitch) / cth
+    sec = 1.0 / cth
+    r00, r01, r02 = 1.0, sph * tth, cph * tth  # R (2)
+    r10, r11, r12 = 0.0, cph, -sph
+    r20, r21, r22 = 0.0, sph * sec, cph * sec
+    dr = r00 * w0 + r01 * w1 + r02 * w2  # dTheta = R Omega (roll and pitch rates)
+    dp = r10 * w0 + r11 * w1 + r12 * w2
+    sec2 = sec * sec
+    q00, q01, q02 = 0.0, cph * tth * dr + sph * sec2 * dp, -sph * tth * dr + cph * sec2 * dp  # dR/dt
+    q10, q11, q12 = 0.0, -sph * dr, -cph * dr
+    q20, q21, q22 = 0.0, cph * sec * dr + sph * sec * tth * dp, -sph * sec * dr + cph * sec * tth * dp
     j0, j1, j2 = inertia(p, t)
     h0, h1, h2 = j0 * w0, j1 * w1, j2 * w2  # J Omega
     g0, g1, g2 = w1 * h2 - w2 * h1, w2 * h0 - w0 * h2, w0 * h1 - w1 * h0  # Omega x J Omega
