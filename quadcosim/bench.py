@@ -21,10 +21,12 @@ cost of each FMU call per step, each controller's compute per step (quadcosim.co
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import gc
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
@@ -200,10 +202,13 @@ _UNZIPPED: dict[Path, str] = {}
 
 
 def _unzipped(fmu: Path) -> str:
+    """The naive loop's own extraction of an FMU (once per process, removed at exit)."""
     from fmpy import extract
 
     key = fmu.resolve()
     if key not in _UNZIPPED:
+        if not _UNZIPPED:
+            atexit.register(lambda: [shutil.rmtree(d, ignore_errors=True) for d in _UNZIPPED.values()])
         _UNZIPPED[key] = extract(str(key), unzipdir=tempfile.mkdtemp(prefix=f"qc_bench_{key.stem}_"))
     return _UNZIPPED[key]
 
