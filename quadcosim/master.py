@@ -191,8 +191,8 @@ class Instance:
 class _Wired:
     """One instance in the loop: raw FMI functions and every argument of its calls, built once.
 
-    The functions are fresh ctypes function objects on the FMU's library; getReal and setReal have no
-    argtypes and are called with ctypes objects only (pointers, sizes), which ctypes passes as they are."""
+    The functions are fresh ctypes function objects on the FMU's library, without argtypes, called with
+    ctypes objects only (pointers, sizes, the step's c_double times), which ctypes passes as they are."""
 
     def __init__(self, inst: Instance, first: int) -> None:
         self.inst = inst
@@ -205,8 +205,10 @@ class _Wired:
         self.do, self.get, self.set = lib.fmi2DoStep, lib.fmi2GetReal, lib.fmi2SetReal
         for f in (self.do, self.get, self.set):
             f.restype = ctypes.c_int
+        self.comp = ctypes.c_void_p(inst.comp)
         self.set_args: tuple | None = None
         self.gather: tuple[tuple[Callable, tuple], ...] = ()  # (function, arguments): inputs into the set buffer
+        self._keep: tuple = ()  # ctypes objects the argument tuples point into
         self.post: tuple[tuple, ...] = ()
         self.direct: tuple[tuple, ...] = ()
 
@@ -256,7 +258,6 @@ class Wiring:
         sources = {c.src for c in self.connections}
         for inst in self.insts:
             w = _Wired(inst, self.offsets[inst.name])
-            w.comp = ctypes.c_void_p(inst.comp)
             conns = [c for c in self.connections if c.dst.split(".", 1)[0] == inst.name]
             if conns:
                 n_in = len(conns)
@@ -284,7 +285,7 @@ class Wiring:
                     if v.name not in direct or f"{inst.name}.{v.name}" in sources]
             snap = [j for j, v in enumerate(inst.outputs) if v.name in direct]
 
-            def runs(positions: list[int], w: _Wired = w, inst: Instance = inst) -> tuple[tuple, ...]:
+            def get_calls(positions: list[int], w: _Wired = w, inst: Instance = inst) -> tuple[tuple, ...]:
                 out = []
                 for run in _contiguous(positions):
                     vrs = (fmi2ValueReference * len(run))(*[inst.outputs[j].valueReference for j in run])
@@ -292,8 +293,8 @@ class Wiring:
                     out.append((w.comp, vrs, ctypes.c_size_t(len(run)), ptr))
                 return tuple(out)
 
-            w.post, w.direct = runs(post), runs(snap)
-            every = runs(list(range(len(inst.outputs))))
+            w.post, w.direct = get_calls(post), get_calls(snap)
+            every = get_calls(list(range(len(inst.outputs))))
             for a in every:
                 if w.get(*a) > 1:
                     raise self.failure(w.name, "fmi2GetReal", 3, None)
