@@ -186,7 +186,12 @@ def _heat_map(h: dict[str, Any], sweep: SweepDef) -> bytes:
             text = "stopped" if not np.isfinite(z[j, i]) else f"{z[j, i]:.3g}"
             if h["failed"][j][i] and np.isfinite(z[j, i]):
                 text += f"\n({h['failed'][j][i]} failed)"
-            ax.text(i, j, text, ha="center", va="center", fontsize=7, color="w" if np.isfinite(z[j, i]) else "k")
+            if np.isfinite(z[j, i]):
+                r, g, b, _ = im.cmap(im.norm(z[j, i]))
+                color = "k" if 0.299 * r + 0.587 * g + 0.114 * b > 0.5 else "w"  # readable on light and dark cells
+            else:
+                color = "k"
+            ax.text(i, j, text, ha="center", va="center", fontsize=7, color=color)
     ax.set_title(f"{h['controller']}: {h['metric']}", fontsize=10)
     png = _png(fig)
     plt.close(fig)
