@@ -1,10 +1,11 @@
 """Runs a sweep on Dask: one task per run, executed in a fresh child process of the worker, recorded durably.
 
-Why a child process per run: a pythonfmu 0.7 FMU cannot be instantiated a second time in the same
-process (the second fmi2Instantiate fails with "module has no attribute ..." or crashes: NTNU-IHB/PythonFMU
-issue 228), and a sweep runs the same FMUs hundreds of times. A child also keeps an FMU crash (a
-segfault) from taking the worker down: it becomes one run recorded with its error. It costs about
-0.3 s of Python start-up per run (measured: `time python -c "import quadcosim.runner"`).
+Why a child process per run: a per-run timeout can only be enforced on a process (a run stuck inside an
+FMU call cannot be interrupted from Python); an FMU crash (a segfault) ends one child, recorded as one run,
+not the worker; and every run starts from a clean interpreter (pythonfmu 0.7 releases a slave module's
+namespace at each instantiation, NTNU-IHB/PythonFMU issue 228, which made a second run in one process fail
+before the FMU runtime worked around it). It costs about 0.3 s of Python start-up per run (measured:
+`time python -c "import quadcosim.runner"`).
 
 FMUs travel as files. Every task carries the paths the client resolved; the workers must be able to
 read them (a shared filesystem, same path), or `upload=True` ships the .fmu files once per worker
