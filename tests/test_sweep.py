@@ -541,3 +541,26 @@ def test_interrupt_then_resume_loses_and_repeats_nothing(fmu_dir, tmp_path):
     rows = _rows_by_id(out)
     assert sorted(rows) == sorted(r.id for r in SW.load(path, fmu_dir).plan())
     assert sorted(p.stem for p in (out / "runs").glob("*.json")) == sorted(rows)
+
+
+def test_run_past_its_timeout_is_stopped_and_recorded_as_error(fmu_dir, tmp_path):
+    """A run still going at the sweep's timeout is killed and reported as an error naming the timeout."""
+    from quadcosim.sweep_run import run_task
+
+    spec = SW.load(_write(tmp_path, _runs(1, "slow", stop=20.0)), fmu_dir).plan()[0]
+    t0 = time.perf_counter()
+    res = run_task(spec.id, spec.scenario, None, 0.5)
+    assert time.perf_counter() - t0 < 10
+    assert res["status"] == "error" and "timeout of 0.5 s" in res["error"] and res["metrics"] is None
+
+
+def test_run_with_an_unreadable_fmu_names_it(fmu_dir, tmp_path):
+    """A worker that cannot read an FMU reports which one and how to fix it, without starting a simulation."""
+    from quadcosim.sweep_run import run_task
+
+    spec = SW.load(_write(tmp_path, _runs(1, "nofmu")), fmu_dir).plan()[0]
+    sc = spec.scenario.with_settings()
+    sc.components["plant"].fmu = tmp_path / "missing" / "QuadrotorPlant.fmu"
+    res = run_task(spec.id, sc, None, None)
+    assert res["status"] == "error" and str(tmp_path / "missing" / "QuadrotorPlant.fmu") in res["error"]
+    assert "--upload-fmus" in res["error"]
