@@ -25,9 +25,10 @@ class UsageError(Exception):
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="quadcosim", description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench")
+    ap = argparse.ArgumentParser(prog="quadcosim",
+                                 description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name, module in COMMANDS.items():
+    for module in COMMANDS.values():
         importlib.import_module(module).add_parser(sub)
     args = ap.parse_args(argv)
     try:
@@ -45,4 +46,8 @@ def out_dir_for(args, name: str) -> Path:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m quadcosim.cli` runs this file as __main__: use the package's module so that the exception
+    # classes the subcommands raise are the ones main() catches.
+    from quadcosim.cli import main as _main
+
+    sys.exit(_main())
