@@ -268,25 +268,27 @@ def fmu_call_costs(sc: Scenario, n_steps: int = 5000) -> dict[str, dict[str, flo
 
 # -- the whole `quadcosim run` process --------------------------------------------------------------------
 def run_process(scenario: Path, extra: list[str] | None = None, fmu_dir: Path | None = None) -> dict[str, float]:
-    """Wall time and memory of `quadcosim run SCENARIO` in a subprocess: peak_mb is the largest memory of
-    the process and its helpers together (proportional set sizes, sampled every 50 ms from /proc),
-    peak_main_mb the largest resident set of a single process (wait4's ru_maxrss)."""
+    """Wall time and memory of `quadcosim run SCENARIO` in a subprocess, sampled every 50 ms from /proc:
+    peak_mb is the largest memory of the process and its helpers together (proportional set sizes:
+    pages shared after a fork counted once), peak_main_mb the largest VmHWM of any one of them.
+    (wait4's ru_maxrss is no use here: Linux carries the forking parent's resident set over exec.)"""
     with tempfile.TemporaryDirectory(prefix="qc_bench_run_") as out:
         cmd = [sys.executable, "-m", "quadcosim.cli", "run", str(scenario), "--out", out, *(extra or [])]
         if fmu_dir is not None:
             cmd += ["--fmu-dir", str(fmu_dir)]
         t0 = time.perf_counter()
         proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT)
-        peak = [0]
+        peak = [0, 0]
         stop = threading.Event()
 
         def sample() -> None:
             while not stop.wait(0.05):
-                peak[0] = max(peak[0], _tree_rss_kb(proc.pid))
+                total, largest = _tree_memory_kb(proc.pid)
+                peak[0], peak[1] = max(peak[0], total), max(peak[1], largest)
 
         sampler = threading.Thread(target=sample, daemon=True)
         sampler.start()
-        _, status, usage = os.wait4(proc.pid, 0)
+        _, status, _ = os.wait4(proc.pid, 0)
         wall = time.perf_counter() - t0
         stop.set()
         sampler.join()
@@ -294,18 +296,17 @@ def run_process(scenario: Path, extra: list[str] | None = None, fmu_dir: Path | 
         err = proc.stderr.read().decode() if proc.stderr else ""
         if proc.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}): {err[-2000:]}")
-    return {"wall_s": wall, "peak_mb": max(peak[0], usage.ru_maxrss) / 1024.0, "peak_main_mb": usage.ru_maxrss / 1024.0}
+    return {"wall_s": wall, "peak_mb": peak[0] / 1024.0, "peak_main_mb": peak[1] / 1024.0}
 
 
-def _tree_rss_kb(pid: int) -> int:
-    """Memory (kB) of a process and all its descendants from /proc: the proportional set size (Pss,
-    shared pages split between the processes sharing them, as after a fork), or the resident set
-    where smaps_rollup is missing. 0 where /proc is missing."""
+def _tree_memory_kb(pid: int) -> tuple[int, int]:
+    """(sum of Pss, largest VmHWM) in kB over a process and all its descendants, from /proc; the resident
+    set stands in for Pss where smaps_rollup is missing; (0, 0) where /proc is missing."""
     children: dict[int, list[int]] = {}
     try:
         entries = os.listdir("/proc")
     except OSError:
-        return 0
+        return 0, 0
     for name in entries:
         if not name.isdigit():
             continue
@@ -315,23 +316,23 @@ def _tree_rss_kb(pid: int) -> int:
         except (OSError, ValueError, IndexError):
             continue
         children.setdefault(ppid, []).append(int(name))
-    total, todo = 0, [pid]
+    total, largest, todo = 0, 0, [pid]
     while todo:
         p = todo.pop()
-        total += _memory_kb(p)
+        total += _proc_kb(p, "smaps_rollup", "Pss:") or _proc_kb(p, "status", "VmRSS:")
+        largest = max(largest, _proc_kb(p, "status", "VmHWM:"))
         todo.extend(children.get(p, []))
-    return total
+    return total, largest
 
 
-def _memory_kb(pid: int) -> int:
-    for path, key in ((f"/proc/{pid}/smaps_rollup", "Pss:"), (f"/proc/{pid}/status", "VmRSS:")):
-        try:
-            with open(path, encoding="ascii", errors="replace") as f:
-                for line in f:
-                    if line.startswith(key):
-                        return int(line.split()[1])
-        except OSError:
-            continue
+def _proc_kb(pid: int, file: str, key: str) -> int:
+    try:
+        with open(f"/proc/{pid}/{file}", encoding="ascii", errors="replace") as f:
+            for line in f:
+                if line.startswith(key):
+                    return int(line.split()[1])
+    except OSError:
+        pass
     return 0
 
 
@@ -436,8 +437,8 @@ def report(r: dict) -> str:
         rtf = f" = {r['run_rtf']:.1f}x real time (target >= 20)" if r.get("run_rtf") else ""
         lines.append(f"  quadcosim run {Path(r['run_scenario']).name} (whole process, CSV + metrics + figures): "
                      f"{r['run_wall_s']:.2f} s{rtf}")
-        lines.append(f"    peak memory {r['peak_mb']:.0f} MB, the run and its writer together (Pss; largest single process "
-                     f"{r['peak_main_mb']:.0f} MB RSS; target < 300)")
+        lines.append(f"    peak memory {r['peak_mb']:.0f} MB, the run and its helpers together (Pss; largest single process "
+                     f"VmHWM {r['peak_main_mb']:.0f} MB; target < 300)")
     lines.append(f"  this benchmark process: peak RSS {r['bench_peak_mb']:.0f} MB")
     return "\n".join(lines)
 

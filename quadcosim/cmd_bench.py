@@ -51,5 +51,5 @@ def handle(args) -> int:
         print(B.report(result))
         for m in result.get("stream_only_memory", []):
             print(f"  quadcosim run --stream-only, {m['stop_s']:g} s ({m['steps']} steps): {m['wall_s']:.1f} s, "
-                  f"peak RSS {m['peak_mb']:.0f} MB (largest single process {m['peak_main_mb']:.0f} MB)")
+                  f"peak memory {m['peak_mb']:.0f} MB (Pss of the run and its helpers; largest VmHWM {m['peak_main_mb']:.0f} MB)")
     return 0
