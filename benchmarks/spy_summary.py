@@ -1,10 +1,12 @@
 """Summarise a py-spy raw (collapsed-stack) profile of `quadcosim run`: where the wall time goes.
 
-    .venv/bin/py-spy record -r 200 -f raw -o run.spy -- .venv/bin/quadcosim run scenarios/paper.toml --out /tmp/x
+    .venv/bin/py-spy record -r 200 --subprocesses -f raw -o run.spy -- .venv/bin/quadcosim run scenarios/paper.toml --out /tmp/x
     .venv/bin/python benchmarks/spy_summary.py run.spy [--fmu-dir build/fmus] [--top 15]
 
 Each sample's stack is put in the first matching phase (start-up, each FMU's get/set/doStep,
-the master's own Python, CSV, metrics, figures); the top functions by own time follow.
+the master's own Python, CSV, metrics, figures; with --subprocesses also the forked writer's CSV
+and figures, which run beside the main process); the top functions by own time follow. Shares are
+of all samples (200 per second per busy process).
 """
 
 from __future__ import annotations
@@ -34,6 +36,12 @@ FMI_CALLS = (("get_real", "getReal"), ("set_real", "setReal"), ("do_step", "doSt
 
 def phase(frames: list[str], bundles: dict[str, str]) -> str:
     joined = ";".join(frames)
+    if "_helper (" in joined:  # the forked writer (py-spy --subprocesses)
+        if "_figures_in_two" in joined or "figures (" in joined:
+            return "writer: figures"
+        if "_savetxt_bytes" in joined:
+            return "writer: CSV"
+        return "writer: imports and the rest"
     if "Master._run" not in joined and "Master.run" not in joined:
         for key, name in (("figures (", "figures"), ("CsvSink", "CSV"), ("MetricsAccumulator", "metrics"),
                           ("atomic_write", "result files")):
