@@ -268,10 +268,21 @@ class QuadSlave(Fmi2Slave):
                 if self._failed is None:
                     self._failed = msg
                 continue
-            setattr(self, name, value)
             if vr in self._param_names and self._initialized:
+                if vr not in self._tunable:
+                    self._refuse_fixed(name, value)
+                    continue
                 self._dirty = True
+            setattr(self, name, value)
         return None
+
+    def _refuse_fixed(self, name: str, value: Any) -> None:
+        """A fixed parameter set after initialization: refused, logged, and the next step fails (FMI error)."""
+        msg = (f"{self.instance_name}: t = {self.time:.6g} s: parameter {name} is fixed (variability 'fixed'): "
+               f"it cannot change after initialization; value {value!r} refused")
+        self.log(msg, Fmi2Status.error)
+        if self._failed is None:
+            self._failed = msg
 
     def _plan_set(self, vrs: tuple[int, ...]) -> tuple:
         pos = [self._in_pos.get(vr) for vr in vrs]
@@ -282,6 +293,11 @@ class QuadSlave(Fmi2Slave):
         return 2, tuple(pos), None, False
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        if self._initialized:
+            for vr, value in zip(vrs, values, strict=True):
+                if vr in self._param_names and vr not in self._tunable:
+                    self._refuse_fixed(self.vars[vr].name, value)
+                    return None
         super().set_integer(vrs, values)
         if self._initialized and any(vr in self._tunable for vr in vrs):
             self._dirty = True

@@ -152,3 +152,22 @@ def test_paper_literal_gamma_25_stops_with_a_clear_error(fmu_dir):
     assert 0.1 < result.error.time < 0.5
     assert "plant" in str(result.error) and "pitch" in str(result.error)
     assert np.all(np.isfinite(result.data))
+
+
+@pytest.mark.parametrize("model,name,value", [
+    ("QuadrotorPlant", "J_x1", 0.7),
+    ("QuadrotorPlant", "substeps", 2),
+    ("AdaptiveUSDEController", "theta_hat0_x", 1.0),
+])
+def test_fixed_parameter_after_initialization_is_refused(fmu_dir, model, name, value):
+    """Setting a fixed parameter after initialization is refused with a log naming it; the next step fails."""
+    d = Driven(fmu_dir / f"{model}.fmu")
+    try:
+        d.step(1e-3)
+        d.set(name, value)
+        with pytest.raises(FMICallException):
+            d.step(1e-3)
+        msg = " ".join(_error_messages(d))
+        assert name in msg and "fixed" in msg and "t = 0.001 s" in msg
+    finally:
+        d.free()
