@@ -38,8 +38,16 @@ ROLES = ("plant", "controller", "reference")
 CONTROLLER_MODELS = ("AdaptiveUSDEController", "AdaptiveController", "USDEController", "ESOController", "RBFNNController")
 KNOWN_ROLES = {"QuadrotorPlant": "plant", "AttitudeReference": "reference", **{m: "controller" for m in CONTROLLER_MODELS}}
 
-SCENARIO_KEYS = {"name": str, "description": str, "start": float, "stop": float, "step": float, "algorithm": str,
-                 "fmu_dir": str, "paper_table": str}
+SCENARIO_KEYS = {
+    "name": str,
+    "description": str,
+    "start": float,
+    "stop": float,
+    "step": float,
+    "algorithm": str,
+    "fmu_dir": str,
+    "paper_table": str,
+}
 COMPONENT_KEYS = {"fmu": str, "role": str, "parameters": dict}
 TOP_KEYS = {"scenario", "components", "connections"}
 
@@ -175,7 +183,9 @@ def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]
         lo = float(v.min) if v.min is not None else None
         hi = float(v.max) if v.max is not None else None
         if (lo is not None and value < lo) or (hi is not None and value > hi):
-            raise ScenarioError(source, key, f"{value!r} is outside the allowed range [{v.min}, {v.max}] ({v.unit or ''}; {v.description})")
+            raise ScenarioError(
+                source, key, f"{value!r} is outside the allowed range [{v.min}, {v.max}] ({v.unit or ''}; {v.description})"
+            )
         params[pname] = value
     # Cross-parameter constraints that a user meets most often, checked here rather than at FMU start.
     merged = {n: (float(x.start) if x.start is not None else None) for n, x in variables.items() if x.causality == "parameter"}
@@ -184,20 +194,41 @@ def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]
     for a in "xyz":
         lo, hi = merged.get(f"theta_min_{a}"), merged.get(f"theta_max_{a}")
         if lo is not None and hi is not None and not lo < hi:
-            raise ScenarioError(source, f"components.{comp.name}.parameters.theta_min_{a}",
-                                f"theta_min_{a} = {lo} must be below theta_max_{a} = {hi}")
+            raise ScenarioError(
+                source,
+                f"components.{comp.name}.parameters.theta_min_{a}",
+                f"theta_min_{a} = {lo} must be below theta_max_{a} = {hi}",
+            )
         th0 = merged.get(f"theta_hat0_{a}")
         if th0 is not None and lo is not None and hi is not None and not lo <= th0 <= hi:
-            raise ScenarioError(source, f"components.{comp.name}.parameters.theta_hat0_{a}",
-                                f"theta_hat0_{a} = {th0} must lie in [theta_min_{a}, theta_max_{a}] = [{lo}, {hi}]")
-    for name in ("k", "Gamma", "k_Theta", "k_Omega", "omega0", "J_x0", "J_y0", "J_z0", "J_x1", "J_y1", "J_z1",
-                 "Gamma_w", "b_rbf", "t_rise"):
+            raise ScenarioError(
+                source,
+                f"components.{comp.name}.parameters.theta_hat0_{a}",
+                f"theta_hat0_{a} = {th0} must lie in [theta_min_{a}, theta_max_{a}] = [{lo}, {hi}]",
+            )
+    for name in (
+        "k",
+        "Gamma",
+        "k_Theta",
+        "k_Omega",
+        "omega0",
+        "J_x0",
+        "J_y0",
+        "J_z0",
+        "J_x1",
+        "J_y1",
+        "J_z1",
+        "Gamma_w",
+        "b_rbf",
+        "t_rise",
+    ):
         if name in params and not params[name] > 0:
             raise ScenarioError(source, f"components.{comp.name}.parameters.{name}", f"{params[name]!r}: must be > 0")
 
 
-def parse(data: dict[str, Any], source: str | Path = "<scenario>", fmu_dir: Path | None = None,
-          base_dir: Path | None = None) -> Scenario:
+def parse(
+    data: dict[str, Any], source: str | Path = "<scenario>", fmu_dir: Path | None = None, base_dir: Path | None = None
+) -> Scenario:
     """Validate a parsed TOML document and return the Scenario."""
     _unknown(source, "", data, TOP_KEYS)
     sc = data.get("scenario", {})
@@ -214,7 +245,9 @@ def parse(data: dict[str, Any], source: str | Path = "<scenario>", fmu_dir: Path
         raise ScenarioError(source, "scenario.stop", f"{stop!r}: must be greater than start = {start!r}")
     n = round((stop - start) / step)
     if not math.isclose(n * step, stop - start, rel_tol=1e-9, abs_tol=1e-12):
-        raise ScenarioError(source, "scenario.step", f"stop - start = {stop - start} s is not a whole number of steps of {step} s")
+        raise ScenarioError(
+            source, "scenario.step", f"stop - start = {stop - start} s is not a whole number of steps of {step} s"
+        )
     algorithm = vals.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
         raise ScenarioError(source, "scenario.algorithm", f"{algorithm!r}: must be one of {', '.join(ALGORITHMS)}")
@@ -243,7 +276,9 @@ def parse(data: dict[str, Any], source: str | Path = "<scenario>", fmu_dir: Path
             model = path.stem
         else:
             if fmu_ref not in MODELS:
-                raise ScenarioError(source, prefix + ".fmu", f"unknown model {fmu_ref!r}; known: {', '.join(MODELS)} (or a path to a .fmu file)")
+                raise ScenarioError(
+                    source, prefix + ".fmu", f"unknown model {fmu_ref!r}; known: {', '.join(MODELS)} (or a path to a .fmu file)"
+                )
             model, path = fmu_ref, fmu_dir / f"{fmu_ref}.fmu"
         if not path.is_file():
             raise ScenarioError(source, prefix + ".fmu", f"{path} not found; build the FMUs first: python build_fmu.py")
@@ -264,22 +299,28 @@ def parse(data: dict[str, Any], source: str | Path = "<scenario>", fmu_dir: Path
         roles = {r: [c.name for c in components.values() if c.role == r] for r in ROLES}
         missing = [r for r in ROLES if len(roles[r]) != 1]
         if missing:
-            raise ScenarioError(source, "connections", "the standard wiring needs exactly one plant, one controller and "
-                                f"one reference (found {', '.join(f'{len(roles[r])} {r}' for r in ROLES)}); list the connections")
+            raise ScenarioError(
+                source,
+                "connections",
+                "the standard wiring needs exactly one plant, one controller and "
+                f"one reference (found {', '.join(f'{len(roles[r])} {r}' for r in ROLES)}); list the connections",
+            )
         connections = standard_connections(roles["controller"][0], roles["plant"][0], roles["reference"][0])
     elif isinstance(conns_raw, list):
         connections = []
         for i, c in enumerate(conns_raw):
             key = f"connections[{i}]"
             if not isinstance(c, dict):
-                raise ScenarioError(source, key, "expected a table { from = \"a.x\", to = \"b.u\" }")
+                raise ScenarioError(source, key, 'expected a table { from = "a.x", to = "b.u" }')
             _unknown(source, key + ".", c, {"from", "to"})
             for side in ("from", "to"):
                 if side not in c:
                     raise ScenarioError(source, f"{key}.{side}", "missing")
-            connections.append(Connection(_expect(source, key + ".from", c["from"], str), _expect(source, key + ".to", c["to"], str)))
+            connections.append(
+                Connection(_expect(source, key + ".from", c["from"], str), _expect(source, key + ".to", c["to"], str))
+            )
     else:
-        raise ScenarioError(source, "connections", f"expected \"standard\" or a list of tables, got {conns_raw!r}")
+        raise ScenarioError(source, "connections", f'expected "standard" or a list of tables, got {conns_raw!r}')
     seen_dst: set[str] = set()
     for i, c in enumerate(connections):
         for side, ref, causality in (("from", c.src, "output"), ("to", c.dst, "input")):
@@ -290,28 +331,46 @@ def parse(data: dict[str, Any], source: str | Path = "<scenario>", fmu_dir: Path
             v = _variables(components[inst].fmu).get(var)
             if v is None or v.causality != causality:
                 names = sorted(n for n, x in _variables(components[inst].fmu).items() if x.causality == causality)
-                raise ScenarioError(source, key, f"{ref!r}: {components[inst].model} has no {causality} {var!r}; its {causality}s: {', '.join(names)}")
+                raise ScenarioError(
+                    source,
+                    key,
+                    f"{ref!r}: {components[inst].model} has no {causality} {var!r}; its {causality}s: {', '.join(names)}",
+                )
         if c.dst in seen_dst:
             raise ScenarioError(source, f"connections[{i}].to", f"{c.dst!r} is connected twice")
         seen_dst.add(c.dst)
 
     name = vals.get("name") or (Path(source).stem if str(source) != "<scenario>" else "scenario")
-    return Scenario(name=name, description=vals.get("description", ""), source=Path(source) if str(source) != "<scenario>" else None,
-                    start=start, stop=stop, step=step, algorithm=algorithm, components=components,
-                    connections=connections, paper_table=vals.get("paper_table", ""))
+    return Scenario(
+        name=name,
+        description=vals.get("description", ""),
+        source=Path(source) if str(source) != "<scenario>" else None,
+        start=start,
+        stop=stop,
+        step=step,
+        algorithm=algorithm,
+        components=components,
+        connections=connections,
+        paper_table=vals.get("paper_table", ""),
+    )
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """The parsed TOML document at `path`; a missing file or bad TOML is one ScenarioError."""
+    if not path.is_file():
+        raise ScenarioError(path, "", "file not found")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(path, "", f"not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(path, "", f"not UTF-8 text: {exc}") from None
 
 
 def load(path: str | Path, fmu_dir: Path | None = None) -> Scenario:
     """Read and validate a scenario file."""
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(path, "", "file not found")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(path, "", f"not valid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(path, "", f"not UTF-8 text: {exc}") from None
+    data = read_toml(path)
     base = path.resolve().parent
     # Relative paths in a scenario under scenarios/ are relative to the project (its parent).
     project = base.parent if base.name in ("scenarios", "sweeps") or base.parent.name == "scenarios" else base

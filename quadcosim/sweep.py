@@ -46,14 +46,13 @@ import itertools
 import json
 import math
 import statistics
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from . import metrics as M
 from . import scenario as S
-from .scenario import CONTROLLER_MODELS, ComponentDef, Scenario, ScenarioError
+from .scenario import CONTROLLER_MODELS, ComponentDef, Scenario, ScenarioError, read_toml
 
 TOP_KEYS = ("sweep", "parameters", "controller_parameters", "grid", "random", "summary")
 SWEEP_KEYS: dict[str, type] = {"name": str, "description": str, "base": str, "controllers": list, "stop": float,
@@ -276,15 +275,7 @@ def _distribution(source: Path, key: str, raw: Any) -> Distribution:
 def load(path: str | Path, fmu_dir: Path | None = None) -> SweepDef:
     """Read and validate a sweep file (and its base scenario); every mistake is one ScenarioError."""
     source = Path(path)
-    if not source.is_file():
-        raise ScenarioError(source, "", "file not found")
-    try:
-        data = tomllib.loads(source.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "", f"not valid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(source, "", f"not UTF-8 text: {exc}") from None
-    return parse(data, source, fmu_dir)
+    return parse(read_toml(source), source, fmu_dir)
 
 
 def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None) -> SweepDef:

@@ -11,26 +11,29 @@ from fmpy.fmi2 import FMU2Slave
 class Driven:
     """One FMU instance driven by hand through FMPy, with its log captured."""
 
-    def __init__(self, fmu: Path, name: str = "inst", params: dict | None = None, start: float = 0.0,
-                 log: list[str] | None = None) -> None:
+    def __init__(
+        self, fmu: Path, name: str = "inst", params: dict | None = None, start: float = 0.0, log: list[str] | None = None
+    ) -> None:
         self.md = read_model_description(str(fmu))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
         self.unzip = extract(str(fmu))
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzip,
-                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.slave = FMU2Slave(
+            guid=self.md.guid, unzipDirectory=self.unzip, modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name
+        )
         self.messages: list[str] = [] if log is None else log
+        from fmpy.fmi1 import calloc, free
         from fmpy.fmi2 import (
             fmi2CallbackAllocateMemoryTYPE,
             fmi2CallbackFreeMemoryTYPE,
             fmi2CallbackFunctions,
             fmi2CallbackLoggerTYPE,
         )
-        from fmpy.fmi1 import calloc, free
 
         self._cb = fmi2CallbackFunctions()
-        self._cb.logger = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: self.messages.append(
-            f"{status}:{msg.decode() if msg else ''}"))
+        self._cb.logger = fmi2CallbackLoggerTYPE(
+            lambda env, inst, status, cat, msg: self.messages.append(f"{status}:{msg.decode() if msg else ''}")
+        )
         self._cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         self.slave.instantiate(callbacks=self._cb, loggingOn=True)

@@ -40,6 +40,7 @@ def test_singular_algebraic_loop_raises():
 
 def test_rate_matrix_derivative_matches_finite_difference():
     """dR/dt from euler_rate_matrix_dot equals a central finite difference of R along a path."""
+
     def path(t):
         return 0.3 * math.sin(t), 0.4 * math.cos(0.7 * t)
 
@@ -76,9 +77,9 @@ def _ivp_reference(p: PlantParams, torque, h: float, n: int) -> np.ndarray:
         t0, t1 = k * h, (k + 1) * h
         tau = torque(t0)
         cuts = [t0, p.t_switch, t1] if t0 < p.t_switch < t1 else [t0, t1]
-        for a, b in zip(cuts[:-1], cuts[1:]):
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
             jj = (p.J_x0, p.J_y0, p.J_z0) if a < p.t_switch else (p.J_x1, p.J_y1, p.J_z1)
-            sol = solve_ivp(lambda t, y: derivative(p, t, list(y), tau, jj), (a, b), x, method="DOP853",
+            sol = solve_ivp(lambda t, y, tau=tau, jj=jj: derivative(p, t, list(y), tau, jj), (a, b), x, method="DOP853",
                             rtol=1e-10, atol=1e-13)
             x = sol.y[:, -1]
         out.append(x.copy())
@@ -89,8 +90,10 @@ def test_plant_core_matches_solve_ivp_across_switch():
     """The RK4 plant core at default substeps stays within 1e-8 rad of solve_ivp across the inertia switch."""
     p = PlantParams(t_switch=0.5, dist_amp=0.02)
     h, n = 1e-3, 1000
+
     def torque(t):
         return (0.05 * math.sin(3 * t), 0.04 * math.cos(2 * t), 0.03 * math.sin(t))
+
     core = QuadrotorCore(p)
     ours = [list(core.x)]
     for k in range(n):
@@ -123,8 +126,15 @@ def test_usde_estimate_is_a_first_order_lag_of_g1():
         return (0.3 * math.sin(5 * t), -0.2 * math.cos(4 * t), 0.1)
 
     t_end = 2.0
-    lag = solve_ivp(lambda t, z: [(g1(t)[i] - z[i]) / k for i in range(3)], (0, t_end), [0, 0, 0],
-                    method="DOP853", rtol=1e-11, atol=1e-13, dense_output=True).sol
+    lag = solve_ivp(
+        lambda t, z: [(g1(t)[i] - z[i]) / k for i in range(3)],
+        (0, t_end),
+        [0, 0, 0],
+        method="DOP853",
+        rtol=1e-11,
+        atol=1e-13,
+        dense_output=True,
+    ).sol
     errors = []
     for h in (1e-3, 5e-4):
         f = USDEFilters(USDEParams(k=k))
@@ -219,6 +229,7 @@ def test_theta_bounds_validation():
 def test_singular_loop_is_a_controller_error():
     """A controller whose theta_hat reaches -1 reports a ControllerError naming theta_hat, not a NaN torque."""
     ctrl = CONTROLLERS["AdaptiveUSDEController"].build(
-        {"theta_min_x": -5.0, "theta_hat0_x": -1.0, "theta_min_y": -5.0, "theta_min_z": -5.0})
+        {"theta_min_x": -5.0, "theta_hat0_x": -1.0, "theta_min_y": -5.0, "theta_min_z": -5.0}
+    )
     with pytest.raises(ControllerError, match="theta_hat"):
         ctrl.step(0.0, 1e-3, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.1, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))

@@ -28,15 +28,20 @@ def test_fmpy_validate_finds_no_problem(fmu_dir, model):
 
 
 def _loop(fmu_dir, controller, suffix="", params=None):
-    comps = [ComponentSpec(f"controller{suffix}", fmu_dir / f"{controller}.fmu", "controller", params or {}),
-             ComponentSpec(f"plant{suffix}", fmu_dir / "QuadrotorPlant.fmu", "plant"),
-             ComponentSpec(f"reference{suffix}", fmu_dir / "AttitudeReference.fmu", "reference")]
+    comps = [
+        ComponentSpec(f"controller{suffix}", fmu_dir / f"{controller}.fmu", "controller", params or {}),
+        ComponentSpec(f"plant{suffix}", fmu_dir / "QuadrotorPlant.fmu", "plant"),
+        ComponentSpec(f"reference{suffix}", fmu_dir / "AttitudeReference.fmu", "reference"),
+    ]
     return comps, standard_connections(f"controller{suffix}", f"plant{suffix}", f"reference{suffix}")
 
 
 def _columns(result, suffix):
-    return {c.name.replace(suffix + ".", "."): result.data[:, i] for i, c in enumerate(result.columns)
-            if c.instance.endswith(suffix) or not suffix}
+    return {
+        c.name.replace(suffix + ".", "."): result.data[:, i]
+        for i, c in enumerate(result.columns)
+        if c.instance.endswith(suffix) or not suffix
+    }
 
 
 def test_two_instances_of_each_fmu_match_one_alone(fmu_dir):
@@ -64,7 +69,7 @@ def test_all_fmus_together_match_each_alone(fmu_dir):
         alone[j] = Master(c, n, step=1e-3, stop=1.0).run()
     together = Master(comps, conns, step=1e-3, stop=1.0).run()
     cols = {c.name: together.data[:, i] for i, c in enumerate(together.columns)}
-    for j, res in alone.items():
+    for res in alone.values():
         assert res.error is None
         for i, c in enumerate(res.columns):
             assert np.array_equal(cols[c.name], res.data[:, i]), c.name
@@ -103,18 +108,21 @@ def test_non_finite_input_at_the_plant_is_refused(fmu_dir):
         d.free()
 
 
-@pytest.mark.parametrize("model,params,needle", [
-    ("AdaptiveUSDEController", {"k": 0.0}, "k = 0.0"),
-    ("AdaptiveUSDEController", {"k": -1.0}, "k = -1.0"),
-    ("AdaptiveUSDEController", {"theta_min_x": 10.0, "theta_max_x": 10.0, "theta_hat0_x": 10.0}, "theta_min_x"),
-    ("AdaptiveUSDEController", {"Gamma": math.nan}, "Gamma"),
-    ("ESOController", {"omega0": 0.0}, "omega0"),
-    ("RBFNNController", {"b_rbf": 0.0}, "b_rbf"),
-    ("QuadrotorPlant", {"J_y1": 0.0}, "J_y1"),
-    ("QuadrotorPlant", {"J_x0": -0.1}, "J_x0"),
-    ("QuadrotorPlant", {"substeps": 0}, "substeps"),
-    ("AttitudeReference", {"t_rise": 0.0}, "t_rise"),
-])
+@pytest.mark.parametrize(
+    "model,params,needle",
+    [
+        ("AdaptiveUSDEController", {"k": 0.0}, "k = 0.0"),
+        ("AdaptiveUSDEController", {"k": -1.0}, "k = -1.0"),
+        ("AdaptiveUSDEController", {"theta_min_x": 10.0, "theta_max_x": 10.0, "theta_hat0_x": 10.0}, "theta_min_x"),
+        ("AdaptiveUSDEController", {"Gamma": math.nan}, "Gamma"),
+        ("ESOController", {"omega0": 0.0}, "omega0"),
+        ("RBFNNController", {"b_rbf": 0.0}, "b_rbf"),
+        ("QuadrotorPlant", {"J_y1": 0.0}, "J_y1"),
+        ("QuadrotorPlant", {"J_x0": -0.1}, "J_x0"),
+        ("QuadrotorPlant", {"substeps": 0}, "substeps"),
+        ("AttitudeReference", {"t_rise": 0.0}, "t_rise"),
+    ],
+)
 def test_parameter_out_of_range_fails_initialization(fmu_dir, model, params, needle):
     """A parameter out of range fails initialization with an error log naming the parameter and its value."""
     log: list[str] = []
@@ -154,11 +162,14 @@ def test_paper_literal_gamma_25_stops_with_a_clear_error(fmu_dir):
     assert np.all(np.isfinite(result.data))
 
 
-@pytest.mark.parametrize("model,name,value", [
-    ("QuadrotorPlant", "J_x1", 0.7),
-    ("QuadrotorPlant", "substeps", 2),
-    ("AdaptiveUSDEController", "theta_hat0_x", 1.0),
-])
+@pytest.mark.parametrize(
+    "model,name,value",
+    [
+        ("QuadrotorPlant", "J_x1", 0.7),
+        ("QuadrotorPlant", "substeps", 2),
+        ("AdaptiveUSDEController", "theta_hat0_x", 1.0),
+    ],
+)
 def test_fixed_parameter_after_initialization_is_refused(fmu_dir, model, name, value):
     """Setting a fixed parameter after initialization is refused with a log naming it; the next step fails."""
     d = Driven(fmu_dir / f"{model}.fmu")

@@ -23,8 +23,10 @@ from .paramspec import par
 # plant) diverges with one step of delay (Jacobi), theta_min = 0 (ratio 6.25, as for USDE-only) does not.
 # theta_min = 0 means J_hat <= 1 kg.m2, above every inertia of the paper (0.16 ... 0.8 kg.m2).
 THETA_MIN = 0.0
-THETA_MIN_DOC = ("lower projection bound of theta_hat (paper: -5; default 0, i.e. J_hat <= 1 kg.m2: below 0 the "
-                 "loop loses its delay margin, below -1 the algebraic loop is singular)")
+THETA_MIN_DOC = (
+    "lower projection bound of theta_hat (paper: -5; default 0, i.e. J_hat <= 1 kg.m2: below 0 the "
+    "loop loses its delay margin, below -1 the algebraic loop is singular)"
+)
 
 
 @dataclass(frozen=True)
@@ -54,7 +56,9 @@ class AdaptiveParams:
             if not lo < hi:
                 raise ValueError(f"theta_min_{axis} = {lo!r} must be < theta_max_{axis} = {hi!r}")
             if not lo <= th0 <= hi:
-                raise ValueError(f"theta_hat0_{axis} = {th0!r} must lie in [theta_min_{axis}, theta_max_{axis}] = [{lo!r}, {hi!r}]")
+                raise ValueError(
+                    f"theta_hat0_{axis} = {th0!r} must lie in [theta_min_{axis}, theta_max_{axis}] = [{lo!r}, {hi!r}]"
+                )
 
     @property
     def lower(self) -> Vec3:

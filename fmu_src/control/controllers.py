@@ -5,8 +5,9 @@ Adding a comparator: an estimator module, an entry here, a slave script (three l
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from .adaptive import AdaptiveOnlyEstimator, AdaptiveParams
 from .backstepping import BacksteppingController, BacksteppingGains
@@ -55,34 +56,49 @@ CONTROLLERS: dict[str, ControllerKind] = {
     k.model_name: k
     for k in (
         ControllerKind(
-            "AdaptiveUSDEController", "Adaptive control with USDE", "(the paper's method)",
+            "AdaptiveUSDEController",
+            "Adaptive control with USDE",
+            "(the paper's method)",
             "Backstepping (25), (29) with the USDE (16) for G1 and the adaptive law (5) for theta = 1/J - 1.",
             "G1_hat, the USDE estimate of G1 (eq. (16))",
-            (USDEParams, AdaptiveParams), AdaptiveUSDEEstimator,
+            (USDEParams, AdaptiveParams),
+            AdaptiveUSDEEstimator,
         ),
         ControllerKind(
-            "AdaptiveController", "Adaptive control", "[35]",
+            "AdaptiveController",
+            "Adaptive control",
+            "[35]",
             "Backstepping (25), (29) with the adaptive law (5) only: G1_hat = 0.",
             "zero (no disturbance estimate)",
-            (AdaptiveParams,), AdaptiveOnlyEstimator,
+            (AdaptiveParams,),
+            AdaptiveOnlyEstimator,
         ),
         ControllerKind(
-            "USDEController", "USDE-based control", "[18]",
+            "USDEController",
+            "USDE-based control",
+            "[18]",
             "Backstepping (25), (29) with a lumped USDE (42) for Dw = G1 + G2; theta_hat = 0.",
             "Dw_hat, the lumped USDE estimate of G1 + G2 (eq. (42))",
-            (USDEParams,), LumpedUSDEEstimator,
+            (USDEParams,),
+            LumpedUSDEEstimator,
         ),
         ControllerKind(
-            "ESOController", "ESO-based control", "[36]",
+            "ESOController",
+            "ESO-based control",
+            "[36]",
             "Backstepping (25), (29) with a second-order linear ESO (43) for Dw = G1 + G2; theta_hat = 0.",
             "Dw_hat, the ESO estimate of G1 + G2 (eq. (43))",
-            (ESOParams,), ESOEstimator,
+            (ESOParams,),
+            ESOEstimator,
         ),
         ControllerKind(
-            "RBFNNController", "RBFNN-based control", "[37]",
+            "RBFNNController",
+            "RBFNN-based control",
+            "[37]",
             "Backstepping (25), (29) with an RBF network (44)-(45) for Dw = G1 + G2; theta_hat = 0.",
             "Dw_hat, the RBF-network estimate of G1 + G2 (eq. (44))",
-            (RBFParams,), RBFNNEstimator,
+            (RBFParams,),
+            RBFNNEstimator,
         ),
     )
 }
