@@ -359,7 +359,8 @@ class Master:
         # note it here and stop between steps instead.
         self._interrupted: list[int] = []
         previous = None
-        if threading.current_thread() is threading.main_thread():
+        # (Left alone where SIGINT is ignored, as for a background job.)
+        if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
             previous = signal.signal(signal.SIGINT, lambda signum, frame: self._interrupted.append(signum))
         try:
             for spec in self.components:

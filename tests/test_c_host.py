@@ -104,6 +104,10 @@ def test_without_pythonfmu_on_the_path_instantiation_fails(host, tmp_path):
     """Without PYTHONPATH to the site-packages holding pythonfmu, fmi2Instantiate fails and says why."""
     env = host_environment()
     del env["PYTHONPATH"]
+    # The embedded interpreter locates itself by looking up `python3` on PATH, so an activated virtual
+    # environment would lend it its site-packages: take PATH and VIRTUAL_ENV out of the picture.
+    env.pop("VIRTUAL_ENV", None)
+    env["PATH"] = os.defpath
     proc = run_host(host, 0.01, tmp_path / "x.csv", env=env)
     assert proc.returncode == 1
     assert "No module named 'pythonfmu'" in proc.stderr and "fmi2Instantiate failed" in proc.stderr

@@ -144,8 +144,10 @@ def test_interrupted_run_leaves_no_partial_file(fmu_dir, tmp_path):
     long = tmp_path / "long.toml"
     long.write_text((ROOT / "scenarios" / "paper.toml").read_text().replace("stop = 80.0", "stop = 2000.0"))
     out = tmp_path / "out"
+    # SIGINT back to its default in the child (a test run started in the background has it ignored).
     proc = subprocess.Popen([sys.executable, "-m", "quadcosim.cli", "run", str(long), "--fmu-dir", str(fmu_dir),
-                             "--out", str(out)], stderr=subprocess.PIPE, text=True)
+                             "--out", str(out)], stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 60
     while time.time() < deadline and not (out.exists() and any(out.iterdir())):
         time.sleep(0.05)  # wait until the streamed CSV has started

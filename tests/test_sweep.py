@@ -450,9 +450,12 @@ def test_failed_runs_are_recorded_and_the_sweep_goes_on(fmu_dir, tmp_path):
 
 
 def _sweep_process(path: Path, out: Path, fmu_dir: Path, *extra: str) -> subprocess.Popen:
+    # SIGINT back to its default in the child: a test run started in the background (SIGINT ignored, as a
+    # shell does for `cmd &`) would otherwise pass the ignored disposition on and Ctrl-C could not be tested.
     return subprocess.Popen([*QUADCOSIM, "sweep", str(path), "--out", str(out), "--fmu-dir",
                              str(fmu_dir), "--no-progress", *extra], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for(cond, timeout: float, what: str):
