@@ -45,20 +45,30 @@ def figures(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title:
     return paths
 
 
+
+def _three_axes():
+    """One figure with a row per axis (roll, pitch, yaw or x, y, z) over a shared time axis."""
+    return plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+
+
+def _finish(axs, title: str, legend: bool = False) -> None:
+    if legend:
+        axs[0].legend(loc="upper right")
+    axs[0].set_title(title)
+    axs[-1].set_xlabel("time [s]")
+
 def _tracking(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
-    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    fig, axs = _three_axes()
     for i, ax in enumerate(axs):
         ax.plot(t, np.degrees(d[:, sm.ref[i]]), "k--", lw=1, label="reference")
         ax.plot(t, np.degrees(d[:, sm.angle[i]]), lw=1, label="plant")
         ax.set_ylabel(f"{AXES[i]} [deg]")
-    axs[0].legend(loc="upper right")
-    axs[0].set_title(f"{title}: attitude tracking")
-    axs[-1].set_xlabel("time [s]")
+    _finish(axs, f"{title}: attitude tracking", legend=True)
     return fig
 
 
 def _errors(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
-    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    fig, axs = _three_axes()
     for i, ax in enumerate(axs):
         ax.plot(t, np.degrees(d[:, sm.angle[i]] - d[:, sm.ref[i]]), lw=0.8)
         ax.set_ylabel(f"e_{AXES[i]} [deg]")
@@ -69,32 +79,28 @@ def _errors(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
             inset.plot(t[steady], np.degrees(d[steady, sm.angle[i]] - d[steady, sm.ref[i]]), lw=0.6)
             inset.set_ylim(-1.1 * lim, 1.1 * lim)
             inset.tick_params(labelsize=7)
-    axs[0].set_title(f"{title}: attitude tracking errors (inset: t >= 2 s)")
-    axs[-1].set_xlabel("time [s]")
+    _finish(axs, f"{title}: attitude tracking errors (inset: t >= 2 s)")
     return fig
 
 
 def _torques(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
-    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    fig, axs = _three_axes()
     for i, ax in enumerate(axs):
         ax.plot(t, d[:, sm.tau[i]], lw=0.8)
         ax.set_ylabel(f"tau_{VEC[i]} [N.m]")
-    axs[0].set_title(f"{title}: control torques")
-    axs[-1].set_xlabel("time [s]")
+    _finish(axs, f"{title}: control torques")
     return fig
 
 
 def _theta_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
     if not (sm.theta_hat and sm.theta_true and np.any(d[:, sm.theta_hat])):
         return None
-    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    fig, axs = _three_axes()
     for i, ax in enumerate(axs):
         ax.plot(t, d[:, sm.theta_true[i]], "k--", lw=1, label="true 1/J - 1")
         ax.plot(t, d[:, sm.theta_hat[i]], lw=1, label="theta_hat")
         ax.set_ylabel(f"theta_{i + 1}")
-    axs[0].legend(loc="upper right")
-    axs[0].set_title(f"{title}: parameter estimates")
-    axs[-1].set_xlabel("time [s]")
+    _finish(axs, f"{title}: parameter estimates", legend=True)
     return fig
 
 
@@ -104,7 +110,7 @@ def _g1_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
         return None
     lumped = controller_model not in ("AdaptiveUSDEController",)
     label = "Dw = G1 + G2" if lumped else "G1"
-    fig, axs = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    fig, axs = _three_axes()
     for i, ax in enumerate(axs):
         ax.plot(t, truth[:, i], "k--", lw=1, label=f"true {label}")
         ax.plot(t, d[:, sm.g1_hat[i]], lw=0.8, label="estimate")
@@ -112,9 +118,7 @@ def _g1_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
         if lim:
             ax.set_ylim(-lim, lim)
         ax.set_ylabel(f"{label.split(' ')[0]}_{i + 1} [rad/s2]")
-    axs[0].legend(loc="upper right")
-    axs[0].set_title(f"{title}: lumped-term estimate vs truth (y axis clipped to t >= 1 s)")
-    axs[-1].set_xlabel("time [s]")
+    _finish(axs, f"{title}: lumped-term estimate vs truth (y axis clipped to t >= 1 s)", legend=True)
     return fig
 
 
