@@ -111,6 +111,22 @@ def _absmax_blocks(y: np.ndarray) -> np.ndarray:
     return np.repeat(m, 2, axis=0)
 
 
+def _error_magnitudes(plt, traces: list, runs: dict, title: str, switch_at: float | None = None):
+    """|e| per axis of several runs on a log scale (block maxima), one row per axis."""
+    fig, axs = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
+    for i, ax in enumerate(AXES):
+        for n, tr in traces:
+            mag = np.maximum(np.degrees(_absmax_blocks(tr["e"][:, i])), 1e-7)
+            axs[i].semilogy(tr["t"], mag, lw=0.8, label=runs[n]["label"])
+        axs[i].set_ylabel(f"|e_{ax}| [deg]")
+        if switch_at is not None:
+            axs[i].axvline(switch_at, color="k", lw=0.5, ls=":")
+    axs[0].legend(loc="upper right", fontsize=7, ncol=2)
+    axs[0].set_title(title)
+    axs[-1].set_xlabel("time [s]")
+    return fig
+
+
 def _tracking_errors(plt, tr: dict, title: str):
     fig, axs = plt.subplots(3, 2, figsize=(12, 7.5), sharex="col")
     t = tr["t"]
@@ -250,16 +266,8 @@ def figures(fig_dir: Path, tables: dict, traces: dict[str, dict]) -> dict[str, d
     comp = [(e["scenario"], traces.get(e["scenario"], {})) for e in tables["comparison"]]
     comp = [(n, tr) for n, tr in comp if _has(tr, "e")]
     if comp:
-        fig, axs = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
-        for i, ax in enumerate(AXES):
-            for n, tr in comp:
-                mag = np.maximum(np.degrees(_absmax_blocks(tr["e"][:, i])), 1e-7)
-                axs[i].semilogy(tr["t"], mag, lw=0.8, label=runs[n]["label"])
-            axs[i].set_ylabel(f"|e_{ax}| [deg]")
-            axs[i].axvline(40.0, color="k", lw=0.5, ls=":")
-        axs[0].legend(loc="upper right", fontsize=7, ncol=2)
-        axs[0].set_title("Tracking error magnitude of the five controllers (block maxima, log scale)")
-        axs[-1].set_xlabel("time [s]")
+        fig = _error_magnitudes(plt, comp, runs, "Tracking error magnitude of the five controllers "
+                                "(block maxima, log scale)", switch_at=40.0)
         save("fig_comparison_errors", fig,
              "Side by side: |e| of the five controllers on a log scale; the inertia switches at 40 s.")
         for n, tr in comp:
@@ -314,15 +322,8 @@ def figures(fig_dir: Path, tables: dict, traces: dict[str, dict]) -> dict[str, d
     jac = [(e["scenario"], traces.get(e["scenario"], {})) for e in tables["study"] if e["group"] == "jacobi"]
     jac = [(n, tr) for n, tr in jac if _has(tr, "e")]
     if jac:
-        fig, axs = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
-        for i, ax in enumerate(AXES):
-            for n, tr in jac:
-                mag = np.maximum(np.degrees(_absmax_blocks(tr["e"][:, i])), 1e-7)
-                axs[i].semilogy(tr["t"], mag, lw=0.8, label=runs[n]["label"])
-            axs[i].set_ylabel(f"|e_{ax}| [deg]")
-        axs[0].legend(loc="upper right", fontsize=7, ncol=2)
-        axs[0].set_title("Jacobi master (one step of loop delay), defaults: |e| (block maxima, log scale)")
-        axs[-1].set_xlabel("time [s]")
+        fig = _error_magnitudes(plt, jac, runs, "Jacobi master (one step of loop delay), defaults: |e| "
+                                "(block maxima, log scale)")
         save("fig_jacobi_errors", fig, "The five controllers under the Jacobi master (one step of loop delay).")
     return made
 
