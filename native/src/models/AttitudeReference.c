@@ -1,0 +1,89 @@
+/* AttitudeReference.c: the attitude reference model (plant_models/AttitudeReference.py) over qc_reference.
+ *
+ * Outputs: Theta_d (roll_ref, pitch_ref, yaw_ref), its rate (*_ref_dot) and acceleration (*_ref_ddot),
+ * evaluated at t_k + h after a step from t_k (at the start time after initialization). Every parameter
+ * except `mode` is tunable. No inputs.
+ */
+#include "AttitudeReference_vars.h"
+#include "qc_fmt.h"
+#include "qc_pymath.h"
+#include "qc_reference.h"
+
+static void read_params(const double *v, qc_reference_params *p)
+{
+    p->mode = (int)v[QC_VR_mode];
+    p->amp[0] = v[QC_VR_amp_roll], p->amp[1] = v[QC_VR_amp_pitch], p->amp[2] = v[QC_VR_amp_yaw];
+    p->omega[0] = v[QC_VR_omega_roll], p->omega[1] = v[QC_VR_omega_pitch], p->omega[2] = v[QC_VR_omega_yaw];
+    p->phase[0] = v[QC_VR_phase_roll], p->phase[1] = v[QC_VR_phase_pitch], p->phase[2] = v[QC_VR_phase_yaw];
+    p->offset[0] = v[QC_VR_offset_roll], p->offset[1] = v[QC_VR_offset_pitch], p->offset[2] = v[QC_VR_offset_yaw];
+    p->t_step = v[QC_VR_t_step];
+    p->t_rise = v[QC_VR_t_rise];
+}
+
+static void write_outputs(const double out[9], double *v)
+{
+    v[QC_VR_roll_ref] = out[0], v[QC_VR_pitch_ref] = out[1], v[QC_VR_yaw_ref] = out[2];
+    v[QC_VR_roll_ref_dot] = out[3], v[QC_VR_pitch_ref_dot] = out[4], v[QC_VR_yaw_ref_dot] = out[5];
+    v[QC_VR_roll_ref_ddot] = out[6], v[QC_VR_pitch_ref_ddot] = out[7], v[QC_VR_yaw_ref_ddot] = out[8];
+}
+
+/* The outputs at the core's time, or QC_FAIL with the Python exception's text (sin of an infinite argument). */
+static int outputs(const qc_reference *r, double out[9], qc_msg *err)
+{
+    int pyerr = QC_PY_OK;
+    qc_reference_evaluate(r, r->t, out, &pyerr);
+    if (pyerr != QC_PY_OK) {
+        char text[64];
+        qc_pyerr_text(pyerr, text, sizeof text);
+        return qc_fail(err, "%s", text);
+    }
+    return QC_OK;
+}
+
+static int init(void *core, const double *v, double t0, qc_msg *err)
+{
+    qc_reference_params p;
+    double out[9];
+    read_params(v, &p);
+    if (qc_reference_init(core, &p, t0, err) != QC_OK)
+        return QC_FAIL;
+    return outputs(core, out, err); /* what publish() will write must exist */
+}
+
+static int retune(void *core, const double *v, qc_msg *err)
+{
+    qc_reference_params p;
+    read_params(v, &p);
+    return qc_reference_retune(core, &p, err);
+}
+
+static void publish(void *core, double *v)
+{
+    double out[9];
+    if (outputs(core, out, NULL) == QC_OK)
+        write_outputs(out, v);
+}
+
+static int step(void *core, double *v, double t, double h, qc_msg *err)
+{
+    qc_reference *r = core;
+    double out[9];
+    (void)v;
+    r->t = t + h;
+    if (outputs(r, out, err) != QC_OK)
+        return QC_FAIL;
+    write_outputs(out, v);
+    return QC_OK;
+}
+
+const qc_model QC_MODEL = {
+    .name = QC_MODEL_NAME,
+    .n_vars = QC_N_VARS,
+    .vars = QC_VARS,
+    .core_size = sizeof(qc_reference),
+    .init = init,
+    .retune = retune,
+    .publish = publish,
+    .step = step,
+    .refresh = NULL,
+};

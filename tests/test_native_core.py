@@ -1,0 +1,284 @@
+"""The C cores of the native FMUs (native/src) equal the Python cores bit for bit, refusals and messages included."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import struct
+import subprocess
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fmu_src.control.paramspec import fmu_parameters, from_flat
+from plant_models.reference import ReferenceCore, ReferenceParams
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parent.parent
+NATIVE = ROOT / "native"
+CFLAGS = [
+    "-std=c99",
+    "-O2",
+    "-ffp-contract=off",
+    "-fno-fast-math",
+    "-fno-builtin",
+    "-fPIC",
+    "-Wall",
+    "-Wextra",
+    "-Wpedantic",
+    "-Werror",
+]
+MODELS = ["AttitudeReference"]
+MSG_LEN = 512
+
+
+def _gen_vars():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("gen_vars", NATIVE / "gen_vars.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="session")
+def shim(fmu_dir: Path, tmp_path_factory) -> ctypes.CDLL:
+    """The cores, the seven models and the test shim compiled into one shared library (gcc)."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("gcc is not on PATH: the native cores cannot be compiled")
+    gen = _gen_vars()
+    out = tmp_path_factory.mktemp("native")
+    for model in MODELS:
+        md = gen.read_model_description(fmu_dir / f"{model}.fmu")
+        (out / f"{model}_vars.h").write_text(gen.vars_header(md))
+    (out / "qc_shim_models.h").write_text("".join(f"QC_SHIM_MODEL({m})\n" for m in MODELS))
+    inc = ["-I", str(NATIVE / "include"), "-I", str(NATIVE / "src" / "core"), "-I", str(out)]
+    objects = []
+    sources = [(src, []) for src in sorted((NATIVE / "src" / "core").glob("*.c"))]
+    sources += [(NATIVE / "src" / "models" / f"{m}.c", [f"-DQC_MODEL=qc_model_{m}"]) for m in MODELS]
+    sources.append((NATIVE / "tests" / "qc_test_shim.c", []))
+    for src, defs in sources:
+        obj = out / (src.stem + ".o")
+        run = subprocess.run([gcc, *CFLAGS, *inc, *defs, "-c", str(src), "-o", str(obj)], capture_output=True, text=True)
+        assert run.returncode == 0 and not run.stderr, f"gcc {src.name}:\n{run.stderr}"
+        objects.append(str(obj))
+    lib = out / "qc_test_shim.so"
+    run = subprocess.run([gcc, "-shared", "-o", str(lib), *objects, "-lm"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    so = ctypes.CDLL(str(lib))
+    vp, dp, cp = ctypes.c_void_p, ctypes.POINTER(ctypes.c_double), ctypes.c_char_p
+    for name, res, args in (
+        ("shim_model", vp, [cp]),
+        ("shim_core_size", ctypes.c_size_t, [vp]),
+        ("shim_n_vars", ctypes.c_size_t, [vp]),
+        ("shim_var_name", cp, [vp, ctypes.c_size_t]),
+        ("shim_var_causality", ctypes.c_int, [vp, ctypes.c_size_t]),
+        ("shim_defaults", None, [vp, dp]),
+        ("shim_init", ctypes.c_int, [vp, vp, dp, ctypes.c_double, cp]),
+        ("shim_retune", ctypes.c_int, [vp, vp, dp, cp]),
+        ("shim_publish", None, [vp, vp, dp]),
+        ("shim_step", ctypes.c_int, [vp, vp, dp, ctypes.c_double, ctypes.c_double, cp]),
+        ("shim_refresh", ctypes.c_int, [vp, vp, dp]),
+        ("shim_repr", None, [ctypes.c_double, cp]),
+        ("shim_fmt_g", None, [ctypes.c_double, ctypes.c_int, cp]),
+        ("shim_repr_value", None, [ctypes.c_double, ctypes.c_int, cp]),
+    ):
+        fn = getattr(so, name)
+        fn.restype, fn.argtypes = res, args
+    return so
+
+
+class CoreError(Exception):
+    """A hook returned QC_FAIL (the message is the exception's text)."""
+
+
+class Native:
+    """One model instance over the shim: the variable array by name, and the hooks."""
+
+    def __init__(self, lib: ctypes.CDLL, model: str) -> None:
+        self.lib = lib
+        self.m = lib.shim_model(model.encode())
+        assert self.m, f"{model} is not in the shim"
+        n = lib.shim_n_vars(self.m)
+        self.names = [lib.shim_var_name(self.m, i).decode() for i in range(n)]
+        self.vr = {name: i for i, name in enumerate(self.names)}
+        self.outputs = [nm for i, nm in enumerate(self.names) if lib.shim_var_causality(self.m, i) == 2]
+        self.inputs = [nm for i, nm in enumerate(self.names) if lib.shim_var_causality(self.m, i) == 1]
+        self.v = (ctypes.c_double * n)()
+        lib.shim_defaults(self.m, self.v)
+        self.core = ctypes.create_string_buffer(lib.shim_core_size(self.m))
+        self.msg = ctypes.create_string_buffer(MSG_LEN)
+
+    def set(self, values: dict[str, float]) -> None:
+        for name, value in values.items():
+            self.v[self.vr[name]] = value
+
+    def _check(self, rc: int) -> None:
+        if rc != 0:
+            raise CoreError(self.msg.value.decode())
+
+    def init(self, t0: float = 0.0) -> None:
+        self._check(self.lib.shim_init(self.m, self.core, self.v, t0, self.msg))
+        self.lib.shim_publish(self.m, self.core, self.v)
+
+    def retune(self) -> None:
+        self._check(self.lib.shim_retune(self.m, self.core, self.v, self.msg))
+
+    def step(self, t: float, h: float) -> None:
+        self._check(self.lib.shim_step(self.m, self.core, self.v, t, h, self.msg))
+
+    def refresh(self) -> None:
+        self.lib.shim_refresh(self.m, self.core, self.v)
+
+    def out(self) -> list[float]:
+        return [self.v[self.vr[name]] for name in self.outputs]
+
+
+def bits(values) -> list[bytes]:
+    """The float64 bit patterns (distinguishes -0.0 from 0.0 and compares NaN payloads)."""
+    return [struct.pack("<d", float(x)) for x in values]
+
+
+def python_error(fn) -> str | None:
+    """The text of the exception fn() raises (None if it returns)."""
+    try:
+        fn()
+    except Exception as exc:  # noqa: BLE001 - every exception class the Python core raises is compared by text
+        return str(exc)
+    return None
+
+
+# -- formatting ----------------------------------------------------------------------------------------
+
+
+def _c_text(fn, *args) -> str:
+    buf = ctypes.create_string_buffer(64)
+    fn(*args, buf)
+    return buf.value.decode()
+
+
+SPECIAL = [
+    0.0,
+    -0.0,
+    1.0,
+    2.0,
+    0.1,
+    1e16,
+    1e15,
+    9999999999999998.0,
+    1e-4,
+    1e-5,
+    1.5e300,
+    5e-324,
+    2.2250738585072014e-308,
+    1.7976931348623157e308,
+    math.inf,
+    -math.inf,
+    math.nan,
+    -math.nan,
+    123456789.125,
+    0.3,
+    2.0**-1074,
+    1 / 3,
+]
+
+
+@settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(x=st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(SPECIAL))
+def test_repr_and_g_match_python(shim, x: float) -> None:
+    """qc_repr is Python's repr, qc_fmt_g is Python's format 'g', on random and special doubles."""
+    assert _c_text(shim.shim_repr, x) == repr(x)
+    for p in (3, 6):
+        assert _c_text(shim.shim_fmt_g, x, p) == format(x, f".{p}g")
+
+
+def test_repr_powers_of_two(shim) -> None:
+    """qc_repr agrees with repr on every power of two and its neighbours (the lopsided rounding intervals)."""
+    for k in range(-1074, 1024):
+        x = math.ldexp(1.0, k)
+        for y in (x, math.nextafter(x, 0.0), math.nextafter(x, math.inf), -x):
+            if math.isfinite(y):
+                assert _c_text(shim.shim_repr, y) == repr(y)
+
+
+def test_repr_value_integer(shim) -> None:
+    """An Integer variable's value prints as a Python int, a Real one as a float."""
+    assert _c_text(shim.shim_repr_value, 1000.0, 1) == "1000"
+    assert _c_text(shim.shim_repr_value, 0.0, 1) == "0"
+    assert _c_text(shim.shim_repr_value, 1000.0, 0) == "1000.0"
+
+
+# -- the reference -------------------------------------------------------------------------------------
+
+REF_SPECS = fmu_parameters(ReferenceParams)
+
+
+def small() -> st.SearchStrategy[float]:
+    return st.floats(-3.0, 3.0, allow_nan=False) | st.sampled_from([0.0, -0.0, 0.5, 0.2])
+
+
+def ref_params() -> st.SearchStrategy[dict]:
+    """Reference parameters: all axes equal (the folded `same` branch) or each its own."""
+
+    def build(mode, same, vals):
+        out = {"mode": mode}
+        for k, name in enumerate(("amp", "omega", "phase", "offset")):
+            for j, axis in enumerate(("roll", "pitch", "yaw")):
+                v = vals[3 * k + (0 if same and name in ("omega", "phase") else j)]
+                out[f"{name}_{axis}"] = abs(v) if name == "omega" and v != 0.0 else v  # omega >= 0 (-0.0 kept)
+        out["t_step"], out["t_rise"] = vals[12], abs(vals[13]) + 0.01
+        return out
+
+    return st.builds(build, st.integers(0, 2), st.booleans(), st.lists(small(), min_size=14, max_size=14))
+
+
+steps = st.lists(st.floats(1e-4, 0.5), min_size=1, max_size=6)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(values=ref_params(), t0=st.floats(-2.0, 5.0), hs=steps)
+def test_reference_matches_python(shim, values: dict, t0: float, hs: list[float]) -> None:
+    """AttitudeReference: every output after initialization and after each step has the Python core's bits."""
+    core = ReferenceCore(from_flat(ReferenceParams, values), t0)
+    nat = Native(shim, "AttitudeReference")
+    nat.set(values)
+    nat.init(t0)
+    ang, vel, acc = core.outputs()
+    assert bits(nat.out()) == bits([*ang, *vel, *acc])
+    t = t0
+    for h in hs:
+        nat.step(t, h)
+        core.t = t + h
+        ang, vel, acc = core.outputs()
+        assert bits(nat.out()) == bits([*ang, *vel, *acc])
+        t += h
+
+
+def test_reference_retune_and_refusals(shim) -> None:
+    """A retune takes effect at the next step; an invalid parameter is refused with the Python text."""
+    nat = Native(shim, "AttitudeReference")
+    nat.init(0.0)
+    nat.set({"amp_roll": 0.7, "omega_pitch": 2.0})
+    nat.retune()
+    core = ReferenceCore(from_flat(ReferenceParams, {"amp_roll": 0.7, "omega_pitch": 2.0}), 0.0)
+    nat.step(0.0, 0.1)
+    core.t = 0.1
+    ang, vel, acc = core.outputs()
+    assert bits(nat.out()) == bits([*ang, *vel, *acc])
+    for bad in ({"t_rise": 0.0}, {"t_rise": -1.0}, {"omega_yaw": -2.0}, {"mode": 3}):
+        expected = python_error(lambda b=bad: ReferenceParams(**{**{p.name: p.default for p in REF_SPECS}, **b}).validate())
+        assert expected is not None
+        fresh = Native(shim, "AttitudeReference")
+        fresh.set(bad)
+        with pytest.raises(CoreError) as exc:
+            fresh.init(0.0)
+        assert str(exc.value) == expected
+        nat.set({**{p.name: p.default for p in REF_SPECS}, **bad})
+        with pytest.raises(CoreError) as exc:
+            nat.retune()
+        assert str(exc.value) == expected
