@@ -15,13 +15,15 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from quadcosim.build import DEFAULT_OUT, MODELS, BuildError, build_one  # noqa: E402
+from quadcosim.errors import BuildError  # noqa: E402
+from quadcosim.fmus.catalog import FMU_DIR, MODELS  # noqa: E402
+from quadcosim.fmus.python import build_one  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("models", nargs="*", metavar="MODEL", help=f"FMUs to build (default: all of {', '.join(MODELS)})")
-    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default: build/fmus)")
+    ap.add_argument("--out", type=Path, default=FMU_DIR, help="output folder (default: build/fmus)")
     args = ap.parse_args(argv)
     unknown = [m for m in args.models if m not in MODELS]
     if unknown:

@@ -1,8 +1,7 @@
-"""FMU slave: Adaptive control [35]. Backstepping (25), (29) with the adaptive law (5) only: G1_hat = 0."""
+"""FMU slave: Adaptive control [35]; title, equations and parameters from its entry in fmu_src/control/controllers.py."""
 
 import fmu_src.controller_slave as _slave
 
 
 class AdaptiveController(_slave.ControllerSlave):
-    KIND = "AdaptiveController"
-    description = "Adaptive control [35]: Backstepping (25), (29) with the adaptive law (5) only: G1_hat = 0."
+    """The AdaptiveController FMU: the shared controller slave over CONTROLLERS["AdaptiveController"]."""

@@ -1,13 +1,7 @@
-"""FMU slave: RBFNN-based control [37].
-
-Backstepping (25), (29) with an RBF network (44)-(45) for Dw = G1 + G2; theta_hat = 0.
-"""
+"""FMU slave: RBFNN-based control [37]; title, equations and parameters from its entry in fmu_src/control/controllers.py."""
 
 import fmu_src.controller_slave as _slave
 
 
 class RBFNNController(_slave.ControllerSlave):
-    KIND = "RBFNNController"
-    description = (
-        "RBFNN-based control [37]: Backstepping (25), (29) with an RBF network (44)-(45) for Dw = G1 + G2; theta_hat = 0."
-    )
+    """The RBFNNController FMU: the shared controller slave over CONTROLLERS["RBFNNController"]."""

@@ -1,8 +1,7 @@
-"""FMU slave: USDE-based control [18]. Backstepping (25), (29) with a lumped USDE (42) for Dw = G1 + G2; theta_hat = 0."""
+"""FMU slave: USDE-based control [18]; title, equations and parameters from its entry in fmu_src/control/controllers.py."""
 
 import fmu_src.controller_slave as _slave
 
 
 class USDEController(_slave.ControllerSlave):
-    KIND = "USDEController"
-    description = "USDE-based control [18]: Backstepping (25), (29) with a lumped USDE (42) for Dw = G1 + G2; theta_hat = 0."
+    """The USDEController FMU: the shared controller slave over CONTROLLERS["USDEController"]."""

@@ -5,7 +5,7 @@ and advances the estimator to t_k + h. The outputs therefore do not depend direc
 after the step (ModelStructure: no direct feedthrough); the plant holds tau_k over [t_k, t_k + h].
 """
 
-from fmu_src.control.controllers import CONTROLLERS
+from fmu_src.control.controllers import CONTROLLERS, ControllerKind
 from fmu_src.fmi_runtime import QuadSlave
 
 ANGLES = ("roll", "pitch", "yaw")
@@ -13,12 +13,18 @@ RATES = ("p", "q", "r")
 
 
 class ControllerSlave(QuadSlave):
-    KIND = ""
+    """Base of every controller slave: a subclass named like a registry entry (CONTROLLERS) is that FMU."""
+
+    kind: ControllerKind
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        cls.kind = CONTROLLERS[cls.__name__]
+        cls.description = cls.kind.fmu_description
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        kind = CONTROLLERS[self.KIND]
-        self.kind = kind
+        kind = self.kind
         for a in ANGLES:
             self.add_input(a, "rad", f"measured {a} angle (from the plant)")
         for w in RATES:

@@ -7,7 +7,7 @@ import importlib
 import sys
 from pathlib import Path
 
-from .scenario import ScenarioError
+from .errors import USER_ERRORS
 
 # Subcommand name -> module that defines `add_parser(subparsers)`; each module's handler returns an exit code.
 COMMANDS = {
@@ -20,10 +20,6 @@ COMMANDS = {
 }
 
 
-class UsageError(Exception):
-    """A user mistake on the command line or in an input file (exit status 2)."""
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="quadcosim",
                                  description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench")
@@ -33,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         return int(args.handler(args) or 0)
-    except (ScenarioError, UsageError) as exc:
+    except USER_ERRORS as exc:
         print(f"quadcosim {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
 
 def handle(args) -> int:
     from . import bench as B
-    from .cli import UsageError
+    from .errors import UsageError
 
     if args.repeat < 1:
         raise UsageError(f"--repeat {args.repeat}: must be >= 1")

@@ -5,18 +5,20 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .build import DEFAULT_OUT, MODELS, BuildError, build_one
+from .errors import BuildError
+from .fmus.catalog import FMU_DIR, MODELS
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("build", help="build the FMUs into build/fmus (or --out)")
     p.add_argument("models", nargs="*", metavar="MODEL", help=f"default: all of {', '.join(MODELS)}")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    p.add_argument("--out", type=Path, default=FMU_DIR)
     p.set_defaults(handler=handle)
 
 
 def handle(args) -> int:
-    from .cli import UsageError
+    from .errors import UsageError
+    from .fmus.python import build_one
 
     unknown = [m for m in args.models if m not in MODELS]
     if unknown:

@@ -16,7 +16,7 @@ def add_parser(sub) -> None:
 
 
 def handle(args) -> int:
-    from .cli import UsageError
+    from .errors import UsageError
     from .ssp import export_ssp
 
     sc = S.load(args.scenario, args.fmu_dir)

@@ -22,7 +22,7 @@ def add_parser(sub) -> None:
 
 
 def handle(args) -> int:
-    from .cli import UsageError
+    from .errors import UsageError
     from .reproduce import run_study
 
     if args.jobs is not None and args.jobs < 1:

@@ -28,7 +28,7 @@ def add_parser(sub) -> None:
 
 def handle(args) -> int:
     from . import sweep as SW
-    from .cli import UsageError
+    from .errors import UsageError
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be at least 1")
@@ -48,16 +48,12 @@ def handle(args) -> int:
         except BrokenPipeError:  # `... --dry-run | head`
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    from .sweep_record import RecordError
-    from .sweep_run import SweepSetupError, run_sweep
+    from .sweep_run import run_sweep
 
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.name
-    try:
-        res = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-                        upload=args.upload_fmus, progress=False if args.no_progress else None,
-                        echo=lambda s: print(s, file=sys.stderr, flush=True))
-    except (RecordError, SweepSetupError) as exc:
-        raise UsageError(str(exc)) from None
+    res = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+                    upload=args.upload_fmus, progress=False if args.no_progress else None,
+                    echo=lambda s: print(s, file=sys.stderr, flush=True))
     c = res.counts
     print(f"{sweep.name}: ran {res.ran} run(s) in {res.wall:.1f} s; recorded {sum(c.values())} of {res.planned}: "
           f"{c.get('ok', 0)} completed, {c.get('failed', 0)} stopped, {c.get('error', 0)} could not run")

@@ -31,14 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import SimulationError
+from .errors import LibcosimError
 from .scenario import Scenario
 
 LOG_LEVELS = ("trace", "debug", "info", "warning", "error", "fatal")
-
-
-class LibcosimError(SimulationError):
-    """libcosim refused the SSP or stopped the run; the message carries libcosim's last error."""
 
 
 def _lib():

@@ -44,18 +44,11 @@ except ImportError:  # pragma: no cover - FMPy layout differences
     from fmpy.fmi1 import calloc, free  # type: ignore[no-redef]
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 
+from .errors import SimulationError
+
 ROLE_ORDER = {"controller": 0, "plant": 1, "reference": 2}
 ALGORITHMS = ("gauss-seidel", "jacobi")
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
-
-
-class SimulationError(RuntimeError):
-    """A co-simulation stopped: an FMU refused a call; the message names it, the call, the time and its log."""
-
-    def __init__(self, message: str, time: float | None = None, instance: str | None = None) -> None:
-        super().__init__(message)
-        self.time = time
-        self.instance = instance
 
 
 @dataclass

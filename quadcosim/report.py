@@ -32,7 +32,7 @@ SWEEP_HINT = "quadcosim sweep scenarios/sweeps/<file>.toml"
 def find_sweeps(dirs: list[Path] | None) -> list[dict]:
     """Sweep result folders to include: the ones given, else results/sweeps/*/ that hold a summary.md."""
     if dirs:
-        from .cli import UsageError
+        from .errors import UsageError
 
         found = []
         for d in dirs:

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from . import scenario as S
-from .build import ROOT
+from .fmus.catalog import ROOT
 from .metrics import AXES, VEC, WINDOWS
 
 # The paper's printed values (Tables 2 and 3, DESIGN section 5); printed as "RMSE (rad)" but they are

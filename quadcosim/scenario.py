@@ -31,12 +31,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from .build import DEFAULT_OUT, MODELS
+from .errors import ScenarioError
+from .fmus.catalog import FMU_DIR, MODELS
+from .fmus.catalog import ROLES as KNOWN_ROLES
 from .master import ALGORITHMS, ComponentSpec, Connection, Master
 
 ROLES = ("plant", "controller", "reference")
-CONTROLLER_MODELS = ("AdaptiveUSDEController", "AdaptiveController", "USDEController", "ESOController", "RBFNNController")
-KNOWN_ROLES = {"QuadrotorPlant": "plant", "AttitudeReference": "reference", **{m: "controller" for m in CONTROLLER_MODELS}}
 
 SCENARIO_KEYS = {
     "name": str,
@@ -52,15 +52,6 @@ COMPONENT_KEYS = {"fmu": str, "role": str, "parameters": dict}
 TOP_KEYS = {"scenario", "components", "connections"}
 
 ANGLES = ("roll", "pitch", "yaw")
-
-
-class ScenarioError(ValueError):
-    """A scenario file is wrong; str() is the one message for the user."""
-
-    def __init__(self, source: str | Path, key: str, message: str) -> None:
-        self.source, self.key, self.detail = str(source), key, message
-        where = f"{self.source}: {key}: " if key else f"{self.source}: "
-        super().__init__(where + message)
 
 
 @dataclass
@@ -117,7 +108,7 @@ def fmu_dir_default() -> Path:
     if env:
         return Path(env)
     local = Path.cwd() / "build" / "fmus"
-    return local if local.is_dir() else DEFAULT_OUT
+    return local if local.is_dir() else FMU_DIR
 
 
 def standard_connections(ctrl: str, plant: str, ref: str) -> list[Connection]:

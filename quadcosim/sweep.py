@@ -52,7 +52,10 @@ from typing import Any
 
 from . import metrics as M
 from . import scenario as S
-from .scenario import CONTROLLER_MODELS, ComponentDef, Scenario, ScenarioError, read_toml
+from fmu_src.control.controllers import CONTROLLERS
+
+from .errors import ScenarioError
+from .scenario import ComponentDef, Scenario, read_toml
 
 TOP_KEYS = ("sweep", "parameters", "controller_parameters", "grid", "random", "summary")
 SWEEP_KEYS: dict[str, type] = {"name": str, "description": str, "base": str, "controllers": list, "stop": float,
@@ -309,10 +312,10 @@ def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None) -> Sw
     else:
         keep_base_controller = False
         if not controllers:
-            raise ScenarioError(source, "sweep.controllers", "empty; list at least one of " + ", ".join(CONTROLLER_MODELS))
+            raise ScenarioError(source, "sweep.controllers", "empty; list at least one of " + ", ".join(CONTROLLERS))
         for i, m in enumerate(controllers):
-            if m not in CONTROLLER_MODELS:
-                raise ScenarioError(source, f"sweep.controllers[{i}]", f"{m!r}: must be one of {', '.join(CONTROLLER_MODELS)}")
+            if m not in CONTROLLERS:
+                raise ScenarioError(source, f"sweep.controllers[{i}]", f"{m!r}: must be one of {', '.join(CONTROLLERS)}")
             if controllers.index(m) != i:
                 raise ScenarioError(source, f"sweep.controllers[{i}]", f"{m!r} is listed twice")
             if not (ctrl_dir / f"{m}.fmu").is_file():

@@ -15,13 +15,11 @@ import os
 from pathlib import Path
 from typing import Any
 
+from .errors import RecordError
+
 FIXED_COLUMNS = ["id", "controller", "draw"]
 STATUS_COLUMNS = ["status", "error", "fail_time_s", "wall_s", "worker"]
 STATUSES = ("ok", "failed", "error")  # completed; the simulation stopped (FMU error, divergence); could not run
-
-
-class RecordError(Exception):
-    """The results folder holds a record this sweep must not append to; str() is the message for the user."""
 
 
 def columns_for(varied: list[str], metrics: list[str]) -> list[str]:

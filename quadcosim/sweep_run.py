@@ -33,17 +33,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .errors import SweepSetupError
 from .results import atomic_write_json
 from .scenario import Scenario
 from .sweep import RunSpec, SweepDef
 from .sweep_child import CHILD_IN, CHILD_OUT
-from .sweep_record import RecordError, RunRecord, columns_for
+from .sweep_record import RunRecord, columns_for
 
 UPLOAD_DIR = "quadcosim-fmus"
-
-
-class SweepSetupError(Exception):
-    """The cluster cannot run this sweep (no dask, unreachable scheduler, FMUs the workers cannot read)."""
 
 
 # ------------------------------------------------------------------------------------------ worker side
@@ -373,5 +370,5 @@ def _finite(obj: Any) -> Any:
     return obj
 
 
-__all__ = ["run_sweep", "run_task", "SweepOutcome", "SweepSetupError", "RecordError", "FmuUpload", "row_for", "metric_value"]
+__all__ = ["run_sweep", "run_task", "SweepOutcome", "FmuUpload", "row_for", "metric_value"]
 

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from quadcosim.build import MODELS, build_one
+from quadcosim.fmus.catalog import MODELS
+from quadcosim.fmus.python import build_one
 
 
 @pytest.fixture(scope="session")

@@ -16,7 +16,7 @@ from fmu_src.control.adaptive import AdaptiveParams
 from fmu_src.control.controllers import CONTROLLERS
 from fmu_src.control.estimator import Estimator
 from fmu_src.control.linalg3 import euler_rate_matrix, matvec
-from quadcosim.build import MODELS
+from quadcosim.fmus.catalog import MODELS
 
 CONTROLLER_MODELS = list(CONTROLLERS)
 ANGLES = ("roll", "pitch", "yaw")
@@ -119,7 +119,8 @@ def test_slave_script_is_thin_and_names_its_controller(model):
     mod = importlib.import_module(f"fmu_src.{model}")
     cls = getattr(mod, model)
     assert issubclass(cls, ControllerSlave) and cls is not ControllerSlave
-    assert cls.KIND == model
+    assert cls.kind is CONTROLLERS[model]
+    assert cls.description == CONTROLLERS[model].fmu_description
     own = {n for n, v in vars(cls).items() if inspect.isfunction(v)}
     assert own == set(), f"{model} slave adds methods {own}: the mapping belongs in ControllerSlave"
 

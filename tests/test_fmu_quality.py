@@ -17,16 +17,17 @@ from fmu_src.control.controllers import CONTROLLERS
 from fmu_src.control.paramspec import fmu_parameters
 from plant_models.quadrotor import PlantParams
 from plant_models.reference import ReferenceParams, evaluate
-from quadcosim.build import MODELS, build
+from quadcosim.fmus.catalog import MODELS
+from quadcosim.fmus.python import build
 
 from .fmi_helpers import Driven
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.integration
-CONTROLLER_MODELS = [m for m in MODELS if m.endswith("Controller")]
+CONTROLLER_MODELS = list(CONTROLLERS)
 H = 1e-3
 
-# SI decomposition of each unit, written out here independently of quadcosim.build.UNITS.
+# SI decomposition of each unit, written out here independently of quadcosim.fmus.python.UNITS.
 SI = {"rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
       "kg.m2": {"kg": 1, "m": 2}, "s": {"s": 1}, "1/s": {"s": -1}, "1": {}}
 # The public interface (DESIGN section 1): unit of each signal, by name pattern.
@@ -198,7 +199,8 @@ def core_args(u: dict[str, float]):
     return vec(""), (u["p"], u["q"], u["r"]), vec("_ref"), vec("_ref_dot"), vec("_ref_ddot")
 
 
-# One estimator parameter per controller besides the shared k_Omega, each changed mid-run.
+# One estimator parameter per controller besides the shared k_Omega, each changed mid-run (a controller not
+# listed here has k_Omega changed alone).
 RETUNE = {"AdaptiveUSDEController": {"k_Omega": 14.0, "Gamma": 40.0}, "AdaptiveController": {"k_Omega": 14.0, "Gamma": 40.0},
           "USDEController": {"k_Omega": 14.0, "k": 0.02}, "ESOController": {"k_Omega": 14.0, "omega0": 60.0},
           "RBFNNController": {"k_Omega": 14.0, "Gamma_w": 5.0}}
@@ -216,9 +218,9 @@ def test_controller_gain_changed_between_steps_takes_effect(fmu_dir, model):
         for k in range(n):
             u = controller_inputs(k)
             if k == k_change:
-                for name, value in RETUNE[model].items():
+                for name, value in RETUNE.get(model, {"k_Omega": 14.0}).items():
                     d.set(name, value)
-                values = {p.name: p.default for p in kind.parameters()} | RETUNE[model]
+                values = {p.name: p.default for p in kind.parameters()} | RETUNE.get(model, {"k_Omega": 14.0})
                 kind.retune(changed, values)
             for name, value in u.items():
                 d.set(name, value)

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from quadcosim.build import MODELS
+from quadcosim.fmus.catalog import MODELS
 
 from .fmi_helpers import Driven
 from .test_fmu_quality import controller_inputs

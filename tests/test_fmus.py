@@ -10,7 +10,9 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 from quadcosim import scenario as S
-from quadcosim.build import MODELS, validate_fmu
+from fmu_src.control.controllers import CONTROLLERS as CONTROLLER_KINDS
+from quadcosim.fmus.catalog import MODELS
+from quadcosim.fmus.python import validate_fmu
 from quadcosim.master import ComponentSpec, Master
 from quadcosim.scenario import standard_connections
 
@@ -18,7 +20,7 @@ from .fmi_helpers import Driven
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.integration
-CONTROLLERS = [m for m in MODELS if m.endswith("Controller")]
+CONTROLLERS = list(CONTROLLER_KINDS)
 
 
 @pytest.mark.parametrize("model", list(MODELS))

@@ -12,7 +12,7 @@ from xml.etree import ElementTree as ET
 import pytest
 
 from fmu_src.control.controllers import CONTROLLERS
-from quadcosim.build import build_one
+from quadcosim.fmus.python import build_one
 
 from .fmi_helpers import Driven
 from .test_fmu_quality import H, controller_inputs, core_args

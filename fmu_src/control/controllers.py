@@ -1,6 +1,10 @@
-"""The one list of controllers: each is the backstepping core plus one estimator and its parameters.
+"""The one registry of controllers: each is the backstepping core plus one estimator and its parameters.
 
-Adding a comparator: an estimator module, an entry here, a slave script (three lines), a scenario.
+Everything that lists controllers reads it: the FMU builder (one slave script `fmu_src/<model>.py` per
+entry), scenario validation, the metrics (which truth a controller's lumped estimate is compared with),
+the study (scenario names `paper_<key>` and `jacobi_<key>`, labels, figures) and the tests.
+
+Adding a comparator: an estimator module, an entry here, a slave script of a few lines, its scenarios.
 """
 
 from __future__ import annotations
@@ -16,16 +20,45 @@ from .paramspec import ParamInfo, fmu_parameters, from_flat
 from .rbfnn import RBFNNEstimator, RBFParams
 from .usde import AdaptiveUSDEEstimator, LumpedUSDEEstimator, USDEParams
 
+# What a controller estimates: the inverse-inertia parameters theta = 1/J - 1, the unknown dynamics G1
+# alone (theta identified separately), or the lumped Dw = G1 + G2 with G2 = R diag(theta) tau (theta_hat = 0).
+THETA, G1, DW = "theta", "G1", "Dw"
+
 
 @dataclass(frozen=True)
 class ControllerKind:
-    model_name: str
+    model_name: str  # FMU model name; its slave script is fmu_src/<model_name>.py
+    key: str  # short name in scenario, figure and report names (paper_<key>.toml, jacobi_<key>.toml)
+    label: str  # short name in tables and figures
+    estimator: str  # the estimator's name in running text
     title: str
-    reference: str
+    reference: str  # the paper's citation of the method
     description: str
     lumped_meaning: str  # what G1_hat_* carries for this controller
+    estimates: tuple[str, ...]  # THETA, G1, DW: what its estimator estimates
     groups: tuple[type, ...]  # estimator parameter dataclasses, in constructor order
     make: Callable[..., Any]
+    paper_figures: str = ""  # the paper's figure numbers of this controller's runs ("12-13"), if any
+
+    @property
+    def estimates_theta(self) -> bool:
+        """Whether theta_hat_* is an estimate (else it is 0)."""
+        return THETA in self.estimates
+
+    @property
+    def lumped_truth(self) -> str | None:
+        """The truth G1_hat_* is compared with: G1 (the plant's G1_true), DW (G1_true + G2_true) or None (no estimate)."""
+        return G1 if G1 in self.estimates else DW if DW in self.estimates else None
+
+    @property
+    def fmu_description(self) -> str:
+        """The FMU's description attribute."""
+        return f"{self.title} {self.reference}: {self.description}"
+
+    @property
+    def study_label(self) -> str:
+        """The label of its run in the comparison of the study, with the citation."""
+        return f"{self.label} {self.reference}"
 
     def parameters(self) -> list[ParamInfo]:
         out = fmu_parameters(BacksteppingGains)
@@ -57,48 +90,82 @@ CONTROLLERS: dict[str, ControllerKind] = {
     for k in (
         ControllerKind(
             "AdaptiveUSDEController",
+            "adaptive_usde",
+            "adaptive + USDE",
+            "USDE plus the adaptive law",
             "Adaptive control with USDE",
             "(the paper's method)",
             "Backstepping (25), (29) with the USDE (16) for G1 and the adaptive law (5) for theta = 1/J - 1.",
             "G1_hat, the USDE estimate of G1 (eq. (16))",
+            (THETA, G1),
             (USDEParams, AdaptiveParams),
             AdaptiveUSDEEstimator,
+            "3-10",
         ),
         ControllerKind(
             "AdaptiveController",
+            "adaptive",
+            "adaptive only",
+            "adaptive law",
             "Adaptive control",
             "[35]",
             "Backstepping (25), (29) with the adaptive law (5) only: G1_hat = 0.",
             "zero (no disturbance estimate)",
+            (THETA,),
             (AdaptiveParams,),
             AdaptiveOnlyEstimator,
+            "12-13",
         ),
         ControllerKind(
             "USDEController",
+            "usde",
+            "USDE only",
+            "USDE",
             "USDE-based control",
             "[18]",
             "Backstepping (25), (29) with a lumped USDE (42) for Dw = G1 + G2; theta_hat = 0.",
             "Dw_hat, the lumped USDE estimate of G1 + G2 (eq. (42))",
+            (DW,),
             (USDEParams,),
             LumpedUSDEEstimator,
+            "14-15",
         ),
         ControllerKind(
             "ESOController",
+            "eso",
+            "ESO",
+            "ESO",
             "ESO-based control",
             "[36]",
             "Backstepping (25), (29) with a second-order linear ESO (43) for Dw = G1 + G2; theta_hat = 0.",
             "Dw_hat, the ESO estimate of G1 + G2 (eq. (43))",
+            (DW,),
             (ESOParams,),
             ESOEstimator,
         ),
         ControllerKind(
             "RBFNNController",
+            "rbfnn",
+            "RBFNN",
+            "RBFNN",
             "RBFNN-based control",
             "[37]",
             "Backstepping (25), (29) with an RBF network (44)-(45) for Dw = G1 + G2; theta_hat = 0.",
             "Dw_hat, the RBF-network estimate of G1 + G2 (eq. (44))",
+            (DW,),
             (RBFParams,),
             RBFNNEstimator,
         ),
     )
 }
+
+# The method the paper proposes; the other entries are its comparators.
+PAPER_METHOD: ControllerKind = CONTROLLERS["AdaptiveUSDEController"]
+
+
+def by_key(key: str) -> ControllerKind:
+    """The registered controller with this short key."""
+    for kind in CONTROLLERS.values():
+        if kind.key == key:
+            return kind
+    raise KeyError(f"no controller with key {key!r}; keys: {', '.join(k.key for k in CONTROLLERS.values())}")

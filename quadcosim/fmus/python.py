@@ -27,39 +27,21 @@ from xml.etree import ElementTree as ET
 import pythonfmu
 from pythonfmu.builder import FMI2_MODEL_OPTIONS  # noqa: F401  (documents the option names we set)
 
-ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_OUT = ROOT / "build" / "fmus"
+from ..errors import BuildError
+from .catalog import FMU_DIR, MODELS, PLANT, REFERENCE, ROOT
 
-# The one list of FMUs: model name -> slave script (relative to the repository root).
-MODELS: dict[str, str] = {
-    "QuadrotorPlant": "plant_models/QuadrotorPlant.py",
-    "AttitudeReference": "plant_models/AttitudeReference.py",
-    "AdaptiveUSDEController": "fmu_src/AdaptiveUSDEController.py",
-    "AdaptiveController": "fmu_src/AdaptiveController.py",
-    "USDEController": "fmu_src/USDEController.py",
-    "ESOController": "fmu_src/ESOController.py",
-    "RBFNNController": "fmu_src/RBFNNController.py",
-}
+# Core sources every FMU bundles besides its own slave script (plain Python, standard library only at run
+# time): the FMI runtime, the shared controller slave, every module of fmu_src/control, the plant and
+# reference cores.
+RUNTIME = ["fmu_src/__init__.py", "fmu_src/fmi_runtime.py", "fmu_src/controller_slave.py"]
+PLANT_CORES = ["plant_models/__init__.py", "plant_models/quadrotor.py", "plant_models/reference.py"]
 
-# Core sources every FMU bundles (plain Python, standard library only at run time).
-BUNDLED = [
-    "fmu_src/__init__.py",
-    "fmu_src/fmi_runtime.py",
-    "fmu_src/controller_slave.py",
-    "fmu_src/control/__init__.py",
-    "fmu_src/control/linalg3.py",
-    "fmu_src/control/paramspec.py",
-    "fmu_src/control/estimator.py",
-    "fmu_src/control/backstepping.py",
-    "fmu_src/control/adaptive.py",
-    "fmu_src/control/usde.py",
-    "fmu_src/control/eso.py",
-    "fmu_src/control/rbfnn.py",
-    "fmu_src/control/controllers.py",
-    "plant_models/__init__.py",
-    "plant_models/quadrotor.py",
-    "plant_models/reference.py",
-]
+
+def bundled(root: Path = ROOT) -> list[str]:
+    """The core sources (relative to `root`) every FMU bundles."""
+    control = sorted(p.relative_to(root).as_posix() for p in (root / "fmu_src" / "control").glob("*.py"))
+    return [*RUNTIME, *control, *PLANT_CORES]
+
 
 # SI decomposition of every unit used (FMI 2.0 BaseUnit exponents).
 UNITS: dict[str, dict[str, str]] = {
@@ -75,10 +57,6 @@ UNITS: dict[str, dict[str, str]] = {
 
 DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "80.0", "stepSize": "0.001"}
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
-
-
-class BuildError(RuntimeError):
-    """A build or validation failed; the message names the FMU and the reason."""
 
 
 @dataclass(frozen=True)
@@ -104,13 +82,14 @@ def _rewrite_imports(source: str, pkg: str) -> str:
 def _stage(model: str, stage: Path, root: Path = ROOT) -> tuple[str, str, str]:
     """Copy the slave and the core from `root` into `stage`; return (module name, package name, content hash)."""
     script = MODELS[model]
-    sources = {rel: (root / rel).read_bytes() for rel in [*BUNDLED, script]}
+    bundle = bundled(root)
+    sources = {rel: (root / rel).read_bytes() for rel in [*bundle, script]}
     digest = _content_hash(model, sources)
     pkg = f"qc_{digest[:16]}"
     module = f"{model}_{digest[:16]}"
     (stage / pkg).mkdir(parents=True)
     (stage / pkg / "__init__.py").write_text(f'"""Core of {model}, build {digest[:16]}."""\n')
-    for rel in BUNDLED:
+    for rel in bundle:
         dest = stage / pkg / rel
         dest.parent.mkdir(parents=True, exist_ok=True)
         dest.write_text(_rewrite_imports(sources[rel].decode(), pkg))
@@ -219,14 +198,17 @@ def model_description(slave, digest: str) -> bytes:
 
 def _core_modules(slave, model: str) -> list[str]:
     """The core modules whose docstrings state this FMU's equations."""
-    fixed = {"QuadrotorPlant": ["plant_models.quadrotor"], "AttitudeReference": ["plant_models.reference"]}
+    fixed = {PLANT: ["plant_models.quadrotor"], REFERENCE: ["plant_models.reference"]}
     if model in fixed:
         return fixed[model]
-    # The staged slave's own registry entry, named qc_<hash>.fmu_src.control.<estimator>: strip the package.
-    est = slave.kind.make.__module__.split(".", 1)[1]
-    mods = ["fmu_src.control.backstepping", est]
-    if model == "AdaptiveUSDEController":
-        mods.append("fmu_src.control.adaptive")
+    # The staged slave's own registry entry: the backstepping law, the estimator and its parameter groups,
+    # each module named qc_<hash>.fmu_src.control.<name> in the stage: strip the package.
+    kind = slave.kind
+    mods = ["fmu_src.control.backstepping"]
+    for obj in (kind.make, *kind.groups):
+        name = obj.__module__.split(".", 1)[1]
+        if name not in mods:
+            mods.append(name)
     return mods
 
 
@@ -274,7 +256,7 @@ def _zip_write(zf: zipfile.ZipFile, arcname: str, data: bytes, executable: bool 
     zf.writestr(info, data)
 
 
-def build_one(model: str, out_dir: Path = DEFAULT_OUT, validate: bool = True, source_root: Path | None = None) -> BuiltFMU:
+def build_one(model: str, out_dir: Path = FMU_DIR, validate: bool = True, source_root: Path | None = None) -> BuiltFMU:
     """Build `model` into `out_dir`/<model>.fmu from the sources under `source_root` (default: this repository)."""
     if model not in MODELS:
         raise BuildError(f"unknown FMU {model!r}; known: {', '.join(MODELS)}")
@@ -325,9 +307,6 @@ def validate_fmu(path: Path) -> list[str]:
     return [str(p) for p in fmpy_validate(str(path))]
 
 
-def build(models: list[str] | None = None, out_dir: Path = DEFAULT_OUT, source_root: Path | None = None) -> list[BuiltFMU]:
+def build(models: list[str] | None = None, out_dir: Path = FMU_DIR, source_root: Path | None = None) -> list[BuiltFMU]:
     return [build_one(m, out_dir, source_root=source_root) for m in (models or list(MODELS))]
 
-
-def fmu_path(model: str, fmu_dir: Path | None = None) -> Path:
-    return (fmu_dir or DEFAULT_OUT) / f"{model}.fmu"

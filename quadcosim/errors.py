@@ -1,0 +1,50 @@
+"""The exceptions users see; `quadcosim.cli` turns them into one message and an exit status, never a traceback.
+
+Importable from anywhere: it imports nothing of the package.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class UsageError(Exception):
+    """A user mistake on the command line or in an input file (exit status 2)."""
+
+
+class ScenarioError(ValueError):
+    """A scenario or sweep file is wrong; str() is the one message for the user (exit status 2)."""
+
+    def __init__(self, source: str | Path, key: str, message: str) -> None:
+        self.source, self.key, self.detail = str(source), key, message
+        where = f"{self.source}: {key}: " if key else f"{self.source}: "
+        super().__init__(where + message)
+
+
+class SimulationError(RuntimeError):
+    """A co-simulation stopped: an FMU refused a call; the message names it, the call, the time and its log."""
+
+    def __init__(self, message: str, time: float | None = None, instance: str | None = None) -> None:
+        super().__init__(message)
+        self.time = time
+        self.instance = instance
+
+
+class LibcosimError(SimulationError):
+    """libcosim refused the SSP or stopped the run; the message carries libcosim's last error."""
+
+
+class BuildError(RuntimeError):
+    """A build or validation of an FMU failed; the message names the FMU and the reason."""
+
+
+class RecordError(Exception):
+    """A sweep's results folder holds a record this sweep must not append to (exit status 2)."""
+
+
+class SweepSetupError(Exception):
+    """The cluster cannot run this sweep: no dask, unreachable scheduler, FMUs the workers cannot read (exit status 2)."""
+
+
+# What the command line reports as a user mistake (exit status 2) rather than a failed run.
+USER_ERRORS: tuple[type[Exception], ...] = (UsageError, ScenarioError, RecordError, SweepSetupError)
