@@ -1,0 +1,603 @@
+/* qc_instance.c: one model instance behind either FMI layer: state machine, checks, logging, FMU state
+ * (see qc_instance.h). Messages are the Python FMU runtime's (fmu_src/fmi_runtime.py) where it has one,
+ * with the FMI function names of the standard in use.
+ */
+#include "qc_instance.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "qc_fmt.h"
+
+const char *const QC_CATEGORY_NAMES[QC_N_CATEGORIES] = {"logStatusError", "logStatusWarning", "logStatusDiscard", "logAll"};
+
+/* ---- logging ------------------------------------------------------------------------------------ */
+
+static void emit(const qc_instance *inst, int status, const char *category, const char *text)
+{
+    if (inst->logger != NULL && inst->sink != NULL) inst->sink(inst, status, category, text);
+}
+
+static void vformat(const qc_instance *inst, char *buf, const char *fmt, va_list ap)
+{
+    int k = snprintf(buf, QC_TEXT_LEN, "%s: ", inst->name);
+    if (k < 0 || k >= QC_TEXT_LEN) k = 0;
+    vsnprintf(buf + k, (size_t)(QC_TEXT_LEN - k), fmt, ap);
+}
+
+int qc_error(qc_instance *inst, const char *fmt, ...)
+{
+    char text[QC_TEXT_LEN];
+    va_list ap;
+    va_start(ap, fmt);
+    vformat(inst, text, fmt, ap);
+    va_end(ap);
+    emit(inst, QC_STATUS_ERROR, QC_CATEGORY_NAMES[0], text);
+    if (inst->failed[0] == '\0') memcpy(inst->failed, text, sizeof text);
+    inst->state = QC_FAILED;
+    return QC_STATUS_ERROR;
+}
+
+int qc_discard(const qc_instance *inst, const char *fmt, ...)
+{
+    if (!(inst->log_mask & QC_LOG_DISCARD) || inst->logger == NULL) return QC_STATUS_DISCARD;
+    char text[QC_TEXT_LEN];
+    va_list ap;
+    va_start(ap, fmt);
+    vformat(inst, text, fmt, ap);
+    va_end(ap);
+    emit(inst, QC_STATUS_DISCARD, QC_CATEGORY_NAMES[2], text);
+    return QC_STATUS_DISCARD;
+}
+
+void qc_info(const qc_instance *inst, const char *fmt, ...)
+{
+    if (!(inst->log_mask & QC_LOG_ALL) || inst->logger == NULL) return;
+    char text[QC_TEXT_LEN];
+    va_list ap;
+    va_start(ap, fmt);
+    vformat(inst, text, fmt, ap);
+    va_end(ap);
+    emit(inst, QC_STATUS_OK, QC_CATEGORY_NAMES[3], text);
+}
+
+/* A call refused because the instance stopped at an earlier error: that error again (Python's text). */
+static int refuse_stopped(qc_instance *inst, const char *fn)
+{
+    char text[QC_TEXT_LEN + 128], t[QC_REPR_LEN];
+    qc_fmt_g(inst->time, 6, t);
+    if (fn == inst->api->do_step)
+        snprintf(text, sizeof text, "%s (instance stopped at t = %s s)", inst->failed, t);
+    else
+        snprintf(text, sizeof text, "%s (instance stopped at t = %s s; %s refused)", inst->failed, t, fn);
+    emit(inst, QC_STATUS_ERROR, QC_CATEGORY_NAMES[0], text);
+    return QC_STATUS_ERROR;
+}
+
+int qc_set_debug_logging(qc_instance *inst, const char *fn, int on, size_t n, const char *const categories[])
+{
+    unsigned all = (1u << QC_N_CATEGORIES) - 1u;
+    if (n == 0) {
+        inst->log_mask = on ? all : 0u;
+        return QC_STATUS_OK;
+    }
+    if (qc_not_null(inst, fn, categories, "categories") != QC_STATUS_OK) return QC_STATUS_ERROR;
+    for (size_t i = 0; i < n; i++) {
+        unsigned bit = 0;
+        for (int c = 0; c < QC_N_CATEGORIES; c++)
+            if (categories[i] != NULL && strcmp(categories[i], QC_CATEGORY_NAMES[c]) == 0) bit = 1u << c;
+        if (bit == 0)
+            return qc_error(inst, "%s: unknown log category '%s' (this FMU has %s, %s, %s, %s)", fn,
+                            categories[i] ? categories[i] : "(NULL)", QC_CATEGORY_NAMES[0], QC_CATEGORY_NAMES[1],
+                            QC_CATEGORY_NAMES[2], QC_CATEGORY_NAMES[3]);
+        if (bit == QC_LOG_ALL) bit = all; /* logAll: every category */
+        inst->log_mask = on ? (inst->log_mask | bit) : (inst->log_mask & ~bit);
+    }
+    return QC_STATUS_OK;
+}
+
+/* ---- life cycle ----------------------------------------------------------------------------------- */
+
+static void load_start_values(qc_instance *inst)
+{
+    const qc_model *m = inst->model;
+    for (size_t i = 0; i < m->n_vars; i++) inst->v[i] = m->vars[i].causality == QC_OUTPUT ? 0.0 : m->vars[i].start;
+    memset(inst->core, 0, m->core_size ? m->core_size : 1);
+    inst->state = QC_INSTANTIATED;
+    inst->time = inst->start_time = 0.0;
+    inst->dirty = inst->stale = inst->core_ready = 0;
+    inst->failed[0] = '\0';
+}
+
+qc_instance *qc_instance_new(const qc_model *model, const qc_api *api, const char *name, const char *token,
+                             qc_log_sink sink, qc_any_fn logger, void *logger_env, int logging_on)
+{
+    qc_instance *inst = calloc(1, sizeof *inst);
+    if (inst == NULL) return NULL;
+    size_t len = strlen(name);
+    inst->name = malloc(len + 1);
+    inst->v = calloc(model->n_vars ? model->n_vars : 1, sizeof(double));
+    inst->v_before = calloc(model->n_vars ? model->n_vars : 1, sizeof(double));
+    inst->core = calloc(1, model->core_size ? model->core_size : 1);
+    if (inst->name == NULL || inst->v == NULL || inst->v_before == NULL || inst->core == NULL) {
+        qc_instance_free(inst);
+        return NULL;
+    }
+    memcpy(inst->name, name, len + 1);
+    inst->model = model;
+    inst->api = api;
+    inst->token = token;
+    inst->sink = sink;
+    inst->logger = logger;
+    inst->logger_env = logger_env;
+    inst->log_mask = logging_on ? (1u << QC_N_CATEGORIES) - 1u : 0u;
+    load_start_values(inst);
+    return inst;
+}
+
+void qc_instance_free(qc_instance *inst)
+{
+    if (inst == NULL) return;
+    free(inst->name);
+    free(inst->v);
+    free(inst->v_before);
+    free(inst->core);
+    free(inst);
+}
+
+int qc_reset(qc_instance *inst, const char *fn)
+{
+    load_start_values(inst);
+    qc_info(inst, "%s: back to the instantiated state, every variable at its start value", fn);
+    return QC_STATUS_OK;
+}
+
+/* ---- checks ----------------------------------------------------------------------------------------- */
+
+static const char *refusal(const qc_instance *inst, const char *fn)
+{
+    if (fn == inst->api->do_step) return "step refused";
+    if (fn == inst->api->set_real || fn == inst->api->set_int) return "value refused";
+    return "call refused";
+}
+
+int qc_allowed(qc_instance *inst, const char *fn, unsigned allowed)
+{
+    const qc_api *api = inst->api;
+    if (inst->state & allowed) return QC_STATUS_OK;
+    switch (inst->state) {
+    case QC_FAILED:
+        return refuse_stopped(inst, fn);
+    case QC_INSTANTIATED:
+        if (fn == api->do_step) break;
+        return qc_error(inst, "%s called before %s; %s", fn, api->enter_init, refusal(inst, fn));
+    case QC_INIT_MODE:
+        if (fn == api->do_step) break;
+        return qc_error(inst, "%s called in initialization mode (before %s); %s", fn, api->exit_init, refusal(inst, fn));
+    case QC_STEP_MODE:
+        return qc_error(inst, "%s called after initialization (%s); %s", fn, api->exit_init, refusal(inst, fn));
+    case QC_TERMINATED:
+        return qc_error(inst, "%s called after %s; %s", fn, api->terminate, refusal(inst, fn));
+    }
+    return qc_error(inst, "%s called before initialization (%s); step refused", fn, api->exit_init);
+}
+
+int qc_not_null(qc_instance *inst, const char *fn, const void *p, const char *argument)
+{
+    return p != NULL ? QC_STATUS_OK : qc_error(inst, "%s: argument %s is NULL; call refused", fn, argument);
+}
+
+int qc_unsupported(qc_instance *inst, const char *fn, const char *why)
+{
+    return qc_error(inst, "%s is not supported: %s", fn, why);
+}
+
+static const char *type_name(const qc_api *api, qc_type t) { return t == QC_INTEGER ? api->int_type : api->real_type; }
+
+static const char *article(const char *word) { return strchr("AEIOUaeiou", word[0]) ? "an" : "a"; }
+
+static int is_time_variable(const qc_instance *inst, unsigned int vr)
+{
+    return inst->api->has_time_variable && vr == inst->model->n_vars;
+}
+
+/* The variable behind vr for a call on variables of `type` (NULL: the FMI 3 time variable), or an error. */
+static int check_reference(qc_instance *inst, const char *fn, unsigned int vr, qc_type type, int is_set, const qc_var **var)
+{
+    const qc_api *api = inst->api;
+    size_t n = inst->model->n_vars;
+    *var = NULL;
+    if (is_time_variable(inst, vr)) {
+        if (type != QC_REAL)
+            return qc_error(inst, "%s: value reference %u is time, %s %s variable; use %s", fn, vr, article(api->real_type),
+                            api->real_type, is_set ? api->set_real : api->get_real);
+        return QC_STATUS_OK;
+    }
+    if (vr >= n)
+        return qc_error(inst, "%s: unknown value reference %u (this FMU has 0..%zu)", fn, vr,
+                        api->has_time_variable ? n : n - 1);
+    const qc_var *v = &inst->model->vars[vr];
+    if (v->type != type) {
+        const char *tn = type_name(api, v->type);
+        const char *use = v->type == QC_INTEGER ? (is_set ? api->set_int : api->get_int) : (is_set ? api->set_real : api->get_real);
+        return qc_error(inst, "%s: value reference %u is %s, %s %s variable; use %s", fn, vr, v->name, article(tn), tn, use);
+    }
+    *var = v;
+    return QC_STATUS_OK;
+}
+
+int qc_no_such_type(qc_instance *inst, const char *fn, const unsigned int vr[], size_t n, const char *type_name_)
+{
+    if (n == 0) return QC_STATUS_OK;
+    if (qc_not_null(inst, fn, vr, "valueReferences") != QC_STATUS_OK) return QC_STATUS_ERROR;
+    const qc_api *api = inst->api;
+    unsigned int r = vr[0];
+    size_t nv = inst->model->n_vars;
+    int is_set = strstr(fn, "Set") != NULL;
+    if (is_time_variable(inst, r))
+        return qc_error(inst, "%s: value reference %u is time, %s %s variable; use %s", fn, r, article(api->real_type),
+                        api->real_type, is_set ? api->set_real : api->get_real);
+    if (r >= nv)
+        return qc_error(inst, "%s: unknown value reference %u (this FMU has 0..%zu)", fn, r, api->has_time_variable ? nv : nv - 1);
+    const qc_var *v = &inst->model->vars[r];
+    const char *tn = type_name(api, v->type);
+    const char *use = v->type == QC_INTEGER ? (is_set ? api->set_int : api->get_int) : (is_set ? api->set_real : api->get_real);
+    return qc_error(inst, "%s: value reference %u is %s, %s %s variable (this FMU has no %s variables); use %s", fn, r,
+                    v->name, article(tn), tn, type_name_, use);
+}
+
+/* ---- variables -------------------------------------------------------------------------------------- */
+
+/* Recompute the direct-feedthrough outputs (the plant's G1_true) for the inputs set since the last time;
+ * a non-finite result is refused and the outputs keep their values. */
+static int refresh_outputs(qc_instance *inst, const char *fn)
+{
+    const qc_model *m = inst->model;
+    inst->stale = 0;
+    if (m->refresh == NULL || !inst->core_ready || !(inst->state & (QC_STEP_MODE | QC_TERMINATED))) return QC_STATUS_OK;
+    memcpy(inst->v_before, inst->v, m->n_vars * sizeof(double));
+    m->refresh(inst->core, inst->v);
+    for (size_t i = 0; i < m->n_vars; i++)
+        if (m->vars[i].causality == QC_OUTPUT && !isfinite(inst->v[i])) {
+            char value[QC_REPR_LEN], t[QC_REPR_LEN];
+            qc_repr(inst->v[i], value);
+            qc_fmt_g(inst->time, 6, t);
+            memcpy(inst->v, inst->v_before, m->n_vars * sizeof(double));
+            return qc_error(inst, "t = %s s: %s: output %s = %s is not finite; the outputs keep their last values", t, fn,
+                            m->vars[i].name, value);
+        }
+    return QC_STATUS_OK;
+}
+
+int qc_get(qc_instance *inst, const char *fn, const unsigned int vr[], size_t n, qc_type type, double out[])
+{
+    if (qc_allowed(inst, fn, QC_INIT_MODE | QC_STEP_MODE | QC_TERMINATED | QC_FAILED) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    if (n == 0) return QC_STATUS_OK;
+    if (qc_not_null(inst, fn, vr, "vr") != QC_STATUS_OK || qc_not_null(inst, fn, out, "value") != QC_STATUS_OK)
+        return QC_STATUS_ERROR;
+    int wants_output = 0;
+    for (size_t i = 0; i < n; i++) {
+        const qc_var *var;
+        if (check_reference(inst, fn, vr[i], type, 0, &var) != QC_STATUS_OK) return QC_STATUS_ERROR;
+        if (var != NULL && var->causality == QC_OUTPUT) wants_output = 1;
+    }
+    if (wants_output && inst->stale && inst->state != QC_FAILED && refresh_outputs(inst, fn) != QC_STATUS_OK)
+        return QC_STATUS_ERROR;
+    for (size_t i = 0; i < n; i++) out[i] = is_time_variable(inst, vr[i]) ? inst->time : inst->v[vr[i]];
+    return QC_STATUS_OK;
+}
+
+int qc_set(qc_instance *inst, const char *fn, const unsigned int vr[], size_t n, qc_type type, const double values[])
+{
+    if (qc_allowed(inst, fn, QC_INSTANTIATED | QC_INIT_MODE | QC_STEP_MODE) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    if (n == 0) return QC_STATUS_OK;
+    if (qc_not_null(inst, fn, vr, "vr") != QC_STATUS_OK || qc_not_null(inst, fn, values, "value") != QC_STATUS_OK)
+        return QC_STATUS_ERROR;
+    for (size_t i = 0; i < n; i++) {
+        const qc_var *var;
+        if (check_reference(inst, fn, vr[i], type, 1, &var) != QC_STATUS_OK) return QC_STATUS_ERROR;
+        if (var == NULL)
+            return qc_error(inst, "%s: time (value reference %u) is the independent variable; it cannot be set; value refused", fn,
+                            vr[i]);
+        if (var->causality == QC_OUTPUT)
+            return qc_error(inst, "%s: %s (value reference %u) is an output; outputs cannot be set; value refused", fn, var->name,
+                            vr[i]);
+    }
+    int status = QC_STATUS_OK;
+    const int stepping = inst->state == QC_STEP_MODE;
+    for (size_t i = 0; i < n; i++) {
+        const qc_var *var = &inst->model->vars[vr[i]];
+        char value[QC_REPR_LEN], t[QC_REPR_LEN];
+        if (!isfinite(values[i])) {
+            qc_repr(values[i], value);
+            qc_fmt_g(inst->time, 6, t);
+            status = qc_error(inst, "t = %s s: non-finite value %s at %s; value refused", t, value, var->name);
+            continue;
+        }
+        if (var->causality == QC_PARAMETER && stepping && var->variability == QC_FIXED) {
+            qc_repr_value(values[i], var->type, value);
+            qc_fmt_g(inst->time, 6, t);
+            status = qc_error(inst,
+                              "t = %s s: parameter %s is fixed (variability 'fixed'): it cannot change after initialization; "
+                              "value %s refused",
+                              t, var->name, value);
+            continue;
+        }
+        inst->v[vr[i]] = values[i];
+        if (var->causality == QC_PARAMETER && stepping) inst->dirty = 1;
+        if (var->causality == QC_INPUT) inst->stale = 1;
+    }
+    return status;
+}
+
+/* ---- initialization and steps ------------------------------------------------------------------- */
+
+int qc_setup(qc_instance *inst, const char *fn, double start_time)
+{
+    if (qc_allowed(inst, fn, QC_INSTANTIATED) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    if (!isfinite(start_time)) {
+        char value[QC_REPR_LEN];
+        qc_repr(start_time, value);
+        return qc_error(inst, "%s: start time %s s is not finite; call refused", fn, value);
+    }
+    inst->start_time = inst->time = start_time;
+    return QC_STATUS_OK;
+}
+
+int qc_enter_init(qc_instance *inst, const char *fn)
+{
+    if (qc_allowed(inst, fn, QC_INSTANTIATED) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    inst->state = QC_INIT_MODE;
+    return QC_STATUS_OK;
+}
+
+/* Python's str() of a bound: the number, or None when the variable has none. */
+static void bound_text(int has, double x, qc_type type, char *buf)
+{
+    if (has)
+        qc_repr_value(x, type, buf);
+    else
+        strcpy(buf, "None");
+}
+
+int qc_exit_init(qc_instance *inst, const char *fn)
+{
+    const qc_model *m = inst->model;
+    if (qc_allowed(inst, fn, QC_INIT_MODE) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    for (size_t i = 0; i < m->n_vars; i++) {
+        const qc_var *var = &m->vars[i];
+        double x = inst->v[i];
+        if (var->causality != QC_PARAMETER) continue;
+        if ((var->has_min && x < var->min) || (var->has_max && x > var->max)) {
+            char value[QC_REPR_LEN], lo[QC_REPR_LEN], hi[QC_REPR_LEN];
+            qc_repr_value(x, var->type, value);
+            bound_text(var->has_min, var->min, var->type, lo);
+            bound_text(var->has_max, var->max, var->type, hi);
+            return qc_error(inst, "parameter %s = %s %s: outside [%s, %s]", var->name, value, var->unit ? var->unit : "", lo, hi);
+        }
+    }
+    qc_msg err = {{0}};
+    memset(inst->core, 0, m->core_size ? m->core_size : 1);
+    if (m->init(inst->core, inst->v, inst->start_time, &err) != QC_OK)
+        return qc_error(inst, "parameter out of range: %s", err.text);
+    m->publish(inst->core, inst->v);
+    inst->core_ready = 1;
+    inst->stale = 1;
+    inst->dirty = 0;
+    inst->time = inst->start_time;
+    inst->state = QC_STEP_MODE;
+    return QC_STATUS_OK;
+}
+
+int qc_do_step(qc_instance *inst, const char *fn, double t, double h)
+{
+    const qc_model *m = inst->model;
+    char a[QC_REPR_LEN], b[QC_REPR_LEN];
+    if (qc_allowed(inst, fn, QC_STEP_MODE) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    if (!(isfinite(h) && h > 0.0)) {
+        qc_fmt_g(t, 6, a);
+        qc_repr(h, b);
+        return qc_error(inst, "%s at t = %s s: step size h = %s s must be finite and > 0; step refused", fn, a, b);
+    }
+    if (!(fabs(t - inst->time) <= 1e-9 * fmax(1.0, fabs(inst->time)))) {
+        qc_repr(t, a);
+        qc_repr(inst->time, b);
+        return qc_error(inst, "%s: communication point t = %s s is not the current time %s s of the instance; step refused", fn,
+                        a, b);
+    }
+    qc_msg err = {{0}};
+    if (inst->dirty) {
+        if (m->retune == NULL || m->retune(inst->core, inst->v, &err) != QC_OK) {
+            qc_fmt_g(t, 6, a);
+            return qc_error(inst, "t = %s s: parameter out of range: %s", a,
+                            m->retune == NULL ? "the model has no tunable parameters" : err.text);
+        }
+        inst->dirty = 0;
+    }
+    memcpy(inst->v_before, inst->v, m->n_vars * sizeof(double));
+    if (m->step(inst->core, inst->v, t, h, &err) != QC_OK) {
+        memcpy(inst->v, inst->v_before, m->n_vars * sizeof(double));
+        return qc_error(inst, "%s", err.text);
+    }
+    for (size_t i = 0; i < m->n_vars; i++)
+        if (m->vars[i].causality == QC_OUTPUT && !isfinite(inst->v[i])) {
+            qc_repr(inst->v[i], a);
+            qc_fmt_g(t, 6, b);
+            memcpy(inst->v, inst->v_before, m->n_vars * sizeof(double));
+            return qc_error(inst, "t = %s s: %s: output %s = %s is not finite; the outputs keep their last values", b, fn,
+                            m->vars[i].name, a);
+        }
+    inst->time = t + h;
+    inst->stale = m->refresh != NULL;
+    return QC_STATUS_OK;
+}
+
+int qc_terminate(qc_instance *inst, const char *fn)
+{
+    if (qc_allowed(inst, fn, QC_STEP_MODE | QC_FAILED) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    inst->state = QC_TERMINATED;
+    return QC_STATUS_OK;
+}
+
+/* ---- FMU state -------------------------------------------------------------------------------------- */
+
+#define STATE_MAGIC "QCFMUST"
+#define STATE_FORMAT 1u
+#define NAME_LEN 64
+
+typedef struct {
+    char magic[8];
+    uint32_t format, fmi_version;
+    char model[NAME_LEN];
+    char token[NAME_LEN];
+    uint64_t n_vars, core_size, size;
+} state_header;
+
+typedef struct {
+    int32_t state, dirty, stale, core_ready;
+    double time, start_time;
+    char failed[QC_TEXT_LEN];
+} state_fields;
+
+size_t qc_state_size(const qc_instance *inst)
+{
+    return sizeof(state_header) + sizeof(state_fields) + inst->model->n_vars * sizeof(double) + inst->model->core_size;
+}
+
+static void make_header(const qc_instance *inst, state_header *h)
+{
+    memset(h, 0, sizeof *h);
+    memcpy(h->magic, STATE_MAGIC, sizeof STATE_MAGIC);
+    h->format = STATE_FORMAT;
+    h->fmi_version = (uint32_t)inst->api->fmi_version;
+    strncpy(h->model, inst->model->name, NAME_LEN - 1);
+    strncpy(h->token, inst->token, NAME_LEN - 1);
+    h->n_vars = inst->model->n_vars;
+    h->core_size = inst->model->core_size;
+    h->size = qc_state_size(inst);
+}
+
+/* Is `blob` (`size` bytes, or unknown: 0) an FMU state of this model and build? Error log if not. */
+static int check_blob(qc_instance *inst, const char *fn, const unsigned char *blob, size_t size)
+{
+    state_header h, mine;
+    make_header(inst, &mine);
+    if (size != 0 && size < sizeof h)
+        return qc_error(inst, "%s: %zu bytes are not an FMU state of %s (it has %zu bytes); state refused", fn, size,
+                        inst->model->name, (size_t)mine.size);
+    memcpy(&h, blob, sizeof h);
+    if (memcmp(h.magic, STATE_MAGIC, sizeof STATE_MAGIC) != 0 || h.format != STATE_FORMAT)
+        return qc_error(inst, "%s: not an FMU state of this FMU (no quadcosim FMU state header); state refused", fn);
+    h.model[NAME_LEN - 1] = h.token[NAME_LEN - 1] = '\0';
+    if (strcmp(h.model, mine.model) != 0)
+        return qc_error(inst, "%s: the FMU state is one of model %s, not of %s; state refused", fn, h.model, mine.model);
+    if (strcmp(h.token, mine.token) != 0 || h.fmi_version != mine.fmi_version)
+        return qc_error(inst, "%s: the FMU state is one of another build of %s (FMI %u, token %s; this FMU: FMI %u, token %s); state refused",
+                        fn, mine.model, (unsigned)h.fmi_version, h.token, (unsigned)mine.fmi_version, mine.token);
+    if (h.n_vars != mine.n_vars || h.core_size != mine.core_size || h.size != mine.size || (size != 0 && size != mine.size))
+        return qc_error(inst, "%s: the FMU state has %zu bytes, an FMU state of %s has %zu; state refused", fn,
+                        (size_t)(size ? size : h.size), mine.model, (size_t)mine.size);
+    state_fields f;
+    memcpy(&f, blob + sizeof h, sizeof f);
+    int known = f.state == QC_INSTANTIATED || f.state == QC_INIT_MODE || f.state == QC_STEP_MODE || f.state == QC_TERMINATED ||
+                f.state == QC_FAILED;
+    if (!known || !isfinite(f.time) || !isfinite(f.start_time) || memchr(f.failed, '\0', sizeof f.failed) == NULL)
+        return qc_error(inst, "%s: the FMU state of %s is corrupt (state %d, time %g); state refused", fn, mine.model, (int)f.state,
+                        f.time);
+    return QC_STATUS_OK;
+}
+
+static void write_blob(const qc_instance *inst, unsigned char *blob)
+{
+    state_header h;
+    state_fields f;
+    make_header(inst, &h);
+    memset(&f, 0, sizeof f);
+    f.state = (int32_t)inst->state;
+    f.dirty = inst->dirty;
+    f.stale = inst->stale;
+    f.core_ready = inst->core_ready;
+    f.time = inst->time;
+    f.start_time = inst->start_time;
+    memcpy(f.failed, inst->failed, sizeof f.failed);
+    unsigned char *p = blob;
+    memcpy(p, &h, sizeof h);
+    p += sizeof h;
+    memcpy(p, &f, sizeof f);
+    p += sizeof f;
+    memcpy(p, inst->v, inst->model->n_vars * sizeof(double));
+    p += inst->model->n_vars * sizeof(double);
+    memcpy(p, inst->core, inst->model->core_size);
+}
+
+int qc_state_get(qc_instance *inst, const char *fn, void **state)
+{
+    if (qc_not_null(inst, fn, state, "FMUstate") != QC_STATUS_OK) return QC_STATUS_ERROR;
+    if (*state != NULL && check_blob(inst, fn, *state, 0) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    unsigned char *blob = *state != NULL ? *state : malloc(qc_state_size(inst));
+    if (blob == NULL) return qc_error(inst, "%s: out of memory for an FMU state of %zu bytes", fn, qc_state_size(inst));
+    write_blob(inst, blob);
+    *state = blob;
+    return QC_STATUS_OK;
+}
+
+int qc_state_set(qc_instance *inst, const char *fn, const void *state)
+{
+    if (qc_not_null(inst, fn, state, "FMUstate") != QC_STATUS_OK) return QC_STATUS_ERROR;
+    const unsigned char *blob = state;
+    if (check_blob(inst, fn, blob, 0) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    state_fields f;
+    memcpy(&f, blob + sizeof(state_header), sizeof f);
+    const unsigned char *p = blob + sizeof(state_header) + sizeof f;
+    memcpy(inst->v, p, inst->model->n_vars * sizeof(double));
+    memcpy(inst->core, p + inst->model->n_vars * sizeof(double), inst->model->core_size);
+    inst->state = (qc_state)f.state;
+    inst->dirty = f.dirty;
+    inst->core_ready = f.core_ready;
+    inst->stale = f.core_ready; /* Python recomputes the direct-feedthrough outputs after a restore too */
+    inst->time = f.time;
+    inst->start_time = f.start_time;
+    memcpy(inst->failed, f.failed, sizeof f.failed);
+    char t[QC_REPR_LEN];
+    qc_fmt_g(inst->time, 6, t);
+    qc_info(inst, "%s: FMU state restored (t = %s s)", fn, t);
+    return QC_STATUS_OK;
+}
+
+int qc_state_free(qc_instance *inst, const char *fn, void **state)
+{
+    (void)inst;
+    (void)fn;
+    if (state == NULL || *state == NULL) return QC_STATUS_OK;
+    free(*state);
+    *state = NULL;
+    return QC_STATUS_OK;
+}
+
+int qc_state_serialize(qc_instance *inst, const char *fn, const void *state, unsigned char *out, size_t size)
+{
+    if (qc_not_null(inst, fn, state, "FMUstate") != QC_STATUS_OK || qc_not_null(inst, fn, out, "serializedState") != QC_STATUS_OK)
+        return QC_STATUS_ERROR;
+    if (check_blob(inst, fn, state, 0) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    if (size != qc_state_size(inst))
+        return qc_error(inst, "%s: size %zu given, a serialized FMU state of %s has %zu bytes; call refused", fn, size,
+                        inst->model->name, qc_state_size(inst));
+    memcpy(out, state, size);
+    return QC_STATUS_OK;
+}
+
+int qc_state_deserialize(qc_instance *inst, const char *fn, const unsigned char *in, size_t size, void **state)
+{
+    if (qc_not_null(inst, fn, in, "serializedState") != QC_STATUS_OK || qc_not_null(inst, fn, state, "FMUstate") != QC_STATUS_OK)
+        return QC_STATUS_ERROR;
+    if (check_blob(inst, fn, in, size ? size : 1) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    unsigned char *blob = malloc(size);
+    if (blob == NULL) return qc_error(inst, "%s: out of memory for an FMU state of %zu bytes", fn, size);
+    memcpy(blob, in, size);
+    *state = blob;
+    return QC_STATUS_OK;
+}

@@ -1,0 +1,1 @@
+#define QC_INSTANTIATION_TOKEN "{gain-test}"
