@@ -133,7 +133,11 @@ def _run(cmd: list[str], cwd: Path, what: str) -> str:
 def _compile(cc: str, stage: Path, sources: list[str], what: str, extra: tuple[str, ...] = ()) -> None:
     (stage / "obj").mkdir(exist_ok=True)
     for name in sources:
-        _run([cc, *CFLAGS, *WARNINGS, *extra, "-I.", "-c", name, "-o", f"obj/{Path(name).stem}.o"], stage, f"{what}: compiling {name}")
+        _run(
+            [cc, *CFLAGS, *WARNINGS, *extra, "-I.", "-c", name, "-o", f"obj/{Path(name).stem}.o"],
+            stage,
+            f"{what}: compiling {name}",
+        )
 
 
 def _symbols(stage: Path, obj: str, what: str) -> tuple[set[str], set[str]]:
@@ -196,8 +200,10 @@ def check_elf(so: Path, fmi_version: int, what: str) -> None:
     exported = {line.split()[-1] for line in out.splitlines() if line.strip()}
     expected = expected_exports(fmi_version)
     if exported != expected:
-        raise NativeBuildError(f"{what}: {so.name} exports {sorted(exported - expected)} beyond the FMI functions "
-                               f"and lacks {sorted(expected - exported)}")
+        raise NativeBuildError(
+            f"{what}: {so.name} exports {sorted(exported - expected)} beyond the FMI functions "
+            f"and lacks {sorted(expected - exported)}"
+        )
     dyn = _run(["objdump", "-p", str(so)], so.parent, f"{what}: objdump -p")
     needed = set(re.findall(r"NEEDED\s+(\S+)", dyn))
     if not needed <= ALLOWED_LIBRARIES:
@@ -251,19 +257,21 @@ def model_description_fmi2(py_root: ET.Element, sources: list[str], token: str) 
     root.set("generationTool", GENERATION_TOOL)
     cs = root.find("CoSimulation")
     cs.attrib.clear()
-    cs.attrib.update({
-        "modelIdentifier": model,
-        "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true",
-        "canInterpolateInputs": "false",
-        "maxOutputDerivativeOrder": "0",
-        "canRunAsynchronuously": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "true",
-        "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true",
-        "providesDirectionalDerivative": "false",
-    })
+    cs.attrib.update(
+        {
+            "modelIdentifier": model,
+            "needsExecutionTool": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "canInterpolateInputs": "false",
+            "maxOutputDerivativeOrder": "0",
+            "canRunAsynchronuously": "false",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "true",
+            "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true",
+            "providesDirectionalDerivative": "false",
+        }
+    )
     for child in list(cs):
         cs.remove(child)
     sf = ET.SubElement(cs, "SourceFiles")
@@ -298,23 +306,27 @@ def model_description_fmi3(py_root: ET.Element, token: str) -> bytes:
             root.set(key, py_root.get(key))
     root.set("generationTool", GENERATION_TOOL)
     root.set("variableNamingConvention", py_root.get("variableNamingConvention", "flat"))
-    ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": model,
-        "needsExecutionTool": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canGetAndSetFMUState": "true",
-        "canSerializeFMUState": "true",
-        "providesDirectionalDerivatives": "false",
-        "providesAdjointDerivatives": "false",
-        "providesPerElementDependencies": "false",
-        "canHandleVariableCommunicationStepSize": "true",
-        "maxOutputDerivativeOrder": "0",
-        "providesIntermediateUpdate": "false",
-        "mightReturnEarlyFromDoStep": "false",
-        "canReturnEarlyAfterIntermediateUpdate": "false",
-        "hasEventMode": "false",
-        "providesEvaluateDiscreteStates": "false",
-    })
+    ET.SubElement(
+        root,
+        "CoSimulation",
+        {
+            "modelIdentifier": model,
+            "needsExecutionTool": "false",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canGetAndSetFMUState": "true",
+            "canSerializeFMUState": "true",
+            "providesDirectionalDerivatives": "false",
+            "providesAdjointDerivatives": "false",
+            "providesPerElementDependencies": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "maxOutputDerivativeOrder": "0",
+            "providesIntermediateUpdate": "false",
+            "mightReturnEarlyFromDoStep": "false",
+            "canReturnEarlyAfterIntermediateUpdate": "false",
+            "hasEventMode": "false",
+            "providesEvaluateDiscreteStates": "false",
+        },
+    )
     units = copy.deepcopy(py_root.find("UnitDefinitions"))
     if units is None:
         units = ET.Element("UnitDefinitions")
@@ -328,15 +340,27 @@ def model_description_fmi3(py_root: ET.Element, token: str) -> bytes:
         ET.SubElement(root, "DefaultExperiment", dict(de.attrib))
     mv = ET.SubElement(root, "ModelVariables")
     time_vr = len(svs)
-    ET.SubElement(mv, "Float64", {"name": "time", "valueReference": str(time_vr), "causality": "independent",
-                                  "variability": "continuous", "description": "simulation time", "unit": "s"})
+    ET.SubElement(
+        mv,
+        "Float64",
+        {
+            "name": "time",
+            "valueReference": str(time_vr),
+            "causality": "independent",
+            "variability": "continuous",
+            "description": "simulation time",
+            "unit": "s",
+        },
+    )
     vr_of = {}
     for i, sv in enumerate(svs, start=1):
         vr_of[i] = sv.get("valueReference")
         typ = sv[0]
         tag = {"Real": "Float64", "Integer": "Int32"}.get(typ.tag)
         if tag is None:
-            raise NativeBuildError(f"{model} (FMI 3): variable {sv.get('name')} has type {typ.tag}, which has no FMI 3 mapping here")
+            raise NativeBuildError(
+                f"{model} (FMI 3): variable {sv.get('name')} has type {typ.tag}, which has no FMI 3 mapping here"
+            )
         attrs = {"name": sv.get("name"), "valueReference": sv.get("valueReference")}
         for key in ("description", "causality", "variability", "initial"):
             if sv.get(key) is not None:
@@ -383,8 +407,10 @@ def _opening_comment(text: str) -> str:
     m = re.match(r"\s*/\*(.*?)\*/", text, flags=re.S)
     if not m:
         return ""
-    return "\n".join(line.strip()[2:] if line.strip().startswith("* ") else line.strip().lstrip("*") for line in
-                     m.group(1).strip("\n").splitlines()).strip()
+    return "\n".join(
+        line.strip()[2:] if line.strip().startswith("* ") else line.strip().lstrip("*")
+        for line in m.group(1).strip("\n").splitlines()
+    ).strip()
 
 
 def documentation(model: str, fmi_version: int, py_root: ET.Element, sources: dict[str, bytes], platforms: list[str]) -> bytes:
@@ -392,20 +418,32 @@ def documentation(model: str, fmi_version: int, py_root: ET.Element, sources: di
     eq_files = [n for n in sorted(sources) if n.endswith(".c") and not n.startswith(("qc_fmi", "qc_instance", "qc_fmt"))]
     eq_files.sort(key=lambda n: (n != f"{model}.c", n))
     sections = "".join(
-        f"<h3><code>{html.escape(n)}</code></h3><pre>{html.escape(_opening_comment(sources[n].decode()))}</pre>" for n in eq_files)
+        f"<h3><code>{html.escape(n)}</code></h3><pre>{html.escape(_opening_comment(sources[n].decode()))}</pre>" for n in eq_files
+    )
     svs = _variables(py_root)
     names = {i: sv.get("name") for i, sv in enumerate(svs, start=1)}
-    direct = {int(u.get("index")): [names[int(d)] for d in (u.get("dependencies") or "").split()]
-              for u in py_root.find("ModelStructure").find("Outputs")}
+    direct = {
+        int(u.get("index")): [names[int(d)] for d in (u.get("dependencies") or "").split()]
+        for u in py_root.find("ModelStructure").find("Outputs")
+    }
     rows = []
     for i, sv in enumerate(svs, start=1):
         typ = sv[0]
         rng = ""
         if typ.get("min") is not None or typ.get("max") is not None:
             rng = f"[{typ.get('min', '')}, {typ.get('max', '')}]"
-        cells = (sv.get("name"), sv.get("valueReference"), sv.get("causality"), sv.get("variability"),
-                 {"Real": "Float64", "Integer": "Int32"}[typ.tag] if fmi_version == 3 else typ.tag, typ.get("unit", ""),
-                 typ.get("start", ""), rng, ", ".join(direct.get(i, [])), sv.get("description", ""))
+        cells = (
+            sv.get("name"),
+            sv.get("valueReference"),
+            sv.get("causality"),
+            sv.get("variability"),
+            {"Real": "Float64", "Integer": "Int32"}[typ.tag] if fmi_version == 3 else typ.tag,
+            typ.get("unit", ""),
+            typ.get("start", ""),
+            rng,
+            ", ".join(direct.get(i, [])),
+            sv.get("description", ""),
+        )
         rows.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>")
     plats = ", ".join(f"<code>binaries/{p}</code>" for p in platforms)
     page = f"""<!DOCTYPE html>
@@ -415,8 +453,9 @@ td,th{{border:1px solid #ccc;padding:2px 6px;font-size:90%}}pre{{background:#f6f
 <body><h1>{model}</h1><p>{html.escape(py_root.get("description", ""))}</p>
 <p>FMI {fmi_version}.0 Co-Simulation, native: C99 compiled with <code>{html.escape(" ".join(CFLAGS))}</code>,
 linked against libc and libm only. Binaries: {plats}. It needs nothing else: no Python, no environment
-variables, no resources. The C sources are in <code>sources/</code> ({'the CoSimulation element lists them' if fmi_version == 2
-else '<code>sources/buildDescription.xml</code>'}) for other platforms. It computes what the Python FMU of the same name
+variables, no resources. The C sources are in <code>sources/</code> ({
+        "the CoSimulation element lists them" if fmi_version == 2 else "<code>sources/buildDescription.xml</code>"
+    }) for other platforms. It computes what the Python FMU of the same name
 computes (the same operations in the same order, so the same doubles).</p>
 <p>Errors are reported as fmi{fmi_version}Error with a log line naming the instance, the function, the variable or value
 and the time: a non-finite input or parameter (refused, the last finite value kept), a parameter out of range (at
@@ -475,8 +514,10 @@ def _cross_compile_windows(stage: Path, c_files: list[str], model: str, fmi_vers
     exported = set(pe_exports(dll.read_bytes()))
     expected = expected_exports(fmi_version)
     if exported != expected:
-        raise NativeBuildError(f"{what}: {dll.name} exports {sorted(exported - expected)} beyond the FMI functions "
-                               f"and lacks {sorted(expected - exported)}")
+        raise NativeBuildError(
+            f"{what}: {dll.name} exports {sorted(exported - expected)} beyond the FMI functions "
+            f"and lacks {sorted(expected - exported)}"
+        )
     return dll.read_bytes()
 
 
@@ -485,7 +526,7 @@ def pe_exports(data: bytes) -> list[str]:
     import struct
 
     pe = struct.unpack_from("<I", data, 0x3C)[0]
-    if data[pe:pe + 4] != b"PE\0\0":
+    if data[pe : pe + 4] != b"PE\0\0":
         raise NativeBuildError("not a PE file")
     n_sections, opt_size = struct.unpack_from("<H", data, pe + 6)[0], struct.unpack_from("<H", data, pe + 20)[0]
     opt = pe + 24
@@ -512,15 +553,16 @@ def pe_exports(data: bytes) -> list[str]:
     out = []
     for i in range(n_names):
         p = offset(struct.unpack_from("<I", data, names_at + 4 * i)[0])
-        out.append(data[p:data.index(b"\0", p)].decode())
+        out.append(data[p : data.index(b"\0", p)].decode())
     return out
 
 
 # -- the build --------------------------------------------------------------------------------------
 
 
-def build_native(model: str, fmi_version: int, out_dir: Path, python_fmu: Path, validate: bool = True,
-                 cross: bool = True) -> Path:
+def build_native(
+    model: str, fmi_version: int, out_dir: Path, python_fmu: Path, validate: bool = True, cross: bool = True
+) -> Path:
     """Build `out_dir`/<model>.fmu, FMI `fmi_version` (2 or 3) Co-Simulation, from the Python FMU `python_fmu`."""
     what = f"{model} (FMI {fmi_version})"
     if fmi_version not in (2, 3):
@@ -532,8 +574,10 @@ def build_native(model: str, fmi_version: int, out_dir: Path, python_fmu: Path, 
     py_md = _python_md(Path(python_fmu), model, fmi_version)
     py_root = ET.fromstring(py_md)
     if py_root.get("modelName") != model or py_root.get("fmiVersion") != "2.0":
-        raise NativeBuildError(f"{what}: {python_fmu} is the FMI {py_root.get('fmiVersion')} FMU of "
-                               f"{py_root.get('modelName')!r}, not the Python FMU of {model}")
+        raise NativeBuildError(
+            f"{what}: {python_fmu} is the FMI {py_root.get('fmiVersion')} FMU of "
+            f"{py_root.get('modelName')!r}, not the Python FMU of {model}"
+        )
     gen_vars = _gen_vars()
     try:
         vars_h = gen_vars.vars_header(py_md)

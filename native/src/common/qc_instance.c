@@ -179,7 +179,8 @@ int qc_allowed(qc_instance *inst, const char *fn, unsigned allowed)
         if (fn == api->do_step) break;
         return qc_error(inst, "%s called in initialization mode (before %s); %s", fn, api->exit_init, refusal(inst, fn));
     case QC_STEP_MODE:
-        return qc_error(inst, "%s called after initialization (%s); %s", fn, api->exit_init, refusal(inst, fn));
+        if (fn == api->exit_init) return qc_error(inst, "%s called a second time; call refused", fn);
+        return qc_error(inst, "%s called after initialization; %s", fn, refusal(inst, fn));
     case QC_TERMINATED:
         return qc_error(inst, "%s called after %s; %s", fn, api->terminate, refusal(inst, fn));
     }
@@ -213,8 +214,8 @@ static int check_reference(qc_instance *inst, const char *fn, unsigned int vr, q
     *var = NULL;
     if (is_time_variable(inst, vr)) {
         if (type != QC_REAL)
-            return qc_error(inst, "%s: value reference %u is time, %s %s variable; use %s", fn, vr, article(api->real_type),
-                            api->real_type, is_set ? api->set_real : api->get_real);
+            return qc_error(inst, "%s: value reference %u is time, %s %s variable, not %s", fn, vr, article(api->real_type),
+                            api->real_type, type_name(api, type));
         return QC_STATUS_OK;
     }
     if (vr >= n)
@@ -223,9 +224,11 @@ static int check_reference(qc_instance *inst, const char *fn, unsigned int vr, q
     const qc_var *v = &inst->model->vars[vr];
     if (v->type != type) {
         const char *tn = type_name(api, v->type);
-        const char *use = v->type == QC_INTEGER ? (is_set ? api->set_int : api->get_int) : (is_set ? api->set_real : api->get_real);
-        return qc_error(inst, "%s: value reference %u is %s, %s %s variable; use %s", fn, vr, v->name, article(tn), tn, use);
+        return qc_error(inst, "%s: value reference %u is %s, %s %s variable, not %s", fn, vr, v->name, article(tn), tn,
+                        type_name(api, type));
     }
+    if (is_set && v->causality == QC_OUTPUT)
+        return qc_error(inst, "%s: value reference %u is the output %s: only inputs and parameters can be set", fn, vr, v->name);
     *var = v;
     return QC_STATUS_OK;
 }
@@ -237,17 +240,14 @@ int qc_no_such_type(qc_instance *inst, const char *fn, const unsigned int vr[], 
     const qc_api *api = inst->api;
     unsigned int r = vr[0];
     size_t nv = inst->model->n_vars;
-    int is_set = strstr(fn, "Set") != NULL;
     if (is_time_variable(inst, r))
-        return qc_error(inst, "%s: value reference %u is time, %s %s variable; use %s", fn, r, article(api->real_type),
-                        api->real_type, is_set ? api->set_real : api->get_real);
+        return qc_error(inst, "%s: value reference %u is time, %s %s variable, not %s", fn, r, article(api->real_type),
+                        api->real_type, type_name_);
     if (r >= nv)
         return qc_error(inst, "%s: unknown value reference %u (this FMU has 0..%zu)", fn, r, api->has_time_variable ? nv : nv - 1);
     const qc_var *v = &inst->model->vars[r];
     const char *tn = type_name(api, v->type);
-    const char *use = v->type == QC_INTEGER ? (is_set ? api->set_int : api->get_int) : (is_set ? api->set_real : api->get_real);
-    return qc_error(inst, "%s: value reference %u is %s, %s %s variable (this FMU has no %s variables); use %s", fn, r,
-                    v->name, article(tn), tn, type_name_, use);
+    return qc_error(inst, "%s: value reference %u is %s, %s %s variable, not %s", fn, r, v->name, article(tn), tn, type_name_);
 }
 
 /* ---- variables -------------------------------------------------------------------------------------- */
@@ -301,11 +301,8 @@ int qc_set(qc_instance *inst, const char *fn, const unsigned int vr[], size_t n,
         const qc_var *var;
         if (check_reference(inst, fn, vr[i], type, 1, &var) != QC_STATUS_OK) return QC_STATUS_ERROR;
         if (var == NULL)
-            return qc_error(inst, "%s: time (value reference %u) is the independent variable; it cannot be set; value refused", fn,
-                            vr[i]);
-        if (var->causality == QC_OUTPUT)
-            return qc_error(inst, "%s: %s (value reference %u) is an output; outputs cannot be set; value refused", fn, var->name,
-                            vr[i]);
+            return qc_error(inst, "%s: value reference %u is the independent variable time: only inputs and parameters can be set",
+                            fn, vr[i]);
     }
     int status = QC_STATUS_OK;
     const int stepping = inst->state == QC_STEP_MODE;
@@ -342,7 +339,7 @@ int qc_setup(qc_instance *inst, const char *fn, double start_time)
     if (!isfinite(start_time)) {
         char value[QC_REPR_LEN];
         qc_repr(start_time, value);
-        return qc_error(inst, "%s: start time %s s is not finite; call refused", fn, value);
+        return qc_error(inst, "%s: start time %s s must be finite; call refused", fn, value);
     }
     inst->start_time = inst->time = start_time;
     return QC_STATUS_OK;
@@ -393,6 +390,31 @@ int qc_exit_init(qc_instance *inst, const char *fn)
     return QC_STATUS_OK;
 }
 
+/* A core error in a step. The cores' own errors name the time ("t = ..."); any other text is a Python
+ * exception's "<Type>: <text>" from an intermediate result (the Python runtime's wording for both). */
+static int step_failed(qc_instance *inst, double t, double h, const char *text)
+{
+    const qc_model *m = inst->model;
+    if (strncmp(text, "t = ", 4) == 0) return qc_error(inst, "%s", text);
+    char ts[QC_REPR_LEN], hs[QC_REPR_LEN], where[QC_MSG_LEN] = "";
+    qc_fmt_g(t, 6, ts);
+    qc_repr(h, hs);
+    const qc_var *largest = NULL;
+    double size = 0.0;
+    for (size_t i = 0; i < m->n_vars; i++)
+        if (m->vars[i].causality == QC_INPUT && (largest == NULL || fabs(inst->v[i]) > size)) {
+            largest = &m->vars[i];
+            size = fabs(inst->v[i]);
+        }
+    if (largest != NULL) {
+        char ss[QC_REPR_LEN];
+        qc_fmt_g(size, 6, ss);
+        snprintf(where, sizeof where, "; largest input |%s| = %s", largest->name, ss);
+    }
+    return qc_error(inst, "t = %s s: the step of h = %s s failed: %s (an intermediate result became non-finite%s)", ts, hs, text,
+                    where);
+}
+
 int qc_do_step(qc_instance *inst, const char *fn, double t, double h)
 {
     const qc_model *m = inst->model;
@@ -421,7 +443,7 @@ int qc_do_step(qc_instance *inst, const char *fn, double t, double h)
     memcpy(inst->v_before, inst->v, m->n_vars * sizeof(double));
     if (m->step(inst->core, inst->v, t, h, &err) != QC_OK) {
         memcpy(inst->v, inst->v_before, m->n_vars * sizeof(double));
-        return qc_error(inst, "%s", err.text);
+        return step_failed(inst, t, h, err.text);
     }
     for (size_t i = 0; i < m->n_vars; i++)
         if (m->vars[i].causality == QC_OUTPUT && !isfinite(inst->v[i])) {
@@ -494,7 +516,7 @@ static int check_blob(qc_instance *inst, const char *fn, const unsigned char *bl
         return qc_error(inst, "%s: not an FMU state of this FMU (no quadcosim FMU state header); state refused", fn);
     h.model[NAME_LEN - 1] = h.token[NAME_LEN - 1] = '\0';
     if (strcmp(h.model, mine.model) != 0)
-        return qc_error(inst, "%s: the FMU state is one of model %s, not of %s; state refused", fn, h.model, mine.model);
+        return qc_error(inst, "%s: the state was saved by a %s instance, not %s", fn, h.model, mine.model);
     if (strcmp(h.token, mine.token) != 0 || h.fmi_version != mine.fmi_version)
         return qc_error(inst, "%s: the FMU state is one of another build of %s (FMI %u, token %s; this FMU: FMI %u, token %s); state refused",
                         fn, mine.model, (unsigned)h.fmi_version, h.token, (unsigned)mine.fmi_version, mine.token);
