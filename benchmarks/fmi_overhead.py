@@ -17,8 +17,8 @@ import statistics
 import time
 from pathlib import Path
 
-from quadcosim import master as M
-from quadcosim import scenario as S
+from quadcosim.cosim import master as M
+from quadcosim.cosim import scenario as S
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -39,8 +39,8 @@ from typing import Any
 
 import numpy as np
 
-from .master import ROLE_ORDER, Instance
-from .scenario import Scenario
+from .cosim.master import ROLE_ORDER, Instance
+from .cosim.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "scenarios" / "paper.toml"
@@ -226,7 +226,7 @@ def max_difference(a: Trajectory, b: Trajectory) -> float:
 # -- per-FMU call costs ---------------------------------------------------------------------------------
 def fmu_call_costs(sc: Scenario, n_steps: int = 5000) -> dict[str, dict[str, float]]:
     """Microseconds per step spent in each FMU's setReal, doStep and getReal (the master's calls, timed)."""
-    from .master import Wiring
+    from .cosim.master import Wiring
 
     sc = sc.with_settings(stop=sc.start + n_steps * sc.step)
     log: list[str] = []
@@ -446,7 +446,7 @@ def report(r: dict) -> str:
 def memory_growth(scenario: Path = PAPER, stops: tuple[float, ...] = (80.0, 400.0, 1200.0, 3600.0),
                   fmu_dir: Path | None = None) -> list[dict[str, float]]:
     """Peak RSS of `quadcosim run --stream-only` for runs of growing length (flat memory means streaming works)."""
-    from .scenario import load
+    from .cosim.scenario import load
 
     sc = load(scenario, fmu_dir)
     out = []

@@ -6,7 +6,7 @@ import json
 import tempfile
 from pathlib import Path
 
-from . import scenario as S
+from .cosim import scenario as S
 
 
 def add_parser(sub) -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import scenario as S
+from .cosim import scenario as S
 
 
 def add_parser(sub) -> None:

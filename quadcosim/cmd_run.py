@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from . import scenario as S
+from .cosim import scenario as S
 
 
 def add_parser(sub) -> None:
@@ -23,7 +23,7 @@ def add_parser(sub) -> None:
 
 def handle(args) -> int:
     from .cli import out_dir_for
-    from .runner import run
+    from .cosim.runner import run
 
     sc = S.load(args.scenario, args.fmu_dir)
     out = out_dir_for(args, sc.name)

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import LibcosimError
-from .scenario import Scenario
+from .cosim.scenario import Scenario
 
 LOG_LEVELS = ("trace", "debug", "info", "warning", "error", "fatal")
 

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from .metrics import AXES, VEC
-from .results import atomic_write_bytes
+from .cosim.metrics import AXES, VEC
+from .cosim.results import atomic_write_bytes
 
 WINDOW_NAMES = ("0-2", "2-40", "40-42", "42-80", "all")
 WINDOW_TITLES = {"0-2": "0-2 s (initial transient)", "2-40": "2-40 s (steady, first inertia)",

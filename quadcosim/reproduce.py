@@ -28,9 +28,9 @@ from typing import Any
 
 import numpy as np
 
-from . import scenario as S
+from .cosim import scenario as S
 from .fmus.catalog import ROOT
-from .metrics import AXES, VEC, WINDOWS
+from .cosim.metrics import AXES, VEC, WINDOWS
 
 # The paper's printed values (Tables 2 and 3, DESIGN section 5); printed as "RMSE (rad)" but they are
 # eq. (41)'s sigma_e and look like degrees.
@@ -133,8 +133,8 @@ def _window_masks(t: np.ndarray, stop: float) -> dict[str, np.ndarray]:
 
 def analyse(sc: S.Scenario, time_: np.ndarray, data: np.ndarray, columns: list, params: dict[str, float]) -> tuple[dict, dict]:
     """Events and checks of one run (full resolution) and its figure traces (envelopes + the first HEAD s)."""
-    from .metrics import lumped_truth
-    from .runner import signal_map
+    from .cosim.metrics import lumped_truth
+    from .cosim.runner import signal_map
 
     sm = signal_map(sc, columns)
     names = [c.name for c in columns]
@@ -222,7 +222,7 @@ def effective_parameters(sc: S.Scenario) -> dict[str, float]:
 
 def run_one(path: str, fmu_dir: str | None, out_dir: str) -> dict:
     """Worker: run one scenario into out_dir with quadcosim.runner.run; return its metrics, log and traces."""
-    from .runner import run
+    from .cosim.runner import run
 
     t0 = time.perf_counter()
     name = Path(path).stem
@@ -521,7 +521,7 @@ def run_study(out: Path, jobs: int | None = None, fmu_dir: Path | None = None, s
     traces = {k: v.get("traces", {}) for k, v in results.items()}
     report.write(out, tables, traces)
     tables["wall_time_s"] = time.perf_counter() - t_start
-    from .results import atomic_write_json
+    from .cosim.results import atomic_write_json
 
     atomic_write_json(out / "tables.json", tables)
     crashed = [k for k, v in results.items() if "crash" in v]

@@ -50,12 +50,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import metrics as M
-from . import scenario as S
+from .cosim import metrics as M
+from .cosim import scenario as S
 from fmu_src.control.controllers import CONTROLLERS
 
 from .errors import ScenarioError
-from .scenario import ComponentDef, Scenario, read_toml
+from .cosim.scenario import ComponentDef, Scenario, read_toml
 
 TOP_KEYS = ("sweep", "parameters", "controller_parameters", "grid", "random", "summary")
 SWEEP_KEYS: dict[str, type] = {"name": str, "description": str, "base": str, "controllers": list, "stop": float,

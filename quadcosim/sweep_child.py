@@ -31,8 +31,8 @@ def _watch_parent() -> None:
 
 def main(workdir: str) -> int:
     _watch_parent()
-    from .master import SimulationError
-    from .runner import run
+    from .cosim.master import SimulationError
+    from .cosim.runner import run
 
     d = Path(workdir)
     with open(d / CHILD_IN, "rb") as f:

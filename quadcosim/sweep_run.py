@@ -34,8 +34,8 @@ from pathlib import Path
 from typing import Any
 
 from .errors import SweepSetupError
-from .results import atomic_write_json
-from .scenario import Scenario
+from .cosim.results import atomic_write_json
+from .cosim.scenario import Scenario
 from .sweep import RunSpec, SweepDef
 from .sweep_child import CHILD_IN, CHILD_OUT
 from .sweep_record import RunRecord, columns_for

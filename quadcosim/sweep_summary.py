@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .results import atomic_write_bytes, atomic_write_json
+from .cosim.results import atomic_write_bytes, atomic_write_json
 from .sweep import RunSpec, SweepDef
 from .sweep_record import parse_float
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import pythonfmu
 
-from quadcosim import scenario as S
+from quadcosim.cosim import scenario as S
 
 ROOT = Path(__file__).resolve().parent.parent
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "host.c"

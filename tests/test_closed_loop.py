@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadcosim import metrics as M
-from quadcosim import scenario as S
-from quadcosim.runner import run, signal_map
+from quadcosim.cosim import metrics as M
+from quadcosim.cosim import scenario as S
+from quadcosim.cosim.runner import run, signal_map
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.integration

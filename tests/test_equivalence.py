@@ -2,7 +2,7 @@
 benchmark's engines compute the same trajectory, and the fast CSV and figure writers write the same bytes.
 
 The golden files in tests/golden/ were recorded with the code of commit a06b2bc (before any
-optimisation) through `quadcosim.master.Master`: every 10th row of the record (time and every output
+optimisation) through `quadcosim.cosim.master.Master`: every 10th row of the record (time and every output
 of every FMU). Regenerate them only on purpose:
 
     .venv/bin/python tests/test_equivalence.py --record [--fmu-dir DIR]
@@ -38,7 +38,7 @@ CASES: dict[str, tuple[str, str, float]] = {
 
 def case_scenario(name: str, fmu_dir: Path):
     """The paper scenario with the case's controller, algorithm and stop time, FMUs from `fmu_dir`."""
-    from quadcosim import scenario as S
+    from quadcosim.cosim import scenario as S
 
     model, algorithm, stop = CASES[name]
     sc = S.load(ROOT / "scenarios" / "paper.toml", fmu_dir)
@@ -76,7 +76,7 @@ def test_trajectory_matches_golden(name: str, fmu_dir: Path) -> None:
 @pytest.mark.integration
 def test_controller_fmu_instantiates_repeatedly_in_one_process(fmu_dir: Path) -> None:
     """A controller FMU can be instantiated, freed and instantiated again many times in one process."""
-    from quadcosim.master import Instance
+    from quadcosim.cosim.master import Instance
 
     sc = case_scenario("adaptive_gs_10s", fmu_dir)
     spec = next(c for c in sc.master().components if c.role == "controller")
@@ -148,7 +148,7 @@ def _savetxt(block: np.ndarray) -> bytes:
 
 def test_csv_text_is_what_numpy_savetxt_writes() -> None:
     """The CSV formatter writes np.savetxt's bytes for random bit patterns, constant, repeated and special columns."""
-    from quadcosim.results import _savetxt_bytes
+    from quadcosim.cosim.sink import _savetxt_bytes
 
     rng = np.random.default_rng(5)
     bits = rng.integers(0, 2**64 - 1, size=(500, 8), dtype=np.uint64).view(np.float64)
@@ -162,10 +162,10 @@ def test_csv_text_is_what_numpy_savetxt_writes() -> None:
 @pytest.mark.integration
 def test_forked_writer_writes_the_same_files_as_the_in_line_one(fmu_dir: Path, tmp_path: Path, monkeypatch) -> None:
     """The CSV and every figure written by the forked helper equal, byte for byte, those written in line."""
-    from quadcosim.results import can_fork_writer
-    from quadcosim.runner import run
+    from quadcosim.cosim.sink import can_fork
+    from quadcosim.cosim.runner import run
 
-    if not can_fork_writer():
+    if not can_fork():
         pytest.skip("forking a writer is not possible here")
     sc = case_scenario("adaptive_usde_gs_80s", fmu_dir).with_settings(stop=0.5)
     run(sc, tmp_path / "forked", progress=False)

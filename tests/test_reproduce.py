@@ -12,7 +12,7 @@ import pytest
 from quadcosim import report
 from quadcosim.cli import main
 from quadcosim.reproduce import STUDY, scenario_dir_default
-from quadcosim.results import read_csv
+from quadcosim.cosim.results import read_csv
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 

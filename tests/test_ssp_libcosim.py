@@ -10,7 +10,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-from quadcosim import scenario as S
+from quadcosim.cosim import scenario as S
 from quadcosim.cli import main as cli_main
 from quadcosim.ssp import export_ssp
 
@@ -113,7 +113,7 @@ def test_export_ssp_user_errors_exit_2_without_a_file(fmu_dir, tmp_path, capsys,
 
 def test_failed_export_leaves_the_previous_archive_intact(fmu_dir, tmp_path, monkeypatch):
     """When the write fails before it completes (here: fsync), the previous .ssp stays byte for byte."""
-    import quadcosim.results as results
+    import quadcosim.cosim.results as results
 
     sc = S.load(scenario_file(tmp_path), fmu_dir)
     out = export_ssp(sc, tmp_path / "a.ssp")

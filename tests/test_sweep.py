@@ -18,7 +18,7 @@ import pytest
 
 from quadcosim import cli
 from quadcosim import sweep as SW
-from quadcosim.scenario import ScenarioError
+from quadcosim.errors import ScenarioError
 from quadcosim.sweep_record import RunRecord, columns_for, read_rows
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -9,8 +9,9 @@ With e = Theta - Theta_d (plant attitude minus reference, both at t_k) and h the
     TV      = sum |tau_{k+1} - tau_k| over consecutive samples inside the window (chattering)
     estimation: RMSE of theta_hat - theta_true and of G1_hat - (its truth)
 
-The truth of G1_hat is G1_true for the adaptive-USDE controller and Dw_true = G1_true + R diag(theta_true) tau
-(the lumped G1 + G2) for the lumped comparators (USDE, ESO, RBFNN); adaptive-only estimates no G1.
+The truth of G1_hat is the controller's registry entry's (fmu_src/control/controllers.py, `lumped_truth`): G1_true
+for the adaptive-USDE controller, Dw_true = G1_true + R diag(theta_true) tau (the lumped G1 + G2) for the lumped
+comparators (USDE, ESO, RBFNN); adaptive-only estimates no G1.
 Samples t_k belong to the window [a, b); the last window also holds t = stop.
 """
 
@@ -21,6 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmu_src.control.controllers import CONTROLLERS, G1
+
+from .frames import rate_matrix_apply
+
 WINDOWS: dict[str, tuple[float, float]] = {
     "0-2": (0.0, 2.0),
     "2-40": (2.0, 40.0),
@@ -30,7 +35,6 @@ WINDOWS: dict[str, tuple[float, float]] = {
 }
 AXES = ("roll", "pitch", "yaw")
 VEC = ("x", "y", "z")
-LUMPED_DW = {"USDEController", "ESOController", "RBFNNController"}
 
 
 def windows_for(start: float, stop: float) -> dict[str, tuple[float, float]]:
@@ -81,20 +85,17 @@ class SignalMap:
 
 
 def lumped_truth(data: np.ndarray, sm: SignalMap, controller_model: str) -> np.ndarray | None:
-    """Truth for the controller's G1_hat columns (see module docstring); None if not estimated."""
-    if sm.g1_true is None or controller_model == "AdaptiveController":
+    """Truth for the controller's G1_hat columns, per its registry entry (see module docstring); None if it
+    estimates no lumped term or is not a registered controller."""
+    kind = CONTROLLERS.get(controller_model)
+    truth = kind.lumped_truth if kind is not None else None
+    if sm.g1_true is None or truth is None:
         return None
     g1 = data[:, sm.g1_true]
-    if controller_model not in LUMPED_DW or sm.theta_true is None:
+    if truth == G1 or sm.theta_true is None:
         return g1
-    roll, pitch = data[:, sm.angle[0]], data[:, sm.angle[1]]
-    sph, cph, tth, sec = np.sin(roll), np.cos(roll), np.tan(pitch), 1.0 / np.cos(pitch)
-    th = data[:, sm.theta_true]
-    tau = data[:, sm.tau]
-    d = th * tau  # diag(theta_true) tau
-    g2 = np.stack([d[:, 0] + sph * tth * d[:, 1] + cph * tth * d[:, 2],
-                   cph * d[:, 1] - sph * d[:, 2],
-                   sph * sec * d[:, 1] + cph * sec * d[:, 2]], axis=1)
+    # Dw = G1 + G2 with G2 = R diag(theta_true) tau.
+    g2 = rate_matrix_apply(data[:, sm.angle[0]], data[:, sm.angle[1]], data[:, sm.theta_true] * data[:, sm.tau])
     return g1 + g2
 
 

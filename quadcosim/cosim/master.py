@@ -33,6 +33,7 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from fmpy import extract, read_model_description
@@ -44,10 +45,10 @@ except ImportError:  # pragma: no cover - FMPy layout differences
     from fmpy.fmi1 import calloc, free  # type: ignore[no-redef]
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 
-from .errors import SimulationError
+from ..errors import SimulationError
+from .sink import Column, Sink
 
 ROLE_ORDER = {"controller": 0, "plant": 1, "reference": 2}
-ALGORITHMS = ("gauss-seidel", "jacobi")
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
 
@@ -63,14 +64,6 @@ class ComponentSpec:
 class Connection:
     src: str  # "instance.variable"
     dst: str
-
-
-@dataclass
-class Column:
-    name: str  # "instance.variable"
-    unit: str
-    instance: str
-    variable: str
 
 
 class _Extracted:
@@ -181,6 +174,12 @@ class Instance:
             self.instantiated = False
 
 
+# One call of the loop: (function, arguments, failure). `failure` = (instance, FMI call, status to report, or None
+# for the one returned) for a call whose status is checked; None for a gather (memcpy, np.take), which has none.
+Failure = tuple[str, str, int | None]
+Call = tuple[Callable[..., Any], tuple, Failure | None]
+
+
 class _Wired:
     """One instance in the loop: raw FMI functions and every argument of its calls, built once.
 
@@ -205,9 +204,23 @@ class _Wired:
         self.post: tuple[tuple, ...] = ()
         self.direct: tuple[tuple, ...] = ()
 
-    def call_args(self, set_inputs: bool = True) -> tuple:
-        return (self.name, self.set, self.set_args if set_inputs else None, self.gather, self.do, self.comp,
-                self.get, self.post)
+    def set_calls(self) -> list[Call]:
+        """Its inputs: gathered into the input buffer (if not read in place), then one fmi2SetReal."""
+        if self.set_args is None:
+            return []
+        return [*((fn, args, None) for fn, args in self.gather), (self.set, self.set_args, (self.name, "fmi2SetReal", 3))]
+
+    def step_call(self, tc: ctypes.c_double, hc: ctypes.c_double) -> Call:
+        """fmi2DoStep(t, h): the time in the shared c_double `tc`, updated once per step."""
+        return (self.do, (self.comp, tc, hc, 1), (self.name, "fmi2DoStep", None))
+
+    def get_calls(self, which: tuple[tuple, ...]) -> list[Call]:
+        """fmi2GetReal of the output blocks `which` (self.post or self.direct) into the output vector."""
+        return [(self.get, args, (self.name, "fmi2GetReal", 3)) for args in which]
+
+    def exchange(self, tc: ctypes.c_double, hc: ctypes.c_double, set_inputs: bool = True) -> list[Call]:
+        """Its inputs (unless already set), its step, then its outputs."""
+        return [*(self.set_calls() if set_inputs else ()), self.step_call(tc, hc), *self.get_calls(self.post)]
 
 
 class Wiring:
@@ -290,12 +303,14 @@ class Wiring:
             every = get_calls(list(range(len(inst.outputs))))
             for a in every:
                 if w.get(*a) > 1:
-                    raise self.failure(w.name, "fmi2GetReal", 3, None)
+                    raise self.failure((w.name, "fmi2GetReal", 3), 3, None)
             self.wired.append(w)
         self.order = sorted(self.wired, key=lambda w: ROLE_ORDER.get(w.inst.role, 1))
 
-    def failure(self, name: str, call: str, status: int, t: float | None) -> SimulationError:
-        return SimulationError(self.by_name[name].failure(call, status, t), t, name)
+    def failure(self, fail: Failure, status: int, t: float | None) -> SimulationError:
+        """The error of a refused call: `fail` names the instance and the call (and the status to report, if fixed)."""
+        name, call, reported = fail
+        return SimulationError(self.by_name[name].failure(call, status if reported is None else reported, t), t, name)
 
 
 _MEMCPY = ctypes.CDLL(None).memcpy
@@ -323,7 +338,66 @@ class RunResult:
     error: SimulationError | None = None
 
 
-Sink = Callable[[np.ndarray, np.ndarray], None]  # (time chunk, data chunk)
+# -- the orderings: which calls come before the row of step k is taken, and which after --------------------------
+
+
+def gauss_seidel(order: list[_Wired], tc: ctypes.c_double, hc: ctypes.c_double) -> tuple[list[Call], list[Call]]:
+    """Each FMU steps on the newest outputs of the others, in role order. The FMUs before the first plant
+    (the controllers) step on their inputs; then every plant takes its inputs and its direct-feedthrough
+    outputs are read: the row is taken; then the plants and the rest step (the rest on inputs set right
+    before their own step)."""
+    snap = next((j for j, w in enumerate(order) if w.is_plant), len(order))
+    plants = [w for w in order if w.is_plant]
+    before = [c for w in order[:snap] for c in w.exchange(tc, hc)]
+    before += [c for w in plants for c in w.set_calls()] + [c for w in plants for c in w.get_calls(w.direct)]
+    after = [c for w in order[snap:] for c in w.exchange(tc, hc, set_inputs=not w.is_plant)]
+    return before, after
+
+
+def jacobi(order: list[_Wired], tc: ctypes.c_double, hc: ctypes.c_double) -> tuple[list[Call], list[Call]]:
+    """Every FMU steps on the outputs of the previous exchange: all inputs are set and the plants'
+    direct-feedthrough outputs read, the row is taken, then every FMU steps and every output is read."""
+    plants = [w for w in order if w.is_plant]
+    before = [c for w in order for c in w.set_calls()] + [c for w in plants for c in w.get_calls(w.direct)]
+    after = [w.step_call(tc, hc) for w in order] + [c for w in order for c in w.get_calls(w.post)]
+    return before, after
+
+
+ORDERINGS: dict[str, Callable[[list[_Wired], ctypes.c_double, ctypes.c_double], tuple[list[Call], list[Call]]]] = {
+    "gauss-seidel": gauss_seidel,
+    "jacobi": jacobi,
+}
+ALGORITHMS = tuple(ORDERINGS)
+
+
+class _Record:
+    """The rows of a run: a preallocated chunk handed to the sink when full, and (keep) the whole record."""
+
+    def __init__(self, n: int, n_out: int, keep: bool, chunk: int, sink: Sink | None,
+                 progress: Callable[[int], None] | None) -> None:
+        self.chunk = max(1, min(chunk, n))
+        self.time = np.empty(self.chunk)
+        self.data = np.empty((self.chunk, n_out))
+        self.keep_time = np.empty(n) if keep else None
+        self.keep_data = np.empty((n, n_out)) if keep else None
+        self.sink = sink
+        self.progress = progress
+
+    def flush(self, fill: int, end: int) -> None:
+        """The first `fill` rows of the chunk are rows end - fill .. end - 1 of the record."""
+        if fill > 0:
+            if self.keep_time is not None:
+                self.keep_time[end - fill : end] = self.time[:fill]
+                self.keep_data[end - fill : end] = self.data[:fill]
+            if self.sink is not None:
+                self.sink.write(self.time[:fill].copy(), self.data[:fill].copy())
+        if self.progress is not None:
+            self.progress(end)
+
+    def kept(self, rows: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+        if self.keep_time is None:
+            return None, None
+        return self.keep_time[:rows], self.keep_data[:rows]
 
 
 class Master:
@@ -331,7 +405,7 @@ class Master:
 
     def __init__(self, components: list[ComponentSpec], connections: list[Connection], *, step: float,
                  start: float = 0.0, stop: float, algorithm: str = "gauss-seidel") -> None:
-        if algorithm not in ALGORITHMS:
+        if algorithm not in ORDERINGS:
             raise ValueError(f"algorithm {algorithm!r}: must be one of {ALGORITHMS}")
         self.components = components
         self.connections = connections
@@ -371,38 +445,28 @@ class Master:
     def _run(self, insts: list[Instance], log: list[str], sink: Sink | None, keep: bool, chunk: int,
              progress: Callable[[int], None] | None) -> RunResult:
         wiring = Wiring(insts, self.connections)
-        columns = wiring.columns
-        if sink is not None and hasattr(sink, "set_columns"):
-            sink.set_columns(columns)
+        if sink is not None:
+            sink.set_columns(wiring.columns)
         for inst in insts:
             inst.instantiate(self.start, self.stop)
         wiring.connect()
-        cur = wiring.cur
-        n_out = len(columns)
-        n = self.n_steps
-        h = self.step
-        t0 = self.start
-        keep_time = np.empty(n) if keep else None
-        keep_data = np.empty((n, n_out)) if keep else None
-        chunk = max(1, min(chunk, n))
-        buf_t = np.empty(chunk)
-        buf = np.empty((chunk, n_out))
-        error: SimulationError | None = None
-        interrupted = self._interrupted
-        order = wiring.order
-        plants = [w for w in order if w.is_plant]
-        # Gauss-Seidel: the FMUs before the first plant step on their inputs; then every plant takes its
-        # inputs and its direct-feedthrough outputs are read: the row is taken; then the plants and the
-        # rest step (the rest on inputs set right before their own step).
-        snap_at = next((j for j, w in enumerate(order) if w.is_plant), len(order))
-        before = [w.call_args() for w in order[:snap_at]]
-        after = [w.call_args(set_inputs=not w.is_plant) for w in order[snap_at:]]
-        take_in = [w.call_args() for w in plants]
-        direct = [(w.name, w.get, a) for w in plants for a in w.direct]
-        everyone = [w.call_args() for w in order]
-        gs = self.algorithm == "gauss-seidel"
         # fmi2DoStep without argtypes: the time goes in one shared c_double, updated once per step.
-        tc, hc = ctypes.c_double(t0), ctypes.c_double(h)
+        tc, hc = ctypes.c_double(self.start), ctypes.c_double(self.step)
+        before, after = ORDERINGS[self.algorithm](wiring.order, tc, hc)
+        record = _Record(self.n_steps, len(wiring.columns), keep, chunk, sink, progress)
+        rows, error = self._loop(wiring, before, after, tc, record)
+        return RunResult(wiring.columns, *record.kept(rows), rows, log, error)
+
+    def _loop(self, wiring: Wiring, before: list[Call], after: list[Call], tc: ctypes.c_double,
+              record: _Record) -> tuple[int, SimulationError | None]:
+        """The fixed-step loop: the calls before the row, the row, the calls after it, for every step; returns the
+        number of rows recorded and the error that stopped the run, if any. This is the numeric hot loop (240 000
+        FMI calls in the paper's 80 s): everything it touches is a local, every call's arguments are built once
+        beforehand, and no helper function is called per step."""
+        cur, buf_t, buf, chunk = wiring.cur, record.time, record.data, record.chunk
+        n, h, t0 = self.n_steps, self.step, self.start
+        interrupted = self._interrupted
+        error: SimulationError | None = None
         # No cyclic garbage collection in the loop: a step allocates only acyclic objects (lists, floats),
         # which reference counting frees, while the collector's periodic full passes over every object of
         # the process cost about a tenth of the loop (measured).
@@ -415,88 +479,26 @@ class Master:
                 for k in range(k0, k1):
                     t = t0 + k * h
                     tc.value = t
-                    if gs:
-                        for name, set_real, args, gather, do_step, comp, get_real, post in before:
-                            if args is not None:
-                                for fn, a in gather:
-                                    fn(*a)
-                                if set_real(*args) > 1:
-                                    raise wiring.failure(name, "fmi2SetReal", 3, t)
-                            st = do_step(comp, tc, hc, 1)
-                            if st > 1:
-                                raise wiring.failure(name, "fmi2DoStep", st, t)
-                            for a in post:
-                                if get_real(*a) > 1:
-                                    raise wiring.failure(name, "fmi2GetReal", 3, t)
-                        for name, set_real, args, gather, _, _, _, _ in take_in:
-                            if args is not None:
-                                for fn, a in gather:
-                                    fn(*a)
-                                if set_real(*args) > 1:
-                                    raise wiring.failure(name, "fmi2SetReal", 3, t)
-                        for name, get_real, a in direct:
-                            if get_real(*a) > 1:
-                                raise wiring.failure(name, "fmi2GetReal", 3, t)
-                        buf_t[k - k0] = t
-                        buf[k - k0] = cur
-                        for name, set_real, args, gather, do_step, comp, get_real, post in after:
-                            if args is not None:
-                                for fn, a in gather:
-                                    fn(*a)
-                                if set_real(*args) > 1:
-                                    raise wiring.failure(name, "fmi2SetReal", 3, t)
-                            st = do_step(comp, tc, hc, 1)
-                            if st > 1:
-                                raise wiring.failure(name, "fmi2DoStep", st, t)
-                            for a in post:
-                                if get_real(*a) > 1:
-                                    raise wiring.failure(name, "fmi2GetReal", 3, t)
-                    else:
-                        for name, set_real, args, gather, _, _, _, _ in everyone:
-                            if args is not None:
-                                for fn, a in gather:
-                                    fn(*a)
-                                if set_real(*args) > 1:
-                                    raise wiring.failure(name, "fmi2SetReal", 3, t)
-                        for name, get_real, a in direct:
-                            if get_real(*a) > 1:
-                                raise wiring.failure(name, "fmi2GetReal", 3, t)
-                        buf_t[k - k0] = t
-                        buf[k - k0] = cur
-                        for name, _, _, _, do_step, comp, _, _ in everyone:
-                            st = do_step(comp, tc, hc, 1)
-                            if st > 1:
-                                raise wiring.failure(name, "fmi2DoStep", st, t)
-                        for name, _, _, _, _, _, get_real, post in everyone:
-                            for a in post:
-                                if get_real(*a) > 1:
-                                    raise wiring.failure(name, "fmi2GetReal", 3, t)
+                    for fn, args, fail in before:
+                        status = fn(*args)
+                        if fail is not None and status > 1:
+                            raise wiring.failure(fail, status, t)
+                    buf_t[k - k0] = t
+                    buf[k - k0] = cur
+                    for fn, args, fail in after:
+                        status = fn(*args)
+                        if fail is not None and status > 1:
+                            raise wiring.failure(fail, status, t)
                     if interrupted:
                         raise KeyboardInterrupt
-                self._flush(buf_t, buf, k1 - k0, k1, keep_time, keep_data, sink)
+                record.flush(k1 - k0, k1)
                 k0 = k1
-                if progress is not None:
-                    progress(k1)
             k = n
         except SimulationError as exc:
             error = exc
             # Rows k0..k-1 of this chunk are complete; row k (the failing step) is dropped.
-            self._flush(buf_t, buf, k - k0, k, keep_time, keep_data, sink)
-            if progress is not None:
-                progress(k)
+            record.flush(k - k0, k)
         finally:
             if gc_was_on:
                 gc.enable()
-        rows = k
-        return RunResult(columns, keep_time[:rows] if keep else None, keep_data[:rows] if keep else None,
-                         rows, log, error)
-
-    @staticmethod
-    def _flush(buf_t, buf, fill, end, keep_time, keep_data, sink) -> None:
-        if fill <= 0:
-            return
-        if keep_time is not None:
-            keep_time[end - fill:end] = buf_t[:fill]
-            keep_data[end - fill:end] = buf[:fill]
-        if sink is not None:
-            sink(buf_t[:fill].copy(), buf[:fill].copy())
+        return k, error

@@ -31,9 +31,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from .errors import ScenarioError
-from .fmus.catalog import FMU_DIR, MODELS
-from .fmus.catalog import ROLES as KNOWN_ROLES
+from ..errors import ScenarioError
+from ..fmus.catalog import FMU_DIR, MODELS
+from ..fmus.catalog import ROLES as KNOWN_ROLES
 from .master import ALGORITHMS, ComponentSpec, Connection, Master
 
 ROLES = ("plant", "controller", "reference")
@@ -158,6 +158,8 @@ def _variables(fmu: Path) -> dict:
 
 
 def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]) -> None:
+    """Each value of `params` (converted in place to the variable's type) exists, has the right type and lies in
+    the FMU's range; then the cross-parameter constraints over the component's merged parameters."""
     variables = _variables(comp.fmu)
     for pname, value in params.items():
         key = f"{prefix}" if prefix.endswith(pname) else f"{prefix}.{pname}"
@@ -178,10 +180,19 @@ def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]
                 source, key, f"{value!r} is outside the allowed range [{v.min}, {v.max}] ({v.unit or ''}; {v.description})"
             )
         params[pname] = value
-    # Cross-parameter constraints that a user meets most often, checked here rather than at FMU start.
     merged = {n: (float(x.start) if x.start is not None else None) for n, x in variables.items() if x.causality == "parameter"}
     merged.update(comp.parameters)
     merged.update(params)
+    _check_constraints(source, comp, merged, params)
+
+
+# Parameters that must be > 0 (an FMU would refuse them at initialization; checked here to name the file's key).
+POSITIVE = ("k", "Gamma", "k_Theta", "k_Omega", "omega0", "J_x0", "J_y0", "J_z0", "J_x1", "J_y1", "J_z1", "Gamma_w", "b_rbf",
+            "t_rise")
+
+
+def _check_constraints(source, comp: ComponentDef, merged: dict[str, Any], params: dict[str, Any]) -> None:
+    """Cross-parameter constraints that a user meets most often, checked here rather than at FMU start."""
     for a in "xyz":
         lo, hi = merged.get(f"theta_min_{a}"), merged.get(f"theta_max_{a}")
         if lo is not None and hi is not None and not lo < hi:
@@ -197,22 +208,7 @@ def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]
                 f"components.{comp.name}.parameters.theta_hat0_{a}",
                 f"theta_hat0_{a} = {th0} must lie in [theta_min_{a}, theta_max_{a}] = [{lo}, {hi}]",
             )
-    for name in (
-        "k",
-        "Gamma",
-        "k_Theta",
-        "k_Omega",
-        "omega0",
-        "J_x0",
-        "J_y0",
-        "J_z0",
-        "J_x1",
-        "J_y1",
-        "J_z1",
-        "Gamma_w",
-        "b_rbf",
-        "t_rise",
-    ):
+    for name in POSITIVE:
         if name in params and not params[name] > 0:
             raise ScenarioError(source, f"components.{comp.name}.parameters.{name}", f"{params[name]!r}: must be > 0")
 
@@ -222,6 +218,29 @@ def parse(
 ) -> Scenario:
     """Validate a parsed TOML document and return the Scenario."""
     _unknown(source, "", data, TOP_KEYS)
+    vals, (start, stop, step), algorithm, fmu_dir = _settings(data, source, fmu_dir, base_dir)
+    components = _components(data.get("components"), source, fmu_dir, base_dir)
+    connections = _connections(data.get("connections", "standard"), source, components)
+    _check_connections(connections, source, components)
+    name = vals.get("name") or (Path(source).stem if str(source) != "<scenario>" else "scenario")
+    return Scenario(
+        name=name,
+        description=vals.get("description", ""),
+        source=Path(source) if str(source) != "<scenario>" else None,
+        start=start,
+        stop=stop,
+        step=step,
+        algorithm=algorithm,
+        components=components,
+        connections=connections,
+        paper_table=vals.get("paper_table", ""),
+    )
+
+
+def _settings(
+    data: dict[str, Any], source, fmu_dir: Path | None, base_dir: Path | None
+) -> tuple[dict[str, Any], tuple[float, float, float], str, Path]:
+    """The [scenario] table: its values, the time grid (start, stop, step), the algorithm and the FMU folder."""
     sc = data.get("scenario", {})
     if not isinstance(sc, dict):
         raise ScenarioError(source, "scenario", "expected a table [scenario]")
@@ -247,45 +266,52 @@ def parse(
         fmu_dir = d if d.is_absolute() else ((base_dir or Path.cwd()) / d)
         if not fmu_dir.is_dir() and not d.is_absolute():
             fmu_dir = Path.cwd() / d
-    fmu_dir = fmu_dir or fmu_dir_default()
+    return vals, (start, stop, step), algorithm, fmu_dir or fmu_dir_default()
 
-    comps_raw = data.get("components")
+
+def _components(comps_raw: Any, source, fmu_dir: Path, base_dir: Path | None) -> dict[str, ComponentDef]:
+    """The [components.NAME] tables."""
     if not isinstance(comps_raw, dict) or not comps_raw:
         raise ScenarioError(source, "components", "expected at least one [components.NAME] table")
-    components: dict[str, ComponentDef] = {}
-    for cname, craw in comps_raw.items():
-        prefix = f"components.{cname}"
-        if not isinstance(craw, dict):
-            raise ScenarioError(source, prefix, "expected a table")
-        _unknown(source, prefix + ".", craw, COMPONENT_KEYS)
-        if "fmu" not in craw:
-            raise ScenarioError(source, prefix + ".fmu", f"missing; give a model name ({', '.join(MODELS)}) or a .fmu path")
-        fmu_ref = _expect(source, prefix + ".fmu", craw["fmu"], str)
-        if fmu_ref.endswith(".fmu"):
-            p = Path(fmu_ref)
-            path = p if p.is_absolute() else (base_dir or Path.cwd()) / p
-            model = path.stem
-        else:
-            if fmu_ref not in MODELS:
-                raise ScenarioError(
-                    source, prefix + ".fmu", f"unknown model {fmu_ref!r}; known: {', '.join(MODELS)} (or a path to a .fmu file)"
-                )
-            model, path = fmu_ref, fmu_dir / f"{fmu_ref}.fmu"
-        if not path.is_file():
-            raise ScenarioError(source, prefix + ".fmu", f"{path} not found; build the FMUs first: python build_fmu.py")
-        role = craw.get("role", KNOWN_ROLES.get(model))
-        if role is None:
-            raise ScenarioError(source, prefix + ".role", f"missing for FMU {model}; one of {', '.join(ROLES)}")
-        role = _expect(source, prefix + ".role", role, str)
-        if role not in ROLES:
-            raise ScenarioError(source, prefix + ".role", f"{role!r}: must be one of {', '.join(ROLES)}")
-        comp = ComponentDef(cname, model, path, role, {})
-        params = dict(_expect(source, prefix + ".parameters", craw.get("parameters", {}), dict))
-        _check_parameters(source, prefix + ".parameters", comp, params)
-        comp.parameters = params
-        components[cname] = comp
+    return {cname: _component(cname, craw, source, fmu_dir, base_dir) for cname, craw in comps_raw.items()}
 
-    conns_raw = data.get("connections", "standard")
+
+def _component(cname: str, craw: Any, source, fmu_dir: Path, base_dir: Path | None) -> ComponentDef:
+    """One [components.NAME] table: its FMU (a model name or a .fmu path), role and parameters."""
+    prefix = f"components.{cname}"
+    if not isinstance(craw, dict):
+        raise ScenarioError(source, prefix, "expected a table")
+    _unknown(source, prefix + ".", craw, COMPONENT_KEYS)
+    if "fmu" not in craw:
+        raise ScenarioError(source, prefix + ".fmu", f"missing; give a model name ({', '.join(MODELS)}) or a .fmu path")
+    fmu_ref = _expect(source, prefix + ".fmu", craw["fmu"], str)
+    if fmu_ref.endswith(".fmu"):
+        p = Path(fmu_ref)
+        path = p if p.is_absolute() else (base_dir or Path.cwd()) / p
+        model = path.stem
+    else:
+        if fmu_ref not in MODELS:
+            raise ScenarioError(
+                source, prefix + ".fmu", f"unknown model {fmu_ref!r}; known: {', '.join(MODELS)} (or a path to a .fmu file)"
+            )
+        model, path = fmu_ref, fmu_dir / f"{fmu_ref}.fmu"
+    if not path.is_file():
+        raise ScenarioError(source, prefix + ".fmu", f"{path} not found; build the FMUs first: python build_fmu.py")
+    role = craw.get("role", KNOWN_ROLES.get(model))
+    if role is None:
+        raise ScenarioError(source, prefix + ".role", f"missing for FMU {model}; one of {', '.join(ROLES)}")
+    role = _expect(source, prefix + ".role", role, str)
+    if role not in ROLES:
+        raise ScenarioError(source, prefix + ".role", f"{role!r}: must be one of {', '.join(ROLES)}")
+    comp = ComponentDef(cname, model, path, role, {})
+    params = dict(_expect(source, prefix + ".parameters", craw.get("parameters", {}), dict))
+    _check_parameters(source, prefix + ".parameters", comp, params)
+    comp.parameters = params
+    return comp
+
+
+def _connections(conns_raw: Any, source, components: dict[str, ComponentDef]) -> list[Connection]:
+    """The top-level `connections`: "standard" (the paper's wiring) or a list of { from, to } tables."""
     if conns_raw == "standard":
         roles = {r: [c.name for c in components.values() if c.role == r] for r in ROLES}
         missing = [r for r in ROLES if len(roles[r]) != 1]
@@ -296,22 +322,24 @@ def parse(
                 "the standard wiring needs exactly one plant, one controller and "
                 f"one reference (found {', '.join(f'{len(roles[r])} {r}' for r in ROLES)}); list the connections",
             )
-        connections = standard_connections(roles["controller"][0], roles["plant"][0], roles["reference"][0])
-    elif isinstance(conns_raw, list):
-        connections = []
-        for i, c in enumerate(conns_raw):
-            key = f"connections[{i}]"
-            if not isinstance(c, dict):
-                raise ScenarioError(source, key, 'expected a table { from = "a.x", to = "b.u" }')
-            _unknown(source, key + ".", c, {"from", "to"})
-            for side in ("from", "to"):
-                if side not in c:
-                    raise ScenarioError(source, f"{key}.{side}", "missing")
-            connections.append(
-                Connection(_expect(source, key + ".from", c["from"], str), _expect(source, key + ".to", c["to"], str))
-            )
-    else:
+        return standard_connections(roles["controller"][0], roles["plant"][0], roles["reference"][0])
+    if not isinstance(conns_raw, list):
         raise ScenarioError(source, "connections", f'expected "standard" or a list of tables, got {conns_raw!r}')
+    connections = []
+    for i, c in enumerate(conns_raw):
+        key = f"connections[{i}]"
+        if not isinstance(c, dict):
+            raise ScenarioError(source, key, 'expected a table { from = "a.x", to = "b.u" }')
+        _unknown(source, key + ".", c, {"from", "to"})
+        for side in ("from", "to"):
+            if side not in c:
+                raise ScenarioError(source, f"{key}.{side}", "missing")
+        connections.append(Connection(_expect(source, key + ".from", c["from"], str), _expect(source, key + ".to", c["to"], str)))
+    return connections
+
+
+def _check_connections(connections: list[Connection], source, components: dict[str, ComponentDef]) -> None:
+    """Every connection runs from an output of a component to an input of one; no input is connected twice."""
     seen_dst: set[str] = set()
     for i, c in enumerate(connections):
         for side, ref, causality in (("from", c.src, "output"), ("to", c.dst, "input")):
@@ -330,20 +358,6 @@ def parse(
         if c.dst in seen_dst:
             raise ScenarioError(source, f"connections[{i}].to", f"{c.dst!r} is connected twice")
         seen_dst.add(c.dst)
-
-    name = vals.get("name") or (Path(source).stem if str(source) != "<scenario>" else "scenario")
-    return Scenario(
-        name=name,
-        description=vals.get("description", ""),
-        source=Path(source) if str(source) != "<scenario>" else None,
-        start=start,
-        stop=stop,
-        step=step,
-        algorithm=algorithm,
-        components=components,
-        connections=connections,
-        paper_table=vals.get("paper_table", ""),
-    )
 
 
 def read_toml(path: Path) -> dict[str, Any]:

@@ -1,8 +1,12 @@
-"""Figures of a run (PNG): attitude tracking, tracking errors, torques, theta_hat vs truth, G1_hat vs truth."""
+"""Figures of a run (PNG): attitude tracking, tracking errors, torques, theta_hat vs truth, G1_hat vs truth;
+`figures_in_two` draws them in two processes."""
 
 from __future__ import annotations
 
 import io
+import os
+import pickle
+import traceback
 from pathlib import Path
 
 import matplotlib
@@ -10,6 +14,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from fmu_src.control.controllers import CONTROLLERS, DW  # noqa: E402
 
 from .metrics import AXES, VEC, SignalMap, lumped_truth  # noqa: E402
 from .results import atomic_write_bytes  # noqa: E402
@@ -44,6 +50,40 @@ def figures(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title:
             _save(fig, paths[-1])
     return paths
 
+
+def figures_in_two(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str,
+                   controller_model: str) -> list[Path]:
+    """`figures`, drawn by this process and a forked second one, about half each (2 cores); the same files."""
+    names = list(FIGURES)
+    mine, theirs = set(names[:2]), set(names[2:])  # tracking + errors (insets) | torques, theta_hat, G1_hat
+    args = (sm, out, title, controller_model)
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            os.close(r)
+            try:
+                reply = ("ok", figures(time, data, *args, only=theirs))
+            except Exception:
+                reply = ("error", traceback.format_exc())
+            with os.fdopen(w, "wb") as f:
+                f.write(pickle.dumps(reply))
+            code = 0
+        finally:
+            os._exit(code)
+    os.close(w)
+    try:
+        paths = figures(time, data, *args, only=mine)
+    finally:
+        with os.fdopen(r, "rb") as f:
+            raw = f.read()
+        os.waitpid(pid, 0)
+    status, value = pickle.loads(raw) if raw else ("error", "the second figure process stopped unexpectedly")
+    if status != "ok":
+        raise RuntimeError(value)
+    got = {p.name: p for p in [*paths, *value]}
+    return [got[n] for n in names if n in got]
 
 
 def _three_axes():
@@ -108,8 +148,7 @@ def _g1_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
     truth = lumped_truth(d, sm, controller_model)
     if truth is None or not sm.g1_hat:
         return None
-    lumped = controller_model not in ("AdaptiveUSDEController",)
-    label = "Dw = G1 + G2" if lumped else "G1"
+    label = "Dw = G1 + G2" if CONTROLLERS[controller_model].lumped_truth == DW else "G1"
     fig, axs = _three_axes()
     for i, ax in enumerate(axs):
         ax.plot(t, truth[:, i], "k--", lw=1, label=f"true {label}")

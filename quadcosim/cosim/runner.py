@@ -1,0 +1,167 @@
+"""Runs one scenario end to end: co-simulation, streamed time series, metrics, figures, all atomic."""
+
+from __future__ import annotations
+
+import sys
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import metrics as M
+from .master import RunResult
+from .results import atomic_write_json
+from .scenario import Scenario
+from .sink import Column, CsvSink, FileSink, ForkedSink, can_fork
+
+
+@dataclass
+class RunSummary:
+    scenario: Scenario
+    result: RunResult
+    metrics: dict
+    out_dir: Path | None
+    wall: float
+
+    @property
+    def ok(self) -> bool:
+        return self.result.error is None
+
+
+def signal_map(sc: Scenario, columns: list[Column]) -> M.SignalMap:
+    ctrl = sc.controller
+    return M.SignalMap.from_columns(
+        [c.name for c in columns], sc.role("plant").name, sc.role("reference").name, ctrl.name if ctrl else None
+    )
+
+
+def controller_model(sc: Scenario) -> str:
+    """The model name of the scenario's controller ("" without one)."""
+    return sc.controller.model if sc.controller else ""
+
+
+def scenario_info(sc: Scenario) -> dict:
+    ctrl = sc.controller
+    return {
+        "name": sc.name,
+        "description": sc.description,
+        "source": str(sc.source) if sc.source else None,
+        "controller": ctrl.model if ctrl else None,
+        "algorithm": sc.algorithm,
+        "start": sc.start,
+        "stop": sc.stop,
+        "step": sc.step,
+        "parameters": {c.name: dict(c.parameters) for c in sc.components.values()},
+        "fmus": {c.name: c.model for c in sc.components.values()},
+        "reference_assumption": "Theta_d(t) = 0.2 sin(0.5 t) [1, 1, 1] rad unless the reference parameters say otherwise "
+        "(the paper does not state its reference; DESIGN section 4)",
+    }
+
+
+class _RunSink:
+    """The sink the runner gives the master: every chunk to the metrics and, with an output folder, to the file."""
+
+    def __init__(self, sc: Scenario, file: FileSink | None) -> None:
+        self.sc = sc
+        self.file = file
+        self.columns: list[Column] = []
+        self.acc: M.MetricsAccumulator | None = None
+
+    def set_columns(self, columns: list[Column]) -> None:
+        self.columns = columns
+        if self.file is not None:
+            self.file.set_columns(columns)
+
+    def write(self, time: np.ndarray, data: np.ndarray) -> None:
+        sc = self.sc
+        if self.acc is None:
+            self.acc = M.MetricsAccumulator(signal_map(sc, self.columns), sc.step, sc.start, sc.stop, controller_model(sc))
+        self.acc.update(time, data)
+        if self.file is not None:
+            self.file.write(time, data)
+
+    def metrics(self) -> dict:
+        return self.acc.result() if self.acc is not None else {}
+
+
+def _file_sink(out_dir: Path | None, keep_rows: int, draw: bool) -> FileSink | None:
+    """timeseries.csv in `out_dir`, written by a forked helper where that is safe (and there the figures drawn too)."""
+    if out_dir is None:
+        return None
+    csv = CsvSink(out_dir / "timeseries.csv")
+    if not can_fork():
+        return csv
+    return ForkedSink(csv, keep_rows=keep_rows, preload=("quadcosim.cosim.plots",) if draw else ())
+
+
+def _progress_bar(sc: Scenario, n: int, progress: bool | None) -> tuple[Callable[[int], None] | None, Any]:
+    """(callback for the master, the bar to close) for a progress bar on a terminal; (None, None) without one."""
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(total=n, unit="step", unit_scale=True, desc=sc.name, leave=False)
+    last = [0]
+
+    def cb(k: int) -> None:
+        bar.update(k - last[0])
+        last[0] = k
+
+    return cb, bar
+
+
+def run(
+    sc: Scenario, out_dir: Path | None = None, *, plots: bool = True, progress: bool | None = None, keep: bool = True
+) -> RunSummary:
+    """Run `sc`; with `out_dir`, stream timeseries.csv and write metrics.json (+ figures) atomically."""
+    master = sc.master()
+    draw = plots and keep
+    # The CSV writer (and, at the end, the figures) in a helper process on another core; forked first,
+    # before any FMU is loaded or a progress thread runs.
+    file = _file_sink(out_dir, master.n_steps if draw else 0, draw)
+    bar = None
+    try:
+        cb, bar = _progress_bar(sc, master.n_steps, progress)
+        record = _RunSink(sc, file)
+        t0 = _time.perf_counter()
+        result = master.run(sink=record, keep=keep, progress=cb)
+        wall = _time.perf_counter() - t0
+        mets = {
+            "scenario": scenario_info(sc),
+            "rows": result.rows,
+            "wall_time_s": wall,
+            "completed": result.error is None,
+            "error": str(result.error) if result.error else None,
+            **record.metrics(),
+        }
+        if file is not None:
+            _write_files(sc, out_dir, file, result, draw, mets)
+            file = None
+        return RunSummary(sc, result, mets, out_dir, wall)
+    finally:
+        if file is not None:
+            file.abort()
+        if bar is not None:
+            bar.close()
+
+
+def _write_files(sc: Scenario, out_dir: Path, file: FileSink, result: RunResult, draw: bool, mets: dict) -> None:
+    """Commit the time series, draw the figures (in the writer's helper when there is one), write metrics.json."""
+    file.set_columns(result.columns)  # a run that failed before its first chunk: still an (empty) valid table
+    file.commit()
+    if draw and result.rows > 1:
+        args = (signal_map(sc, result.columns), out_dir, sc.name, controller_model(sc))
+        if isinstance(file, ForkedSink):
+            file.call("quadcosim.cosim.plots:figures_in_two", *args)
+        else:
+            from .plots import figures  # matplotlib only when there are figures to draw
+
+            figures(result.time, result.data, *args)
+    if isinstance(file, ForkedSink):
+        file.close()
+    atomic_write_json(out_dir / "metrics.json", mets)

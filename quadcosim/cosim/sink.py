@@ -1,0 +1,287 @@
+"""Where the master's rows go: the `Sink` protocol, the CSV file sink, and `ForkedSink`, which runs a file sink in
+a helper process on another core.
+
+The master hands a sink the record's columns once (`set_columns`), then the rows chunk by chunk (`write`).
+A `FileSink` writes one file all or nothing: under a temporary name, moved into place by `commit()`,
+removed by `abort()`. A second time-series format (a compact binary one, say) is one more `FileSink` class.
+
+Formatting 17 significant digits is the dearest part of writing the CSV (a fifth of a whole
+`quadcosim run` when done in line, measured). `ForkedSink` therefore forks a helper process, before any
+FMU is loaded, that runs the file sink on another core while the co-simulation runs, and that can hand
+the rows it received to a function at the end (the runner draws the figures there). Where forking is not
+safe (`can_fork`: not Linux, other threads running, a daemonic worker) the runner uses the file sink in
+line. Either way the file holds the same bytes.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import pickle
+import signal
+import sys
+import threading
+import traceback
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any, BinaryIO, Protocol
+
+import numpy as np
+
+
+@dataclass
+class Column:
+    """One column of the record: an output of one FMU instance."""
+
+    name: str  # "instance.variable"
+    unit: str
+    instance: str
+    variable: str
+
+
+class Sink(Protocol):
+    """Receives the record: its columns once, before the first step, then the rows chunk by chunk, in order."""
+
+    def set_columns(self, columns: list[Column]) -> None: ...
+
+    def write(self, time: np.ndarray, data: np.ndarray) -> None:
+        """A chunk of rows: time (rows,) and data (rows x columns), the sink's to keep."""
+
+
+class FileSink(Sink, Protocol):
+    """A sink that writes one file, all or nothing."""
+
+    path: Path
+
+    def commit(self) -> None:
+        """Finish the file and move it into place."""
+
+    def abort(self) -> None:
+        """Remove what was written; the destination is left as it was."""
+
+
+def csv_header(columns: list[Column]) -> str:
+    return ",".join(["time [s]"] + [f"{c.name} [{c.unit or '1'}]" for c in columns])
+
+
+class CsvSink:
+    """The record as CSV (a header line, then np.savetxt's text of every row: time and every column, `fmt`),
+    streamed to a temporary file beside `path`; `commit()` moves it into place."""
+
+    def __init__(self, path: Path, fmt: str = "%.17g") -> None:
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+        self.fmt = fmt
+        self.rows = 0
+        self.f: BinaryIO | None = None
+
+    def set_columns(self, columns: list[Column]) -> None:
+        if self.f is None:
+            self.f = open(self.tmp, "wb")
+            self.f.write((csv_header(columns) + "\n").encode("utf-8"))
+
+    def write(self, time: np.ndarray, data: np.ndarray) -> None:
+        self.f.write(_savetxt_bytes(np.column_stack([time, data]), self.fmt))
+        self.rows += len(time)
+
+    def commit(self) -> None:
+        self.f.flush()
+        os.fsync(self.f.fileno())
+        self.f.close()
+        os.replace(self.tmp, self.path)
+
+    def abort(self) -> None:
+        if self.f is not None and not self.f.closed:
+            self.f.close()
+        self.tmp.unlink(missing_ok=True)
+
+
+def _savetxt_bytes(block: np.ndarray, fmt: str) -> bytes:
+    """What np.savetxt(fmt=fmt, delimiter=",") writes for `block`, with each distinct column formatted
+    once (a constant column: one value) by one % over a tuple of Python floats, then joined row by row.
+    Formatting is the cost: the paper scenario's record has 12 repeated or constant columns of 40."""
+    rows, cols = block.shape
+    if rows == 0:
+        return b""
+    texts: dict[bytes, list[str]] = {}
+    columns = []
+    line = fmt + "\n"
+    for j in range(cols):
+        col = np.ascontiguousarray(block[:, j])
+        key = col.tobytes()
+        text = texts.get(key)
+        if text is None:
+            bits = col.view(np.int64)
+            if (bits == bits[0]).all():
+                text = [fmt % col[0].item()] * rows
+            else:
+                text = ((line * rows) % tuple(col.tolist())).split("\n", rows - 1)
+                text[-1] = text[-1][:-1]
+            texts[key] = text
+        columns.append(text)
+    return ("\n".join(map(",".join, zip(*columns, strict=True))) + "\n").encode("ascii")
+
+
+class ForkedSink:
+    """A FileSink run by a forked helper process (started before any FMU is loaded). The parent sends each
+    chunk through a pipe (the pipe's capacity is the only buffer: when the helper falls behind, the parent
+    waits, so memory stays flat). `commit()` waits until the file is in place; `call(target, ...)` has the
+    helper run fn(time, data, ...) on the rows it kept; `abort()` stops the helper and removes the file."""
+
+    def __init__(self, sink: FileSink, keep_rows: int = 0, preload: tuple[str, ...] = ()) -> None:
+        """keep_rows: the number of rows expected, kept by the helper for `call` (0: none kept);
+        preload: modules the helper imports at once, while the parent simulates."""
+        self.sink = sink
+        self.path = sink.path
+        self.rows = 0
+        self.cols: int | None = None
+        self.done = False
+        down_r, down_w = os.pipe()
+        up_r, up_w = os.pipe()
+        self.pid = os.fork()
+        if self.pid == 0:  # the helper
+            code = 1
+            try:
+                os.close(down_w)
+                os.close(up_r)
+                signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides: commit or abort
+                _serve(Connection(down_r, writable=False), Connection(up_w, readable=False), sink, keep_rows, preload)
+                code = 0
+            finally:
+                os._exit(code)
+        os.close(down_r)
+        os.close(up_w)
+        self.down = Connection(down_w, readable=False)
+        self.up = Connection(up_r, writable=False)
+
+    def set_columns(self, columns: list[Column]) -> None:
+        if self.cols is None:
+            self.cols = len(columns) + 1
+            self._send(("columns", columns))
+
+    def write(self, time: np.ndarray, data: np.ndarray) -> None:
+        block = np.ascontiguousarray(np.column_stack([time, data]))
+        self._send(("rows", len(time)))
+        self.down.send_bytes(memoryview(block).cast("B"))
+        self.rows += len(time)
+
+    def _send(self, obj: Any) -> None:
+        self.down.send_bytes(pickle.dumps(obj))
+
+    def _reply(self) -> Any:
+        try:
+            status, value = pickle.loads(self.up.recv_bytes())
+        except EOFError:
+            raise RuntimeError(f"the writer of {self.path} stopped unexpectedly") from None
+        if status != "ok":
+            raise RuntimeError(f"writing {self.path} failed in the writer process:\n{value}")
+        return value
+
+    def commit(self) -> None:
+        self._send(("commit", None))
+        self._reply()
+
+    def call(self, target: str, *args: Any) -> Any:
+        """fn(time, data, *args) run by the helper on the rows it kept, fn named "module:function" (the helper
+        imports it: this process need not); returns its result."""
+        self._send(("call", (target, args)))
+        return self._reply()
+
+    def close(self) -> None:
+        """End the helper after commit (and call)."""
+        if not self.done:
+            self.done = True
+            try:
+                self._send(("exit", None))
+            except OSError:
+                pass
+            self.down.close()
+            self.up.close()
+            os.waitpid(self.pid, 0)
+
+    def abort(self) -> None:
+        if not self.done:
+            self.done = True
+            try:
+                os.kill(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            os.waitpid(self.pid, 0)
+            self.down.close()
+            self.up.close()
+        self.sink.abort()  # the helper was killed: remove its temporary file from here
+
+
+class _KeptRows:
+    """The rows the helper keeps for `call`: one preallocated block for the rows expected, more blocks beyond."""
+
+    def __init__(self, expected: int) -> None:
+        self.expected = expected
+        self.blocks: list[np.ndarray] = []
+        self.filled = 0
+
+    def add(self, block: np.ndarray) -> None:
+        if not self.expected:
+            return
+        if not self.blocks:
+            self.blocks.append(np.empty((self.expected, block.shape[1])))
+        room = min(len(block), self.expected - self.filled)
+        self.blocks[0][self.filled : self.filled + room] = block[:room]
+        if room < len(block):
+            self.blocks.append(block[room:].copy())
+        self.filled += room
+
+    def rows(self) -> np.ndarray:
+        first = self.blocks[0][: self.filled]
+        return np.concatenate([first, *self.blocks[1:]]) if len(self.blocks) > 1 else first
+
+
+def _serve(down: Connection, up: Connection, sink: FileSink, keep_rows: int, preload: tuple[str, ...]) -> None:
+    """The helper's loop: columns, rows, commit, call, exit, in the order the parent sends them."""
+    kept = _KeptRows(keep_rows)
+    cols = 1
+    try:
+        for module in preload:
+            importlib.import_module(module)
+        while True:
+            what, arg = pickle.loads(down.recv_bytes())
+            if what == "rows":  # the chunk follows in the next message
+                block = np.frombuffer(down.recv_bytes(), dtype=np.float64).reshape(arg, cols)
+                sink.write(block[:, 0], block[:, 1:])
+                kept.add(block)
+            elif what == "columns":
+                cols = len(arg) + 1
+                sink.set_columns(arg)
+            elif what == "commit":
+                sink.commit()
+                up.send_bytes(pickle.dumps(("ok", None)))
+            elif what == "call":
+                target, args = arg
+                try:
+                    module, _, name = target.partition(":")
+                    fn = getattr(importlib.import_module(module), name)
+                    rows = kept.rows()
+                    up.send_bytes(pickle.dumps(("ok", fn(rows[:, 0], rows[:, 1:], *args))))
+                except Exception:
+                    up.send_bytes(pickle.dumps(("error", traceback.format_exc())))
+            elif what == "exit":
+                return
+    except EOFError:  # the parent went away: leave nothing behind
+        sink.abort()
+    except Exception:
+        sink.abort()
+        try:
+            up.send_bytes(pickle.dumps(("error", traceback.format_exc())))
+        except OSError:
+            pass
+
+
+def can_fork() -> bool:
+    """Forking a helper is safe here: POSIX, only this thread running, and not a daemonic multiprocessing worker."""
+    if not hasattr(os, "fork") or sys.platform == "darwin" or os.environ.get("QUADCOSIM_NO_WRITER"):
+        return False
+    import multiprocessing
+
+    return threading.active_count() == 1 and not multiprocessing.current_process().daemon
