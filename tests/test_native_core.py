@@ -13,7 +13,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fmu_src.control.controllers import CONTROLLERS
+from fmu_src.control.estimator import ControllerError
 from fmu_src.control.paramspec import fmu_parameters, from_flat
+from plant_models.quadrotor import PlantError, PlantParams, QuadrotorCore
 from plant_models.reference import ReferenceCore, ReferenceParams
 
 pytestmark = pytest.mark.integration
@@ -32,7 +35,7 @@ CFLAGS = [
     "-Wpedantic",
     "-Werror",
 ]
-MODELS = ["AttitudeReference"]
+MODELS = ["QuadrotorPlant", "AttitudeReference", *CONTROLLERS]
 MSG_LEN = 512
 
 
@@ -57,9 +60,10 @@ def shim(fmu_dir: Path, tmp_path_factory) -> ctypes.CDLL:
         md = gen.read_model_description(fmu_dir / f"{model}.fmu")
         (out / f"{model}_vars.h").write_text(gen.vars_header(md))
     (out / "qc_shim_models.h").write_text("".join(f"QC_SHIM_MODEL({m})\n" for m in MODELS))
-    inc = ["-I", str(NATIVE / "include"), "-I", str(NATIVE / "src" / "core"), "-I", str(out)]
+    inc = [f"-I{d}" for d in (NATIVE / "include", NATIVE / "src" / "core", NATIVE / "src" / "models", out)]
     objects = []
     sources = [(src, []) for src in sorted((NATIVE / "src" / "core").glob("*.c"))]
+    sources.append((NATIVE / "src" / "models" / "qc_controller_model.c", []))
     sources += [(NATIVE / "src" / "models" / f"{m}.c", [f"-DQC_MODEL=qc_model_{m}"]) for m in MODELS]
     sources.append((NATIVE / "tests" / "qc_test_shim.c", []))
     for src, defs in sources:
@@ -282,3 +286,237 @@ def test_reference_retune_and_refusals(shim) -> None:
         with pytest.raises(CoreError) as exc:
             nat.retune()
         assert str(exc.value) == expected
+
+
+def step_error_text(exc: BaseException) -> str:
+    """What a C hook says for a Python exception: the core's own text, or '<class>: <text>' for a math error."""
+    if isinstance(exc, (PlantError, ControllerError)):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}"
+
+
+# -- the plant -----------------------------------------------------------------------------------------
+
+PITCH_LIMIT = 1.5533430342749532
+PLANT_DEFAULTS = {p.name: p.default for p in fmu_parameters(PlantParams)}
+
+
+def plant_values() -> st.SearchStrategy[dict]:
+    """Plant parameters around the paper's, the inertia switch inside the first steps more often than not."""
+    j = st.floats(0.05, 2.0)
+    rate = st.floats(-3.0, 3.0) | st.just(0.0) | st.just(-0.0)
+    return st.fixed_dictionaries(
+        {
+            "J_x0": j, "J_y0": j, "J_z0": j, "J_x1": j, "J_y1": j, "J_z1": j,
+            "t_switch": st.floats(-0.5, 1.0) | st.just(40.0),
+            "dist_amp": st.floats(0.0, 1.0) | st.just(0.0),
+            "dist_freq": st.floats(0.0, 5.0) | st.just(0.0),
+            "roll0": st.floats(-1.5, 1.5), "pitch0": st.floats(-1.2, 1.2) | st.just(0.0), "yaw0": st.floats(-3.0, 3.0),
+            "p0": rate, "q0": rate, "r0": rate,
+            "substeps": st.integers(1, 4),
+            "pitch_limit": st.sampled_from([PITCH_LIMIT, 1.3, 1.5707963267948966 - 1e-9]),
+        }
+    )  # fmt: skip
+
+
+torque = st.tuples(*[st.floats(-3.0, 3.0) | st.just(0.0) | st.just(-0.0)] * 3)
+plant_steps = st.lists(st.tuples(st.floats(1e-4, 0.3) | st.sampled_from([1e-3, 0.01]), torque), min_size=1, max_size=8)
+
+
+def plant_outputs(core: QuadrotorCore, tau) -> list[float]:
+    """The Python plant slave's outputs (publish + refresh_outputs) in declaration order."""
+    return [*core.x, *core.inertia_now(), *core.theta_true_now(), *core.disturbance_now(), *core.g1_true(tau)]
+
+
+def run_plant(nat: Native, values: dict, t0: float, steps) -> None:
+    """Step the C plant and the Python core side by side: equal bits, or the same refusal."""
+    core = QuadrotorCore(from_flat(PlantParams, values))
+    core.reset(t0)
+    nat.set(values)
+    nat.init(t0)
+    nat.set({"tau_x": 0.0, "tau_y": 0.0, "tau_z": 0.0})
+    nat.refresh()
+    assert bits(nat.out()) == bits(plant_outputs(core, (0.0, 0.0, 0.0)))
+    t = t0
+    for h, tau in steps:
+        nat.set(dict(zip(("tau_x", "tau_y", "tau_z"), tau, strict=True)))
+        nat.refresh()
+        assert bits(nat.out()) == bits(plant_outputs(core, tau)), "G1_true for the new torque"
+        try:
+            core.step(t, h, tau)
+        except (ArithmeticError, ValueError) as exc:
+            with pytest.raises(CoreError) as got:
+                nat.step(t, h)
+            assert str(got.value) == step_error_text(exc)
+            return
+        nat.step(t, h)
+        nat.refresh()
+        assert bits(nat.out()) == bits(plant_outputs(core, tau)), f"after the step from t = {t!r} over h = {h!r}"
+        t += h
+
+
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(values=plant_values(), t0=st.floats(-1.0, 1.0) | st.just(0.0), steps=plant_steps)
+def test_plant_matches_python(shim, values: dict, t0: float, steps) -> None:
+    """QuadrotorPlant: states, truth outputs and G1_true equal the Python core's bits over random steps (or both refuse)."""
+    run_plant(Native(shim, "QuadrotorPlant"), values, t0, steps)
+
+
+def test_plant_refusals(shim) -> None:
+    """The plant refuses what the Python core refuses, with the same text: parameters, pitch limit, non-finite state."""
+    for bad in (
+        {"J_x0": 0.0},
+        {"J_z1": 0.0},
+        {"pitch_limit": 0.0},
+        {"pitch_limit": math.pi / 2},
+        {"pitch0": PITCH_LIMIT},
+        {"pitch0": -1.56},
+        {"dist_amp": -1.0},
+        {"dist_freq": -0.5},
+        {"substeps": 0},
+        {"J_y0": 0.0, "dist_amp": -1.0},
+    ):
+        values = {**PLANT_DEFAULTS, **bad}
+        expected = python_error(lambda v=values: from_flat(PlantParams, v).validate())
+        assert expected is not None, bad
+        nat = Native(shim, "QuadrotorPlant")
+        nat.set(values)
+        with pytest.raises(CoreError) as got:
+            nat.init(0.0)
+        assert str(got.value) == expected, bad
+    cases = [
+        # pitch driven past the limit
+        ({"pitch0": 1.5, "q0": 3.0}, 0.0, [(0.05, (0.0, 0.0, 0.0))] * 5),
+        # a huge yaw torque at zero attitude: Inf times tan(0) = NaN, the state goes non-finite without a math error
+        ({"roll0": 0.0, "pitch0": 0.0, "dist_amp": 0.0}, 0.0, [(0.01, (0.0, 0.0, 1e308))]),
+        # a huge roll torque: sin of an infinite stage angle, Python's "math domain error"
+        ({}, 0.0, [(0.01, (1e308, 0.0, 0.0))]),
+        # the disturbance's argument w t overflows at the last stage
+        ({"dist_freq": 1.7e308}, 0.5, [(1.0, (0.0, 0.0, 0.0))]),
+    ]
+    for extra, t0, steps in cases:
+        values = {**PLANT_DEFAULTS, **extra}
+        core = QuadrotorCore(from_flat(PlantParams, values))
+        core.reset(t0)
+        with pytest.raises((ArithmeticError, ValueError)):
+            t = t0
+            for h, tau in steps:
+                core.step(t, h, tau)
+                t += h
+        run_plant(Native(shim, "QuadrotorPlant"), values, t0, steps)  # the same refusal, same text
+
+
+def test_plant_disturbance_overflow_at_init(shim) -> None:
+    """D(t0) with an overflowing w t0 is refused at init with Python's math error (publish raises it there)."""
+    values = {**PLANT_DEFAULTS, "dist_freq": 1.7e308}
+    core = QuadrotorCore(from_flat(PlantParams, values))
+    core.reset(2.0)
+    expected = python_error(core.disturbance_now)
+    nat = Native(shim, "QuadrotorPlant")
+    nat.set(values)
+    with pytest.raises(CoreError) as got:
+        nat.init(2.0)
+    assert expected is not None and str(got.value) == f"ValueError: {expected}"
+
+
+# -- the controllers -----------------------------------------------------------------------------------
+
+
+def controller_values(model: str) -> st.SearchStrategy[dict]:
+    """Random parameters of a controller (every group it has), inside the validated ranges."""
+    names = {p.name for p in CONTROLLERS[model].parameters()}
+
+    def adaptive(gamma, axes):
+        out = {"Gamma": gamma}
+        for axis, (lo, span, frac) in zip("xyz", axes, strict=True):
+            hi = lo + span
+            out |= {f"theta_min_{axis}": lo, f"theta_max_{axis}": hi, f"theta_hat0_{axis}": min(lo + frac * span, hi)}
+        return out
+
+    parts = [
+        st.fixed_dictionaries({"k_Theta": st.floats(0.1, 20.0), "k_Omega": st.floats(0.1, 40.0),
+                               "cond_max": st.floats(1.0, 1e9) | st.sampled_from([1e8, 1.0, 30.0])})
+    ]  # fmt: skip
+    if "k" in names:
+        parts.append(st.fixed_dictionaries({"k": st.floats(1e-3, 1.0) | st.just(0.01)}))
+    if "Gamma" in names:
+        axis = st.tuples(st.floats(-3.0, 2.0) | st.just(0.0), st.floats(0.01, 10.0), st.floats(0.0, 1.0))
+        parts.append(st.builds(adaptive, st.floats(0.1, 100.0), st.tuples(axis, axis, axis)))
+    if "omega0" in names:
+        parts.append(st.fixed_dictionaries({"omega0": st.floats(0.5, 500.0) | st.just(100.0)}))
+    if "b_rbf" in names:
+        centre = st.floats(-2.0, 2.0) | st.just(0.0)
+        parts.append(
+            st.fixed_dictionaries(
+                {"Gamma_w": st.floats(0.1, 50.0), "sigma_w": st.floats(0.0, 1.0) | st.just(0.0), "b_rbf": st.floats(0.3, 100.0),
+                 **{f"c_tau_{j}": centre for j in range(1, 10)}, **{f"c_x2_{j}": centre for j in range(1, 10)}}
+            )
+        )  # fmt: skip
+
+    def merge(*dicts):
+        out = {}
+        for d in dicts:
+            out |= d
+        return out
+
+    return st.builds(merge, *parts)
+
+
+INPUTS = ["roll", "pitch", "yaw", "p", "q", "r", "roll_ref", "pitch_ref", "yaw_ref", "roll_ref_dot", "pitch_ref_dot",
+          "yaw_ref_dot", "roll_ref_ddot", "pitch_ref_ddot", "yaw_ref_ddot"]  # fmt: skip
+measurement = st.tuples(
+    st.floats(-1.5, 1.5), st.floats(-1.4, 1.4) | st.just(0.0), st.floats(-3.0, 3.0),
+    *[st.floats(-5.0, 5.0) | st.just(0.0)] * 3, *[st.floats(-1.0, 1.0)] * 3, *[st.floats(-2.0, 2.0)] * 3,
+    *[st.floats(-5.0, 5.0)] * 3,
+)  # fmt: skip
+ctrl_steps = st.lists(st.tuples(st.sampled_from([1e-3, 1e-3, 0.01]) | st.floats(1e-4, 0.05), measurement),
+                      min_size=1, max_size=6)  # fmt: skip
+
+
+def controller_outputs(ctrl) -> list[float]:
+    """The Python controller slave's outputs (publish) in declaration order."""
+    return [*ctrl.tau, *ctrl.e_theta, *ctrl.theta_used, *ctrl.lumped_hat]
+
+
+def run_controller(nat: Native, model: str, values: dict, steps, retune_at: int = -1, retuned: dict | None = None) -> None:
+    """Step the C controller and the Python one side by side: equal bits, or the same refusal."""
+    kind = CONTROLLERS[model]
+    ctrl = kind.build(values)
+    nat.set(values)
+    nat.init(0.0)
+    assert bits(nat.out()) == bits(controller_outputs(ctrl))
+    t = 0.0
+    for k, (h, u) in enumerate(steps):
+        if k == retune_at and retuned is not None:
+            nat.set(retuned)
+            expected = python_error(lambda: kind.retune(ctrl, {**values, **retuned}))
+            if expected is not None:
+                with pytest.raises(CoreError) as got:
+                    nat.retune()
+                assert str(got.value) == expected
+                return
+            nat.retune()
+        nat.set(dict(zip(INPUTS, u, strict=True)))
+        try:
+            ctrl.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15])
+        except (ArithmeticError, ValueError) as exc:
+            with pytest.raises(CoreError) as got:
+                nat.step(t, h)
+            assert str(got.value) == step_error_text(exc)
+            return
+        nat.step(t, h)
+        assert bits(nat.out()) == bits(controller_outputs(ctrl)), f"step {k} of {model}"
+        t += h
+
+
+@pytest.mark.parametrize("model", list(CONTROLLERS))
+def test_controller_matches_python(shim, model: str) -> None:
+    """Every controller: outputs after random steps (and a retune) equal the Python core's bits, or both refuse alike."""
+
+    @settings(max_examples=150, deadline=None)
+    @given(values=controller_values(model), steps=ctrl_steps, retune_at=st.integers(0, 5), retuned=controller_values(model))
+    def check(values: dict, steps, retune_at: int, retuned: dict) -> None:
+        tunable = {p.name for p in CONTROLLERS[model].parameters() if p.tunable}
+        run_controller(Native(shim, model), model, values, steps, retune_at, {k: v for k, v in retuned.items() if k in tunable})
+
+    check()

@@ -10,8 +10,9 @@
  *
  * Each wrapper returns the libm value and, on such a case, records the first error in *err (a core
  * keeps computing, then refuses the step with qc_pyerr_text(*err) before committing anything: the
- * Python core raises at the first one and commits nothing either). OverflowError is an
- * ArithmeticError, which the Python FMU runtime reports as a failed step like the cores' own errors.
+ * Python core raises at the first one and commits nothing either). The text is "<class>: <message>"
+ * (e.g. "ValueError: math domain error"): a step failure whose text does not start with "t = " is
+ * such an exception, which the Python FMU runtime reports with the step's time, size and largest input.
  */
 #ifndef QC_PYMATH_H
 #define QC_PYMATH_H
@@ -81,21 +82,21 @@ static inline double qc_py_square(double x, int *err)
     return r;
 }
 
-/* The text of the Python exception (str(exc)) for an error code. */
+/* The Python exception as "<class name>: <str(exc)>" for an error code (the FMU runtime names the class). */
 static inline void qc_pyerr_text(int code, char *buf, size_t size)
 {
     switch (code) {
     case QC_PY_DOMAIN:
-        snprintf(buf, size, "math domain error");
+        snprintf(buf, size, "ValueError: math domain error");
         break;
     case QC_PY_RANGE:
-        snprintf(buf, size, "math range error");
+        snprintf(buf, size, "OverflowError: math range error");
         break;
     case QC_PY_ERANGE:
-        snprintf(buf, size, "(%d, '%s')", ERANGE, strerror(ERANGE));
+        snprintf(buf, size, "OverflowError: (%d, '%s')", ERANGE, strerror(ERANGE));
         break;
     default:
-        snprintf(buf, size, "math error");
+        snprintf(buf, size, "ValueError: math error");
         break;
     }
 }

@@ -1,0 +1,99 @@
+/* qc_rbfnn.c: the RBF neural-network estimator (RBFNN [37], paper eqs. (44)-(45)) of
+ * fmu_src/control/rbfnn.py, of the lumped term Dw, per axis:
+ *
+ *     Dw_hat_i = w_i^T zeta(Phi_i),  Phi_i = [tau_i, x2_i]  (tau of the previous step: the loop is implicit)
+ *     zeta_j = exp(-||Phi_i - c_j||^2 / (2 b^2)),  j = 1..L, L = 9
+ *     w_i' = Gamma_w (zeta e_Omega_i - sigma_w w_i)   (sigma-modification; the paper gives no weight law)
+ *
+ * The weight law is integrated with forward Euler over the step. As in Python: (ti - ct) ** 2 is
+ * float pow (qc_py_square: libm pow, not ti*ti, and OverflowError on overflow), and the sum
+ * sum(map(mul, w, zeta)) runs left to right from 0 (CPython 3.11's sum of floats; 3.12 and later
+ * compensate the sum, see the module's tests).
+ */
+#include <math.h>
+#include <string.h>
+
+#include "qc_estimator.h"
+#include "qc_fmt.h"
+#include "qc_pymath.h"
+
+int qc_rbf_validate(const qc_rbf_params *p, qc_msg *err)
+{
+    char a[QC_REPR_LEN];
+    if (!(isfinite(p->Gamma_w) && p->Gamma_w > 0.0)) {
+        qc_repr(p->Gamma_w, a);
+        return qc_fail(err, "Gamma_w = %s 1/(N.m.s): must be finite and > 0", a);
+    }
+    if (!(isfinite(p->sigma_w) && p->sigma_w >= 0.0)) {
+        qc_repr(p->sigma_w, a);
+        return qc_fail(err, "sigma_w = %s 1/s: must be finite and >= 0", a);
+    }
+    if (!(isfinite(p->b_rbf) && p->b_rbf > 0.0)) {
+        qc_repr(p->b_rbf, a);
+        return qc_fail(err, "b_rbf = %s (1): must be finite and > 0", a);
+    }
+    for (int j = 0; j < QC_RBF_NODES; j++) {
+        if (!isfinite(p->c_tau[j])) {
+            qc_repr(p->c_tau[j], a);
+            return qc_fail(err, "c_tau_%d = %s: must be finite", j + 1, a);
+        }
+        if (!isfinite(p->c_x2[j])) {
+            qc_repr(p->c_x2[j], a);
+            return qc_fail(err, "c_x2_%d = %s: must be finite", j + 1, a);
+        }
+    }
+    return QC_OK;
+}
+
+void qc_rbfnn_init(qc_rbfnn *n, const qc_rbf_params *p)
+{
+    memset(n, 0, sizeof *n);
+    n->p = *p;
+}
+
+void qc_rbfnn_retune(qc_rbfnn *n, const qc_rbf_params *p)
+{
+    n->p = *p;
+}
+
+int qc_rbfnn_lumped(qc_rbfnn *n, const double x2[3], double out[3], qc_msg *err)
+{
+    const qc_rbf_params *p = &n->p;
+    double inv = 1.0 / (2.0 * p->b_rbf * p->b_rbf);
+    int pyerr = QC_PY_OK;
+    double zeta[3][QC_RBF_NODES], acc[3];
+    for (int i = 0; i < 3; i++) {
+        double ti = n->tau_prev[i], xi = x2[i];
+        for (int j = 0; j < QC_RBF_NODES; j++) {
+            double dt = qc_py_square(ti - p->c_tau[j], &pyerr);
+            double dx = qc_py_square(xi - p->c_x2[j], &pyerr);
+            zeta[i][j] = qc_py_exp(-(dt + dx) * inv, &pyerr);
+        }
+        if (pyerr != QC_PY_OK) { /* Python raises at the first: nothing kept */
+            char text[96];
+            qc_pyerr_text(pyerr, text, sizeof text);
+            return qc_fail(err, "%s", text);
+        }
+        memcpy(n->zeta[i], zeta[i], sizeof zeta[i]); /* rows of earlier axes are kept, as in Python */
+        acc[i] = 0.0;
+        for (int j = 0; j < QC_RBF_NODES; j++)
+            acc[i] += n->w[i][j] * zeta[i][j];
+    }
+    memcpy(out, acc, sizeof acc);
+    return QC_OK;
+}
+
+void qc_rbfnn_advance(qc_rbfnn *n, double h, const double tau[3], const double e_omega[3])
+{
+    const qc_rbf_params *p = &n->p;
+    double g = h * p->Gamma_w;
+    double s = p->sigma_w;
+    for (int i = 0; i < 3; i++) {
+        double ei = e_omega[i];
+        for (int j = 0; j < QC_RBF_NODES; j++) {
+            double w = n->w[i][j];
+            n->w[i][j] = w + g * (n->zeta[i][j] * ei - s * w);
+        }
+    }
+    memcpy(n->tau_prev, tau, sizeof n->tau_prev);
+}

@@ -1,0 +1,118 @@
+/* qc_usde.c: the unknown system dynamics estimator (USDE, paper eqs. (7), (16), (42)) and the
+ * adaptive-USDE estimator of fmu_src/control/usde.py, operation for operation.
+ *
+ * First-order filters (.)_f = (.)/(k s + 1), discretized exactly over a step h, a = exp(-h/k):
+ *
+ * - tau and G2hat are held over the step (zero-order hold), so y_f <- a y_f + (1 - a) y is exact for them;
+ * - x2 is a sampled continuous state, not a held signal: x2_f uses the first-order-hold (ramp-invariant)
+ *   update, exact for x2 linear over the step:
+ *   x2_f(t_k) = a x2_f(t_{k-1}) + (1 - a) x2_{k-1} + c (x2_k - x2_{k-1}),  c = 1 - (k/h)(1 - a),
+ *   applied when x2_k arrives (the estimate at t_k uses x2_f(t_k)).
+ *
+ * Then
+ *
+ *     G1_hat = (x2 - x2_f)/k - tau_f - G2hat_f            (16), G2hat = R diag(theta_hat) tau
+ *     Dw_hat = (x2 - x2_f)/k - tau_f                      (42), lumped USDE [18]
+ *
+ * x2_f starts at the first measured x2. The coefficients a, c are cached for the last h (a pure
+ * function of k and h, so the cache changes no value); a retune drops the cache.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "qc_estimator.h"
+#include "qc_fmt.h"
+
+int qc_usde_validate(const qc_usde_params *p, qc_msg *err)
+{
+    if (!(isfinite(p->k) && p->k > 0.0)) { /* check_positive("k", k, "s") */
+        char a[QC_REPR_LEN];
+        qc_repr(p->k, a);
+        return qc_fail(err, "k = %s s: must be finite and > 0", a);
+    }
+    return QC_OK;
+}
+
+void qc_usde_filters_init(qc_usde_filters *f, const qc_usde_params *p)
+{
+    memset(f, 0, sizeof *f);
+    f->p = *p;
+    f->h_prev = 0.0;
+    f->h_cached = -1.0;
+}
+
+void qc_usde_filters_retune(qc_usde_filters *f, const qc_usde_params *p)
+{
+    f->p = *p;
+    f->h_cached = -1.0;
+}
+
+/* USDEFilters._coefficients: a = exp(-h/k), c = 1 - (k/h)(1 - a). */
+static void coefficients(qc_usde_filters *f, double h, double *a, double *c)
+{
+    if (h != f->h_cached) {
+        double k = f->p.k;
+        f->h_cached = h;
+        f->a_cached = exp(-h / k); /* -h/k < 0: no math range error */
+        f->c_cached = 1.0 - (k / h) * (1.0 - f->a_cached);
+    }
+    *a = f->a_cached;
+    *c = f->c_cached;
+}
+
+/* USDEFilters.estimate: (x2 - x2_f)/k - tau_f - G2hat_f at t_k; brings x2_f to t_k with the new sample first. */
+void qc_usde_filters_estimate(qc_usde_filters *f, const double x2[3], double out[3])
+{
+    if (!f->has_x2_f) {
+        memcpy(f->x2_f, x2, sizeof f->x2_f);
+        f->has_x2_f = 1;
+    } else if (f->has_x2_prev) {
+        double a, c;
+        coefficients(f, f->h_prev, &a, &c);
+        double b = 1.0 - a;
+        const double *xp = f->x2_prev;
+        double *xf = f->x2_f;
+        double n0 = a * xf[0] + b * xp[0] + c * (x2[0] - xp[0]);
+        double n1 = a * xf[1] + b * xp[1] + c * (x2[1] - xp[1]);
+        double n2 = a * xf[2] + b * xp[2] + c * (x2[2] - xp[2]);
+        xf[0] = n0, xf[1] = n1, xf[2] = n2;
+        f->has_x2_prev = 0; /* consumed: a repeated estimate at t_k does not advance x2_f again */
+    }
+    double inv_k = 1.0 / f->p.k;
+    const double *xf = f->x2_f, *tf = f->tau_f, *gf = f->g2_f;
+    out[0] = (x2[0] - xf[0]) * inv_k - tf[0] - gf[0];
+    out[1] = (x2[1] - xf[1]) * inv_k - tf[1] - gf[1];
+    out[2] = (x2[2] - xf[2]) * inv_k - tf[2] - gf[2];
+}
+
+/* USDEFilters.advance: remember x2_k for the first-order hold; tau_f and (g2 != NULL) G2hat_f by zero-order hold. */
+void qc_usde_filters_advance(qc_usde_filters *f, double h, const double x2[3], const double tau[3], const double *g2)
+{
+    double a, c;
+    coefficients(f, h, &a, &c);
+    double b = 1.0 - a;
+    memcpy(f->x2_prev, x2, sizeof f->x2_prev);
+    f->has_x2_prev = 1;
+    f->h_prev = h;
+    double *tf = f->tau_f;
+    tf[0] = a * tf[0] + b * tau[0], tf[1] = a * tf[1] + b * tau[1], tf[2] = a * tf[2] + b * tau[2];
+    if (g2 != NULL) {
+        double *gf = f->g2_f;
+        gf[0] = a * gf[0] + b * g2[0], gf[1] = a * gf[1] + b * g2[1], gf[2] = a * gf[2] + b * g2[2];
+    }
+}
+
+void qc_adaptive_usde_advance(qc_usde_filters *f, qc_adaptive_law *law, double h, const double r[3][3],
+                              const double x2[3], const double tau[3], const double e_omega[3])
+{
+    /* G2hat_k = R diag(theta_hat_k) tau_k, with the theta_hat that produced tau_k. */
+    const double *th = law->theta_hat;
+    double d[3] = {th[0] * tau[0], th[1] * tau[1], th[2] * tau[2]};
+    double g2[3] = {
+        r[0][0] * d[0] + r[0][1] * d[1] + r[0][2] * d[2],
+        r[1][0] * d[0] + r[1][1] * d[1] + r[1][2] * d[2],
+        r[2][0] * d[0] + r[2][1] * d[1] + r[2][2] * d[2],
+    };
+    qc_usde_filters_advance(f, h, x2, tau, g2);
+    qc_adaptive_law_advance(law, h, r, tau, e_omega);
+}

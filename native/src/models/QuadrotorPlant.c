@@ -1,0 +1,73 @@
+/* QuadrotorPlant.c: the quadrotor attitude plant model (plant_models/QuadrotorPlant.py) over qc_quadrotor.
+ *
+ * Inputs: the torque tau (held over a step). Outputs: the state (roll, pitch, yaw, p, q, r) and the
+ * truth at the core's time: J, theta_true = 1/J - 1, D(t), and G1_true, which depends directly on
+ * the torque: computed by `refresh` from the inputs set (publish and step leave it to refresh).
+ * No tunable parameters (no retune).
+ */
+#include "QuadrotorPlant_vars.h"
+#include "qc_quadrotor.h"
+
+static void read_params(const double *v, qc_plant_params *p)
+{
+    p->J0[0] = v[QC_VR_J_x0], p->J0[1] = v[QC_VR_J_y0], p->J0[2] = v[QC_VR_J_z0];
+    p->J1[0] = v[QC_VR_J_x1], p->J1[1] = v[QC_VR_J_y1], p->J1[2] = v[QC_VR_J_z1];
+    p->t_switch = v[QC_VR_t_switch];
+    p->dist_amp = v[QC_VR_dist_amp];
+    p->dist_freq = v[QC_VR_dist_freq];
+    p->x0[0] = v[QC_VR_roll0], p->x0[1] = v[QC_VR_pitch0], p->x0[2] = v[QC_VR_yaw0];
+    p->x0[3] = v[QC_VR_p0], p->x0[4] = v[QC_VR_q0], p->x0[5] = v[QC_VR_r0];
+    p->substeps = v[QC_VR_substeps];
+    p->pitch_limit = v[QC_VR_pitch_limit];
+}
+
+static int init(void *core, const double *v, double t0, qc_msg *err)
+{
+    qc_plant_params p;
+    read_params(v, &p);
+    return qc_plant_init(core, &p, t0, err);
+}
+
+/* Outputs in declaration order: states, J, theta_true, D (G1_true: refresh). */
+static void publish(void *core, double *v)
+{
+    qc_plant *c = core;
+    double jj[3], th[3], d[3];
+    qc_plant_inertia(c, jj);
+    qc_plant_theta_true(c, th);
+    qc_plant_disturbance_now(c, d);
+    v[QC_VR_roll] = c->x[0], v[QC_VR_pitch] = c->x[1], v[QC_VR_yaw] = c->x[2];
+    v[QC_VR_p] = c->x[3], v[QC_VR_q] = c->x[4], v[QC_VR_r] = c->x[5];
+    v[QC_VR_J_x] = jj[0], v[QC_VR_J_y] = jj[1], v[QC_VR_J_z] = jj[2];
+    v[QC_VR_theta_true_x] = th[0], v[QC_VR_theta_true_y] = th[1], v[QC_VR_theta_true_z] = th[2];
+    v[QC_VR_D_x] = d[0], v[QC_VR_D_y] = d[1], v[QC_VR_D_z] = d[2];
+}
+
+static int step(void *core, double *v, double t, double h, qc_msg *err)
+{
+    const double tau[3] = {v[QC_VR_tau_x], v[QC_VR_tau_y], v[QC_VR_tau_z]};
+    if (qc_plant_step(core, t, h, tau, err) != QC_OK)
+        return QC_FAIL;
+    publish(core, v);
+    return QC_OK;
+}
+
+static void refresh(void *core, double *v)
+{
+    const double tau[3] = {v[QC_VR_tau_x], v[QC_VR_tau_y], v[QC_VR_tau_z]};
+    double g1[3];
+    qc_plant_g1_true(core, tau, g1);
+    v[QC_VR_G1_true_x] = g1[0], v[QC_VR_G1_true_y] = g1[1], v[QC_VR_G1_true_z] = g1[2];
+}
+
+const qc_model QC_MODEL = {
+    .name = QC_MODEL_NAME,
+    .n_vars = QC_N_VARS,
+    .vars = QC_VARS,
+    .core_size = sizeof(qc_plant),
+    .init = init,
+    .retune = NULL,
+    .publish = publish,
+    .step = step,
+    .refresh = refresh,
+};
