@@ -191,7 +191,7 @@ def _floor_names(plant: str, ref: str, ctrl: str) -> list[str]:
 
 
 def run_libcosim(sc: Scenario) -> Trajectory:
-    from .libcosim import run_scenario_libcosim
+    from .interop.libcosim import run_scenario_libcosim
 
     t, cols = run_scenario_libcosim(sc)
     names = list(cols)

@@ -17,7 +17,7 @@ def add_parser(sub) -> None:
 
 def handle(args) -> int:
     from .errors import UsageError
-    from .ssp import export_ssp
+    from .interop.ssp import export_ssp
 
     sc = S.load(args.scenario, args.fmu_dir)
     out = args.output if args.output is not None else Path(f"{sc.name}.ssp")

@@ -27,7 +27,7 @@ def add_parser(sub) -> None:
 
 
 def handle(args) -> int:
-    from . import sweep as SW
+    from .sweeps import parse as SW
     from .errors import UsageError
 
     if args.workers is not None and args.workers < 1:
@@ -48,7 +48,7 @@ def handle(args) -> int:
         except BrokenPipeError:  # `... --dry-run | head`
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    from .sweep_run import run_sweep
+    from .sweeps.run import run_sweep
 
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.name
     res = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,

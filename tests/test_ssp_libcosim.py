@@ -12,7 +12,7 @@ import pytest
 
 from quadcosim.cosim import scenario as S
 from quadcosim.cli import main as cli_main
-from quadcosim.ssp import export_ssp
+from quadcosim.interop.ssp import export_ssp
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.integration
@@ -131,7 +131,7 @@ def test_failed_export_leaves_the_previous_archive_intact(fmu_dir, tmp_path, mon
 def test_libcosim_applies_the_ssp_parameters_and_step(fmu_dir, tmp_path):
     """libcosim on the exported SSP (0.5 ms step, tuned parameters) matches our Jacobi master with them, unlike the defaults."""
     pytest.importorskip("libcosimpy")
-    from quadcosim.libcosim import run_scenario_libcosim
+    from quadcosim.interop.libcosim import run_scenario_libcosim
 
     tuned = S.load(scenario_file(tmp_path, params=TUNED), fmu_dir)
     plain = S.load(scenario_file(tmp_path, params=None), fmu_dir)
@@ -149,7 +149,7 @@ def test_libcosim_applies_the_ssp_parameters_and_step(fmu_dir, tmp_path):
 def test_libcosim_refuses_an_ssp_with_another_step(fmu_dir, tmp_path):
     """Running an SSP whose base step is not the scenario's stops with a message naming both times."""
     pytest.importorskip("libcosimpy")
-    from quadcosim.libcosim import LibcosimError, run_scenario_libcosim
+    from quadcosim.interop.libcosim import LibcosimError, run_scenario_libcosim
 
     sc = S.load(scenario_file(tmp_path, stop=0.1, step=0.002), fmu_dir)
     ssp_path = export_ssp(sc, tmp_path / "two_ms.ssp")
@@ -168,7 +168,7 @@ def euler_rate_matrices(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
 def paper_both(fmu_dir):
     """The paper scenario, 80 s at 1 ms, in OSP libcosim (via its exported SSP) and in our master with Jacobi ordering."""
     pytest.importorskip("libcosimpy")
-    from quadcosim.libcosim import run_scenario_libcosim
+    from quadcosim.interop.libcosim import run_scenario_libcosim
 
     sc = S.load(ROOT / "scenarios" / "paper.toml", fmu_dir).with_settings(algorithm="jacobi")
     t, cols = run_scenario_libcosim(sc)

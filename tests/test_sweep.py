@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 
 from quadcosim import cli
-from quadcosim import sweep as SW
+from quadcosim.sweeps import parse as SW
+from quadcosim.sweeps.plan import run_id
 from quadcosim.errors import ScenarioError
-from quadcosim.sweep_record import RunRecord, columns_for, read_rows
+from quadcosim.sweeps.record import RunRecord, columns_for, read_rows
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "scenarios" / "paper.toml"
@@ -198,9 +199,9 @@ def test_run_id_hashes_the_whole_run(fmu_dir, tmp_path):
     """Two runs differing only in one parameter (or only in the stop time) get different ids; equal runs equal ids."""
     plan = SW.load(_write(tmp_path, TWO_RUNS), fmu_dir).plan()
     sc = plan[0].scenario
-    assert SW.run_id(sc) == plan[0].id
-    assert SW.run_id(sc.with_parameters({"controller.Gamma": 24.0})) != plan[0].id
-    assert SW.run_id(sc.with_settings(stop=4.0)) != plan[0].id
+    assert run_id(sc) == plan[0].id
+    assert run_id(sc.with_parameters({"controller.Gamma": 24.0})) != plan[0].id
+    assert run_id(sc.with_settings(stop=4.0)) != plan[0].id
 
 
 # ------------------------------------------------------------------------------------------ malformed files
@@ -497,7 +498,7 @@ def test_killed_worker_runs_are_retried_and_recorded_once(fmu_dir, tmp_path):
             for w in psutil.Process(proc.pid).children():
                 for c in w.children():
                     cmd = " ".join(c.cmdline())
-                    if "quadcosim.sweep_child" in cmd:
+                    if "quadcosim.sweeps.child" in cmd:
                         return w, c, cmd.split("qc_run_")[1].split("_")[0]
             return None
 
@@ -548,7 +549,7 @@ def test_interrupt_then_resume_loses_and_repeats_nothing(fmu_dir, tmp_path):
 
 def test_run_past_its_timeout_is_stopped_and_recorded_as_error(fmu_dir, tmp_path):
     """A run still going at the sweep's timeout is killed and reported as an error naming the timeout."""
-    from quadcosim.sweep_run import run_task
+    from quadcosim.sweeps.run import run_task
 
     spec = SW.load(_write(tmp_path, _runs(1, "slow", stop=20.0)), fmu_dir).plan()[0]
     t0 = time.perf_counter()
@@ -559,7 +560,7 @@ def test_run_past_its_timeout_is_stopped_and_recorded_as_error(fmu_dir, tmp_path
 
 def test_run_with_an_unreadable_fmu_names_it(fmu_dir, tmp_path):
     """A worker that cannot read an FMU reports which one and how to fix it, without starting a simulation."""
-    from quadcosim.sweep_run import run_task
+    from quadcosim.sweeps.run import run_task
 
     spec = SW.load(_write(tmp_path, _runs(1, "nofmu")), fmu_dir).plan()[0]
     sc = spec.scenario.with_settings()

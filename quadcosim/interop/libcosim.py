@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LibcosimError
-from .cosim.scenario import Scenario
+from ..errors import LibcosimError
+from ..cosim.scenario import Scenario
 
 LOG_LEVELS = ("trace", "debug", "info", "warning", "error", "fatal")
 

@@ -27,9 +27,9 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from .cosim.master import ROLE_ORDER
-from .cosim.results import atomic_write_bytes
-from .cosim.scenario import Scenario
+from ..cosim.master import ROLE_ORDER
+from ..cosim.results import atomic_write_bytes
+from ..cosim.scenario import Scenario
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"

@@ -33,12 +33,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .errors import SweepSetupError
-from .cosim.results import atomic_write_json
-from .cosim.scenario import Scenario
-from .sweep import RunSpec, SweepDef
-from .sweep_child import CHILD_IN, CHILD_OUT
-from .sweep_record import RunRecord, columns_for
+from ..errors import SweepSetupError
+from ..cosim.results import atomic_write_json
+from ..cosim.scenario import Scenario
+from .child import CHILD_IN, CHILD_OUT
+from .plan import RunSpec, SweepDef
+from .record import RunRecord, columns_for
 
 UPLOAD_DIR = "quadcosim-fmus"
 
@@ -96,7 +96,7 @@ def run_task(run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: 
                 pickle.dump(sc, f)
             env = dict(os.environ, TMPDIR=d)  # the child's FMU extraction goes here and is removed with it
             try:
-                proc = subprocess.run([sys.executable, "-m", "quadcosim.sweep_child", d], env=env, capture_output=True,
+                proc = subprocess.run([sys.executable, "-m", "quadcosim.sweeps.child", d], env=env, capture_output=True,
                                       text=True, timeout=timeout, stdin=subprocess.DEVNULL)
             except subprocess.TimeoutExpired:
                 out["error"] = f"the run exceeded the sweep's timeout of {timeout:g} s and was stopped"
@@ -259,7 +259,7 @@ def run_sweep(sweep: SweepDef, out_dir: Path, *, scheduler: str | None = None, w
               resume: bool = False, upload: bool = False, progress: bool | None = None,
               echo: Callable[[str], None] = print) -> SweepOutcome:
     """Run every run of `sweep` not yet in out_dir/runs.csv, record each as it finishes, then summarise."""
-    from .sweep_summary import write_summary
+    from .summary import write_summary
 
     t0 = time.perf_counter()
     plan = sweep.plan()

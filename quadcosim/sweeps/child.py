@@ -1,4 +1,4 @@
-"""The child process of one sweep run: `python -m quadcosim.sweep_child DIR` runs DIR/scenario.pkl, writes DIR/result.json.
+"""The child process of one sweep run: `python -m quadcosim.sweeps.child DIR` runs DIR/scenario.pkl, writes DIR/result.json.
 
 Kept apart from the Dask code so that a child imports only the bench (about 0.3 s), never dask.
 """
@@ -31,8 +31,8 @@ def _watch_parent() -> None:
 
 def main(workdir: str) -> int:
     _watch_parent()
-    from .cosim.master import SimulationError
-    from .cosim.runner import run
+    from ..errors import SimulationError
+    from ..cosim.runner import run
 
     d = Path(workdir)
     with open(d / CHILD_IN, "rb") as f:

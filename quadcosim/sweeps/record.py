@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .errors import RecordError
+from ..errors import RecordError
 
 FIXED_COLUMNS = ["id", "controller", "draw"]
 STATUS_COLUMNS = ["status", "error", "fail_time_s", "wall_s", "worker"]

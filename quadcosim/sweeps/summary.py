@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .cosim.results import atomic_write_bytes, atomic_write_json
-from .sweep import RunSpec, SweepDef
-from .sweep_record import parse_float
+from ..cosim.results import atomic_write_bytes, atomic_write_json
+from .plan import RunSpec, SweepDef
+from .record import parse_float
 
 REFERENCE_NOTE = ("The attitude reference is the base scenario's; the paper does not state its reference, the project "
                   "assumes Theta_d(t) = 0.2 sin(0.5 t) [1, 1, 1] rad (DESIGN section 4).")

@@ -1,0 +1,1 @@
+"""Other tools: the scenario as an SSP archive (`ssp`), and run in OSP libcosim (`libcosim`)."""
