@@ -1,28 +1,45 @@
-"""Shared FMI-slave plumbing for every FMU: variables with metadata, fast get/set, input and error checks, state.
+"""Shared FMI-slave plumbing for every FMU: variables with metadata, fast get/set, input, call and error checks, state.
 
 A slave script subclasses `QuadSlave`, declares its variables with `add_input` / `add_output` /
-`add_parameters` and implements `make_core()` and `compute(t, h)`. Everything FMI-specific lives here:
+`add_parameters` and implements `make_core()` and `compute(t, h)`. Everything FMI-specific lives here.
 
+What pythonfmu 0.7 lets a slave return: fmi2DoStep gives fmi2OK (True) or fmi2Discard (False); every
+other call gives fmi2OK, or fmi2Fatal when the Python method raises. There is no fmi2Error. So:
+
+- A refused step (step size not finite and > 0, a communication point that is not the instance's
+  time, before initialization, after fmi2Terminate) returns fmi2Discard with an error log and changes
+  nothing: the instance's time and state stay as they were.
+- A core error in a step (singularity, non-finite result, a ValueError or OverflowError from an
+  intermediate that overflowed) is logged at error level and the step returns fmi2Discard; the
+  instance stays failed and its outputs keep their last finite values.
 - NaN or Inf arriving at an input is refused (the last finite value is kept), logged with the
-  variable, value and time, and the next fmi2DoStep fails with fmi2Discard: pythonfmu cannot return
-  fmi2Error from fmi2SetReal without declaring the whole process fatal.
-- A core error in a step (singularity, non-finite result) is logged at error level and the step
-  returns fmi2Discard; the instance stays failed and its outputs keep their last finite values.
-- A parameter out of range fails fmi2ExitInitializationMode (pythonfmu reports any exception
-  there as fmi2Fatal) after an error log naming the parameter, its value and what is allowed.
-- Tunable parameters set between steps are validated and take effect at the next step.
-- fmi2GetFMUstate captures the full internal state (core filters, estimates, integrator state).
+  variable, value and time, and the next fmi2DoStep fails with fmi2Discard.
+- A call the FMU cannot honour (an unknown value reference, a variable of another type, setting an
+  output, an FMU state of another model, a parameter out of range at fmi2ExitInitializationMode, a
+  call out of sequence) gets an error log naming what is wrong and fmi2Fatal, pythonfmu's only
+  failure status outside fmi2DoStep; the instance is left as it was.
+- pythonfmu releases one reference to the instance, its class and its log queue on every fmi2Fatal
+  (PySlaveInstance::handle_py_exception -> cleanPyObject), and releases them again in
+  fmi2FreeInstance: any later call on the instance then used freed memory (a segmentation fault).
+  Every exception leaving an FMI call is preceded by taking one reference to each (`_py_incref`), which
+  keeps the instance valid: later calls, fmi2Terminate and fmi2FreeInstance are safe.
+- Tunable parameters set between steps are validated and take effect at the next step; a fixed one
+  set after initialization is refused and fails the next step.
+- fmi2GetFMUstate captures the full internal state (core filters, estimates, integrator state) and
+  the model name; fmi2SetFMUstate refuses a state of another model.
 """
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import sys
+from collections.abc import Callable
 from operator import attrgetter, itemgetter
-from typing import Any
+from typing import Any, NoReturn, TypeVar
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from fmu_src.control.paramspec import ParamInfo
@@ -35,6 +52,43 @@ FMU_VERSION = "1.0.0"
 # same process fails or crashes. Every class statement of a slave runs __init_subclass__, at import and
 # at each re-execution: holding one reference there balances the one released.
 _NAMESPACE_PINS: list[dict] = []
+
+# pythonfmu 0.7 turns an exception leaving any FMI call into fmi2Fatal and, on the way, releases one
+# reference to the instance, its class and its log queue (PySlaveInstance::cleanPyObject) that it does
+# not give up: it goes on using them and releases them again in fmi2FreeInstance. One extra reference
+# to each, taken per exception and never released (Py_IncRef, not a container that is emptied at exit),
+# balances that: the instance stays valid for the calls a host makes after the fmi2Fatal. The instance
+# is then never freed (a few kilobytes per instance that had an fmi2Fatal).
+_py_incref = ctypes.pythonapi.Py_IncRef
+_py_incref.argtypes = [ctypes.py_object]
+_py_incref.restype = None
+
+_INF = math.inf
+_TYPES = {Real: "Real", Integer: "Integer", Boolean: "Boolean", String: "String"}
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+class FmiCallRefused(ValueError):
+    """An FMI call the instance refused (already logged at error level); pythonfmu reports it as fmi2Fatal."""
+
+
+def fmi_call(fname: str) -> Callable[[F], F]:
+    """An FMI entry point: an exception leaving it keeps the instance alive (see `_py_incref`) and is logged."""
+
+    def wrap(method: F) -> F:
+        def guarded(self: QuadSlave, *args: Any) -> Any:
+            try:
+                return method(self, *args)
+            except BaseException as exc:
+                self._escaping(fname, exc)
+                raise
+
+        guarded.__name__ = method.__name__
+        guarded.__doc__ = method.__doc__
+        return guarded  # type: ignore[return-value]
+
+    return wrap
 
 
 class QuadSlave(Fmi2Slave):
@@ -60,6 +114,8 @@ class QuadSlave(Fmi2Slave):
         self._dirty = False
         self._failed: str | None = None
         self._initialized = False
+        self._terminated = False
+        self._stepping = False  # initialized and not terminated: fmi2DoStep may run
         self.core: Any = None
         self.time = 0.0
         # Inputs and outputs live in two flat lists, in declaration order (`self.name` reads and writes its
@@ -177,53 +233,107 @@ class QuadSlave(Fmi2Slave):
     def param_values(self) -> dict[str, float]:
         return {p.name: getattr(self, p.name) for p in self._params}
 
+    @fmi_call("fmi2SetupExperiment")
     def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        if self._initialized:
+            self._refuse("fmi2SetupExperiment called after initialization; call refused")
+        if not math.isfinite(start_time):
+            self._refuse(f"fmi2SetupExperiment: start time {start_time!r} s must be finite; call refused")
         self.time = start_time
 
+    @fmi_call("fmi2EnterInitializationMode")
+    def enter_initialization_mode(self) -> None:
+        if self._initialized:
+            self._refuse("fmi2EnterInitializationMode called after initialization; call refused")
+
+    @fmi_call("fmi2ExitInitializationMode")
     def exit_initialization_mode(self) -> None:
+        if self._initialized:
+            self._refuse("fmi2ExitInitializationMode called a second time; call refused")
         if self._failed is not None:  # a non-finite parameter or start value was refused by set_real
-            self._fatal(self._failed)
+            self._refuse(self._failed, prefixed=True)
         values = self.param_values()
         for p in self._params:
             v = values[p.name]
             if not (isinstance(v, (int, float)) and math.isfinite(v)):
-                self._fatal(f"parameter {p.name} = {v!r}: must be a finite number")
+                self._refuse(f"parameter {p.name} = {v!r}: must be a finite number")
             if (p.min is not None and v < p.min) or (p.max is not None and v > p.max):
-                self._fatal(f"parameter {p.name} = {v!r} {p.unit}: outside [{p.min}, {p.max}]")
+                self._refuse(f"parameter {p.name} = {v!r} {p.unit}: outside [{p.min}, {p.max}]")
         try:
-            self.core = self.make_core(values)
+            core = self.make_core(values)
         except ValueError as exc:
-            self._fatal(f"parameter out of range: {exc}")
+            self._refuse(f"parameter out of range: {exc}")
+        previous, self.core = self.core, core
+        try:
+            self.publish()
+        except (ArithmeticError, ValueError) as exc:
+            self.core = previous
+            self._refuse(f"fmi2ExitInitializationMode: {exc}")
         self._initialized = True
+        self._stepping = True
         self._dirty = False
-        self.publish()
 
-    def _fatal(self, msg: str) -> None:
-        self.log(f"{self.instance_name}: {msg}", Fmi2Status.error)
-        raise ValueError(msg)
+    @fmi_call("fmi2Terminate")
+    def terminate(self) -> None:
+        self._stepping = False
+        self._terminated = True
+
+    def _refuse(self, msg: str, prefixed: bool = False) -> NoReturn:
+        """Refuse the current FMI call: an error log `<instance>: msg`, then fmi2Fatal (pythonfmu's only choice)."""
+        text = msg if prefixed else f"{self.instance_name}: {msg}"
+        self.log(text, Fmi2Status.error)
+        raise FmiCallRefused(text)
+
+    def _escaping(self, fname: str, exc: BaseException) -> None:
+        """An exception leaves an FMI call (pythonfmu makes it fmi2Fatal): keep the instance valid, say why."""
+        for obj in (self, type(self), self.log_queue):
+            _py_incref(obj)
+        if not isinstance(exc, FmiCallRefused):
+            self.log(f"{self.instance_name}: {fname} failed: {type(exc).__name__}: {exc}", Fmi2Status.error)
+
+    def _check_refs(self, fname: str, vrs: list[int] | tuple[int, ...], kind: type, setting: bool) -> None:
+        """Refuse a value-reference list with an unknown reference, one of another type, or (set) an output."""
+        variables = self.vars
+        for vr in vrs:
+            var = variables.get(vr)
+            if var is None:
+                self._refuse(f"{fname}: unknown value reference {vr & 0xFFFFFFFF} (this FMU has 0..{len(variables) - 1})")
+            if not isinstance(var, kind):
+                have = next((t for c, t in _TYPES.items() if isinstance(var, c)), type(var).__name__)
+                article = "an" if have[0] in "AEIOU" else "a"
+                self._refuse(f"{fname}: value reference {vr} is {var.name}, {article} {have} variable, not {_TYPES[kind]}")
+            if setting and var.causality not in (Fmi2Causality.input, Fmi2Causality.parameter):
+                self._refuse(f"{fname}: value reference {vr} is the {var.causality.name} {var.name}: "
+                             f"only inputs and parameters can be set")
 
     # The importer calls these once per FMI call; pythonfmu's defaults run one Python lambda per variable.
     # Plans: (vrs, kind, a, b, lazy). get: kind 1 = outputs a..b-1 in order (a slice of _y), 2 = other
     # outputs (itemgetter `a` on _y), 3 = other attributes (attrgetter `a`), 0 = pythonfmu's path.
+    # A list is checked once, when its plan is made (`_check_refs`): a cached plan is a valid list.
     def get_real(self, vrs: list[int]) -> list[float]:
-        plan = self._get_last.get(len(vrs))
-        if plan is None or plan[0] != vrs:
-            plan = self._plan("get", vrs)
-        kind = plan[1]
-        if plan[4] and self._lazy_stale:
-            self.refresh_outputs()
-        if kind == 1:
-            return self._y[plan[2]:plan[3]]
-        if kind == 2:
-            return list(plan[2](self._y))
-        if kind == 3:
-            return list(plan[2](self))
-        return super().get_real(vrs)
+        try:
+            plan = self._get_last.get(len(vrs))
+            if plan is None or plan[0] != vrs:
+                plan = self._plan("get", vrs)
+            kind = plan[1]
+            if plan[4] and self._lazy_stale:
+                self.refresh_outputs()
+            if kind == 1:
+                return self._y[plan[2]:plan[3]]
+            if kind == 2:
+                return list(plan[2](self._y))
+            if kind == 3:
+                return list(plan[2](self))
+            return super().get_real(vrs)
+        except BaseException as exc:
+            self._escaping("fmi2GetReal", exc)
+            raise
 
     def _plan(self, what: str, vrs: list[int]) -> tuple:
         key = (what, tuple(vrs))
         plan = self._plans.get(key)
         if plan is None:
+            self._check_refs("fmi2GetReal" if what == "get" else "fmi2SetReal", key[1], Real, what == "set")
             plan = self._plans[key] = (list(vrs), *(self._plan_get(key[1]) if what == "get" else self._plan_set(key[1])))
         (self._get_last if what == "get" else self._set_last)[len(vrs)] = plan
         return plan
@@ -244,20 +354,28 @@ class QuadSlave(Fmi2Slave):
     # set: kind 1 = every input in declaration order (the list is taken as it is), 2 = inputs (slots `a`),
     # 0 = the checked path (parameters, repeated references).
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        self._lazy_stale = True
-        plan = self._set_last.get(len(vrs))
-        if plan is None or plan[0] != vrs:
-            plan = self._plan("set", vrs)
-        kind = plan[1]
-        # Fast path: every value finite (a non-finite sum sends them one by one through the checks).
-        if kind and math.isfinite(sum(values)):
-            if kind == 1:
-                self._u = values
-            else:
-                u = self._u
-                for pos, value in zip(plan[2], values, strict=True):
-                    u[pos] = value
-            return None
+        try:
+            self._lazy_stale = True
+            plan = self._set_last.get(len(vrs))
+            if plan is None or plan[0] != vrs:
+                plan = self._plan("set", vrs)
+            kind = plan[1]
+            # Fast path: every value finite (a non-finite sum sends them one by one through the checks).
+            if kind and math.isfinite(sum(values)):
+                if kind == 1:
+                    self._u = values
+                else:
+                    u = self._u
+                    for pos, value in zip(plan[2], values, strict=True):
+                        u[pos] = value
+                return None
+            self._set_checked(vrs, values)
+        except BaseException as exc:
+            self._escaping("fmi2SetReal", exc)
+            raise
+        return None
+
+    def _set_checked(self, vrs: list[int], values: list[float]) -> None:
         isfinite = math.isfinite
         names = self.vars
         for vr, value in zip(vrs, values, strict=True):
@@ -274,7 +392,6 @@ class QuadSlave(Fmi2Slave):
                     continue
                 self._dirty = True
             setattr(self, name, value)
-        return None
 
     def _refuse_fixed(self, name: str, value: Any) -> None:
         """A fixed parameter set after initialization: refused, logged, and the next step fails (FMI error)."""
@@ -292,7 +409,9 @@ class QuadSlave(Fmi2Slave):
             return 1, None, None, False
         return 2, tuple(pos), None, False
 
+    @fmi_call("fmi2SetInteger")
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._check_refs("fmi2SetInteger", vrs, Integer, True)
         if self._initialized:
             for vr, value in zip(vrs, values, strict=True):
                 if vr in self._param_names and vr not in self._tunable:
@@ -302,44 +421,115 @@ class QuadSlave(Fmi2Slave):
         if self._initialized and any(vr in self._tunable for vr in vrs):
             self._dirty = True
 
+    @fmi_call("fmi2GetInteger")
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        self._check_refs("fmi2GetInteger", vrs, Integer, False)
+        return super().get_integer(vrs)
+
+    @fmi_call("fmi2GetBoolean")
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        self._check_refs("fmi2GetBoolean", vrs, Boolean, False)
+        return super().get_boolean(vrs)
+
+    @fmi_call("fmi2SetBoolean")
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        self._check_refs("fmi2SetBoolean", vrs, Boolean, True)
+        super().set_boolean(vrs, values)
+
+    @fmi_call("fmi2GetString")
+    def get_string(self, vrs: list[int]) -> list[str]:
+        self._check_refs("fmi2GetString", vrs, String, False)
+        return super().get_string(vrs)
+
+    @fmi_call("fmi2SetString")
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        self._check_refs("fmi2SetString", vrs, String, True)
+        super().set_string(vrs, values)
+
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self._failed is not None:
-            self.log(f"{self._failed} (instance stopped at t = {self.time:.6g} s)", Fmi2Status.error)
-            return False
-        if self._dirty:
-            try:
-                self.retune_core(self.param_values())
-            except ValueError as exc:
-                self._failed = f"{self.instance_name}: t = {current_time:.6g} s: parameter out of range: {exc}"
-                self.log(self._failed, Fmi2Status.error)
-                return False
-            self._dirty = False
+        # On the hot path: two flags, the step size and the time (one comparison when the master's time is
+        # bit-equal to the instance's, which accepts |t - time| <= 1e-9 max(1, |time|): masters compute t0 + k h).
+        time = self.time
+        if self._failed is not None or not self._stepping or not 0.0 < step_size < _INF:
+            return self._refused_step(current_time, step_size)
+        if current_time != time:
+            tol = 1e-9 * time if time > 1.0 else -1e-9 * time if time < -1.0 else 1e-9
+            if not -tol <= current_time - time <= tol:
+                return self._refused_step(current_time, step_size)
         try:
-            self.compute(current_time, step_size)
-        except ArithmeticError as exc:
-            self._failed = f"{self.instance_name}: {exc}"
-            self.log(self._failed, Fmi2Status.error)
-            return False
+            if self._dirty:
+                try:
+                    self.retune_core(self.param_values())
+                except ValueError as exc:
+                    self._failed = f"{self.instance_name}: t = {current_time:.6g} s: parameter out of range: {exc}"
+                    self.log(self._failed, Fmi2Status.error)
+                    return False
+                self._dirty = False
+            try:
+                self.compute(current_time, step_size)
+            except (ArithmeticError, ValueError) as exc:
+                return self._step_failed(current_time, step_size, exc)
+        except BaseException as exc:
+            self._escaping("fmi2DoStep", exc)
+            raise
         self.time = current_time + step_size
         return True
 
+    def _refused_step(self, t: float, h: float) -> bool:
+        """A step the instance cannot take: say why (error log) and return False (fmi2Discard); nothing changes."""
+        inst = self.instance_name
+        if self._failed is not None:
+            msg = f"{self._failed} (instance stopped at t = {self.time:.6g} s)"
+        elif self._terminated:
+            msg = f"{inst}: fmi2DoStep called after fmi2Terminate; step refused"
+        elif not self._initialized:
+            msg = f"{inst}: fmi2DoStep called before initialization (fmi2ExitInitializationMode); step refused"
+        elif not 0.0 < h < _INF:
+            msg = f"{inst}: fmi2DoStep at t = {t:.6g} s: step size h = {h!r} s must be finite and > 0; step refused"
+        else:
+            msg = (f"{inst}: fmi2DoStep: communication point t = {t!r} s is not the current time {self.time!r} s "
+                   f"of the instance; step refused")
+        self.log(msg, Fmi2Status.error)
+        return False
+
+    def _step_failed(self, t: float, h: float, exc: Exception) -> bool:
+        """A core error in a step: logged, the instance stops (fmi2Discard now and at every later step)."""
+        text = str(exc)
+        if isinstance(exc, ArithmeticError) and text.startswith("t = "):  # the cores' own errors name the time
+            msg = f"{self.instance_name}: {text}"
+        else:
+            largest = max(self._input_names.items(), key=lambda kv: abs(self._u[self._in_pos[kv[0]]]), default=None)
+            where = f"; largest input |{largest[1]}| = {abs(self._u[self._in_pos[largest[0]]]):.6g}" if largest else ""
+            msg = (f"{self.instance_name}: t = {t:.6g} s: the step of h = {h!r} s failed: {type(exc).__name__}: {text} "
+                   f"(an intermediate result became non-finite{where})")
+        self._failed = msg
+        self.log(msg, Fmi2Status.error)
+        return False
+
     # -- FMU state: registered variables plus the complete core state -------------------------------------
+    @fmi_call("fmi2GetFMUstate")
     def _get_fmu_state(self) -> dict[str, Any]:
         return {
+            "model": self.modelName,
             "vars": {v.name: v.getter() for v in self.vars.values() if v.setter is not None},
             "core": None if self.core is None else self.core_state(),
             "time": self.time,
             "failed": self._failed,
             "initialized": self._initialized,
+            "terminated": self._terminated,
             "dirty": self._dirty,  # a tunable change set before the save still takes effect at the next step
         }
 
+    @fmi_call("fmi2SetFMUstate")
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        self._check_state(state)
         for name, value in state["vars"].items():
             setattr(self, name, value)
         self.time = state["time"]
         self._failed = state["failed"]
         self._initialized = state["initialized"]
+        self._terminated = bool(state.get("terminated", False))
+        self._stepping = self._initialized and not self._terminated
         if state["core"] is not None:
             # A fresh core from the restored parameters (the plant has no retune), then its saved state.
             # The outputs are the restored variables (not published again: a pending tunable change
@@ -350,13 +540,38 @@ class QuadSlave(Fmi2Slave):
         self.mark_outputs_stale()
         self._dirty = bool(state.get("dirty", False))
 
+    def _check_state(self, state: Any) -> None:
+        """Refuse, before anything changes, a state that is not one this model saved."""
+        model = self.modelName
+        if not isinstance(state, dict):
+            self._refuse(f"fmi2SetFMUstate: the state is not a {model} state (a {type(state).__name__})")
+        if "unreadable" in state:
+            self._refuse(f"fmi2SetFMUstate: the serialized state could not be read ({state['unreadable']})")
+        other = state.get("model")
+        if other is None:
+            self._refuse(f"fmi2SetFMUstate: the state names no model: it was not saved by a {model} instance")
+        if other != model:
+            self._refuse(f"fmi2SetFMUstate: the state was saved by a {other} instance, not {model}")
+        missing = sorted({"vars", "core", "time", "failed", "initialized"} - state.keys())
+        unknown = sorted(set(state.get("vars", {})) - {v.name for v in self.vars.values()})
+        if missing or unknown:
+            self._refuse(f"fmi2SetFMUstate: the {model} state lacks {missing} or has unknown variables {unknown}")
+
+    # pythonfmu calls these two on the class, with no instance to keep valid after an exception: they never raise.
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
-        return json.dumps(state).encode("utf-8")
+        try:
+            return json.dumps(state).encode("utf-8")
+        except (TypeError, ValueError) as exc:
+            return json.dumps({"unreadable": f"the state could not be serialized: {exc}"}).encode("utf-8")
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
-        return json.loads(state.decode("utf-8"))
+        try:
+            value = json.loads(state.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError) as exc:
+            return {"unreadable": f"{type(exc).__name__}: {exc}"}
+        return value if isinstance(value, dict) else {"unreadable": f"a JSON {type(value).__name__}, not an object"}
 
 
 def _tuple_getter(getter: Any, keys: list) -> Any:

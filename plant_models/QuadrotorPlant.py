@@ -1,5 +1,7 @@
 """FMU slave: the quadrotor attitude plant (plant_models/quadrotor.py) with its truth signals."""
 
+import math
+
 import fmu_src.fmi_runtime as _rt
 from fmu_src.control.paramspec import fmu_parameters, from_flat
 from plant_models.quadrotor import PlantParams, QuadrotorCore
@@ -34,10 +36,28 @@ class QuadrotorPlant(_rt.QuadSlave):
     def refresh_outputs(self):
         # G1_true depends on the torque set after the step: computed when read, once per new torque or state.
         if self.core is not None:
-            self._y[15:18] = self.core.g1_true(self._u)
+            g = self.core.g1_true(self._u)
+            if math.isfinite(g[0] + g[1] + g[2]) or all(map(math.isfinite, g)):  # a finite sum: all finite
+                self._y[15:18] = g
+            else:
+                self._g1_overflow(g)
         self._lazy_stale = False
 
+    def _g1_overflow(self, g):
+        """G1_true overflowed (a huge torque input): keep the last finite value, log it, fail the next step."""
+        u = self._u
+        msg = (f"{self.instance_name}: t = {self.time:.6g} s: G1_true = ({g[0]!r}, {g[1]!r}, {g[2]!r}) is not finite "
+               f"for the torque (tau_x, tau_y, tau_z) = ({u[0]:.6g}, {u[1]:.6g}, {u[2]:.6g}) N.m; "
+               f"G1_true keeps its last finite value")
+        self.log(msg, _rt.Fmi2Status.error)
+        if self._failed is None:
+            self._failed = msg
+
     def make_core(self, values):
+        for name in ("J_x0", "J_y0", "J_z0", "J_x1", "J_y1", "J_z1"):  # theta_true = 1/J - 1 is an output
+            j = values[name]
+            if j > 0.0 and not math.isfinite(1.0 / j):  # (j <= 0 and non-finite j: PlantParams.validate)
+                raise ValueError(f"{name} = {j!r} kg.m2: 1/{name} is not finite (the theta_true output)")
         core = QuadrotorCore(from_flat(PlantParams, values))
         core.reset(self.time)
         return core
