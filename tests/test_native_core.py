@@ -91,6 +91,7 @@ def shim(fmu_dir: Path, tmp_path_factory) -> ctypes.CDLL:
         ("shim_repr", None, [ctypes.c_double, cp]),
         ("shim_fmt_g", None, [ctypes.c_double, ctypes.c_int, cp]),
         ("shim_repr_value", None, [ctypes.c_double, ctypes.c_int, cp]),
+        ("shim_py_square", ctypes.c_double, [ctypes.c_double, ctypes.POINTER(ctypes.c_int)]),
     ):
         fn = getattr(so, name)
         fn.restype, fn.argtypes = res, args
@@ -215,6 +216,29 @@ def test_repr_value_integer(shim) -> None:
     assert _c_text(shim.shim_repr_value, 1000.0, 1) == "1000"
     assert _c_text(shim.shim_repr_value, 0.0, 1) == "0"
     assert _c_text(shim.shim_repr_value, 1000.0, 0) == "1000.0"
+
+
+@settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(x=st.floats(allow_nan=True, allow_infinity=True) | st.floats(-1e4, 1e4) | st.sampled_from([1.5e154, -2e154, 1e-160]))
+def test_square_is_python_pow(shim, x: float) -> None:
+    """qc_py_square(x) is Python's x ** 2 (libm pow, which differs from x * x in the last bit now and then), errors included."""
+    err = ctypes.c_int(0)
+    got = shim.shim_py_square(x, ctypes.byref(err))
+    try:
+        want = x**2
+    except OverflowError:
+        assert err.value == 3  # QC_PY_ERANGE
+        return
+    assert err.value == 0 and bits([got]) == bits([want])
+
+
+def test_square_differs_from_product(shim) -> None:
+    """The case the compiler must not rewrite (-fno-builtin): glibc's pow(x, 2) is not x * x here, and Python's is pow."""
+    x = 7.9752073728446842
+    err = ctypes.c_int(0)
+    if x**2 == x * x:
+        pytest.skip("this platform's pow(x, 2) rounds like x * x for the sample")
+    assert bits([shim.shim_py_square(x, ctypes.byref(err))]) == bits([x**2])
 
 
 # -- the reference -------------------------------------------------------------------------------------
@@ -445,7 +469,7 @@ def controller_values(model: str) -> st.SearchStrategy[dict]:
     if "omega0" in names:
         parts.append(st.fixed_dictionaries({"omega0": st.floats(0.5, 500.0) | st.just(100.0)}))
     if "b_rbf" in names:
-        centre = st.floats(-2.0, 2.0) | st.just(0.0)
+        centre = st.floats(-2.0, 2.0) | st.sampled_from([0.0, -0.0, 0.5])  # shared centres: one zeta for several nodes
         parts.append(
             st.fixed_dictionaries(
                 {"Gamma_w": st.floats(0.1, 50.0), "sigma_w": st.floats(0.0, 1.0) | st.just(0.0), "b_rbf": st.floats(0.3, 100.0),
@@ -520,3 +544,140 @@ def test_controller_matches_python(shim, model: str) -> None:
         run_controller(Native(shim, model), model, values, steps, retune_at, {k: v for k, v in retuned.items() if k in tunable})
 
     check()
+
+
+def test_controller_refusals(shim) -> None:
+    """Singular algebraic loop, non-finite torque, overflowing RBF distance, bad parameters: the Python texts."""
+    cases = [
+        # theta_hat_x = -1: I + R diag(theta_hat) has a zero first column (det = 0.0)
+        ("AdaptiveUSDEController", {"theta_min_x": -2.0, "theta_hat0_x": -1.0}, [(1e-3, (0.1,) * 15)]),
+        ("AdaptiveController", {"theta_min_y": -3.0, "theta_hat0_y": -1.0}, [(1e-3, (0.0,) * 15)]),
+        # cond_max = 1 is exceeded by any theta_hat != 0
+        ("AdaptiveController", {"cond_max": 1.0}, [(1e-3, (0.1,) * 15)]),
+        # body rates and reference rates that overflow v - G1_hat
+        *[(m, {}, [(1e-3, (0.0,) * 3 + (1e308,) * 3 + (0.0,) * 3 + (-1e308,) * 3 + (0.0,) * 3)]) for m in CONTROLLERS],
+        # a torque of 1e200 squared in the next step's basis function: Python's OverflowError
+        ("RBFNNController", {}, [(1e-3, (0.0,) * 12 + (1e200, 0.0, 0.0)), (1e-3, (0.0,) * 15)]),
+    ]
+    for model, values, steps in cases:
+        kind = CONTROLLERS[model]
+        ctrl = kind.build(values)
+        with pytest.raises((ArithmeticError, ValueError)):
+            t = 0.0
+            for h, u in steps:
+                ctrl.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15])
+                t += h
+        run_controller(Native(shim, model), model, values, steps)
+    bad_values = [
+        {"k_Theta": 0.0}, {"k_Omega": -1.0}, {"cond_max": 0.5}, {"k": 0.0}, {"Gamma": 0.0}, {"theta_min_y": 6.0},
+        {"theta_hat0_z": 11.0}, {"theta_max_x": -1.0}, {"omega0": 0.0}, {"sigma_w": -0.1}, {"b_rbf": 0.0}, {"Gamma_w": 0.0},
+        {"k": 0.0, "k_Theta": 0.0}, {"Gamma": 0.0, "k": -1.0}, {"omega0": 0.0, "cond_max": 0.0},
+    ]  # fmt: skip
+    for model, kind in CONTROLLERS.items():
+        names = {p.name for p in kind.parameters()}
+        for bad in bad_values:
+            if not set(bad) <= names:
+                continue
+            expected = python_error(lambda b=bad, k=kind: k.build(b))
+            assert expected is not None, (model, bad)
+            nat = Native(shim, model)
+            nat.set(bad)
+            with pytest.raises(CoreError) as got:
+                nat.init(0.0)
+            assert str(got.value) == expected, (model, bad)
+            # the same values as a retune (tunable ones only): ControllerKind.retune checks the gains first
+            tunable = {p.name for p in kind.parameters() if p.tunable}
+            if set(bad) <= tunable:
+                ctrl, nat = kind.build({}), Native(shim, model)
+                nat.init(0.0)
+                expected = python_error(lambda b=bad, k=kind, c=ctrl: k.retune(c, b))
+                nat.set(bad)
+                with pytest.raises(CoreError) as got:
+                    nat.retune()
+                assert str(got.value) == expected, (model, bad, "retune")
+
+
+def test_core_is_plain_data(shim) -> None:
+    """A core copied byte for byte (the FMI layers' FMU state) continues bit-identically, in another instance too."""
+    for model in MODELS:
+        a = Native(shim, model)
+        a.init(0.0)
+        for name in a.inputs:
+            a.set({name: 0.1})
+        t, h = 0.0, 1e-3
+        for _ in range(5):
+            a.step(t, h)
+            t += h
+        saved, v_saved = a.core.raw, list(a.v)
+        a.step(t, h)
+        after = bits(a.out())
+        b = Native(shim, model)
+        ctypes.memmove(b.core, saved, len(saved))
+        for i, x in enumerate(v_saved):
+            b.v[i] = x
+        b.step(t, h)
+        ctypes.memmove(a.core, saved, len(saved))
+        a.step(t, h)
+        assert bits(b.out()) == after == bits(a.out()), model
+
+
+# -- closed loop ---------------------------------------------------------------------------------------
+
+PLANT_OUT = ["roll", "pitch", "yaw", "p", "q", "r"]
+REF_OUT = ["roll_ref", "pitch_ref", "yaw_ref", "roll_ref_dot", "pitch_ref_dot", "yaw_ref_dot", "roll_ref_ddot",
+           "pitch_ref_ddot", "yaw_ref_ddot"]  # fmt: skip
+
+
+def python_closed_loop(model: str, plant_values: dict, n: int, h: float) -> list[list[float]]:
+    """The Python cores in Gauss-Seidel order (controller, plant, reference); one row per step, taken before the plant steps."""
+    plant = QuadrotorCore(from_flat(PlantParams, plant_values))
+    plant.reset(0.0)
+    ref = ReferenceCore(ReferenceParams(), 0.0)
+    ctrl = CONTROLLERS[model].build({})
+    rows = []
+    for k in range(n):
+        t = k * h
+        ang, vel, acc = ref.outputs()
+        x = plant.x
+        ctrl.step(t, h, x[0:3], x[3:6], ang, vel, acc)
+        tau = ctrl.tau
+        rows.append([*plant_outputs(plant, tau), *controller_outputs(ctrl), *ang, *vel, *acc])
+        plant.step(t, h, tau)
+        ref.t = t + h
+    return rows
+
+
+def native_closed_loop(shim, model: str, plant_values: dict, n: int, h: float) -> list[list[float]]:
+    """The C models driven as `python_closed_loop` drives the Python cores, through the hooks."""
+    plant, ref, ctrl = Native(shim, "QuadrotorPlant"), Native(shim, "AttitudeReference"), Native(shim, model)
+    plant.set(plant_values)
+    for m in (plant, ref, ctrl):
+        m.init(0.0)
+    pv, rv, cv = plant.vr, ref.vr, ctrl.vr
+    rows = []
+    for k in range(n):
+        t = k * h
+        for name in PLANT_OUT:
+            ctrl.v[cv[name]] = plant.v[pv[name]]
+        for name in REF_OUT:
+            ctrl.v[cv[name]] = ref.v[rv[name]]
+        ctrl.step(t, h)
+        for a in "xyz":
+            plant.v[pv[f"tau_{a}"]] = ctrl.v[cv[f"tau_{a}"]]
+        plant.refresh()
+        rows.append([*plant.out(), *ctrl.out(), *(ref.v[rv[name]] for name in REF_OUT)])
+        plant.step(t, h)
+        ref.step(t, h)
+    return rows
+
+
+@pytest.mark.parametrize("model", list(CONTROLLERS))
+def test_closed_loop_matches_python(shim, model: str) -> None:
+    """Each controller with the plant and the reference, 2000 steps of 1 ms through the inertia switch: every signal equal."""
+    plant_values = {**PLANT_DEFAULTS, "t_switch": 1.0005}
+    n, h = 2000, 1e-3
+    want = python_closed_loop(model, plant_values, n, h)
+    got = native_closed_loop(shim, model, plant_values, n, h)
+    for k, (a, b) in enumerate(zip(want, got, strict=True)):
+        assert bits(a) == bits(b), f"{model}: first difference at step {k} (t = {k * h:.3f} s)"
+    assert all(math.isfinite(x) for x in want[-1]) and want[-1] != want[0]

@@ -8,6 +8,7 @@
 
 #include "qc_fmt.h"
 #include "qc_model.h"
+#include "qc_pymath.h"
 
 #define QC_SHIM_MODEL(m) extern const qc_model qc_model_##m;
 #include "qc_shim_models.h"
@@ -82,3 +83,10 @@ int shim_refresh(const qc_model *m, void *core, double *v)
 void shim_repr(double x, char *buf) { qc_repr(x, buf); }
 void shim_fmt_g(double x, int precision, char *buf) { qc_fmt_g(x, precision, buf); }
 void shim_repr_value(double x, int integer, char *buf) { qc_repr_value(x, integer ? QC_INTEGER : QC_REAL, buf); }
+
+/* Python's x ** 2 as the cores compute it; *err: the qc_pymath.h error code (0: none). */
+double shim_py_square(double x, int *err)
+{
+    *err = QC_PY_OK;
+    return qc_py_square(x, err);
+}

@@ -76,9 +76,12 @@ typedef struct {
     double h_cached, phi[4], gam[4];
 } qc_eso;
 
-/* RBFNNEstimator: the weights, the previous torque and the last basis values. */
+/* RBFNNEstimator: the weights, the previous torque and the last basis values. zeta_j is a pure function
+ * of the centre j, so nodes with the same centre (all nine in the paper) share one evaluation:
+ * first[j] is the first node with centre j's bits. */
 typedef struct {
     qc_rbf_params p;
+    int first[QC_RBF_NODES];
     double w[3][QC_RBF_NODES];
     double tau_prev[3];
     double zeta[3][QC_RBF_NODES];

@@ -45,15 +45,32 @@ int qc_rbf_validate(const qc_rbf_params *p, qc_msg *err)
     return QC_OK;
 }
 
+/* first[j]: the first node whose centre has the same bits as node j's (its zeta is the same number). */
+static void share_centres(qc_rbfnn *n)
+{
+    const qc_rbf_params *p = &n->p;
+    for (int j = 0; j < QC_RBF_NODES; j++) {
+        n->first[j] = j;
+        for (int i = 0; i < j; i++)
+            if (memcmp(&p->c_tau[i], &p->c_tau[j], sizeof(double)) == 0
+                && memcmp(&p->c_x2[i], &p->c_x2[j], sizeof(double)) == 0) {
+                n->first[j] = i;
+                break;
+            }
+    }
+}
+
 void qc_rbfnn_init(qc_rbfnn *n, const qc_rbf_params *p)
 {
     memset(n, 0, sizeof *n);
     n->p = *p;
+    share_centres(n);
 }
 
 void qc_rbfnn_retune(qc_rbfnn *n, const qc_rbf_params *p)
 {
     n->p = *p;
+    share_centres(n);
 }
 
 int qc_rbfnn_lumped(qc_rbfnn *n, const double x2[3], double out[3], qc_msg *err)
@@ -65,6 +82,10 @@ int qc_rbfnn_lumped(qc_rbfnn *n, const double x2[3], double out[3], qc_msg *err)
     for (int i = 0; i < 3; i++) {
         double ti = n->tau_prev[i], xi = x2[i];
         for (int j = 0; j < QC_RBF_NODES; j++) {
+            if (n->first[j] != j) {
+                zeta[i][j] = zeta[i][n->first[j]];
+                continue;
+            }
             double dt = qc_py_square(ti - p->c_tau[j], &pyerr);
             double dx = qc_py_square(xi - p->c_x2[j], &pyerr);
             zeta[i][j] = qc_py_exp(-(dt + dx) * inv, &pyerr);
