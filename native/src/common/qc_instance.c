@@ -617,7 +617,9 @@ int qc_state_deserialize(qc_instance *inst, const char *fn, const unsigned char 
     if (qc_not_null(inst, fn, in, "serializedState") != QC_STATUS_OK || qc_not_null(inst, fn, state, "FMUstate") != QC_STATUS_OK)
         return QC_STATUS_ERROR;
     if (check_blob(inst, fn, in, size ? size : 1) != QC_STATUS_OK) return QC_STATUS_ERROR;
-    unsigned char *blob = malloc(size);
+    /* A state passed back for reuse (as fmiXGetFMUState allows) is overwritten; otherwise a new one. */
+    if (*state != NULL && check_blob(inst, fn, *state, 0) != QC_STATUS_OK) return QC_STATUS_ERROR;
+    unsigned char *blob = *state != NULL ? *state : malloc(size);
     if (blob == NULL) return qc_error(inst, "%s: out of memory for an FMU state of %zu bytes", fn, size);
     memcpy(blob, in, size);
     *state = blob;

@@ -24,16 +24,22 @@ static const qc_api API2 = {
 
 #define CO_SIMULATION_ONLY "this FMU implements Co-Simulation only"
 
-/* The FMI 2 logger takes a printf format: a '%' in the text (an instance name may hold one) is doubled. */
-static void sink2(const qc_instance *inst, int status, const char *category, const char *message)
+/* The FMI 2 logger takes a printf format and no arguments here: a '%' in the text (an instance name may
+ * hold one) is doubled, so that a logger that formats and one that prints the text as it is both show it. */
+static void escape_percent(const char *message, char *escaped, size_t size)
 {
-    char escaped[2 * QC_TEXT_LEN + 1];
     size_t k = 0;
-    for (const char *p = message; *p != '\0' && k + 2 < sizeof escaped; p++) {
+    for (const char *p = message; *p != '\0' && k + 2 < size; p++) {
         if (*p == '%') escaped[k++] = '%';
         escaped[k++] = *p;
     }
     escaped[k] = '\0';
+}
+
+static void sink2(const qc_instance *inst, int status, const char *category, const char *message)
+{
+    char escaped[2 * QC_TEXT_LEN + 1];
+    escape_percent(message, escaped, sizeof escaped);
     fmi2CallbackLogger logger = (fmi2CallbackLogger)inst->logger;
     logger((fmi2ComponentEnvironment)inst->logger_env, inst->name, (fmi2Status)status, category, escaped);
 }
@@ -41,9 +47,11 @@ static void sink2(const qc_instance *inst, int status, const char *category, con
 /* Before an instance exists: straight to the importer's logger, if it gave one. */
 static void log_instantiate(const fmi2CallbackFunctions *functions, fmi2String name, const char *message)
 {
+    char escaped[2 * QC_TEXT_LEN + 1];
+    escape_percent(message, escaped, sizeof escaped);
     if (functions != NULL && functions->logger != NULL)
         functions->logger(functions->componentEnvironment, name != NULL && name[0] != '\0' ? name : "(unnamed)", fmi2Error,
-                          "logStatusError", "%s", message);
+                          "logStatusError", escaped);
 }
 
 #define INSTANCE(c) qc_instance *inst = (qc_instance *)(c); if (inst == NULL) return fmi2Error
