@@ -7,6 +7,7 @@ import math
 import shutil
 import struct
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -88,6 +89,7 @@ def shim(fmu_dir: Path, tmp_path_factory) -> ctypes.CDLL:
         ("shim_publish", None, [vp, vp, dp]),
         ("shim_step", ctypes.c_int, [vp, vp, dp, ctypes.c_double, ctypes.c_double, cp]),
         ("shim_refresh", ctypes.c_int, [vp, vp, dp]),
+        ("shim_refresh_checked", ctypes.c_int, [vp, vp, dp, ctypes.c_double, cp]),
         ("shim_repr", None, [ctypes.c_double, cp]),
         ("shim_fmt_g", None, [ctypes.c_double, ctypes.c_int, cp]),
         ("shim_repr_value", None, [ctypes.c_double, ctypes.c_int, cp]),
@@ -99,7 +101,11 @@ def shim(fmu_dir: Path, tmp_path_factory) -> ctypes.CDLL:
 
 
 class CoreError(Exception):
-    """A hook returned QC_FAIL (the message is the exception's text)."""
+    """A hook returned QC_FAIL or QC_FAIL_OUTPUTS (rc); the message is the exception's text."""
+
+    def __init__(self, text: str, rc: int) -> None:
+        super().__init__(text)
+        self.rc = rc
 
 
 class Native:
@@ -125,7 +131,7 @@ class Native:
 
     def _check(self, rc: int) -> None:
         if rc != 0:
-            raise CoreError(self.msg.value.decode())
+            raise CoreError(self.msg.value.decode(), rc)
 
     def init(self, t0: float = 0.0) -> None:
         self._check(self.lib.shim_init(self.m, self.core, self.v, t0, self.msg))
@@ -139,6 +145,9 @@ class Native:
 
     def refresh(self) -> None:
         self.lib.shim_refresh(self.m, self.core, self.v)
+
+    def refresh_checked(self, t: float) -> None:
+        self._check(self.lib.shim_refresh_checked(self.m, self.core, self.v, t, self.msg))
 
     def out(self) -> list[float]:
         return [self.v[self.vr[name]] for name in self.outputs]
@@ -430,17 +439,96 @@ def test_plant_refusals(shim) -> None:
         run_plant(Native(shim, "QuadrotorPlant"), values, t0, steps)  # the same refusal, same text
 
 
-def test_plant_disturbance_overflow_at_init(shim) -> None:
-    """D(t0) with an overflowing w t0 is refused at init with Python's math error (publish raises it there)."""
-    values = {**PLANT_DEFAULTS, "dist_freq": 1.7e308}
-    core = QuadrotorCore(from_flat(PlantParams, values))
-    core.reset(2.0)
-    expected = python_error(core.disturbance_now)
+def python_slave(cls: type, values: dict, t0: float = 0.0):
+    """A Python FMU slave (pythonfmu's Fmi2Slave) with these parameters, in initialization mode."""
+    slave = cls(instance_name="py", resources="/tmp", visible=False)
+    for name, value in values.items():
+        setattr(slave, name, value)
+    slave.setup_experiment(t0, None, None)
+    slave.enter_initialization_mode()
+    return slave
+
+
+def slave_init_error(slave) -> str:
+    """The text of the Python slave's refused initialization, without its instance name."""
+    with pytest.raises(Exception) as exc:  # noqa: B017 - FmiCallRefused, whatever the runtime raises
+        slave.exit_initialization_mode()
+    text = str(exc.value)
+    assert text.startswith("py: "), text
+    return text[4:]
+
+
+def test_plant_slave_refusals(shim) -> None:
+    """What QuadrotorPlant.py refuses beyond the core: 1/J not finite, D(t0) overflowing, G1_true not finite."""
+    from plant_models.QuadrotorPlant import QuadrotorPlant
+
+    values = {**PLANT_DEFAULTS, "J_y1": 5e-324}
+    nat = Native(shim, "QuadrotorPlant")
+    nat.set(values)
+    with pytest.raises(CoreError) as got:
+        nat.init(0.0)
+    assert got.value.rc == -1 and f"parameter out of range: {got.value}" == slave_init_error(python_slave(QuadrotorPlant, values))
+    values = {**PLANT_DEFAULTS, "dist_freq": 1.7e308}  # D(t0) = sin(w t0) with w t0 = inf
     nat = Native(shim, "QuadrotorPlant")
     nat.set(values)
     with pytest.raises(CoreError) as got:
         nat.init(2.0)
-    assert expected is not None and str(got.value) == f"ValueError: {expected}"
+    want = slave_init_error(python_slave(QuadrotorPlant, values, 2.0))
+    assert got.value.rc == -2 and f"fmi2ExitInitializationMode: {got.value}" == want
+    # G1_true of a huge torque: refresh_checked refuses it, keeps the last value, and names the time
+    slave = python_slave(QuadrotorPlant, PLANT_DEFAULTS)
+    slave.exit_initialization_mode()
+    assert slave.do_step(0.0, 0.01)
+    nat = Native(shim, "QuadrotorPlant")
+    nat.init(0.0)
+    nat.step(0.0, 0.01)
+    nat.refresh_checked(0.01)
+    before = bits(nat.out())
+    slave.set_real([0, 1, 2], [1.7e308, 1.7e308, 1.7e308])
+    slave.get_real([18, 19, 20])
+    nat.set({"tau_x": 1.7e308, "tau_y": 1.7e308, "tau_z": 1.7e308})
+    with pytest.raises(CoreError) as got:
+        nat.refresh_checked(0.01)
+    assert slave._failed == f"py: {got.value}"
+    assert bits(nat.out()) == before
+    nat.refresh()  # the unchecked hook writes what it computes (the layer checks it)
+    assert not math.isfinite(nat.v[nat.vr["G1_true_x"]])
+
+
+def test_reference_slave_refusals(shim) -> None:
+    """AttitudeReference.py refuses a non-finite output (ReferenceOverflow) at initialization and in a step, in its words."""
+    from plant_models.AttitudeReference import AttitudeReference
+
+    defaults = {p.name: p.default for p in REF_SPECS}
+    values = {**defaults, "amp_pitch": 1e300, "omega_pitch": 1e10}  # amp w overflows
+    nat = Native(shim, "AttitudeReference")
+    nat.set(values)
+    with pytest.raises(CoreError) as got:
+        nat.init(0.0)
+    want = slave_init_error(python_slave(AttitudeReference, values))
+    assert got.value.rc == -2 and f"fmi2ExitInitializationMode: {got.value}" == want
+    values = {**defaults, "mode": 2, "amp_yaw": 1e308, "t_step": 0.001, "t_rise": 0.01}  # amp ds overflows once u > 0
+    slave = python_slave(AttitudeReference, values)
+    slave.exit_initialization_mode()
+    nat = Native(shim, "AttitudeReference")
+    nat.set(values)
+    nat.init(0.0)
+    before = bits(nat.out())
+    assert not slave.do_step(0.0, 0.005)
+    with pytest.raises(CoreError) as got:
+        nat.step(0.0, 0.005)
+    assert got.value.rc == -1 and slave._failed == f"py: {got.value}"
+    assert bits(nat.out()) == before
+    values = {**defaults, "omega_roll": 1e110}  # sin(w t0) with w t0 = inf: Python's ValueError at initialization
+    nat = Native(shim, "AttitudeReference")
+    nat.set(values)
+    with pytest.raises(CoreError) as got:
+        nat.init(1e200)
+    want = slave_init_error(python_slave(AttitudeReference, values, 1e200))
+    assert (
+        got.value.rc == -2
+        and f"fmi2ExitInitializationMode: {got.value}" == want == "fmi2ExitInitializationMode: math domain error"
+    )
 
 
 # -- the controllers -----------------------------------------------------------------------------------
@@ -681,3 +769,47 @@ def test_closed_loop_matches_python(shim, model: str) -> None:
     for k, (a, b) in enumerate(zip(want, got, strict=True)):
         assert bits(a) == bits(b), f"{model}: first difference at step {k} (t = {k * h:.3f} s)"
     assert all(math.isfinite(x) for x in want[-1]) and want[-1] != want[0]
+
+
+# -- the generated variable table ----------------------------------------------------------------------
+
+
+def test_variable_table_is_the_python_fmus(shim, fmu_dir: Path) -> None:
+    """Each model's C table (gen_vars.py) lists the Python FMU's variables in order, with its start values and units."""
+    import xml.etree.ElementTree as ET
+
+    gen = _gen_vars()
+    for model in MODELS:
+        root = ET.fromstring(gen.read_model_description(fmu_dir / f"{model}.fmu"))
+        svs = root.find("ModelVariables").findall("ScalarVariable")
+        nat = Native(shim, model)
+        assert nat.names == [sv.get("name") for sv in svs], model
+        for i, sv in enumerate(svs):
+            start = sv[0].get("start")
+            if start is not None:
+                assert bits([nat.v[i]]) == bits([float(start)]), (model, sv.get("name"))
+        header = gen.vars_header(gen.read_model_description(fmu_dir / f"{model}.fmu"))
+        if model == "QuadrotorPlant":  # an Integer parameter has no unit in FMI 2.0: the parameter spec's
+            assert '{"substeps", QC_PARAMETER, QC_FIXED, QC_INTEGER, 1.0, 1, 1, 1.0, 1000.0, "1"},' in header
+            assert (
+                '{"pitch_limit", QC_PARAMETER, QC_FIXED, QC_REAL, 1.5533430342749532, 1, 1, 0.0, 1.5707963267948966, "rad"},'
+                in header
+            )
+
+
+def test_variable_table_refuses_bad_descriptions(fmu_dir: Path) -> None:
+    """gen_vars refuses out-of-order value references, names that are not C identifiers, and broken XML, naming them."""
+    gen = _gen_vars()
+    md = gen.read_model_description(fmu_dir / "AttitudeReference.fmu").decode()
+    for bad, words in (
+        (md.replace('valueReference="3"', 'valueReference="30"', 1), "valueReference '30', expected 3"),
+        (md.replace('name="roll_ref"', 'name="roll-ref"', 1), "name is not a C identifier"),
+        (md[:200], "does not parse"),
+    ):
+        with pytest.raises(gen.VarsError, match=words):
+            gen.vars_header(bad.encode())
+    run = subprocess.run([sys.executable, str(NATIVE / "gen_vars.py"), str(fmu_dir / "QuadrotorPlant.fmu")],
+                         capture_output=True, text=True)  # fmt: skip
+    assert run.returncode == 0 and "#define QC_N_VARS 38" in run.stdout
+    run = subprocess.run([sys.executable, str(NATIVE / "gen_vars.py"), "/nonexistent.fmu"], capture_output=True, text=True)
+    assert run.returncode == 1 and "cannot read modelDescription.xml" in run.stderr and "Traceback" not in run.stderr

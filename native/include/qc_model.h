@@ -25,6 +25,10 @@
 
 #define QC_OK 0
 #define QC_FAIL (-1)
+/* init only: the parameters are valid but the initial outputs cannot be computed (an overflow at the
+ * start time). The Python runtime words it "<function>: <text>" (fmi2ExitInitializationMode: ...), not
+ * "parameter out of range: <text>". A layer that does not distinguish it still sees a failure. */
+#define QC_FAIL_OUTPUTS (-2)
 #define QC_MSG_LEN 512
 
 typedef struct {
@@ -53,7 +57,8 @@ typedef struct qc_model {
     size_t core_size;
     /* Build the core from the parameter values in v at start time t0 (the layer has already checked
      * that every parameter is finite and inside its min/max). Validation beyond min/max is the
-     * model's (Python: `Params.validate()`): QC_FAIL with the ValueError's text. */
+     * model's (Python: `Params.validate()`): QC_FAIL with the ValueError's text; QC_FAIL_OUTPUTS when
+     * valid parameters give non-finite initial outputs. */
     int (*init)(void *core, const double *v, double t0, qc_msg *err);
     /* Tunable parameters in v changed between steps: validate and take them (NULL: none tunable). */
     int (*retune)(void *core, const double *v, qc_msg *err);
@@ -68,6 +73,13 @@ typedef struct qc_model {
      * core and the inputs in v. Called by the layer before such an output is read when an input was
      * set since. NULL when the model has none. */
     void (*refresh)(void *core, double *v);
+    /* Optional (NULL: refresh cannot fail; set only where refresh is): refresh with the Python slave's
+     * check. It computes what refresh computes and, when a value is not finite, leaves v as it was and
+     * returns QC_FAIL with the slave's message, which names the instance's time t (the plant:
+     * "t = ... s: G1_true = (...) is not finite for the torque ...; G1_true keeps its last finite value";
+     * the Python runtime logs it at error level, serves the last finite values and fails the next step).
+     * A layer that finds it set calls it instead of refresh. */
+    int (*refresh_checked)(void *core, double *v, double t, qc_msg *err);
 } qc_model;
 
 /* Every model source defines exactly one of these (the layer is compiled once per FMU with it). */

@@ -80,6 +80,17 @@ int shim_refresh(const qc_model *m, void *core, double *v)
     return 1;
 }
 
+/* -2: the model has no refresh_checked hook. */
+int shim_refresh_checked(const qc_model *m, void *core, double *v, double t, char *msg)
+{
+    qc_msg err = {{0}};
+    if (m->refresh_checked == NULL)
+        return -2;
+    int rc = m->refresh_checked(core, v, t, &err);
+    memcpy(msg, err.text, QC_MSG_LEN);
+    return rc;
+}
+
 void shim_repr(double x, char *buf) { qc_repr(x, buf); }
 void shim_fmt_g(double x, int precision, char *buf) { qc_fmt_g(x, precision, buf); }
 void shim_repr_value(double x, int integer, char *buf) { qc_repr_value(x, integer ? QC_INTEGER : QC_REAL, buf); }

@@ -13,6 +13,7 @@
  * Python core raises at the first one and commits nothing either). The text is "<class>: <message>"
  * (e.g. "ValueError: math domain error"): a step failure whose text does not start with "t = " is
  * such an exception, which the Python FMU runtime reports with the step's time, size and largest input.
+ * At initialization the runtime reports str(exc) alone (qc_pyerr_str), after the function's name.
  */
 #ifndef QC_PYMATH_H
 #define QC_PYMATH_H
@@ -82,23 +83,37 @@ static inline double qc_py_square(double x, int *err)
     return r;
 }
 
-/* The Python exception as "<class name>: <str(exc)>" for an error code (the FMU runtime names the class). */
-static inline void qc_pyerr_text(int code, char *buf, size_t size)
+/* The class of the Python exception for an error code. */
+static inline const char *qc_pyerr_class(int code)
+{
+    return code == QC_PY_RANGE || code == QC_PY_ERANGE ? "OverflowError" : "ValueError";
+}
+
+/* str() of the Python exception for an error code. */
+static inline void qc_pyerr_str(int code, char *buf, size_t size)
 {
     switch (code) {
     case QC_PY_DOMAIN:
-        snprintf(buf, size, "ValueError: math domain error");
+        snprintf(buf, size, "math domain error");
         break;
     case QC_PY_RANGE:
-        snprintf(buf, size, "OverflowError: math range error");
+        snprintf(buf, size, "math range error");
         break;
     case QC_PY_ERANGE:
-        snprintf(buf, size, "OverflowError: (%d, '%s')", ERANGE, strerror(ERANGE));
+        snprintf(buf, size, "(%d, '%s')", ERANGE, strerror(ERANGE));
         break;
     default:
-        snprintf(buf, size, "ValueError: math error");
+        snprintf(buf, size, "math error");
         break;
     }
+}
+
+/* The Python exception as a failed step reports it: "<class>: <str>" (e.g. "ValueError: math domain error"). */
+static inline void qc_pyerr_text(int code, char *buf, size_t size)
+{
+    char text[80];
+    qc_pyerr_str(code, text, sizeof text);
+    snprintf(buf, size, "%s: %s", qc_pyerr_class(code), text);
 }
 
 #endif

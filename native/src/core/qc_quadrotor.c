@@ -121,11 +121,12 @@ int qc_plant_init(qc_plant *c, const qc_plant_params *p, double t0, qc_msg *err)
     c->d_t = NAN;
     int pyerr = QC_PY_OK;
     dist(c, t0, &pyerr);
-    if (pyerr != QC_PY_OK) {
+    if (pyerr != QC_PY_OK) { /* publish() raises it after initialization: the Python runtime names str(exc) */
         char text[64];
-        qc_pyerr_text(pyerr, text, sizeof text);
+        qc_pyerr_str(pyerr, text, sizeof text);
         c->d_t = NAN;
-        return qc_fail(err, "%s", text);
+        qc_fail(err, "%s", text);
+        return QC_FAIL_OUTPUTS;
     }
     return QC_OK;
 }

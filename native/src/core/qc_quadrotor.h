@@ -24,7 +24,8 @@ typedef struct {
 
 /* PlantParams.validate(): QC_FAIL with its ValueError text. */
 int qc_plant_validate(const qc_plant_params *p, qc_msg *err);
-/* QuadrotorCore(params) then reset(t0); D(t0) is evaluated (as publish() does after initialization). */
+/* QuadrotorCore(params) then reset(t0); D(t0) is evaluated (as publish() does after initialization):
+ * QC_FAIL_OUTPUTS with str() of Python's math error when it cannot be. */
 int qc_plant_init(qc_plant *c, const qc_plant_params *p, double t0, qc_msg *err);
 /* QuadrotorCore.step: t -> t + h with tau held; QC_FAIL (core unchanged) with the PlantError text, or
  * the text of the math error Python raises (then also for D(t + h), which publish() evaluates next). */

@@ -1,9 +1,12 @@
 /* AttitudeReference.c: the attitude reference model (plant_models/AttitudeReference.py) over qc_reference.
  *
  * Outputs: Theta_d (roll_ref, pitch_ref, yaw_ref), its rate (*_ref_dot) and acceleration (*_ref_ddot),
- * evaluated at t_k + h after a step from t_k (at the start time after initialization). Every parameter
- * except `mode` is tunable. No inputs.
+ * evaluated at t_k + h after a step from t_k (at the start time after initialization); a non-finite
+ * output is refused (the Python slave's ReferenceOverflow). Every parameter except `mode` is tunable.
+ * No inputs.
  */
+#include <math.h>
+
 #include "AttitudeReference_vars.h"
 #include "qc_fmt.h"
 #include "qc_pymath.h"
@@ -27,16 +30,29 @@ static void write_outputs(const double out[9], double *v)
     v[QC_VR_roll_ref_ddot] = out[6], v[QC_VR_pitch_ref_ddot] = out[7], v[QC_VR_yaw_ref_ddot] = out[8];
 }
 
-/* The outputs at the core's time, or QC_FAIL with the Python exception's text (sin of an infinite argument). */
-static int outputs(const qc_reference *r, double out[9], qc_msg *err)
+/* AttitudeReference.publish: the outputs at the core's time, or the Python slave's refusal: a math
+ * error of the sine (an infinite argument), or ReferenceOverflow naming the first non-finite output. */
+static int outputs(const qc_reference *r, double out[9], int at_init, qc_msg *err)
 {
+    static const char *const names[9] = {"roll_ref",     "pitch_ref",     "yaw_ref",      "roll_ref_dot", "pitch_ref_dot",
+                                         "yaw_ref_dot", "roll_ref_ddot", "pitch_ref_ddot", "yaw_ref_ddot"};
     int pyerr = QC_PY_OK;
     qc_reference_evaluate(r, r->t, out, &pyerr);
-    if (pyerr != QC_PY_OK) {
-        char text[64];
-        qc_pyerr_text(pyerr, text, sizeof text);
-        return qc_fail(err, "%s", text);
+    if (pyerr != QC_PY_OK) { /* a step reports "<class>: <str>", initialization str() alone */
+        char text[96];
+        (at_init ? qc_pyerr_str : qc_pyerr_text)(pyerr, text, sizeof text);
+        qc_fail(err, "%s", text);
+        return at_init ? QC_FAIL_OUTPUTS : QC_FAIL;
     }
+    for (int i = 0; i < 9; i++)
+        if (!isfinite(out[i])) {
+            char ts[QC_REPR_LEN], vs[QC_REPR_LEN];
+            qc_fmt_g(r->t, 6, ts);
+            qc_repr(out[i], vs);
+            qc_fail(err, "t = %s s: reference output %s = %s is not finite: the amplitude, frequency or rise time make it overflow",
+                    ts, names[i], vs);
+            return at_init ? QC_FAIL_OUTPUTS : QC_FAIL;
+        }
     return QC_OK;
 }
 
@@ -47,7 +63,7 @@ static int init(void *core, const double *v, double t0, qc_msg *err)
     read_params(v, &p);
     if (qc_reference_init(core, &p, t0, err) != QC_OK)
         return QC_FAIL;
-    return outputs(core, out, err); /* what publish() will write must exist */
+    return outputs(core, out, 1, err); /* what publish() will write must exist */
 }
 
 static int retune(void *core, const double *v, qc_msg *err)
@@ -60,7 +76,7 @@ static int retune(void *core, const double *v, qc_msg *err)
 static void publish(void *core, double *v)
 {
     double out[9];
-    if (outputs(core, out, NULL) == QC_OK)
+    if (outputs(core, out, 0, NULL) == QC_OK)
         write_outputs(out, v);
 }
 
@@ -70,7 +86,7 @@ static int step(void *core, double *v, double t, double h, qc_msg *err)
     double out[9];
     (void)v;
     r->t = t + h;
-    if (outputs(r, out, err) != QC_OK)
+    if (outputs(r, out, 0, err) != QC_OK)
         return QC_FAIL;
     write_outputs(out, v);
     return QC_OK;

@@ -2,10 +2,13 @@
  *
  * Inputs: the torque tau (held over a step). Outputs: the state (roll, pitch, yaw, p, q, r) and the
  * truth at the core's time: J, theta_true = 1/J - 1, D(t), and G1_true, which depends directly on
- * the torque: computed by `refresh` from the inputs set (publish and step leave it to refresh).
- * No tunable parameters (no retune).
+ * the torque: computed by `refresh` from the inputs set (publish and step leave it to refresh);
+ * `refresh_checked` refuses a non-finite G1_true as the Python slave does. No tunable parameters.
  */
+#include <math.h>
+
 #include "QuadrotorPlant_vars.h"
+#include "qc_fmt.h"
 #include "qc_quadrotor.h"
 
 static void read_params(const double *v, qc_plant_params *p)
@@ -21,8 +24,19 @@ static void read_params(const double *v, qc_plant_params *p)
     p->pitch_limit = v[QC_VR_pitch_limit];
 }
 
+/* QuadrotorPlant.make_core: theta_true = 1/J - 1 is an output, so 1/J must be finite (then the core). */
 static int init(void *core, const double *v, double t0, qc_msg *err)
 {
+    static const char *const names[6] = {"J_x0", "J_y0", "J_z0", "J_x1", "J_y1", "J_z1"};
+    static const int vrs[6] = {QC_VR_J_x0, QC_VR_J_y0, QC_VR_J_z0, QC_VR_J_x1, QC_VR_J_y1, QC_VR_J_z1};
+    for (int i = 0; i < 6; i++) {
+        double j = v[vrs[i]];
+        if (j > 0.0 && !isfinite(1.0 / j)) { /* (j <= 0 and non-finite j: PlantParams.validate) */
+            char a[QC_REPR_LEN];
+            qc_repr(j, a);
+            return qc_fail(err, "%s = %s kg.m2: 1/%s is not finite (the theta_true output)", names[i], a, names[i]);
+        }
+    }
     qc_plant_params p;
     read_params(v, &p);
     return qc_plant_init(core, &p, t0, err);
@@ -60,6 +74,28 @@ static void refresh(void *core, double *v)
     v[QC_VR_G1_true_x] = g1[0], v[QC_VR_G1_true_y] = g1[1], v[QC_VR_G1_true_z] = g1[2];
 }
 
+/* QuadrotorPlant.refresh_outputs with _g1_overflow: a non-finite G1_true (a huge torque) is refused. */
+static int refresh_checked(void *core, double *v, double t, qc_msg *err)
+{
+    const double tau[3] = {v[QC_VR_tau_x], v[QC_VR_tau_y], v[QC_VR_tau_z]};
+    double g1[3];
+    qc_plant_g1_true(core, tau, g1);
+    if (!(isfinite(g1[0]) && isfinite(g1[1]) && isfinite(g1[2]))) {
+        char ts[QC_REPR_LEN], g[3][QC_REPR_LEN], u[3][QC_REPR_LEN];
+        qc_fmt_g(t, 6, ts);
+        for (int i = 0; i < 3; i++) {
+            qc_repr(g1[i], g[i]);
+            qc_fmt_g(tau[i], 6, u[i]);
+        }
+        return qc_fail(err,
+                       "t = %s s: G1_true = (%s, %s, %s) is not finite for the torque (tau_x, tau_y, tau_z) = (%s, %s, %s) "
+                       "N.m; G1_true keeps its last finite value",
+                       ts, g[0], g[1], g[2], u[0], u[1], u[2]);
+    }
+    v[QC_VR_G1_true_x] = g1[0], v[QC_VR_G1_true_y] = g1[1], v[QC_VR_G1_true_z] = g1[2];
+    return QC_OK;
+}
+
 const qc_model QC_MODEL = {
     .name = QC_MODEL_NAME,
     .n_vars = QC_N_VARS,
@@ -70,4 +106,5 @@ const qc_model QC_MODEL = {
     .publish = publish,
     .step = step,
     .refresh = refresh,
+    .refresh_checked = refresh_checked,
 };
