@@ -130,14 +130,15 @@ def _run(cmd: list[str], cwd: Path, what: str) -> str:
     return proc.stdout
 
 
-def _compile(cc: str, stage: Path, sources: list[str], what: str, extra: tuple[str, ...] = ()) -> None:
-    (stage / "obj").mkdir(exist_ok=True)
-    for name in sources:
-        _run(
-            [cc, *CFLAGS, *WARNINGS, *extra, "-I.", "-c", name, "-o", f"obj/{Path(name).stem}.o"],
-            stage,
-            f"{what}: compiling {name}",
-        )
+def _compile(cc: str, stage: Path, sources: list[str], what: str) -> None:
+    """Compile `sources` (staged in `stage`) into stage/obj/<stem>.o with one compiler run."""
+    obj = stage / "obj"
+    obj.mkdir(exist_ok=True)
+    _run(
+        [cc, *CFLAGS, *WARNINGS, "-I..", "-c", *[f"../{name}" for name in sources]],
+        obj,
+        f"{what}: compiling {', '.join(sources)}",
+    )
 
 
 def _symbols(stage: Path, obj: str, what: str) -> tuple[set[str], set[str]]:

@@ -59,8 +59,16 @@ def native(native_dir: Path, version: int, model: str) -> Path:
 class Instance:
     """One FMU instance (FMI 2 or 3) driven through FMPy; every log line kept as (status, category, instance, text)."""
 
-    def __init__(self, fmu: Path, name: str = "inst", params: dict | None = None, start: float = 0.0,
-                 init: bool = True, logger: bool = True, logging_on: bool = False) -> None:
+    def __init__(
+        self,
+        fmu: Path,
+        name: str = "inst",
+        params: dict | None = None,
+        start: float = 0.0,
+        init: bool = True,
+        logger: bool = True,
+        logging_on: bool = False,
+    ) -> None:
         self.md = read_model_description(str(fmu))
         self.version = int(self.md.fmiVersion[0])
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
@@ -75,8 +83,11 @@ class Instance:
             self._cb = fmi2CallbackFunctions()
             if logger:
                 # (pythonfmu passes category NULL: kept as None, which the native FMUs never do)
-                self._cb.logger = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: self.log.append(
-                    (status, cat and cat.decode(), inst and inst.decode(), msg.decode())))
+                self._cb.logger = fmi2CallbackLoggerTYPE(
+                    lambda env, inst, status, cat, msg: self.log.append(
+                        (status, cat and cat.decode(), inst and inst.decode(), msg.decode())
+                    )
+                )
             else:
                 self._cb.logger = fmi2CallbackLoggerTYPE()
             self._cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -85,8 +96,10 @@ class Instance:
         else:
             self.slave = FMU3Slave(guid=self.md.guid, unzipDirectory=self.unzip, modelIdentifier=ident, instanceName=name)
             if logger:
-                self.slave.instantiate(loggingOn=logging_on, logMessage=lambda env, status, cat, msg: self.log.append(
-                    (status, cat and cat.decode(), name, msg.decode())))
+                self.slave.instantiate(
+                    loggingOn=logging_on,
+                    logMessage=lambda env, status, cat, msg: self.log.append((status, cat and cat.decode(), name, msg.decode())),
+                )
             else:
                 self._instantiate3_without_logger(name, logging_on)
         if init:
@@ -99,8 +112,19 @@ class Instance:
         s = self.slave
         s.logMessage, s.intermediateUpdate = fmi3LogMessageCallback(), fmi3IntermediateUpdateCallback()
         s.component = s.fmi3InstantiateCoSimulation(
-            name.encode(), self.md.guid.encode(), b"", fmi3Boolean(False), fmi3Boolean(logging_on), fmi3Boolean(False),
-            fmi3Boolean(False), (fmi3ValueReference * 0)(), 0, None, s.logMessage, s.intermediateUpdate)
+            name.encode(),
+            self.md.guid.encode(),
+            b"",
+            fmi3Boolean(False),
+            fmi3Boolean(logging_on),
+            fmi3Boolean(False),
+            fmi3Boolean(False),
+            (fmi3ValueReference * 0)(),
+            0,
+            None,
+            s.logMessage,
+            s.intermediateUpdate,
+        )
         assert s.component, "fmi3InstantiateCoSimulation returned NULL"
 
     def initialize(self, start: float = 0.0, params: dict | None = None) -> None:
@@ -144,7 +168,8 @@ class Instance:
         return self.call("doStep", t, h)
 
     def errors(self) -> list[str]:
-        return [text for status, _, _, text in self.log if status >= 3]
+        """The error-level log texts, without the line pythonfmu's C wrapper adds after a Python exception."""
+        return [text for status, _, _, text in self.log if status >= 3 and not text.startswith("Fatal py exception encountered")]
 
     def free(self) -> None:
         self.call("terminate")
@@ -200,9 +225,18 @@ def _signature(md, version: int) -> dict:
     for v in md.modelVariables:
         if v.causality == "independent":
             continue
-        out[v.name] = (v.valueReference, v.causality, v.variability, v.initial if v.causality == "output" else None,
-                       {"Float64": "Real", "Int32": "Integer"}.get(v.type, v.type), v.unit if v.type in ("Real", "Float64") else None,
-                       v.min, v.max, v.start, v.description)
+        out[v.name] = (
+            v.valueReference,
+            v.causality,
+            v.variability,
+            v.initial if v.causality == "output" else None,
+            {"Float64": "Real", "Int32": "Integer"}.get(v.type, v.type),
+            v.unit if v.type in ("Real", "Float64") else None,
+            v.min,
+            v.max,
+            v.start,
+            v.description,
+        )
     return out
 
 
@@ -216,8 +250,12 @@ def test_model_description_matches_the_python_fmu(fmu_dir, native_dir, model, ve
     assert nat.modelName == py.modelName == model
     assert nat.description == py.description
     assert _signature(nat, version) == _signature(py, 2)
-    py_units = {u.name: (u.baseUnit.kg, u.baseUnit.m, u.baseUnit.s, u.baseUnit.rad) if u.baseUnit else None for u in py.unitDefinitions}
-    nat_units = {u.name: (u.baseUnit.kg, u.baseUnit.m, u.baseUnit.s, u.baseUnit.rad) if u.baseUnit else None for u in nat.unitDefinitions}
+    py_units = {
+        u.name: (u.baseUnit.kg, u.baseUnit.m, u.baseUnit.s, u.baseUnit.rad) if u.baseUnit else None for u in py.unitDefinitions
+    }
+    nat_units = {
+        u.name: (u.baseUnit.kg, u.baseUnit.m, u.baseUnit.s, u.baseUnit.rad) if u.baseUnit else None for u in nat.unitDefinitions
+    }
     assert {k: nat_units[k] for k in py_units} == py_units
     for key in ("startTime", "stopTime", "stepSize"):
         assert getattr(nat.defaultExperiment, key) == getattr(py.defaultExperiment, key)
@@ -239,7 +277,9 @@ def test_build_errors_name_the_model_and_the_reason(fmu_dir, tmp_path):
         build_native("QuadrotorPlant", 4, tmp_path, fmu_dir / "QuadrotorPlant.fmu")
     with pytest.raises(NativeBuildError, match=r"Nope: no native model"):
         build_native("Nope", 2, tmp_path, fmu_dir / "QuadrotorPlant.fmu")
-    with pytest.raises(NativeBuildError, match=r"QuadrotorPlant \(FMI 2\): .*AttitudeReference.*not the Python FMU of QuadrotorPlant"):
+    with pytest.raises(
+        NativeBuildError, match=r"QuadrotorPlant \(FMI 2\): .*AttitudeReference.*not the Python FMU of QuadrotorPlant"
+    ):
         build_native("QuadrotorPlant", 2, tmp_path, fmu_dir / "AttitudeReference.fmu")
     with pytest.raises(NativeBuildError, match=r"cannot read the Python FMU"):
         build_native("QuadrotorPlant", 2, tmp_path, tmp_path / "missing.fmu")
@@ -313,9 +353,14 @@ def test_closed_loop_equals_the_python_fmus_bit_for_bit(fmu_dir, native_dir, con
 @pytest.mark.parametrize("version", VERSIONS)
 def test_many_instances_of_many_fmus_in_one_process(native_dir, version):
     """Two plants, two references and two controllers alive at once, stepped interleaved, each equal to a solo run."""
-    setups = [("QuadrotorPlant", {"roll0": 0.1}), ("QuadrotorPlant", {"roll0": -0.2}),
-              ("AttitudeReference", {"amp_roll": 0.3}), ("AttitudeReference", {"mode": 1}),
-              ("AdaptiveUSDEController", {}), ("ESOController", {})]
+    setups = [
+        ("QuadrotorPlant", {"roll0": 0.1}),
+        ("QuadrotorPlant", {"roll0": -0.2}),
+        ("AttitudeReference", {"amp_roll": 0.3}),
+        ("AttitudeReference", {"mode": 1}),
+        ("AdaptiveUSDEController", {}),
+        ("ESOController", {}),
+    ]
     solo = []
     for model, params in setups:
         inst = Instance(native(native_dir, version, model), params=params)
@@ -354,9 +399,17 @@ Misuse = Callable[[Instance], list[int]]
 
 
 def _to_fmi3(text: str) -> str:
-    for a, b in (("fmi2GetReal", "fmi3GetFloat64"), ("fmi2SetReal", "fmi3SetFloat64"), ("fmi2GetInteger", "fmi3GetInt32"),
-                 ("fmi2SetInteger", "fmi3SetInt32"), ("fmi2", "fmi3"), ("a Real variable", "a Float64 variable"),
-                 ("an Integer variable", "an Int32 variable"), ("not Real", "not Float64"), ("not Integer", "not Int32")):
+    for a, b in (
+        ("fmi2GetReal", "fmi3GetFloat64"),
+        ("fmi2SetReal", "fmi3SetFloat64"),
+        ("fmi2GetInteger", "fmi3GetInt32"),
+        ("fmi2SetInteger", "fmi3SetInt32"),
+        ("fmi2", "fmi3"),
+        ("a Real variable", "a Float64 variable"),
+        ("an Integer variable", "an Int32 variable"),
+        ("not Real", "not Float64"),
+        ("not Integer", "not Int32"),
+    ):
         text = text.replace(a, b)
     return text
 
@@ -516,9 +569,11 @@ def test_parameter_checks_at_initialization(fmu_dir, native_dir, version):
     """Out of [min, max] (Real and Integer), refused by the model's own validation, non-finite: fmiXError at the
     set or at fmiXExitInitializationMode, with the Python FMU's text."""
     fmi = f"fmi{version}"
-    cases = [({"J_x0": -1.0}, "inst: parameter J_x0 = -1.0 kg.m2: outside [0.0, None]"),
-             ({"substeps": 0}, "inst: parameter substeps = 0 1: outside [1, 1000]"),
-             ({"pitch_limit": 2.0}, "inst: parameter pitch_limit = 2.0 rad: outside [0.0, 1.5707963267948966]")]
+    cases = [
+        ({"J_x0": -1.0}, "inst: parameter J_x0 = -1.0 kg.m2: outside [0.0, None]"),
+        ({"substeps": 0}, "inst: parameter substeps = 0 1: outside [1, 1000]"),
+        ({"pitch_limit": 2.0}, "inst: parameter pitch_limit = 2.0 rad: outside [0.0, 1.5707963267948966]"),
+    ]
     for params, text in cases:
         inst = Instance(native(native_dir, version, "QuadrotorPlant"), init=False)
         enter_initialization(inst)
@@ -690,8 +745,24 @@ def test_c_host_runs_the_native_fmus_with_no_environment(fmu_dir, native_dir, tm
 
     gcc = shutil.which("gcc")
     exe = tmp_path / "host"
-    subprocess.run([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
-                    str(HOST_SOURCE), "-o", str(exe), "-ldl"], check=True, capture_output=True, text=True)
+    subprocess.run(
+        [
+            gcc,
+            "-std=c99",
+            "-O2",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+            str(HOST_SOURCE),
+            "-o",
+            str(exe),
+            "-ldl",
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     models = ("QuadrotorPlant", "AttitudeReference", "AdaptiveUSDEController")
 
     def unpack(fmus: list[Path], where: Path) -> list[str]:
@@ -706,13 +777,23 @@ def test_c_host_runs_the_native_fmus_with_no_environment(fmu_dir, native_dir, tm
         return dirs
 
     nat_dirs = unpack([native(native_dir, 2, m) for m in models], tmp_path / "native")
-    proc = subprocess.run([str(exe), "--libpython", "libm.so.6", *nat_dirs, "0.5", "0.001", str(tmp_path / "native.csv")],
-                          env=_clean_environment(), capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [str(exe), "--libpython", "libm.so.6", *nat_dirs, "0.5", "0.001", str(tmp_path / "native.csv")],
+        env=_clean_environment(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     if not libpython().is_file():
         pytest.skip("no shared libpython for the Python FMUs' run")
     py_dirs = unpack([fmu_dir / f"{m}.fmu" for m in models], tmp_path / "python")
-    proc = subprocess.run([str(exe), "--libpython", str(libpython()), *py_dirs, "0.5", "0.001", str(tmp_path / "python.csv")],
-                          env=host_environment(), capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [str(exe), "--libpython", str(libpython()), *py_dirs, "0.5", "0.001", str(tmp_path / "python.csv")],
+        env=host_environment(),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "native.csv").read_bytes() == (tmp_path / "python.csv").read_bytes()
