@@ -5,18 +5,17 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-from pathlib import Path
 
 from .errors import USER_ERRORS
 
 # Subcommand name -> module that defines `add_parser(subparsers)`; each module's handler returns an exit code.
 COMMANDS = {
-    "build": "quadcosim.cmd_build",
-    "run": "quadcosim.cmd_run",
-    "sweep": "quadcosim.cmd_sweep",
-    "export-ssp": "quadcosim.cmd_export_ssp",
-    "reproduce": "quadcosim.cmd_reproduce",
-    "bench": "quadcosim.cmd_bench",
+    "build": "quadcosim.commands.build",
+    "run": "quadcosim.commands.run",
+    "sweep": "quadcosim.commands.sweep",
+    "export-ssp": "quadcosim.commands.export_ssp",
+    "reproduce": "quadcosim.commands.reproduce",
+    "bench": "quadcosim.commands.bench",
 }
 
 
@@ -35,10 +34,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"quadcosim {args.command}: interrupted; no partial result file was left behind", file=sys.stderr)
         return 130
-
-
-def out_dir_for(args, name: str) -> Path:
-    return Path(args.out) if args.out else Path("results") / name
 
 
 if __name__ == "__main__":

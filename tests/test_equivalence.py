@@ -94,7 +94,7 @@ def test_controller_fmu_instantiates_repeatedly_in_one_process(fmu_dir: Path) ->
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_floor_and_naive_loop_compute_the_masters_trajectory(algorithm: str, fmu_dir: Path) -> None:
     """The benchmark's in-process floor and naive FMPy loop give the master's trajectory bit for bit."""
-    from quadcosim import bench as B
+    from quadcosim.bench import bench as B
 
     sc = case_scenario("adaptive_usde_gs_80s", fmu_dir).with_settings(stop=1.0, algorithm=algorithm)
     master = B.run_master(sc)
@@ -181,7 +181,7 @@ def test_forked_writer_writes_the_same_files_as_the_in_line_one(fmu_dir: Path, t
 def test_estimator_costs_cover_every_controller() -> None:
     """costs.estimator_costs gives a positive finite per-step cost (microseconds) for each of the five controllers."""
     from fmu_src.control.controllers import CONTROLLERS
-    from quadcosim.costs import estimator_costs, estimator_only_costs
+    from quadcosim.bench.costs import estimator_costs, estimator_only_costs
 
     for costs in (estimator_costs(200, rounds=1), estimator_only_costs(200, rounds=1)):
         assert sorted(costs) == sorted(CONTROLLERS)
@@ -191,7 +191,7 @@ def test_estimator_costs_cover_every_controller() -> None:
 @pytest.mark.integration
 def test_bench_json_has_the_issue_keys(fmu_dir: Path) -> None:
     """The benchmark's result holds rtf, vs_naive, vs_floor, vs_libcosim and peak_mb, and its engines agree."""
-    from quadcosim import bench as B
+    from quadcosim.bench import bench as B
 
     try:
         import libcosimpy  # noqa: F401

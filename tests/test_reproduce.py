@@ -9,9 +9,12 @@ import shutil
 import numpy as np
 import pytest
 
-from quadcosim import report
+from fmu_src.control.controllers import CONTROLLERS, DW, G1
+from quadcosim.study import format as report_format
+from quadcosim.study import render
 from quadcosim.cli import main
-from quadcosim.reproduce import STUDY, scenario_dir_default
+from quadcosim.study.reproduce import scenario_dir_default
+from quadcosim.study.runs import STUDY
 from quadcosim.cosim.results import read_csv
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
@@ -172,8 +175,8 @@ def _r_diag_tau(s: dict[str, np.ndarray], theta: np.ndarray, tau: np.ndarray) ->
 
 
 def test_estimation_numbers_are_recomputed_from_the_time_series(study):
-    """theta_hat RMSE and end values, and G1_hat RMSE against its truth (G1 for adaptive-USDE, G1 + G2 for the lumped
-    estimators), equal a numpy recomputation for every run and window."""
+    """theta_hat RMSE and end values, and G1_hat RMSE against the truth its registry entry names (G1 for adaptive-USDE,
+    G1 + G2 for the lumped estimators, none for adaptive only), equal a numpy recomputation for every run and window."""
     for name, run in study["tables"]["runs"].items():
         s = series(study, name)
         t = s["time"]
@@ -182,7 +185,8 @@ def test_estimation_numbers_are_recomputed_from_the_time_series(study):
         g1h = np.column_stack([s[f"controller.G1_hat_{v}"] for v in VEC])
         g1 = np.column_stack([s[f"plant.G1_true_{v}"] for v in VEC])
         tau = np.column_stack([s[f"controller.tau_{v}"] for v in VEC])
-        truth = {"AdaptiveUSDEController": g1, "AdaptiveController": None}.get(run["controller"], g1 + _r_diag_tau(s, tt, tau))
+        kind = CONTROLLERS[run["controller"]]
+        truth = {G1: g1, DW: g1 + _r_diag_tau(s, tt, tau), None: None}[kind.lumped_truth]
         for w, est in run["estimation"].items():
             m = window(t, w)
             for i, v in enumerate(VEC):
@@ -228,9 +232,9 @@ def test_main_table_prints_the_recomputed_sigma_e_beside_the_paper(study):
         cells = rows[row["paper_table"]]
         s = series(study, row["scenario"])
         sig = np.std(np.abs(errors(s)), axis=0)
-        assert cells[:3] == [report.fmt(row["paper"][a]) for a in AXES]
-        assert cells[3:6] == [report.fmt(float(np.degrees(x))) for x in sig]
-        assert cells[6:9] == [report.fmt(float(x)) for x in sig]
+        assert cells[:3] == [report_format.fmt(row["paper"][a]) for a in AXES]
+        assert cells[3:6] == [report_format.fmt(float(np.degrees(x))) for x in sig]
+        assert cells[6:9] == [report_format.fmt(float(x)) for x in sig]
 
 
 def test_requested_sweep_summary_is_included(study):
@@ -242,7 +246,7 @@ def test_requested_sweep_summary_is_included(study):
 
 def test_without_sweeps_the_report_says_how_to_produce_them(tmp_path):
     """With no sweep results the sweeps section says so and names the command that produces them."""
-    text = "\n".join(report.sweeps_section({"sweeps": []}, tmp_path))
+    text = "\n".join(render.sweeps_section({"sweeps": []}, tmp_path))
     assert "No sweep results" in text and "quadcosim sweep scenarios/sweeps/" in text
 
 

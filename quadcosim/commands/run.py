@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
-from .cosim import scenario as S
+from ..cosim import scenario as S
 
 
 def add_parser(sub) -> None:
@@ -22,11 +21,10 @@ def add_parser(sub) -> None:
 
 
 def handle(args) -> int:
-    from .cli import out_dir_for
-    from .cosim.runner import run
+    from ..cosim.runner import run
 
     sc = S.load(args.scenario, args.fmu_dir)
-    out = out_dir_for(args, sc.name)
+    out = Path(args.out) if args.out else Path("results") / sc.name
     summary = run(sc, out, plots=not (args.no_plots or args.stream_only), keep=not args.stream_only)
     tr = summary.metrics.get("tracking", {})
     lines = [
@@ -46,7 +44,3 @@ def handle(args) -> int:
         print(f"quadcosim run: simulation stopped: {summary.result.error}", file=sys.stderr)
         return 1
     return 0
-
-
-def dump(obj) -> str:  # pragma: no cover - debugging helper for users
-    return json.dumps(obj, indent=2)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
+from ..errors import UsageError
 
 
 def add_parser(sub) -> None:
@@ -27,8 +28,7 @@ def add_parser(sub) -> None:
 
 
 def handle(args) -> int:
-    from .sweeps import parse as SW
-    from .errors import UsageError
+    from ..sweeps import parse as SW
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be at least 1")
@@ -48,7 +48,7 @@ def handle(args) -> int:
         except BrokenPipeError:  # `... --dry-run | head`
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    from .sweeps.run import run_sweep
+    from ..sweeps.run import run_sweep
 
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.name
     res = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from ..errors import UsageError
 
 DEFAULT_OUT = Path("results") / "reproduce"
 
@@ -22,8 +23,7 @@ def add_parser(sub) -> None:
 
 
 def handle(args) -> int:
-    from .errors import UsageError
-    from .reproduce import run_study
+    from ..study.reproduce import run_study
 
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs {args.jobs}: must be at least 1")

@@ -6,7 +6,8 @@ import json
 import tempfile
 from pathlib import Path
 
-from .cosim import scenario as S
+from ..cosim import scenario as S
+from ..errors import UsageError
 
 
 def add_parser(sub) -> None:
@@ -24,8 +25,7 @@ def add_parser(sub) -> None:
 
 
 def handle(args) -> int:
-    from . import bench as B
-    from .errors import UsageError
+    from ..bench import bench as B
 
     if args.repeat < 1:
         raise UsageError(f"--repeat {args.repeat}: must be >= 1")

@@ -39,10 +39,10 @@ from typing import Any
 
 import numpy as np
 
-from .cosim.master import ROLE_ORDER, Instance
-from .cosim.scenario import Scenario
+from ..cosim.master import ROLE_ORDER, Instance
+from ..cosim.scenario import Scenario
+from ..fmus.catalog import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "scenarios" / "paper.toml"
 Trajectory = tuple[np.ndarray, np.ndarray, list[str]]  # time, data (rows x columns), column names
 
@@ -55,75 +55,118 @@ def run_master(sc: Scenario) -> Trajectory:
     return res.time, res.data, [c.name for c in res.columns]
 
 
+class _NaiveLoop:
+    """The FMUs of a scenario through FMPy's FMU2Slave API, as in the FMPy examples: values by name in a dict,
+    inputs and outputs as Python lists."""
+
+    def __init__(self, sc: Scenario) -> None:
+        from fmpy import read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        comps = list(sc.components.values())
+        self.fmus, self.outs, self.ins = {}, {}, {}
+        for c in comps:
+            md = read_model_description(str(c.fmu))
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=_unzipped(c.fmu), modelIdentifier=md.coSimulation.modelIdentifier,
+                            instanceName=c.name)
+            self.fmus[c.name] = fmu
+            fmu.instantiate()
+            fmu.setupExperiment(startTime=sc.start)
+            fmu.enterInitializationMode()
+            variables = {v.name: v for v in md.modelVariables}
+            for name, value in c.parameters.items():
+                v = variables[name]
+                if v.type == "Integer":
+                    fmu.setInteger([v.valueReference], [int(value)])
+                else:
+                    fmu.setReal([v.valueReference], [float(value)])
+            fmu.exitInitializationMode()
+            real_outputs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+            self.outs[c.name] = ([v.valueReference for v in real_outputs], [f"{c.name}.{v.name}" for v in real_outputs])
+            conns = [x for x in sc.connections if x.dst.split(".", 1)[0] == c.name]
+            self.ins[c.name] = ([variables[x.dst.split(".", 1)[1]].valueReference for x in conns], [x.src for x in conns])
+        self.values: dict[str, float] = {}
+        for c in comps:
+            self.read(c.name)
+        self.columns = [name for c in comps for name in self.outs[c.name][1]]
+        self.order = sorted(comps, key=lambda c: ROLE_ORDER.get(c.role, 1))
+
+    def set_inputs(self, name: str) -> None:
+        vrs, sources = self.ins[name]
+        if vrs:
+            self.fmus[name].setReal(vrs, [self.values[s] for s in sources])
+
+    def read(self, name: str) -> None:
+        vrs, names = self.outs[name]
+        self.values.update(zip(names, self.fmus[name].getReal(vrs), strict=True))
+
+    def row(self, t: float) -> list[float]:
+        return [t] + [self.values[x] for x in self.columns]
+
+    def free(self) -> None:
+        for fmu in self.fmus.values():
+            fmu.terminate()
+            fmu.freeInstance()
+            fmu.freeLibrary()
+
+
+def _naive_gauss_seidel(loop: _NaiveLoop, t: float, h: float) -> list[float] | None:
+    """One step in the master's Gauss-Seidel ordering; the row is taken after the plant's torque is set, before it steps."""
+    row = None
+    for c in loop.order:
+        loop.set_inputs(c.name)
+        if c.role == "plant" and row is None:
+            loop.read(c.name)
+            row = loop.row(t)
+        loop.fmus[c.name].doStep(t, h)
+        loop.read(c.name)
+    return row
+
+
+def _naive_jacobi(loop: _NaiveLoop, t: float, h: float) -> list[float] | None:
+    """One step in the master's Jacobi ordering: every FMU on the previous exchange."""
+    for c in loop.order:
+        loop.set_inputs(c.name)
+    for c in loop.order:
+        if c.role == "plant":
+            loop.read(c.name)
+    row = loop.row(t)
+    for c in loop.order:
+        loop.fmus[c.name].doStep(t, h)
+    for c in loop.order:
+        loop.read(c.name)
+    return row
+
+
+# The orderings the naive loop and the floor implement, named as the master names them.
+NAIVE_ORDERINGS: dict[str, Callable[[_NaiveLoop, float, float], list[float] | None]] = {
+    "gauss-seidel": _naive_gauss_seidel,
+    "jacobi": _naive_jacobi,
+}
+
+
+def _ordering(sc: Scenario) -> str:
+    if sc.algorithm not in NAIVE_ORDERINGS:
+        raise ValueError(f"algorithm {sc.algorithm!r}: the benchmark's engines know {', '.join(NAIVE_ORDERINGS)}")
+    return sc.algorithm
+
+
 def run_naive(sc: Scenario) -> Trajectory:
     """A straightforward FMPy loop (FMU2Slave getReal/setReal/doStep with Python lists), same ordering."""
-    from fmpy import read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    comps = list(sc.components.values())
-    fmus, outs, ins = {}, {}, {}
-    for c in comps:
-        md = read_model_description(str(c.fmu))
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=_unzipped(c.fmu), modelIdentifier=md.coSimulation.modelIdentifier,
-                        instanceName=c.name)
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=sc.start)
-        fmu.enterInitializationMode()
-        variables = {v.name: v for v in md.modelVariables}
-        for name, value in c.parameters.items():
-            v = variables[name]
-            if v.type == "Integer":
-                fmu.setInteger([v.valueReference], [int(value)])
-            else:
-                fmu.setReal([v.valueReference], [float(value)])
-        fmu.exitInitializationMode()
-        fmus[c.name] = fmu
-        outs[c.name] = ([v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"],
-                        [f"{c.name}.{v.name}" for v in md.modelVariables if v.causality == "output" and v.type == "Real"])
-        conns = [x for x in sc.connections if x.dst.split(".", 1)[0] == c.name]
-        ins[c.name] = ([variables[x.dst.split(".", 1)[1]].valueReference for x in conns], [x.src for x in conns])
-    values: dict[str, float] = {}
-    for c in comps:
-        values.update(zip(outs[c.name][1], fmus[c.name].getReal(outs[c.name][0]), strict=True))
-    columns = [name for c in comps for name in outs[c.name][1]]
-    order = sorted(comps, key=lambda c: ROLE_ORDER.get(c.role, 1))
+    step = NAIVE_ORDERINGS[_ordering(sc)]
+    loop = _NaiveLoop(sc)
     n = int(round((sc.stop - sc.start) / sc.step))
     h = sc.step
     rows = []
     try:
         for k in range(n):
-            t = sc.start + k * h
-            if sc.algorithm == "gauss-seidel":
-                snapped = False
-                for c in order:
-                    fmu = fmus[c.name]
-                    if ins[c.name][0]:
-                        fmu.setReal(ins[c.name][0], [values[s] for s in ins[c.name][1]])
-                    if c.role == "plant" and not snapped:  # the row: after the torque is set, before the plant steps
-                        values.update(zip(outs[c.name][1], fmu.getReal(outs[c.name][0]), strict=True))
-                        rows.append([t] + [values[x] for x in columns])
-                        snapped = True
-                    fmu.doStep(t, h)
-                    values.update(zip(outs[c.name][1], fmu.getReal(outs[c.name][0]), strict=True))
-            else:
-                for c in order:
-                    if ins[c.name][0]:
-                        fmus[c.name].setReal(ins[c.name][0], [values[s] for s in ins[c.name][1]])
-                for c in order:
-                    if c.role == "plant":
-                        values.update(zip(outs[c.name][1], fmus[c.name].getReal(outs[c.name][0]), strict=True))
-                rows.append([t] + [values[x] for x in columns])
-                for c in order:
-                    fmus[c.name].doStep(t, h)
-                for c in order:
-                    values.update(zip(outs[c.name][1], fmus[c.name].getReal(outs[c.name][0]), strict=True))
+            row = step(loop, sc.start + k * h, h)
+            if row is not None:
+                rows.append(row)
     finally:
-        for fmu in fmus.values():
-            fmu.terminate()
-            fmu.freeInstance()
-            fmu.freeLibrary()
+        loop.free()
     a = np.array(rows)
-    return a[:, 0], a[:, 1:], columns
+    return a[:, 0], a[:, 1:], loop.columns
 
 
 def run_floor(sc: Scenario) -> Trajectory:
@@ -144,7 +187,7 @@ def run_floor(sc: Scenario) -> Trajectory:
     h, t0 = sc.step, sc.start
     times = np.empty(n)
     data = np.empty((n, 39))
-    gs = sc.algorithm == "gauss-seidel"
+    gs = _ordering(sc) == "gauss-seidel"  # else Jacobi
     held = ctrl.tau  # Jacobi: the torque of the previous exchange
     gc_was_on = gc.isenabled()
     gc.disable()  # as in the master's loop: the ratio measures the FMI, not the garbage collector
@@ -191,7 +234,7 @@ def _floor_names(plant: str, ref: str, ctrl: str) -> list[str]:
 
 
 def run_libcosim(sc: Scenario) -> Trajectory:
-    from .interop.libcosim import run_scenario_libcosim
+    from ..interop.libcosim import run_scenario_libcosim
 
     t, cols = run_scenario_libcosim(sc)
     names = list(cols)
@@ -226,7 +269,7 @@ def max_difference(a: Trajectory, b: Trajectory) -> float:
 # -- per-FMU call costs ---------------------------------------------------------------------------------
 def fmu_call_costs(sc: Scenario, n_steps: int = 5000) -> dict[str, dict[str, float]]:
     """Microseconds per step spent in each FMU's setReal, doStep and getReal (the master's calls, timed)."""
-    from .cosim.master import Wiring
+    from ..cosim.master import Wiring
 
     sc = sc.with_settings(stop=sc.start + n_steps * sc.step)
     log: list[str] = []
@@ -446,7 +489,7 @@ def report(r: dict) -> str:
 def memory_growth(scenario: Path = PAPER, stops: tuple[float, ...] = (80.0, 400.0, 1200.0, 3600.0),
                   fmu_dir: Path | None = None) -> list[dict[str, float]]:
     """Peak RSS of `quadcosim run --stream-only` for runs of growing length (flat memory means streaming works)."""
-    from .cosim.scenario import load
+    from ..cosim.scenario import load
 
     sc = load(scenario, fmu_dir)
     out = []

@@ -1,7 +1,7 @@
 """Compute cost of each controller, in process and without FMI: microseconds per control step.
 
 The inputs are a realistic trajectory recorded once from an in-process closed loop of the paper
-scenario (plant, reference and the adaptive-USDE controller, Gauss-Seidel semantics). Every
+scenario (plant, reference and the paper's adaptive-USDE controller, Gauss-Seidel semantics). Every
 controller is then replayed open loop on the same inputs, the controllers interleaved round by round,
 and the median over the rounds is reported (the machine is shared: a median of interleaved rounds is
 robust to another process taking the core for a while).
@@ -17,7 +17,7 @@ import statistics
 import time
 from typing import Any
 
-from fmu_src.control.controllers import CONTROLLERS
+from fmu_src.control.controllers import CONTROLLERS, PAPER_METHOD
 from fmu_src.control.linalg3 import euler_rate_matrix, matvec
 from plant_models.quadrotor import PlantParams, QuadrotorCore
 from plant_models.reference import ReferenceParams, evaluate
@@ -26,7 +26,7 @@ H = 0.001  # communication step of the paper scenario, s
 Inputs = tuple[Any, ...]  # (t, theta, omega, ref, dref, ddref)
 
 
-def closed_loop_inputs(n_steps: int, controller: str = "AdaptiveUSDEController") -> list[Inputs]:
+def closed_loop_inputs(n_steps: int, controller: str = PAPER_METHOD.model_name) -> list[Inputs]:
     """The controller inputs at each step of an in-process closed loop of the paper scenario."""
     plant = QuadrotorCore(PlantParams())
     plant.reset(0.0)
@@ -88,7 +88,7 @@ def _median_us(timer, subjects: dict[str, Any], n_steps: int, rounds: int) -> di
 
 
 def estimator_costs(n_steps: int = 5000, rounds: int = 5) -> dict[str, float]:
-    """Microseconds per `BacksteppingController.step` of each of the five controllers (median of rounds)."""
+    """Microseconds per `BacksteppingController.step` of every registered controller (median of rounds)."""
     inputs = closed_loop_inputs(n_steps)
     return _median_us(_time_steps, {m: inputs for m in CONTROLLERS}, n_steps, rounds)
 

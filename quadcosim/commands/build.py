@@ -5,8 +5,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .errors import BuildError
-from .fmus.catalog import FMU_DIR, MODELS
+from ..errors import BuildError
+from ..fmus.catalog import FMU_DIR, MODELS
+from ..errors import UsageError
 
 
 def add_parser(sub) -> None:
@@ -17,8 +18,7 @@ def add_parser(sub) -> None:
 
 
 def handle(args) -> int:
-    from .errors import UsageError
-    from .fmus.python import build_one
+    from ..fmus.python import build_one
 
     unknown = [m for m in args.models if m not in MODELS]
     if unknown:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .cosim import scenario as S
+from ..cosim import scenario as S
+from ..errors import UsageError
 
 
 def add_parser(sub) -> None:
@@ -16,8 +17,7 @@ def add_parser(sub) -> None:
 
 
 def handle(args) -> int:
-    from .errors import UsageError
-    from .interop.ssp import export_ssp
+    from ..interop.ssp import export_ssp
 
     sc = S.load(args.scenario, args.fmu_dir)
     out = args.output if args.output is not None else Path(f"{sc.name}.ssp")

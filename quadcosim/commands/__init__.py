@@ -1,0 +1,1 @@
+"""One module per `quadcosim` subcommand: `add_parser(subparsers)` declares it, `handle(args)` runs it (exit code)."""

@@ -1,0 +1,286 @@
+"""The study report: tables.json, the findings (quadcosim.study.findings) and the figures
+(quadcosim.study.figures) written as Markdown (report.md) and as the same content in HTML with the figures
+inline (report.html).
+
+Every number in the text comes from the `tables` dictionary (tables.json).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import os
+import re
+from pathlib import Path
+
+from fmu_src.control.controllers import CONTROLLERS, DW
+
+from ..cosim.metrics import AXES, VEC
+from ..cosim.results import atomic_write_bytes
+from .figures import figures
+from .findings import findings
+from .format import count, fmt, outcome, table
+
+WINDOW_NAMES = ("0-2", "2-40", "40-42", "42-80", "all")
+WINDOW_TITLES = {"0-2": "0-2 s (initial transient)", "2-40": "2-40 s (steady, first inertia)",
+                 "40-42": "40-42 s (inertia switch)", "42-80": "42-80 s (steady, second inertia)", "all": "0-80 s (whole run)"}
+SWEEP_HINT = "quadcosim sweep scenarios/sweeps/<file>.toml"
+
+
+def assumptions(tables: dict) -> list[str]:
+    runs = tables["runs"]
+    comparison = [runs.get(r["scenario"], {}).get("parameters", {}) for r in tables["comparison"]]
+
+    def value(name: str, default: float) -> float:
+        """Its value in the first comparison run that has this parameter (every run keeps the defaults)."""
+        return next((p[name] for p in comparison if name in p), default)
+
+    return [
+        "**Reference trajectory (assumed).** Theta_d(t) = 0.2 sin(0.5 t) rad on roll, pitch and yaw. The paper does not "
+        "state its reference; every comparison with its numbers rests on this assumption (DESIGN section 4).",
+        "**The paper's table unit.** Tables 2 and 3 print \"RMSE (rad)\", but the quantity is eq. (41), "
+        "sigma_e = sqrt(mean((|e| - mean|e|)^2)), the standard deviation of |e| (not an RMSE), and the values look like "
+        "degrees. We give sigma_e in deg and in rad, and the RMSE separately.",
+        "**Adaptive law.** sigma = phi^T e_Omega with phi = R diag(tau) (the paper prints phi e_Omega; its Lyapunov "
+        "steps (32)-(36) need the transpose). Forward Euler over the step, then a componentwise clamp into "
+        "[theta_min, theta_max] (discrete projection).",
+        "**Decomposition of the dynamics.** dx2/dt = G1 + phi theta + tau with "
+        "G1 = dR/dt Omega + R J^-1 (-Omega x J Omega + D) + (R - I) tau: the (R - I) tau residual belongs to G1 so that "
+        "the split is exact (the paper's eq. (3) drops it). The algebraic loop (I + R diag(theta_hat)) tau = v - G1_hat "
+        "is solved exactly each step.",
+        f"**theta_min safeguard.** The FMUs' default is theta_min = {fmt(value('theta_min_x', 0.0))} on every axis "
+        "(J_hat <= 1 kg.m2), not the paper's -5, which lets theta_hat pass -1 (a negative or infinite inverse inertia). "
+        "The paper-literal set (theta_min = -5) runs as its own scenarios for Gamma = 5, 15 and 25; see the findings.",
+        f"**USDE.** Filter constant k = {fmt(value('k', 0.01))} s; filters discretised exactly for the 1 ms step "
+        "(tau and G2_hat held over the step; x2 with the first-order-hold update; see fmu_src/control/usde.py); "
+        "x2_f(0) = x2(0) (the paper's x2_f(0) = 0 is the same here, since Omega(0) = 0).",
+        f"**ESO.** Second-order linear ESO (43) per axis, omega0 = {fmt(value('omega0', 100.0))} rad/s, discretised "
+        "exactly for inputs held over the step; x2hat(0) = x2(0) (no peaking from a wrong initial state).",
+        f"**RBFNN.** L = 9 nodes, all centres delta = [0, 0], width b = {fmt(value('b_rbf', 70.0))}, "
+        "zeta_j = exp(-||Phi - delta||^2 / (2 b^2)) with Phi_i = [tau_i of the previous step, x2_i] (the paper prints "
+        "the norm unsquared). The paper gives no weight law; we use w_i' = Gamma_w (zeta e_Omega_i - sigma_w w_i) "
+        f"(sigma-modification) with Gamma_w = {fmt(value('Gamma_w', 10.0))} and sigma_w = {fmt(value('sigma_w', 0.01))}, "
+        "forward Euler.",
+        _comparators(),
+        "**Metrics.** e = Theta - Theta_d (plant attitude minus reference at t_k). RMSE = sqrt(mean(e^2)); "
+        "IAE = sum |e_k| h and ITAE = sum t_k |e_k| h [rad.s, rad.s^2] (left Riemann sums, h = 1 ms); control effort = "
+        "sum tau_k^2 h [N^2.m^2.s]; peak = max |tau|; total variation TV = sum |tau_{k+1} - tau_k| [N.m] (chattering). "
+        "Windows hold the samples t_k in [a, b); the last holds t = 80 s; 'all' is the whole run.",
+        "**Sampled-data semantics.** A controller FMU's fmi2DoStep(t_k, h) reads the inputs at t_k, computes tau_k, "
+        "publishes it and advances its estimator; the plant holds tau_k over [t_k, t_k + h] (RK4). Gauss-Seidel steps "
+        "controller, plant, reference (no loop delay); Jacobi steps every FMU on the previous exchange (one step of "
+        "delay, as OSP libcosim). Row k of a record: plant and reference at t_k, and the torque held over [t_k, t_k + h].",
+    ]
+
+
+def _comparators() -> str:
+    """What the comparators estimate, from the registry."""
+    theta_only = [k for k in CONTROLLERS.values() if k.estimates_theta and k.lumped_truth is None]
+    lumped = [k for k in CONTROLLERS.values() if k.lumped_truth == DW]
+    return ("**Comparators.** " + "".join(f"{k.label.capitalize()} {k.reference}: G1_hat = 0, same adaptive law and "
+                                          "projection. " for k in theta_only)
+            + ", ".join(f"{k.label} {k.reference}" for k in lumped) + ": theta_hat = 0 and one lumped estimate of "
+            "Dw = G1 + G2 (so their G1_hat columns are compared with G1 + G2). "
+            f"All {count(len(CONTROLLERS))} share the backstepping law (25), (29) with k_Theta = 5, k_Omega = 10.")
+
+
+def main_table(tables: dict) -> str:
+    rows = []
+    for r in tables["comparison"]:
+        p = r.get("paper") or {}
+        d = r.get("sigma_e_deg") or {}
+        rad = r.get("sigma_e_rad") or {}
+        rows.append([r["paper_table"] or r["label"], *[p.get(a) for a in AXES], *[d.get(a) for a in AXES],
+                     *[rad.get(a) for a in AXES]])
+    return table(["method (paper's row)", "paper roll", "paper pitch", "paper yaw", "ours sigma_e roll [deg]", "pitch [deg]",
+                  "yaw [deg]", "ours sigma_e roll [rad]", "pitch [rad]", "yaw [rad]"], rows)
+
+
+def window_tables(tables: dict, names: list[str]) -> list[str]:
+    runs = tables["runs"]
+    out = []
+    for w in WINDOW_NAMES:
+        rows_a, rows_b, rows_c = [], [], []
+        for n in names:
+            r = runs[n]
+            tr = r.get("tracking", {}).get(w)
+            ef = r.get("effort", {}).get(w)
+            if not tr:
+                continue
+            rows_a.append([r["label"], *[tr[a]["sigma_e_deg"] for a in AXES], *[tr[a]["sigma_e_rad"] for a in AXES],
+                           *[tr[a]["rmse_deg"] for a in AXES]])
+            rows_b.append([r["label"], *[tr[a]["iae"] for a in AXES], *[tr[a]["itae"] for a in AXES],
+                           *[tr[a]["max_abs_deg"] for a in AXES]])
+            if ef:
+                rows_c.append([r["label"], *[ef[f"tau_{v}"]["effort"] for v in VEC], *[ef[f"tau_{v}"]["peak"] for v in VEC],
+                               *[ef[f"tau_{v}"]["tv"] for v in VEC]])
+        out.append(f"### Window {WINDOW_TITLES[w]}")
+        out.append(table(["controller", "sigma_e roll [deg]", "pitch", "yaw", "sigma_e roll [rad]", "pitch", "yaw",
+                          "RMSE roll [deg]", "pitch", "yaw"], rows_a))
+        out.append(table(["controller", "IAE roll [rad.s]", "pitch", "yaw", "ITAE roll [rad.s2]", "pitch", "yaw",
+                          "max abs e roll [deg]", "pitch", "yaw"], rows_b))
+        out.append(table(["controller", "effort tau_x [N2.m2.s]", "tau_y", "tau_z", "peak tau_x [N.m]", "tau_y", "tau_z",
+                          "TV tau_x [N.m]", "tau_y", "tau_z"], rows_c))
+    return out
+
+
+def sweeps_section(tables: dict, out_dir: Path) -> list[str]:
+    sw = tables.get("sweeps") or []
+    if not sw:
+        return [f"No sweep results were found (no results/sweeps/*/summary.md). To produce them: `{SWEEP_HINT}`, then "
+                "run `quadcosim reproduce` again (or pass `--sweeps DIR ...`)."]
+    out = []
+    for s in sw:
+        d = Path(s["dir"])
+        text = Path(s["summary_md"]).read_text(encoding="utf-8")
+        text = re.sub(r"^(#{1,4}) ", lambda m: "#" * min(len(m.group(1)) + 2, 6) + " ", text, flags=re.M)
+
+        def relink(m: re.Match, d: Path = d) -> str:
+            target = m.group(2)
+            if re.match(r"^[a-z]+:", target) or target.startswith("/"):
+                return m.group(0)
+            return f"{m.group(1)}({os.path.relpath(d / target, out_dir)})"
+
+        text = re.sub(r"(!?\[[^\]]*\])\(([^)]+)\)", relink, text)
+        out.append(f"### Sweep {d.name} (`{d}`)\n\n{text.strip()}")
+    return out
+
+
+def markdown(tables: dict, figs: dict[str, dict], out_dir: Path) -> str:
+    runs = tables["runs"]
+    comp_names = [r["scenario"] for r in tables["comparison"]]
+    parts = ["# Reproduction study: adaptive control with a USDE for quadrotor attitude",
+             f"Generated by `quadcosim reproduce` from {len(runs)} co-simulation runs of the FMUs "
+             f"(wall time {fmt(tables.get('wall_time_s'), 3)} s). Every number below is in `tables.json`; the time series "
+             "are in `runs/<scenario>/timeseries.csv`.",
+             "## Assumptions and interpretations",
+             "\n".join(f"- {a}" for a in assumptions(tables)),
+             "## Main table: the paper's Tables 2 and 3 beside ours",
+             "The paper's values as printed (labelled \"RMSE (rad)\"; eq. (41)'s sigma_e, apparently in degrees) and our "
+             "sigma_e per eq. (41) over the whole run (0-80 s), in degrees and radians. Paper scenario, every FMU "
+             "parameter at its default, Gauss-Seidel, reference 0.2 sin(0.5 t) rad assumed.",
+             main_table(tables)]
+    surprises = [n for n, r in runs.items() if r.get("surprise") or "crash" in r]
+    if surprises:
+        parts.append("**Unexpected outcomes:** " +
+                     "; ".join(f"{runs[n]['label']} ({n}): {outcome(runs[n])}" for n in surprises) + ".")
+    parts.append("## Findings")
+    parts.extend(findings(tables))
+    parts.append("## Tables per window (paper scenario, defaults)")
+    parts.extend(window_tables(tables, comp_names))
+    parts.append("## Sweeps")
+    parts.extend(sweeps_section(tables, out_dir))
+    parts.append("## Figures")
+    for key, f in figs.items():
+        parts.append(f"![{key}]({f['file']})\n\n*{f['caption']}*")
+    parts.append("## Runs")
+    rows = []
+    for n, r in runs.items():
+        ov = ", ".join(f"{k} = {fmt(v)}" for k, v in r.get("overrides", {}).items()) or "defaults"
+        rows.append([f"`{n}`", r["label"], r["controller"], r["algorithm"], ov, outcome(r), r.get("rows"),
+                     r.get("wall_time_s")])
+    parts.append(table(["scenario", "what", "controller FMU", "master", "parameters", "outcome", "steps", "wall [s]"], rows))
+    logs = [(n, r["fmu_log_errors"]) for n, r in runs.items() if r.get("fmu_log_errors")]
+    if logs:
+        parts.append("FMU error messages of the runs that stopped:\n\n" + "\n".join(
+            f"- `{n}`: " + " | ".join(f"`{m}`" for m in msgs) for n, msgs in logs))
+    return "\n\n".join(parts) + "\n"
+
+
+# -- Markdown to HTML (the subset the report uses) -------------------------------------------------------------
+
+def _inline(text: str) -> str:
+    parts = re.split(r"(`[^`]*`)", text)
+    out = []
+    for p in parts:
+        if p.startswith("`") and p.endswith("`") and len(p) >= 2:
+            out.append(f"<code>{html.escape(p[1:-1])}</code>")
+        else:
+            s = html.escape(p, quote=False)
+            s = re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", s)
+            s = re.sub(r"(?<![\w*])\*([^*]+)\*(?![\w*])", r"<em>\1</em>", s)
+            s = re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', s)
+            out.append(s)
+    return "".join(out)
+
+
+def _img(alt: str, src: str, base: Path) -> str:
+    p = base / src
+    if p.is_file():
+        data = base64.b64encode(p.read_bytes()).decode()
+        return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
+    return f'<img alt="{html.escape(alt)}" src="{html.escape(src)}">'
+
+
+def to_html(md: str, base: Path, title: str = "Reproduction study") -> str:
+    """HTML of the Markdown subset used here, images inlined as base64 PNG."""
+    lines = md.split("\n")
+    out: list[str] = []
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        if not line.strip():
+            i += 1
+            continue
+        if line.startswith("```"):
+            j = i + 1
+            while j < len(lines) and not lines[j].startswith("```"):
+                j += 1
+            out.append("<pre>" + html.escape("\n".join(lines[i + 1:j])) + "</pre>")
+            i = j + 1
+            continue
+        m = re.match(r"^(#{1,6}) (.*)$", line)
+        if m:
+            n = len(m.group(1))
+            out.append(f"<h{n}>{_inline(m.group(2))}</h{n}>")
+            i += 1
+            continue
+        m = re.match(r"^!\[([^\]]*)\]\(([^)]+)\)\s*$", line)
+        if m:
+            out.append(f"<figure>{_img(m.group(1), m.group(2), base)}</figure>")
+            i += 1
+            continue
+        if line.startswith("|"):
+            rows = []
+            while i < len(lines) and lines[i].startswith("|"):
+                row = lines[i].strip()[1:]
+                row = row[:-1] if row.endswith("|") and not row.endswith("\\|") else row
+                cells = re.split(r"(?<!\\)\|", row)
+                rows.append([c.strip().replace("\\|", "|") for c in cells])
+                i += 1
+            head, body = rows[0], [r for r in rows[1:] if not all(re.fullmatch(r":?-+:?", c) for c in r)]
+            out.append("<table><thead><tr>" + "".join(f"<th>{_inline(c)}</th>" for c in head) + "</tr></thead><tbody>" +
+                       "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in body) +
+                       "</tbody></table>")
+            continue
+        if re.match(r"^\s*[-*] ", line):
+            items = []
+            while i < len(lines) and lines[i].strip():
+                if re.match(r"^\s*[-*] ", lines[i]):
+                    items.append(re.sub(r"^\s*[-*] ", "", lines[i]))
+                else:
+                    items[-1] += " " + lines[i].strip()
+                i += 1
+            out.append("<ul>" + "".join(f"<li>{_inline(x)}</li>" for x in items) + "</ul>")
+            continue
+        para = []
+        while i < len(lines) and lines[i].strip() and not lines[i].startswith(("|", "#", "```")) \
+                and not re.match(r"^\s*[-*] ", lines[i]) and not re.match(r"^!\[", lines[i]):
+            para.append(lines[i])
+            i += 1
+        out.append("<p>" + _inline(" ".join(para)) + "</p>")
+    style = ("body{font-family:sans-serif;max-width:78em;margin:2em auto;padding:0 1em;line-height:1.4}"
+             "table{border-collapse:collapse;margin:0.8em 0;font-size:85%}td,th{border:1px solid #bbb;padding:2px 6px}"
+             "th{background:#eee}img{max-width:100%}code{background:#f3f3f3}pre{background:#f6f6f6;padding:1em}")
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
+            f"<style>{style}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n")
+
+
+def write(out: Path, tables: dict, traces: dict[str, dict]) -> dict[str, dict]:
+    """Figures into out/figures, then out/report.md and out/report.html; records the figures in `tables`."""
+    figs = figures(out / "figures", tables, traces)
+    tables["figures"] = figs
+    md = markdown(tables, figs, out)
+    atomic_write_bytes(out / "report.md", md.encode("utf-8"))
+    atomic_write_bytes(out / "report.html", to_html(md, out).encode("utf-8"))
+    return figs
