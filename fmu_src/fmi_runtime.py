@@ -63,7 +63,6 @@ _py_incref = ctypes.pythonapi.Py_IncRef
 _py_incref.argtypes = [ctypes.py_object]
 _py_incref.restype = None
 
-_INF = math.inf
 _TYPES = {Real: "Real", Integer: "Integer", Boolean: "Boolean", String: "String"}
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -115,7 +114,7 @@ class QuadSlave(Fmi2Slave):
         self._failed: str | None = None
         self._initialized = False
         self._terminated = False
-        self._stepping = False  # initialized and not terminated: fmi2DoStep may run
+        self._stepping = False  # initialized, not terminated, not failed: fmi2DoStep may run (one flag on the hot path)
         self.core: Any = None
         self.time = 0.0
         # Inputs and outputs live in two flat lists, in declaration order (`self.name` reads and writes its
@@ -383,8 +382,7 @@ class QuadSlave(Fmi2Slave):
             if not isfinite(value):
                 msg = f"{self.instance_name}: t = {self.time:.6g} s: non-finite value {value!r} at {name}; value refused"
                 self.log(msg, Fmi2Status.error)
-                if self._failed is None:
-                    self._failed = msg
+                self._fail(msg)
                 continue
             if vr in self._param_names and self._initialized:
                 if vr not in self._tunable:
@@ -398,8 +396,13 @@ class QuadSlave(Fmi2Slave):
         msg = (f"{self.instance_name}: t = {self.time:.6g} s: parameter {name} is fixed (variability 'fixed'): "
                f"it cannot change after initialization; value {value!r} refused")
         self.log(msg, Fmi2Status.error)
+        self._fail(msg)
+
+    def _fail(self, msg: str) -> None:
+        """The instance stops: every later fmi2DoStep returns fmi2Discard naming the first failure, `msg`."""
         if self._failed is None:
             self._failed = msg
+        self._stepping = False
 
     def _plan_set(self, vrs: tuple[int, ...]) -> tuple:
         pos = [self._in_pos.get(vr) for vr in vrs]
@@ -447,10 +450,11 @@ class QuadSlave(Fmi2Slave):
         super().set_string(vrs, values)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        # On the hot path: two flags, the step size and the time (one comparison when the master's time is
-        # bit-equal to the instance's, which accepts |t - time| <= 1e-9 max(1, |time|): masters compute t0 + k h).
+        # On the hot path: one flag, the step size (0 < h <= the largest double) and the time (one comparison
+        # when the master's time is bit-equal to the instance's; |t - time| <= 1e-9 max(1, |time|) is accepted:
+        # masters compute t0 + k h, the instance sums its steps).
         time = self.time
-        if self._failed is not None or not self._stepping or not 0.0 < step_size < _INF:
+        if not self._stepping or not 0.0 < step_size <= 1.7976931348623157e308:
             return self._refused_step(current_time, step_size)
         if current_time != time:
             tol = 1e-9 * time if time > 1.0 else -1e-9 * time if time < -1.0 else 1e-9
@@ -461,8 +465,9 @@ class QuadSlave(Fmi2Slave):
                 try:
                     self.retune_core(self.param_values())
                 except ValueError as exc:
-                    self._failed = f"{self.instance_name}: t = {current_time:.6g} s: parameter out of range: {exc}"
-                    self.log(self._failed, Fmi2Status.error)
+                    msg = f"{self.instance_name}: t = {current_time:.6g} s: parameter out of range: {exc}"
+                    self.log(msg, Fmi2Status.error)
+                    self._fail(msg)
                     return False
                 self._dirty = False
             try:
@@ -484,7 +489,7 @@ class QuadSlave(Fmi2Slave):
             msg = f"{inst}: fmi2DoStep called after fmi2Terminate; step refused"
         elif not self._initialized:
             msg = f"{inst}: fmi2DoStep called before initialization (fmi2ExitInitializationMode); step refused"
-        elif not 0.0 < h < _INF:
+        elif not 0.0 < h <= 1.7976931348623157e308:
             msg = f"{inst}: fmi2DoStep at t = {t:.6g} s: step size h = {h!r} s must be finite and > 0; step refused"
         else:
             msg = (f"{inst}: fmi2DoStep: communication point t = {t!r} s is not the current time {self.time!r} s "
@@ -502,8 +507,8 @@ class QuadSlave(Fmi2Slave):
             where = f"; largest input |{largest[1]}| = {abs(self._u[self._in_pos[largest[0]]]):.6g}" if largest else ""
             msg = (f"{self.instance_name}: t = {t:.6g} s: the step of h = {h!r} s failed: {type(exc).__name__}: {text} "
                    f"(an intermediate result became non-finite{where})")
-        self._failed = msg
         self.log(msg, Fmi2Status.error)
+        self._fail(msg)
         return False
 
     # -- FMU state: registered variables plus the complete core state -------------------------------------
@@ -529,7 +534,7 @@ class QuadSlave(Fmi2Slave):
         self._failed = state["failed"]
         self._initialized = state["initialized"]
         self._terminated = bool(state.get("terminated", False))
-        self._stepping = self._initialized and not self._terminated
+        self._stepping = self._initialized and not self._terminated and self._failed is None
         if state["core"] is not None:
             # A fresh core from the restored parameters (the plant has no retune), then its saved state.
             # The outputs are the restored variables (not published again: a pending tunable change

@@ -37,7 +37,8 @@ class QuadrotorPlant(_rt.QuadSlave):
         # G1_true depends on the torque set after the step: computed when read, once per new torque or state.
         if self.core is not None:
             g = self.core.g1_true(self._u)
-            if math.isfinite(g[0] + g[1] + g[2]) or all(map(math.isfinite, g)):  # a finite sum: all finite
+            s = g[0] + g[1] + g[2]
+            if s - s == 0.0 or all(map(math.isfinite, g)):  # s - s is 0 for a finite sum: every entry is finite
                 self._y[15:18] = g
             else:
                 self._g1_overflow(g)
@@ -50,8 +51,7 @@ class QuadrotorPlant(_rt.QuadSlave):
                f"for the torque (tau_x, tau_y, tau_z) = ({u[0]:.6g}, {u[1]:.6g}, {u[2]:.6g}) N.m; "
                f"G1_true keeps its last finite value")
         self.log(msg, _rt.Fmi2Status.error)
-        if self._failed is None:
-            self._failed = msg
+        self._fail(msg)
 
     def make_core(self, values):
         for name in ("J_x0", "J_y0", "J_z0", "J_x1", "J_y1", "J_z1"):  # theta_true = 1/J - 1 is an output

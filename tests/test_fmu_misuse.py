@@ -356,14 +356,29 @@ def test_calls_out_of_sequence_are_refused(fmu_dir, call, message):
         twin.free()
 
 
+LIMIT = "8.99e+307"  # half the largest double: the reference's outputs are kept below it
+
+
 @pytest.mark.parametrize(
     "model,params,message",
     [
         (
             "AttitudeReference",
-            {"amp_roll": 1e308, "omega_roll": 10.0, "phase_roll": 1.0},
-            "fmi2ExitInitializationMode: t = 0 s: reference output roll_ref_dot = inf is not finite: "
-            "the amplitude, frequency or rise time make it overflow",
+            {"amp_roll": 1e300, "omega_roll": 1e5},
+            "parameter out of range: amp_roll = 1e+300 rad, omega_roll = 100000.0 rad/s: the reference rate |amp| omega "
+            f"and acceleration |amp| omega^2 must stay below {LIMIT}",
+        ),
+        (
+            "AttitudeReference",
+            {"mode": 2, "t_rise": 1e-160},
+            "parameter out of range: amp_roll = 0.2 rad, t_rise = 1e-160 s: the smoothed step's rate 1.875 |amp| / t_rise "
+            f"and acceleration 5.774 |amp| / t_rise^2 must stay below {LIMIT} (and t_rise^2 > 0)",
+        ),
+        (
+            "AttitudeReference",
+            {"offset_pitch": -1e308},
+            f"parameter out of range: offset_pitch = -1e+308 rad, amp_pitch = 0.2 rad: the reference angle |offset| + |amp| "
+            f"must stay below {LIMIT} rad",
         ),
         (
             "QuadrotorPlant",
@@ -373,23 +388,23 @@ def test_calls_out_of_sequence_are_refused(fmu_dir, call, message):
     ],
 )
 def test_parameters_that_make_an_output_overflow_fail_initialization(fmu_dir, model, params, message):
-    """Parameters in range whose outputs overflow (amp * omega, 1/J) are refused at initialization, not published as Inf."""
+    """Parameters in range whose outputs would overflow (amp omega^2, amp / t_rise^2, 1/J) are refused at initialization."""
     log: list[str] = []
     _refused(lambda: Driven(fmu_dir / f"{model}.fmu", params=params, log=log), FATAL)
     assert [m[2:] for m in log if m.startswith("3:")] == [f"inst: {message}"]
 
 
 def test_reference_retuned_to_overflow_fails_the_step(fmu_dir):
-    """A tunable amplitude set so large that the acceleration overflows fails the next step with Discard, outputs finite."""
+    """A tunable amplitude and frequency whose acceleration would overflow fail the next step with Discard, outputs unchanged."""
     d = _warm("AttitudeReference", fmu_dir, "ref")
     try:
         before = d.get(*_outputs(d))
-        d.set("amp_pitch", 1e308)
-        d.set("omega_pitch", 2.0)
+        d.set("amp_pitch", 1e300)
+        d.set("omega_pitch", 1e5)
         _refused(lambda: d.step(H), DISCARD)
         assert _errors(d) == [
-            "ref: t = 0.004 s: reference output pitch_ref_dot = inf is not finite: "
-            "the amplitude, frequency or rise time make it overflow"
+            "ref: t = 0.003 s: parameter out of range: amp_pitch = 1e+300 rad, omega_pitch = 100000.0 rad/s: the reference "
+            f"rate |amp| omega and acceleration |amp| omega^2 must stay below {LIMIT}"
         ]
         assert d.get(*_outputs(d)) == before
     finally:
