@@ -13,9 +13,13 @@ import pytest
 from fmpy import read_model_description
 
 from fmu_src.control.adaptive import AdaptiveParams
+from fmu_src.control.backstepping import BacksteppingGains
 from fmu_src.control.controllers import CONTROLLERS
 from fmu_src.control.estimator import Estimator
+from fmu_src.control.eso import ESOParams
 from fmu_src.control.linalg3 import euler_rate_matrix, matvec
+from fmu_src.control.rbfnn import RBFParams
+from fmu_src.control.usde import USDEParams
 from quadcosim.fmus.catalog import MODELS
 
 CONTROLLER_MODELS = list(CONTROLLERS)
@@ -26,19 +30,23 @@ INPUTS = {**{a: "rad" for a in ANGLES}, **{w: "rad/s" for w in ("p", "q", "r")},
           **{f"{a}_ref_ddot": "rad/s2" for a in ANGLES}}
 OUTPUTS = {**{f"tau_{v}": "N.m" for v in "xyz"}, **{f"e_{a}": "rad" for a in ANGLES},
            **{f"theta_hat_{v}": "1" for v in "xyz"}, **{f"G1_hat_{v}": "rad/s2" for v in "xyz"}}
-# Which controller carries which key parameter (DESIGN section 1), by the meaning it has.
-KEY_PARAMETERS = {
-    "k_Theta": set(CONTROLLER_MODELS),
-    "k_Omega": set(CONTROLLER_MODELS),
-    "k": {"AdaptiveUSDEController", "USDEController"},
-    "Gamma": {"AdaptiveUSDEController", "AdaptiveController"},
-    **{f"{p}_{v}": {"AdaptiveUSDEController", "AdaptiveController"}
-       for p in ("theta_hat0", "theta_min", "theta_max") for v in "xyz"},
-    "omega0": {"ESOController"},
-    "Gamma_w": {"RBFNNController"},
-    "sigma_w": {"RBFNNController"},
-    "b_rbf": {"RBFNNController"},
+# The law each key parameter belongs to (docs/design.md section 1): the parameter dataclass that declares it.
+KEY_PARAMETERS: dict[str, type] = {
+    "k_Theta": BacksteppingGains,
+    "k_Omega": BacksteppingGains,
+    "k": USDEParams,
+    "Gamma": AdaptiveParams,
+    **{f"{p}_{v}": AdaptiveParams for p in ("theta_hat0", "theta_min", "theta_max") for v in "xyz"},
+    "omega0": ESOParams,
+    "Gamma_w": RBFParams,
+    "sigma_w": RBFParams,
+    "b_rbf": RBFParams,
 }
+
+
+def holders_of(group: type) -> set[str]:
+    """The registered controllers whose law includes the parameter group (every one has the backstepping gains)."""
+    return {m for m, kind in CONTROLLERS.items() if group in (BacksteppingGains, *kind.groups)}
 
 
 @pytest.fixture(scope="module")
@@ -88,9 +96,10 @@ def test_parameters_shared_by_name_have_the_same_unit_start_and_range(descriptio
 @pytest.mark.integration
 @pytest.mark.parametrize("name", sorted(KEY_PARAMETERS))
 def test_key_parameter_is_present_exactly_where_it_has_its_meaning(descriptions, name):
-    """Each key parameter of DESIGN section 1 is a parameter of exactly the controllers whose law it belongs to."""
+    """Each key parameter of docs/design.md section 1 is a parameter of exactly the controllers whose law it belongs to."""
     holders = {m for m in CONTROLLER_MODELS if name in _vars(descriptions[m], "parameter")}
-    assert holders == KEY_PARAMETERS[name]
+    assert holders == holders_of(KEY_PARAMETERS[name])
+    assert holders  # every key parameter belongs to at least one registered controller
 
 
 @pytest.mark.integration
@@ -181,7 +190,7 @@ def test_estimator_lumped_and_advance_work_on_plain_3_vectors(model):
         est.advance(1e-3, r, x2, (0.5, -0.4, 0.2), (0.05, -0.03, 0.02))
         x2 = (x2[0] + 1e-3, x2[1], x2[2])
     later = est.lumped(x2)
-    if model == "AdaptiveController":
+    if CONTROLLERS[model].lumped_truth is None:
         assert later == (0.0, 0.0, 0.0)
     else:
         assert later != first

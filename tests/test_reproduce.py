@@ -25,7 +25,7 @@ WINDOWS = {"0-2": (0.0, 2.0), "2-40": (2.0, 40.0), "40-42": (40.0, 42.0), "42-80
 H = 0.001
 FIGURES = ["fig03_tracking", "fig04_errors", "fig05_07_theta_hat", "fig08_10_G1_hat", "fig11_gamma", "fig11_gamma_torques",
            "fig12_13_adaptive", "fig14_15_usde", "fig_eso", "fig_rbfnn", "fig_comparison_errors", "fig_literal", "fig_delay",
-           "fig_jacobi_errors", *[f"torques_{n}" for n in ("paper", "paper_adaptive", "paper_usde", "paper_eso", "paper_rbfnn")]]
+           "fig_jacobi_errors", *[f"torques_{e.scenario}" for e in STUDY if e.group == "comparison"]]
 
 
 @pytest.fixture(scope="session")

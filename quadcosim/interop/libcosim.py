@@ -67,7 +67,6 @@ def run_scenario_libcosim(scenario: Scenario, ssp_path: str | Path | None = None
     Raises LibcosimError when libcosim cannot load the SSP, a step fails, or the SSP's step size is
     not the scenario's.
     """
-    from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
@@ -96,50 +95,67 @@ def run_scenario_libcosim(scenario: Scenario, ssp_path: str | Path | None = None
         obs = CosimObserver.create_time_series(buffer_size=2 * chunk + 2)
         try:
             ex.add_observer(obs)
-            infos = {s.name.decode(): s.index for s in ex.slave_infos()}
-            order = [c for c in scenario.components if c in infos] + sorted(c for c in infos if c not in scenario.components)
-            observed: list[tuple[str, int, int]] = []  # (column, slave index, value reference)
-            for inst in order:
-                idx = infos[inst]
-                for v in ex.slave_variables(idx):
-                    if v.type == CosimVariableType.REAL.value and v.causality == CosimVariableCausality.OUTPUT.value:
-                        observed.append((f"{inst}.{v.name.decode()}", idx, v.reference))
-            for _, idx, vr in observed:
-                if not obs.start_time_series(idx, vr, CosimVariableType.REAL):
-                    raise LibcosimError(f"libcosim cannot observe slave {idx} variable {vr}: {_last_error()}")
-            data = np.empty((len(observed), n))
-            times = np.empty(n, dtype=np.int64)
-            get = _lib()["cosim_observer_slave_get_real_samples"]  # our own function object: libcosimpy's keeps its argtypes
-            get.restype = ctypes.c_int64
-            get.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint32, ctypes.c_int64, ctypes.c_size_t,
-                            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
-            obs_ptr = ctypes.cast(obs.ptr(), ctypes.c_void_p)
-            steps = np.empty(chunk, dtype=np.int64)
-            tpts = np.empty(chunk, dtype=np.int64)
-            done = 0
-            while done < n:
-                end = min(done + chunk, n)
-                target = t0_ns + end * h_ns  # after `end` steps in all; rows done..end-1 are then recorded
-                if not ex.simulate_until(target):
-                    raise LibcosimError(f"libcosim stopped before t = {target * 1e-9:.6g} s: {_last_error()}",
-                                        time=ex.status().current_time * 1e-9)
-                m = end - done
-                expected = t0_ns + np.arange(done, end, dtype=np.int64) * h_ns
-                for j, (col, idx, vr) in enumerate(observed):
-                    row = data[j, done:end]
-                    got = get(obs_ptr, idx, vr, done, m, row.ctypes.data, steps.ctypes.data, tpts.ctypes.data)
-                    if j == 0 and got > 0 and not np.array_equal(tpts[:got], expected[:got]):
-                        k = done + int(np.argmax(tpts[:got] != expected[:got]))
-                        raise LibcosimError(f"{ssp_path}: libcosim's step {k} is at {tpts[k - done] / 1e9:.9g} s, the "
-                                            f"scenario's at {expected[k - done] / 1e9:.9g} s: the SSP's step size or "
-                                            "start time is not the scenario's")
-                    if got != m or steps[0] != done or steps[m - 1] != end - 1:
-                        raise LibcosimError(f"libcosim observer returned {got} samples of {col} from step {done} "
-                                            f"(wanted {m}, steps {done}..{end - 1})")
-                    if j == 0:
-                        times[done:end] = tpts[:m]
-                done = end
+            observed = _observe(ex, obs, scenario)
+            times, data = _simulate(ex, obs, observed, ssp_path, n, t0_ns, h_ns, chunk)
         finally:
             del ex
             del obs
     return times / 1e9, {col: data[j] for j, (col, _, _) in enumerate(observed)}
+
+
+def _observe(ex, obs, scenario: Scenario) -> list[tuple[str, int, int]]:
+    """Start a time series of every real output of every slave, the scenario's components first:
+    (column name, slave index, value reference) of each."""
+    from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
+
+    infos = {s.name.decode(): s.index for s in ex.slave_infos()}
+    order = [c for c in scenario.components if c in infos] + sorted(c for c in infos if c not in scenario.components)
+    observed: list[tuple[str, int, int]] = []
+    for inst in order:
+        idx = infos[inst]
+        for v in ex.slave_variables(idx):
+            if v.type == CosimVariableType.REAL.value and v.causality == CosimVariableCausality.OUTPUT.value:
+                observed.append((f"{inst}.{v.name.decode()}", idx, v.reference))
+    for _, idx, vr in observed:
+        if not obs.start_time_series(idx, vr, CosimVariableType.REAL):
+            raise LibcosimError(f"libcosim cannot observe slave {idx} variable {vr}: {_last_error()}")
+    return observed
+
+
+def _simulate(ex, obs, observed: list[tuple[str, int, int]], ssp_path: Path, n: int, t0_ns: int, h_ns: int,
+              chunk: int) -> tuple[np.ndarray, np.ndarray]:
+    """Run n steps, `chunk` at a time, reading every observed series after each chunk: (times [ns], data
+    (series x steps)); the time points are checked against the scenario's."""
+    data = np.empty((len(observed), n))
+    times = np.empty(n, dtype=np.int64)
+    get = _lib()["cosim_observer_slave_get_real_samples"]  # our own function object: libcosimpy's keeps its argtypes
+    get.restype = ctypes.c_int64
+    get.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint32, ctypes.c_int64, ctypes.c_size_t,
+                    ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+    obs_ptr = ctypes.cast(obs.ptr(), ctypes.c_void_p)
+    steps = np.empty(chunk, dtype=np.int64)
+    tpts = np.empty(chunk, dtype=np.int64)
+    done = 0
+    while done < n:
+        end = min(done + chunk, n)
+        target = t0_ns + end * h_ns  # after `end` steps in all; rows done..end-1 are then recorded
+        if not ex.simulate_until(target):
+            raise LibcosimError(f"libcosim stopped before t = {target * 1e-9:.6g} s: {_last_error()}",
+                                time=ex.status().current_time * 1e-9)
+        m = end - done
+        expected = t0_ns + np.arange(done, end, dtype=np.int64) * h_ns
+        for j, (col, idx, vr) in enumerate(observed):
+            row = data[j, done:end]
+            got = get(obs_ptr, idx, vr, done, m, row.ctypes.data, steps.ctypes.data, tpts.ctypes.data)
+            if j == 0 and got > 0 and not np.array_equal(tpts[:got], expected[:got]):
+                k = done + int(np.argmax(tpts[:got] != expected[:got]))
+                raise LibcosimError(f"{ssp_path}: libcosim's step {k} is at {tpts[k - done] / 1e9:.9g} s, the "
+                                    f"scenario's at {expected[k - done] / 1e9:.9g} s: the SSP's step size or "
+                                    "start time is not the scenario's")
+            if got != m or steps[0] != done or steps[m - 1] != end - 1:
+                raise LibcosimError(f"libcosim observer returned {got} samples of {col} from step {done} "
+                                    f"(wanted {m}, steps {done}..{end - 1})")
+            if j == 0:
+                times[done:end] = tpts[:m]
+        done = end
+    return times, data

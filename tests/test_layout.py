@@ -1,0 +1,156 @@
+"""The package's layering (docs/architecture.md): imports point one way, no module imports itself round a circle,
+each subpackage imports on its own in a fresh interpreter, and loading a scenario needs neither the FMU builder
+nor pythonfmu."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / "quadcosim"
+
+# Layer of each part of the package: a module may import the package's modules of a lower layer and those of its
+# own part; `errors` (layer 0) is importable from anywhere. bench sits below study, which reports its costs.
+LAYERS: dict[str, int] = {
+    "errors": 0,
+    "fmus": 1,  # the package; its builder is layer 2
+    "fmus.catalog": 1,
+    "fmus.python": 2,
+    "cosim": 2,
+    "interop": 3,
+    "sweeps": 3,
+    "bench": 4,
+    "study": 5,
+    "commands": 6,
+    "cli": 7,
+}
+# Modules other helpers own and the reorganisation leaves where they are (not yet part of a layer).
+UNLAYERED = {"native_build"}
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(PACKAGE).with_suffix("")
+    parts = [p for p in rel.parts if p != "__init__"]
+    return ".".join(parts)
+
+
+def part_of(module: str) -> str | None:
+    """The LAYERS key a module belongs to (the longest matching prefix); None for the package itself."""
+    matches = [k for k in LAYERS if module == k or module.startswith(k + ".")]
+    return max(matches, key=len) if matches else None
+
+
+def package_imports(path: Path, top_level_only: bool) -> set[str]:
+    """The quadcosim modules a module imports (relative imports resolved), anywhere in it or at its top level only."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    me = module_name(path).split(".") if module_name(path) else []
+    package = me if path.name == "__init__.py" else me[:-1]
+    nodes = tree.body if top_level_only else list(ast.walk(tree))
+    out: set[str] = set()
+    for node in nodes:
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - node.level + 1]
+                target = ".".join([*base, node.module] if node.module else base)
+            elif node.module and node.module.startswith("quadcosim"):
+                target = node.module.removeprefix("quadcosim").lstrip(".")
+            else:
+                continue
+            names = [f"{target}.{a.name}" if target else a.name for a in node.names]
+            out |= {n if _is_module(n) else target for n in names}
+        elif isinstance(node, ast.Import):
+            out |= {a.name.removeprefix("quadcosim").lstrip(".") for a in node.names if a.name.startswith("quadcosim.")}
+    return {m for m in out if m}
+
+
+def _is_module(name: str) -> bool:
+    p = PACKAGE.joinpath(*name.split("."))
+    return p.with_suffix(".py").is_file() or (p / "__init__.py").is_file()
+
+
+MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py")) if module_name(p)}
+
+
+def wrong_arrows(module: str, imports: set[str]) -> list[str]:
+    """The imports of `module` that point to no layer, or up or across the layers."""
+    mine = part_of(module)
+    if mine is None:
+        return [f"{module} belongs to no layer of docs/architecture.md"]
+    out = []
+    for target in sorted(imports):
+        theirs = part_of(target)
+        if theirs is None or target in UNLAYERED:
+            out.append(f"{module} imports {target}, which belongs to no layer")
+        elif theirs != mine and LAYERS[theirs] >= LAYERS[mine]:
+            out.append(f"{module} (layer {mine}) imports {target} (layer {theirs}): arrows must point down")
+    return out
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m not in UNLAYERED))
+def test_imports_point_down_the_layers(module: str) -> None:
+    """Every import of a package module (at any depth in it) is of its own part or of a lower layer."""
+    assert wrong_arrows(module, package_imports(MODULES[module], top_level_only=False)) == []
+
+
+def test_the_layer_check_catches_an_upward_or_sideways_import() -> None:
+    """The checker flags cosim importing study and study importing commands, accepts study importing cosim, and
+    resolves relative imports (runner's `from .master import ...` is cosim.master)."""
+    assert wrong_arrows("cosim.runner", {"study.findings"})
+    assert wrong_arrows("study.render", {"commands.run"})
+    assert wrong_arrows("sweeps.run", {"interop.ssp"})  # same layer, another part
+    assert not wrong_arrows("study.findings", {"cosim.metrics", "errors", "study.format"})
+    assert {"cosim.master", "cosim.sink", "cosim.scenario"} <= package_imports(MODULES["cosim.runner"], top_level_only=True)
+
+
+def test_no_import_cycles_between_modules() -> None:
+    """The top-level imports between the package's modules form no cycle (e.g. plots <-> results)."""
+    graph = {m: {t for t in package_imports(p, top_level_only=True) if t in MODULES and t != m} for m, p in MODULES.items()}
+    state: dict[str, int] = {}
+    path: list[str] = []
+
+    def visit(m: str) -> None:
+        state[m] = 1
+        path.append(m)
+        for t in sorted(graph[m]):
+            if state.get(t) == 1:
+                raise AssertionError("import cycle: " + " -> ".join([*path[path.index(t):], t]))
+            if t not in state:
+                visit(t)
+        path.pop()
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+
+
+SUBPACKAGES = ["quadcosim", "quadcosim.errors", "quadcosim.cli", *sorted(
+    f"quadcosim.{p.name}" for p in PACKAGE.iterdir() if (p / "__init__.py").is_file()
+)]
+
+
+@pytest.mark.parametrize("name", SUBPACKAGES)
+def test_subpackage_imports_alone_in_a_fresh_interpreter(name: str) -> None:
+    """Each subpackage and every module in it imports in a fresh interpreter (no hidden order dependence)."""
+    mods = [name, *sorted(f"quadcosim.{m}" for m in MODULES if f"quadcosim.{m}".startswith(name + ".")
+                          and m not in UNLAYERED)]
+    code = "import importlib\nfor m in %r:\n    importlib.import_module(m)\n" % mods
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+
+
+@pytest.mark.integration
+def test_loading_a_scenario_does_not_load_the_fmu_builder_or_pythonfmu(fmu_dir: Path) -> None:
+    """quadcosim.cosim.scenario.load reads a scenario without importing quadcosim.fmus.python or pythonfmu."""
+    code = ("import sys\nfrom pathlib import Path\nfrom quadcosim.cosim import scenario as S\n"
+            f"sc = S.load({str(ROOT / 'scenarios' / 'paper.toml')!r}, Path({str(fmu_dir)!r}))\n"
+            "assert sc.controller.model == 'AdaptiveUSDEController'\n"
+            "print(sorted(m for m in sys.modules if m.startswith('pythonfmu') or m == 'quadcosim.fmus.python'))\n")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
