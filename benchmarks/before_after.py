@@ -44,8 +44,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenario", default="scenarios/paper.toml", help="relative to each tree")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
-    trees = {"before": (args.before.resolve(), (args.before_fmus or args.before / "build" / "fmus").resolve()),
-             "after": (ROOT, args.after_fmus.resolve())}
+    trees = {
+        "before": (args.before.resolve(), (args.before_fmus or args.before / "build" / "fmus").resolve()),
+        "after": (ROOT, args.after_fmus.resolve()),
+    }
     walls: dict[str, list[float]] = {k: [] for k in trees}
     cpus: dict[str, list[float]] = {k: [] for k in trees}
     for r in range(args.repeat):

@@ -127,8 +127,7 @@ def loop_with_noop_fmi(sc: S.Scenario, steps: int) -> tuple[float, float, float]
         for _ in range(n):
             noop(c, c, c, c)
 
-    return (statistics.median(res["real"]) / steps * 1e6, statistics.median(res["noop"]) / steps * 1e6,
-            median_us(calls, n, 3))
+    return (statistics.median(res["real"]) / steps * 1e6, statistics.median(res["noop"]) / steps * 1e6, median_us(calls, n, 3))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -141,8 +140,10 @@ def main(argv: list[str] | None = None) -> int:
     for name, fmi, py in call_costs(sc, args.n):
         print(f"{name:28s} {fmi:13.2f} {py:19.2f} {fmi - py:22.2f}")
     real, noop, one = loop_with_noop_fmi(sc, 10000)
-    print(f"master loop: {real:.2f} us/step CPU; with no-op FMI functions {noop:.2f} us/step "
-          f"(of which 9 ctypes calls at {one:.3f} us: {9 * one:.2f})")
+    print(
+        f"master loop: {real:.2f} us/step CPU; with no-op FMI functions {noop:.2f} us/step "
+        f"(of which 9 ctypes calls at {one:.3f} us: {9 * one:.2f})"
+    )
     return 0
 
 

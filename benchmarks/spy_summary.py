@@ -43,18 +43,26 @@ def phase(frames: list[str], bundles: dict[str, str]) -> str:
             return "writer: CSV"
         return "writer: imports and the rest"
     if "Master._run" not in joined and "Master.run" not in joined:
-        for key, name in (("figures (", "figures"), ("CsvSink", "CSV"), ("MetricsAccumulator", "metrics"),
-                          ("atomic_write", "result files")):
+        for key, name in (
+            ("figures (", "figures"),
+            ("CsvSink", "CSV"),
+            ("MetricsAccumulator", "metrics"),
+            ("atomic_write", "result files"),
+        ):
             if key in joined:
                 return name
         return "start-up and the rest (imports, scenario, FMU loading)"
     i = max(j for j, f in enumerate(frames) if f.startswith("Master._run") or f.startswith("Master.run"))
-    rest = frames[i + 1:]
+    rest = frames[i + 1 :]
     if not rest:
         return "master loop (Python + ctypes + pythonfmu C++ wrapper)"
     head = ";".join(rest)
-    for key, name in (("CsvSink", "CSV"), ("savetxt", "CSV"), ("MetricsAccumulator", "metrics"),
-                      ("_flush", "master: chunk hand-off")):
+    for key, name in (
+        ("CsvSink", "CSV"),
+        ("savetxt", "CSV"),
+        ("MetricsAccumulator", "metrics"),
+        ("_flush", "master: chunk hand-off"),
+    ):
         if key in head:
             return name
     model = next((bundles.get(m) for m in re.findall(r"(qc_[0-9a-f]{16})", head) if m in bundles), None)

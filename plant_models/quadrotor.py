@@ -47,8 +47,13 @@ class PlantParams:
     q0: float = par(0.0, "rad/s", "initial body rate about y")
     r0: float = par(0.0, "rad/s", "initial body rate about z")
     substeps: int = par(1, "1", "RK4 substeps per communication step", 1, 1000, integer=True)
-    pitch_limit: float = par(1.5533430342749532, "rad", "|pitch| beyond this (default 89 deg) stops the plant with an error: "
-                             "R(Theta) is singular at 90 deg", 0.0, 1.5707963267948966)
+    pitch_limit: float = par(
+        1.5533430342749532,
+        "rad",
+        "|pitch| beyond this (default 89 deg) stops the plant with an error: R(Theta) is singular at 90 deg",
+        0.0,
+        1.5707963267948966,
+    )
 
     def validate(self) -> None:
         """Raise ValueError naming the first parameter out of its valid range."""

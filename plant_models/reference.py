@@ -84,6 +84,7 @@ def _compile(p: ReferenceParams) -> Callable[[float], Outputs]:
         axes.append((off, amp, w, ph, amp * w, -amp * w * w))
     (o0, a0, w0, p0, v0, q0), (o1, a1, w1, p1, v1, q1), (o2, a2, w2, p2, v2, q2) = axes
     if w0 == w1 == w2 and p0 == p1 == p2:
+
         def same(t: float) -> Outputs:
             arg = w0 * t + p0
             s, c = sin(arg), cos(arg)

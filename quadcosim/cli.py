@@ -20,8 +20,9 @@ COMMANDS = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="quadcosim",
-                                 description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench")
+    ap = argparse.ArgumentParser(
+        prog="quadcosim", description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench"
+    )
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in COMMANDS.values():
         importlib.import_module(module).add_parser(sub)

@@ -50,8 +50,12 @@ def host(fmu_dir, tmp_path_factory):
         pytest.skip(f"{libpython()}: this Python has no shared libpython, which a non-Python host needs")
     tmp = tmp_path_factory.mktemp("c_host")
     exe = tmp / "host"
-    subprocess.run([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{FMI_HEADERS}", str(HOST_SOURCE),
-                    "-o", str(exe), "-ldl"], check=True, capture_output=True, text=True)
+    subprocess.run(
+        [gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{FMI_HEADERS}", str(HOST_SOURCE), "-o", str(exe), "-ldl"],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     dirs = []
     for model in MODELS:
         d = tmp / model
@@ -64,8 +68,13 @@ def host(fmu_dir, tmp_path_factory):
 
 def run_host(host, stop: float, out: Path, lib: Path | None = None, env: dict | None = None):
     exe, dirs, _ = host
-    return subprocess.run([str(exe), "--libpython", str(lib or libpython()), *dirs, repr(stop), "0.001", str(out)],
-                          env=env or host_environment(), capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [str(exe), "--libpython", str(lib or libpython()), *dirs, repr(stop), "0.001", str(out)],
+        env=env or host_environment(),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def read_host_csv(path: Path) -> tuple[list[str], np.ndarray]:

@@ -54,8 +54,14 @@ def _g2_tilde(data, sm):
     roll, pitch = data[:, sm.angle[0]], data[:, sm.angle[1]]
     sph, cph, tth, sec = np.sin(roll), np.cos(roll), np.tan(pitch), 1.0 / np.cos(pitch)
     d = (data[:, sm.theta_true] - data[:, sm.theta_hat]) * data[:, sm.tau]
-    return np.stack([d[:, 0] + sph * tth * d[:, 1] + cph * tth * d[:, 2], cph * d[:, 1] - sph * d[:, 2],
-                     sph * sec * d[:, 1] + cph * sec * d[:, 2]], axis=1)
+    return np.stack(
+        [
+            d[:, 0] + sph * tth * d[:, 1] + cph * tth * d[:, 2],
+            cph * d[:, 1] - sph * d[:, 2],
+            sph * sec * d[:, 1] + cph * sec * d[:, 2],
+        ],
+        axis=1,
+    )
 
 
 def test_g1_hat_is_the_lag_of_g1_plus_the_parameter_error(paper_run):
@@ -145,9 +151,12 @@ def test_interrupted_run_leaves_no_partial_file(fmu_dir, tmp_path):
     long.write_text((ROOT / "scenarios" / "paper.toml").read_text().replace("stop = 80.0", "stop = 2000.0"))
     out = tmp_path / "out"
     # SIGINT back to its default in the child (a test run started in the background has it ignored).
-    proc = subprocess.Popen([sys.executable, "-m", "quadcosim.cli", "run", str(long), "--fmu-dir", str(fmu_dir),
-                             "--out", str(out)], stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "quadcosim.cli", "run", str(long), "--fmu-dir", str(fmu_dir), "--out", str(out)],
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.time() + 60
     while time.time() < deadline and not (out.exists() and any(out.iterdir())):
         time.sleep(0.05)  # wait until the streamed CSV has started

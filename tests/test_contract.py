@@ -15,8 +15,8 @@ from fmpy import read_model_description
 from fmu_src.control.adaptive import AdaptiveParams
 from fmu_src.control.backstepping import BacksteppingGains
 from fmu_src.control.controllers import CONTROLLERS
-from fmu_src.control.estimator import Estimator
 from fmu_src.control.eso import ESOParams
+from fmu_src.control.estimator import Estimator
 from fmu_src.control.linalg3 import euler_rate_matrix, matvec
 from fmu_src.control.rbfnn import RBFParams
 from fmu_src.control.usde import USDEParams
@@ -25,11 +25,19 @@ from quadcosim.fmus.catalog import MODELS
 CONTROLLER_MODELS = list(CONTROLLERS)
 ANGLES = ("roll", "pitch", "yaw")
 # The public interface of DESIGN section 1: name -> unit, for every controller FMU.
-INPUTS = {**{a: "rad" for a in ANGLES}, **{w: "rad/s" for w in ("p", "q", "r")},
-          **{f"{a}_ref": "rad" for a in ANGLES}, **{f"{a}_ref_dot": "rad/s" for a in ANGLES},
-          **{f"{a}_ref_ddot": "rad/s2" for a in ANGLES}}
-OUTPUTS = {**{f"tau_{v}": "N.m" for v in "xyz"}, **{f"e_{a}": "rad" for a in ANGLES},
-           **{f"theta_hat_{v}": "1" for v in "xyz"}, **{f"G1_hat_{v}": "rad/s2" for v in "xyz"}}
+INPUTS = {
+    **{a: "rad" for a in ANGLES},
+    **{w: "rad/s" for w in ("p", "q", "r")},
+    **{f"{a}_ref": "rad" for a in ANGLES},
+    **{f"{a}_ref_dot": "rad/s" for a in ANGLES},
+    **{f"{a}_ref_ddot": "rad/s2" for a in ANGLES},
+}
+OUTPUTS = {
+    **{f"tau_{v}": "N.m" for v in "xyz"},
+    **{f"e_{a}": "rad" for a in ANGLES},
+    **{f"theta_hat_{v}": "1" for v in "xyz"},
+    **{f"G1_hat_{v}": "rad/s2" for v in "xyz"},
+}
 # The law each key parameter belongs to (docs/design.md section 1): the parameter dataclass that declares it.
 KEY_PARAMETERS: dict[str, type] = {
     "k_Theta": BacksteppingGains,

@@ -79,8 +79,14 @@ def _ivp_reference(p: PlantParams, torque, h: float, n: int) -> np.ndarray:
         cuts = [t0, p.t_switch, t1] if t0 < p.t_switch < t1 else [t0, t1]
         for a, b in zip(cuts[:-1], cuts[1:], strict=True):
             jj = (p.J_x0, p.J_y0, p.J_z0) if a < p.t_switch else (p.J_x1, p.J_y1, p.J_z1)
-            sol = solve_ivp(lambda t, y, tau=tau, jj=jj: derivative(p, t, list(y), tau, jj), (a, b), x, method="DOP853",
-                            rtol=1e-10, atol=1e-13)
+            sol = solve_ivp(
+                lambda t, y, tau=tau, jj=jj: derivative(p, t, list(y), tau, jj),
+                (a, b),
+                x,
+                method="DOP853",
+                rtol=1e-10,
+                atol=1e-13,
+            )
             x = sol.y[:, -1]
         out.append(x.copy())
     return np.array(out)

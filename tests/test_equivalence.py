@@ -153,8 +153,9 @@ def test_csv_text_is_what_numpy_savetxt_writes() -> None:
     rng = np.random.default_rng(5)
     bits = rng.integers(0, 2**64 - 1, size=(500, 8), dtype=np.uint64).view(np.float64)
     special = np.array([0.0, -0.0, math.nan, math.inf, -math.inf, 5e-324, 1.7976931348623157e308, 1e16, 1e-5, 0.1])
-    block = np.column_stack([bits, np.full(500, 0.25), np.full(500, -0.0), bits[:, 3], rng.standard_normal(500),
-                             np.resize(special, 500)])
+    block = np.column_stack(
+        [bits, np.full(500, 0.25), np.full(500, -0.0), bits[:, 3], rng.standard_normal(500), np.resize(special, 500)]
+    )
     assert _savetxt_bytes(block, "%.17g") == _savetxt(block)
     assert _savetxt_bytes(block[:1], "%.17g") == _savetxt(block[:1])
 
@@ -162,8 +163,8 @@ def test_csv_text_is_what_numpy_savetxt_writes() -> None:
 @pytest.mark.integration
 def test_forked_writer_writes_the_same_files_as_the_in_line_one(fmu_dir: Path, tmp_path: Path, monkeypatch) -> None:
     """The CSV and every figure written by the forked helper equal, byte for byte, those written in line."""
-    from quadcosim.cosim.sink import can_fork
     from quadcosim.cosim.runner import run
+    from quadcosim.cosim.sink import can_fork
 
     if not can_fork():
         pytest.skip("forking a writer is not possible here")
@@ -195,6 +196,7 @@ def test_bench_json_has_the_issue_keys(fmu_dir: Path) -> None:
 
     try:
         import libcosimpy  # noqa: F401
+
         with_libcosim = True
     except ImportError:
         with_libcosim = False

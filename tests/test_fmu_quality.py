@@ -28,12 +28,25 @@ CONTROLLER_MODELS = list(CONTROLLERS)
 H = 1e-3
 
 # SI decomposition of each unit, written out here independently of quadcosim.fmus.python.UNITS.
-SI = {"rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
-      "kg.m2": {"kg": 1, "m": 2}, "s": {"s": 1}, "1/s": {"s": -1}, "1": {}}
+SI = {
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "kg.m2": {"kg": 1, "m": 2},
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+    "1": {},
+}
 # The public interface (DESIGN section 1): unit of each signal, by name pattern.
-SIGNAL_UNITS = [(r"(roll|pitch|yaw)(_ref)?$|e_(roll|pitch|yaw)$", "rad"), (r"[pqr]$|\w+_ref_dot$", "rad/s"),
-                (r"\w+_ref_ddot$|G1_(hat|true)_[xyz]$", "rad/s2"), (r"(tau|D)_[xyz]$", "N.m"), (r"J_[xyz]$", "kg.m2"),
-                (r"theta_(hat|true)_[xyz]$", "1")]
+SIGNAL_UNITS = [
+    (r"(roll|pitch|yaw)(_ref)?$|e_(roll|pitch|yaw)$", "rad"),
+    (r"[pqr]$|\w+_ref_dot$", "rad/s"),
+    (r"\w+_ref_ddot$|G1_(hat|true)_[xyz]$", "rad/s2"),
+    (r"(tau|D)_[xyz]$", "N.m"),
+    (r"J_[xyz]$", "kg.m2"),
+    (r"theta_(hat|true)_[xyz]$", "1"),
+]
 
 
 def md_root(fmu: Path) -> ET.Element:
@@ -129,8 +142,11 @@ def test_declared_dependencies_match_behaviour(fmu_dir, model):
     svs = variables(root)
     outputs = [sv.get("name") for sv in svs if sv.get("causality") == "output"]
     inputs = [sv.get("name") for sv in svs if sv.get("causality") == "input"]
-    feedthrough = {svs[int(u.get("index")) - 1].get("name") for u in root.find("ModelStructure/Outputs").findall("Unknown")
-                   if u.get("dependencies").split()}
+    feedthrough = {
+        svs[int(u.get("index")) - 1].get("name")
+        for u in root.find("ModelStructure/Outputs").findall("Unknown")
+        if u.get("dependencies").split()
+    }
     d = Driven(fmu_dir / f"{model}.fmu")
     try:
         for k in range(3):
@@ -201,9 +217,13 @@ def core_args(u: dict[str, float]):
 
 # One estimator parameter per controller besides the shared k_Omega, each changed mid-run (a controller not
 # listed here has k_Omega changed alone).
-RETUNE = {"AdaptiveUSDEController": {"k_Omega": 14.0, "Gamma": 40.0}, "AdaptiveController": {"k_Omega": 14.0, "Gamma": 40.0},
-          "USDEController": {"k_Omega": 14.0, "k": 0.02}, "ESOController": {"k_Omega": 14.0, "omega0": 60.0},
-          "RBFNNController": {"k_Omega": 14.0, "Gamma_w": 5.0}}
+RETUNE = {
+    "AdaptiveUSDEController": {"k_Omega": 14.0, "Gamma": 40.0},
+    "AdaptiveController": {"k_Omega": 14.0, "Gamma": 40.0},
+    "USDEController": {"k_Omega": 14.0, "k": 0.02},
+    "ESOController": {"k_Omega": 14.0, "omega0": 60.0},
+    "RBFNNController": {"k_Omega": 14.0, "Gamma_w": 5.0},
+}
 
 
 @pytest.mark.parametrize("model", CONTROLLER_MODELS)
@@ -265,7 +285,8 @@ def test_documentation_lists_equations_and_every_variable(fmu_dir, model):
         page = zf.read("documentation/index.html").decode()
         root = ET.fromstring(zf.read("modelDescription.xml"))
     core = {"QuadrotorPlant": "plant_models.quadrotor", "AttitudeReference": "plant_models.reference"}.get(
-        model, "fmu_src.control.backstepping")
+        model, "fmu_src.control.backstepping"
+    )
     assert html.escape(_docstring(core).strip()) in page
     rows = {}
     for row in re.findall(r"<tr>(.*?)</tr>", page, flags=re.S):

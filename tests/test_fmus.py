@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from quadcosim.cosim import scenario as S
 from fmu_src.control.controllers import CONTROLLERS as CONTROLLER_KINDS
-from quadcosim.fmus.catalog import MODELS
-from quadcosim.fmus.python import validate_fmu
+from quadcosim.cosim import scenario as S
 from quadcosim.cosim.master import ComponentSpec, Master
 from quadcosim.cosim.scenario import standard_connections
+from quadcosim.fmus.catalog import MODELS
+from quadcosim.fmus.python import validate_fmu
 
 from .fmi_helpers import Driven
 

@@ -118,7 +118,7 @@ def test_no_import_cycles_between_modules() -> None:
         path.append(m)
         for t in sorted(graph[m]):
             if state.get(t) == 1:
-                raise AssertionError("import cycle: " + " -> ".join([*path[path.index(t):], t]))
+                raise AssertionError("import cycle: " + " -> ".join([*path[path.index(t) :], t]))
             if t not in state:
                 visit(t)
         path.pop()
@@ -129,17 +129,19 @@ def test_no_import_cycles_between_modules() -> None:
             visit(m)
 
 
-SUBPACKAGES = ["quadcosim", "quadcosim.errors", "quadcosim.cli", *sorted(
-    f"quadcosim.{p.name}" for p in PACKAGE.iterdir() if (p / "__init__.py").is_file()
-)]
+SUBPACKAGES = [
+    "quadcosim",
+    "quadcosim.errors",
+    "quadcosim.cli",
+    *sorted(f"quadcosim.{p.name}" for p in PACKAGE.iterdir() if (p / "__init__.py").is_file()),
+]
 
 
 @pytest.mark.parametrize("name", SUBPACKAGES)
 def test_subpackage_imports_alone_in_a_fresh_interpreter(name: str) -> None:
     """Each subpackage and every module in it imports in a fresh interpreter (no hidden order dependence)."""
-    mods = [name, *sorted(f"quadcosim.{m}" for m in MODULES if f"quadcosim.{m}".startswith(name + ".")
-                          and m not in UNLAYERED)]
-    code = "import importlib\nfor m in %r:\n    importlib.import_module(m)\n" % mods
+    mods = [name, *sorted(f"quadcosim.{m}" for m in MODULES if f"quadcosim.{m}".startswith(name + ".") and m not in UNLAYERED)]
+    code = f"import importlib\nfor m in {mods!r}:\n    importlib.import_module(m)\n"
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
 
@@ -147,10 +149,18 @@ def test_subpackage_imports_alone_in_a_fresh_interpreter(name: str) -> None:
 @pytest.mark.integration
 def test_loading_a_scenario_does_not_load_the_fmu_builder_or_pythonfmu(fmu_dir: Path) -> None:
     """quadcosim.cosim.scenario.load reads a scenario without importing quadcosim.fmus.python or pythonfmu."""
-    code = ("import sys\nfrom pathlib import Path\nfrom quadcosim.cosim import scenario as S\n"
-            f"sc = S.load({str(ROOT / 'scenarios' / 'paper.toml')!r}, Path({str(fmu_dir)!r}))\n"
-            "assert sc.controller.model == 'AdaptiveUSDEController'\n"
-            "print(sorted(m for m in sys.modules if m.startswith('pythonfmu') or m == 'quadcosim.fmus.python'))\n")
+    code = (
+        "import sys\nfrom pathlib import Path\nfrom quadcosim.cosim import scenario as S\n"
+        f"sc = S.load({str(ROOT / 'scenarios' / 'paper.toml')!r}, Path({str(fmu_dir)!r}))\n"
+        "assert sc.controller.model == 'AdaptiveUSDEController'\n"
+        "print(sorted(m for m in sys.modules if m.startswith('pythonfmu') or m == 'quadcosim.fmus.python'))\n"
+    )
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+def test_every_folder_of_the_package_is_a_regular_package() -> None:
+    """Every folder of quadcosim holding Python modules has an __init__.py, so pyproject's packages.find ships it."""
+    folders = {p.parent for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts}
+    assert [str(f.relative_to(ROOT)) for f in sorted(folders) if not (f / "__init__.py").is_file()] == []

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from fmu_src.control.controllers import CONTROLLERS, DW, G1
+from quadcosim.cli import main
+from quadcosim.cosim.results import read_csv
 from quadcosim.study import format as report_format
 from quadcosim.study import render
-from quadcosim.cli import main
 from quadcosim.study.reproduce import scenario_dir_default
 from quadcosim.study.runs import STUDY
-from quadcosim.cosim.results import read_csv
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -23,9 +23,23 @@ AXES = ("roll", "pitch", "yaw")
 VEC = ("x", "y", "z")
 WINDOWS = {"0-2": (0.0, 2.0), "2-40": (2.0, 40.0), "40-42": (40.0, 42.0), "42-80": (42.0, 80.0), "all": (0.0, 80.0)}
 H = 0.001
-FIGURES = ["fig03_tracking", "fig04_errors", "fig05_07_theta_hat", "fig08_10_G1_hat", "fig11_gamma", "fig11_gamma_torques",
-           "fig12_13_adaptive", "fig14_15_usde", "fig_eso", "fig_rbfnn", "fig_comparison_errors", "fig_literal", "fig_delay",
-           "fig_jacobi_errors", *[f"torques_{e.scenario}" for e in STUDY if e.group == "comparison"]]
+FIGURES = [
+    "fig03_tracking",
+    "fig04_errors",
+    "fig05_07_theta_hat",
+    "fig08_10_G1_hat",
+    "fig11_gamma",
+    "fig11_gamma_torques",
+    "fig12_13_adaptive",
+    "fig14_15_usde",
+    "fig_eso",
+    "fig_rbfnn",
+    "fig_comparison_errors",
+    "fig_literal",
+    "fig_delay",
+    "fig_jacobi_errors",
+    *[f"torques_{e.scenario}" for e in STUDY if e.group == "comparison"],
+]
 
 
 @pytest.fixture(scope="session")
@@ -61,7 +75,7 @@ def errors(s: dict[str, np.ndarray]) -> np.ndarray:
 def rmse_deg(study, name: str, w: str) -> np.ndarray:
     s = series(study, name)
     e = errors(s)[window(s["time"], w)]
-    return np.degrees(np.sqrt(np.mean(e ** 2, axis=0)))
+    return np.degrees(np.sqrt(np.mean(e**2, axis=0)))
 
 
 def test_reproduce_completes_and_writes_every_promised_file(study):
@@ -87,9 +101,17 @@ def test_report_states_the_reference_assumption_before_any_result(study):
     """The report opens with the assumptions: the reference trajectory comes before the main table and the findings."""
     md = (study["out"] / "report.md").read_text()
     assert md.index("0.2 sin(0.5 t) rad") < md.index("## Main table") < md.index("## Findings")
-    for needle in ("phi^T e_Omega", "(R - I) tau", "theta_min", "x2_f(0) = x2(0)", "x2hat(0) = x2(0)", "Gamma_w", "sigma_w",
-                   "Jacobi"):
-        assert needle in md[:md.index("## Main table")], needle
+    for needle in (
+        "phi^T e_Omega",
+        "(R - I) tau",
+        "theta_min",
+        "x2_f(0) = x2(0)",
+        "x2hat(0) = x2(0)",
+        "Gamma_w",
+        "sigma_w",
+        "Jacobi",
+    ):
+        assert needle in md[: md.index("## Main table")], needle
 
 
 def test_all_five_controllers_stay_finite_on_the_paper_scenario(study):
@@ -148,9 +170,13 @@ def test_tables_json_numbers_are_recomputed_from_the_time_series(study):
             assert m.any()
             for i, a in enumerate(AXES):
                 ew = e[m, i]
-                want = {"sigma_e_rad": np.std(np.abs(ew)), "rmse_rad": np.sqrt(np.mean(ew ** 2)),
-                        "iae": np.sum(np.abs(ew)) * H, "itae": np.sum(t[m] * np.abs(ew)) * H,
-                        "max_abs_deg": np.degrees(np.max(np.abs(ew)))}
+                want = {
+                    "sigma_e_rad": np.std(np.abs(ew)),
+                    "rmse_rad": np.sqrt(np.mean(ew**2)),
+                    "iae": np.sum(np.abs(ew)) * H,
+                    "itae": np.sum(t[m] * np.abs(ew)) * H,
+                    "max_abs_deg": np.degrees(np.max(np.abs(ew))),
+                }
                 want["sigma_e_deg"] = np.degrees(want["sigma_e_rad"])
                 want["rmse_deg"] = np.degrees(want["rmse_rad"])
                 for key, value in want.items():
@@ -158,7 +184,7 @@ def test_tables_json_numbers_are_recomputed_from_the_time_series(study):
                     checked += 1
             for i, v in enumerate(VEC):
                 tw = tau[m, i]
-                want = {"effort": np.sum(tw ** 2) * H, "peak": np.max(np.abs(tw)), "tv": np.sum(np.abs(np.diff(tw)))}
+                want = {"effort": np.sum(tw**2) * H, "peak": np.max(np.abs(tw)), "tv": np.sum(np.abs(np.diff(tw)))}
                 for key, value in want.items():
                     assert run["effort"][w][f"tau_{v}"][key] == pytest.approx(value, rel=1e-7, abs=1e-14), (name, w, v, key)
                     checked += 1
@@ -169,9 +195,13 @@ def _r_diag_tau(s: dict[str, np.ndarray], theta: np.ndarray, tau: np.ndarray) ->
     """R(Theta) diag(theta) tau per row, R of the paper's eq. (2), written out."""
     ph, th = s["plant.roll"], s["plant.pitch"]
     d = theta * tau
-    return np.column_stack([d[:, 0] + np.sin(ph) * np.tan(th) * d[:, 1] + np.cos(ph) * np.tan(th) * d[:, 2],
-                            np.cos(ph) * d[:, 1] - np.sin(ph) * d[:, 2],
-                            np.sin(ph) / np.cos(th) * d[:, 1] + np.cos(ph) / np.cos(th) * d[:, 2]])
+    return np.column_stack(
+        [
+            d[:, 0] + np.sin(ph) * np.tan(th) * d[:, 1] + np.cos(ph) * np.tan(th) * d[:, 2],
+            np.cos(ph) * d[:, 1] - np.sin(ph) * d[:, 2],
+            np.sin(ph) / np.cos(th) * d[:, 1] + np.cos(ph) / np.cos(th) * d[:, 2],
+        ]
+    )
 
 
 def test_estimation_numbers_are_recomputed_from_the_time_series(study):
@@ -225,9 +255,12 @@ def test_main_table_prints_the_recomputed_sigma_e_beside_the_paper(study):
     """Each row of the report's main table shows the paper's printed values and our whole-run sigma_e (deg and rad),
     which equals np.std(np.abs(e)) of the run's time series."""
     md = (study["out"] / "report.md").read_text()
-    main_table = md[md.index("## Main table"):md.index("## Findings")]
-    rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
-            for line in main_table.splitlines() if line.startswith("| ") and "---" not in line}
+    main_table = md[md.index("## Main table") : md.index("## Findings")]
+    rows = {
+        line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+        for line in main_table.splitlines()
+        if line.startswith("| ") and "---" not in line
+    }
     for row in study["tables"]["comparison"]:
         cells = rows[row["paper_table"]]
         s = series(study, row["scenario"])
@@ -240,7 +273,7 @@ def test_main_table_prints_the_recomputed_sigma_e_beside_the_paper(study):
 def test_requested_sweep_summary_is_included(study):
     """A sweep folder given with --sweeps appears as a section of the report, its headings demoted under 'Sweeps'."""
     md = (study["out"] / "report.md").read_text()
-    sweeps = md[md.index("## Sweeps"):md.index("## Figures")]
+    sweeps = md[md.index("## Sweeps") : md.index("## Figures")]
     assert "### Demo sweep" in sweeps and "| 0.01 | 0.0042 |" in sweeps
 
 
@@ -250,10 +283,13 @@ def test_without_sweeps_the_report_says_how_to_produce_them(tmp_path):
     assert "No sweep results" in text and "quadcosim sweep scenarios/sweeps/" in text
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["--jobs", "0"], "--jobs 0"),
-    (["--fmu-dir", "/nonexistent/fmus"], "/nonexistent/fmus"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--jobs", "0"], "--jobs 0"),
+        (["--fmu-dir", "/nonexistent/fmus"], "/nonexistent/fmus"),
+    ],
+)
 def test_bad_command_line_gives_one_message_and_status_2(tmp_path, capsys, args, needle):
     """A bad option value ends with exit status 2 and one message naming it, before anything runs."""
     assert main(["reproduce", "--out", str(tmp_path / "o"), *args]) == 2

@@ -10,19 +10,20 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-from quadcosim.cosim import scenario as S
 from quadcosim.cli import main as cli_main
+from quadcosim.cosim import scenario as S
 from quadcosim.interop.ssp import export_ssp
 
 ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.integration
-NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
-      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
-      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
 MODELS = {"plant": "QuadrotorPlant", "reference": "AttitudeReference", "controller": "AdaptiveUSDEController"}
-TUNED = {"plant": {"J_x0": 0.2, "substeps": 2}, "reference": {"amp_roll": 0.3},
-         "controller": {"k_Omega": 14.0, "Gamma": 30.0}}
+TUNED = {"plant": {"J_x0": 0.2, "substeps": 2}, "reference": {"amp_roll": 0.3}, "controller": {"k_Omega": 14.0, "Gamma": 30.0}}
 
 
 def scenario_file(tmp_path: Path, stop: float = 0.5, step: float = 0.0005, params: dict | None = None) -> Path:
@@ -77,8 +78,10 @@ def test_export_ssp_writes_a_complete_valid_archive(fmu_dir, tmp_path, capsys):
             assert float(el.get("value")) == want, (inst, name)
             assert el.tag == f"{{{NS['ssv']}}}{fvars[name][0].tag}", name
     sc = S.load(scenario_file(tmp_path, params=TUNED), fmu_dir)
-    got = {(c.get("startElement") + "." + c.get("startConnector"), c.get("endElement") + "." + c.get("endConnector"))
-           for c in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", NS)}
+    got = {
+        (c.get("startElement") + "." + c.get("startConnector"), c.get("endElement") + "." + c.get("endConnector"))
+        for c in root.iterfind("ssd:System/ssd:Connections/ssd:Connection", NS)
+    }
     assert got == {(c.src, c.dst) for c in sc.connections} and len(got) == 18
     de = root.find("ssd:DefaultExperiment", NS)
     assert (float(de.get("startTime")), float(de.get("stopTime"))) == (0.0, 0.5)
@@ -91,10 +94,13 @@ def test_export_ssp_writes_a_complete_valid_archive(fmu_dir, tmp_path, capsys):
     assert again.read_bytes() == out.read_bytes()  # deterministic: no dates, fixed order
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--bad"], "unknown key"),
-    (["-o", "x.zip"], "must end in .ssp"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--bad"], "unknown key"),
+        (["-o", "x.zip"], "must end in .ssp"),
+    ],
+)
 def test_export_ssp_user_errors_exit_2_without_a_file(fmu_dir, tmp_path, capsys, args, needle):
     """A bad scenario or output name gives one message naming the problem, exit status 2 and no file."""
     path = scenario_file(tmp_path)
@@ -160,8 +166,9 @@ def test_libcosim_refuses_an_ssp_with_another_step(fmu_dir, tmp_path):
 def euler_rate_matrices(roll: np.ndarray, pitch: np.ndarray) -> np.ndarray:
     sph, cph, tth, sec = np.sin(roll), np.cos(roll), np.tan(pitch), 1.0 / np.cos(pitch)
     z, o = np.zeros_like(roll), np.ones_like(roll)
-    return np.stack([np.stack([o, sph * tth, cph * tth], -1), np.stack([z, cph, -sph], -1),
-                     np.stack([z, sph * sec, cph * sec], -1)], -2)
+    return np.stack(
+        [np.stack([o, sph * tth, cph * tth], -1), np.stack([z, cph, -sph], -1), np.stack([z, sph * sec, cph * sec], -1)], -2
+    )
 
 
 @pytest.fixture(scope="module")
@@ -182,8 +189,11 @@ def test_libcosim_agrees_with_the_jacobi_master_over_80_s(paper_both):
     assert r.error is None and len(t) == r.rows == 80000
     assert np.max(np.abs(t - r.time)) < 1e-12
     assert set(cols) == {c.name for c in r.columns}
-    worst = {c.name: float(np.max(np.abs(cols[c.name] - r.data[:, j]))) for j, c in enumerate(r.columns)
-             if not c.name.startswith("plant.G1_true")}
+    worst = {
+        c.name: float(np.max(np.abs(cols[c.name] - r.data[:, j])))
+        for j, c in enumerate(r.columns)
+        if not c.name.startswith("plant.G1_true")
+    }
     assert max(worst.values()) <= 1e-9, max(worst.items(), key=lambda kv: kv[1])
     for a in ("roll", "pitch", "yaw"):
         assert worst[f"plant.{a}"] <= 1e-9
@@ -212,4 +222,4 @@ def test_closed_loop_is_stable_in_libcosim(paper_both):
         w = (t >= lo) & (t < hi)
         for a in ("roll", "pitch", "yaw"):
             e = cols[f"plant.{a}"][w] - cols[f"reference.{a}_ref"][w]
-            assert np.degrees(np.sqrt(np.mean(e ** 2))) < 0.01, (lo, hi, a)
+            assert np.degrees(np.sqrt(np.mean(e**2))) < 0.01, (lo, hi, a)

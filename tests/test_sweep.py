@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from quadcosim import cli
+from quadcosim.errors import ScenarioError
 from quadcosim.sweeps import parse as SW
 from quadcosim.sweeps.plan import run_id
-from quadcosim.errors import ScenarioError
 from quadcosim.sweeps.record import RunRecord, columns_for, read_rows
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -124,16 +124,20 @@ def _toml_value(v) -> str:
     return repr(float(v)) if isinstance(v, float) else repr(v)
 
 
-def _direct_metrics(tmp_path: Path, fmu_dir: Path, tag: str, controller: str, stop: float,
-                    plant: dict[str, float], ctrl: dict[str, float]) -> dict:
+def _direct_metrics(
+    tmp_path: Path, fmu_dir: Path, tag: str, controller: str, stop: float, plant: dict[str, float], ctrl: dict[str, float]
+) -> dict:
     """`quadcosim run` of a scenario file written by hand with these parameters; its metrics.json."""
+
     def table(d: dict[str, float]) -> str:
         return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in d.items()) + " }"
 
-    text = (f'[scenario]\nname = "direct_{tag}"\nstop = {stop}\nstep = 0.001\nalgorithm = "gauss-seidel"\n\n'
-            f'[components.plant]\nfmu = "QuadrotorPlant"\nparameters = {table(plant)}\n\n'
-            f'[components.reference]\nfmu = "AttitudeReference"\n\n'
-            f'[components.controller]\nfmu = "{controller}"\nparameters = {table(ctrl)}\n')
+    text = (
+        f'[scenario]\nname = "direct_{tag}"\nstop = {stop}\nstep = 0.001\nalgorithm = "gauss-seidel"\n\n'
+        f'[components.plant]\nfmu = "QuadrotorPlant"\nparameters = {table(plant)}\n\n'
+        f'[components.reference]\nfmu = "AttitudeReference"\n\n'
+        f'[components.controller]\nfmu = "{controller}"\nparameters = {table(ctrl)}\n'
+    )
     sc = _write(tmp_path, text, f"direct_{tag}.toml")
     out = tmp_path / f"direct_{tag}"
     res = _cli("run", str(sc), "--fmu-dir", str(fmu_dir), "--out", str(out), "--no-plots", timeout=120)
@@ -233,8 +237,13 @@ MISTAKES = [
     ("missing base", f'base = "{PAPER}"', "", "sweep.base", "missing"),
     ("base not found", f'base = "{PAPER}"', 'base = "no_such.toml"', "sweep.base", "no such scenario file"),
     ("unknown controller", '["AdaptiveUSDEController"]', '["PIDController"]', "sweep.controllers[0]", "must be one of"),
-    ("parameter the controller lacks", '"controller.Gamma"', '"controller.omega0"', 'grid."controller.omega0"',
-     "has no parameter"),
+    (
+        "parameter the controller lacks",
+        '"controller.Gamma"',
+        '"controller.omega0"',
+        'grid."controller.omega0"',
+        "has no parameter",
+    ),
     ("empty range", "low = 0.7, high = 1.3", "low = 1.3, high = 0.7", "random.inertia_scale_x.high", "must be greater"),
     ("unknown distribution", 'dist = "uniform"', 'dist = "lognormal"', "random.inertia_scale_x.dist", "must be one of"),
     ("random without seed", "seed = 1\n", "", "sweep.seed", "missing"),
@@ -242,10 +251,20 @@ MISTAKES = [
     ("unknown metric quantity", "roll.rmse_deg", "roll.rmse_furlongs", "summary.metrics[0]", "is not one of"),
     ("stop off the step grid", "stop = 2.0", "stop = 2.0005", "sweep.stop", "whole number of steps"),
     ("grid not a list", "[5, 25]", "5", 'grid."controller.Gamma"', "list"),
-    ("fixed parameter out of range", "[grid]", '[parameters]\n"plant.substeps" = 0\n\n[grid]', 'parameters."plant.substeps"',
-     "outside the allowed range"),
-    ("controller parameter unknown", "[grid]", "[controller_parameters.AdaptiveUSDEController]\nomega0 = 5.0\n\n[grid]",
-     "controller_parameters.AdaptiveUSDEController.omega0", "has no parameter"),
+    (
+        "fixed parameter out of range",
+        "[grid]",
+        '[parameters]\n"plant.substeps" = 0\n\n[grid]',
+        'parameters."plant.substeps"',
+        "outside the allowed range",
+    ),
+    (
+        "controller parameter unknown",
+        "[grid]",
+        "[controller_parameters.AdaptiveUSDEController]\nomega0 = 5.0\n\n[grid]",
+        "controller_parameters.AdaptiveUSDEController.omega0",
+        "has no parameter",
+    ),
     ("not TOML", "[grid]", "[grid", "", "not valid TOML"),
 ]
 
@@ -357,14 +376,34 @@ def test_sweep_on_an_existing_scheduler_with_uploaded_fmus(fmu_dir, two, tmp_pat
     path, local_out, _ = two
     sched_file = tmp_path / "scheduler.json"
     dask = [str(Path(sys.executable).with_name("dask"))]
-    procs = [subprocess.Popen([*dask, "scheduler", "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    procs = [
+        subprocess.Popen(
+            [*dask, "scheduler", "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
     try:
         _wait_for(lambda: sched_file.is_file() and sched_file.stat().st_size > 0, 60, "the scheduler")
         address = json.loads(sched_file.read_text())["address"]
-        procs.append(subprocess.Popen([*dask, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
-                                       "--local-directory", str(tmp_path / "worker")],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [
+                    *dask,
+                    "worker",
+                    address,
+                    "--nworkers",
+                    "1",
+                    "--nthreads",
+                    "1",
+                    "--no-dashboard",
+                    "--local-directory",
+                    str(tmp_path / "worker"),
+                ],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
         out = tmp_path / "out"
         bad = _sweep(path, out, fmu_dir, "--scheduler", address, "--workers", "2")
         assert bad.returncode == 2 and "--workers" in bad.stderr
@@ -378,8 +417,10 @@ def test_sweep_on_an_existing_scheduler_with_uploaded_fmus(fmu_dir, two, tmp_pat
     remote, local = _rows_by_id(out), _rows_by_id(local_out)
     assert sorted(remote) == sorted(local)
     for rid in local:
-        assert json.loads((out / "runs" / f"{rid}.json").read_text())["metrics"]["tracking"] == \
-            json.loads((local_out / "runs" / f"{rid}.json").read_text())["metrics"]["tracking"]
+        assert (
+            json.loads((out / "runs" / f"{rid}.json").read_text())["metrics"]["tracking"]
+            == json.loads((local_out / "runs" / f"{rid}.json").read_text())["metrics"]["tracking"]
+        )
 
 
 @pytest.fixture(scope="module")
@@ -422,11 +463,14 @@ def test_summary_reports_the_recorded_distribution(fmu_dir, forty):
         assert summary["per_controller"][model]["failure_rate"] == 0.0
     heat = [h for h in summary["heatmaps"] if h["controller"] == "USDEController" and h["metric"] == "tracking.all.yaw.iae"]
     assert len(heat) == 1 and heat[0]["x"] == "controller.k" and heat[0]["y"] == "controller.k_Theta"
-    cell = [float(r["tracking.all.yaw.iae"]) for r in rows if r["controller"] == "USDEController"
-            and float(r["controller.k"]) == 0.02 and float(r["controller.k_Theta"]) == 5.0]
+    cell = [
+        float(r["tracking.all.yaw.iae"])
+        for r in rows
+        if r["controller"] == "USDEController" and float(r["controller.k"]) == 0.02 and float(r["controller.k_Theta"]) == 5.0
+    ]
     assert len(cell) == 5 and heat[0]["median"][0][1] == float(np.median(cell))
     md = (out / "summary.md").read_text()
-    links = [line[line.index("](") + 2:-1] for line in md.splitlines() if line.startswith("![")]
+    links = [line[line.index("](") + 2 : -1] for line in md.splitlines() if line.startswith("![")]
     assert len(links) == len(summary["figures"]) == 2 + 2 * 2
     for link in links:
         assert "/" not in link and (out / link).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -453,10 +497,14 @@ def test_failed_runs_are_recorded_and_the_sweep_goes_on(fmu_dir, tmp_path):
 def _sweep_process(path: Path, out: Path, fmu_dir: Path, *extra: str) -> subprocess.Popen:
     # SIGINT back to its default in the child: a test run started in the background (SIGINT ignored, as a
     # shell does for `cmd &`) would otherwise pass the ignored disposition on and Ctrl-C could not be tested.
-    return subprocess.Popen([*QUADCOSIM, "sweep", str(path), "--out", str(out), "--fmu-dir",
-                             str(fmu_dir), "--no-progress", *extra], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    return subprocess.Popen(
+        [*QUADCOSIM, "sweep", str(path), "--out", str(out), "--fmu-dir", str(fmu_dir), "--no-progress", *extra],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
 
 
 def _wait_for(cond, timeout: float, what: str):
@@ -494,6 +542,7 @@ def test_killed_worker_runs_are_retried_and_recorded_once(fmu_dir, tmp_path):
     path, out = _write(tmp_path, _runs(16, "kill")), tmp_path / "out"
     proc = _sweep_process(path, out, fmu_dir, "--workers", "2")
     try:
+
         def busy_worker():
             for w in psutil.Process(proc.pid).children():
                 for c in w.children():
@@ -510,8 +559,11 @@ def test_killed_worker_runs_are_retried_and_recorded_once(fmu_dir, tmp_path):
         _stop(proc)
     assert proc.returncode == 0, stderr
     assert not psutil.pid_exists(worker.pid)
-    _wait_for(lambda: not psutil.pid_exists(child.pid) or child.status() == psutil.STATUS_ZOMBIE, 10,
-              "the killed worker's simulation process to end")
+    _wait_for(
+        lambda: not psutil.pid_exists(child.pid) or child.status() == psutil.STATUS_ZOMBIE,
+        10,
+        "the killed worker's simulation process to end",
+    )
     rows = _rows_by_id(out)
     plan = SW.load(path, fmu_dir).plan()
     assert sorted(rows) == sorted(r.id for r in plan)
@@ -531,8 +583,9 @@ def test_interrupt_then_resume_loses_and_repeats_nothing(fmu_dir, tmp_path):
     finally:
         _stop(proc)
     assert proc.returncode == 130, stderr
-    _wait_for(lambda: not any(k.is_running() and k.status() != psutil.STATUS_ZOMBIE for k in kids), 20,
-              "the cluster's processes to end")
+    _wait_for(
+        lambda: not any(k.is_running() and k.status() != psutil.STATUS_ZOMBIE for k in kids), 20, "the cluster's processes to end"
+    )
     first = (out / "runs.csv").read_text()
     k = len(first.splitlines()) - 1
     assert 3 <= k < 10 and first.endswith("\n")

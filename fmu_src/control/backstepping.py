@@ -81,9 +81,11 @@ class BacksteppingController:
         dd0, dd1, dd2 = ddref
         est = self.estimator
         l0, l1, l2 = lumped = est.lumped(x2)
-        rhs = (-ko * o0 - kt * (x20 - d0) + dd0 - e0 - l0,  # v - G1_hat, (29)
-               -ko * o1 - kt * (x21 - d1) + dd1 - e1 - l1,
-               -ko * o2 - kt * (x22 - d2) + dd2 - e2 - l2)
+        rhs = (
+            -ko * o0 - kt * (x20 - d0) + dd0 - e0 - l0,  # v - G1_hat, (29)
+            -ko * o1 - kt * (x21 - d1) + dd1 - e1 - l1,
+            -ko * o2 - kt * (x22 - d2) + dd2 - e2 - l2,
+        )
         th = est.theta_hat
         if est.uses_theta:
             try:

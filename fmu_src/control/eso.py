@@ -74,12 +74,16 @@ class ESOEstimator:
         g00, g01, g10, g11 = self._gam
         (a0, a1, a2), (b0, b1, b2) = self.x2hat, self.dw_hat
         (y0, y1, y2), (u0, u1, u2) = x2, tau
-        self.x2hat = (f00 * a0 + f01 * b0 + g00 * y0 + g01 * u0,
-                      f00 * a1 + f01 * b1 + g00 * y1 + g01 * u1,
-                      f00 * a2 + f01 * b2 + g00 * y2 + g01 * u2)
-        self.dw_hat = (f10 * a0 + f11 * b0 + g10 * y0 + g11 * u0,
-                       f10 * a1 + f11 * b1 + g10 * y1 + g11 * u1,
-                       f10 * a2 + f11 * b2 + g10 * y2 + g11 * u2)
+        self.x2hat = (
+            f00 * a0 + f01 * b0 + g00 * y0 + g01 * u0,
+            f00 * a1 + f01 * b1 + g00 * y1 + g01 * u1,
+            f00 * a2 + f01 * b2 + g00 * y2 + g01 * u2,
+        )
+        self.dw_hat = (
+            f10 * a0 + f11 * b0 + g10 * y0 + g11 * u0,
+            f10 * a1 + f11 * b1 + g10 * y1 + g11 * u1,
+            f10 * a2 + f11 * b2 + g10 * y2 + g11 * u2,
+        )
 
     def get_state(self) -> dict:
         return {"x2hat": None if self.x2hat is None else list(self.x2hat), "dw_hat": list(self.dw_hat)}

@@ -22,8 +22,15 @@ class ParamInfo:
     integer: bool
 
 
-def par(default: Any, unit: str, description: str, lo: float | None = None, hi: float | None = None,
-        tunable: bool = False, integer: bool = False) -> Any:
+def par(
+    default: Any,
+    unit: str,
+    description: str,
+    lo: float | None = None,
+    hi: float | None = None,
+    tunable: bool = False,
+    integer: bool = False,
+) -> Any:
     """A parameter field. lo/hi become the FMI min/max attributes; tunable -> variability tunable."""
     meta = {"unit": unit, "description": description, "min": lo, "max": hi, "tunable": tunable, "integer": integer}
     return field(default=default, metadata=meta)
@@ -37,8 +44,18 @@ def fmu_parameters(cls: type) -> list[ParamInfo]:
         default = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[misc]
         if isinstance(default, tuple):
             for j, v in enumerate(default):
-                out.append(ParamInfo(f"{f.name}_{j + 1}", float(v), m["unit"], f"{m['description']} (node {j + 1})",
-                                     m["min"], m["max"], m["tunable"], False))
+                out.append(
+                    ParamInfo(
+                        f"{f.name}_{j + 1}",
+                        float(v),
+                        m["unit"],
+                        f"{m['description']} (node {j + 1})",
+                        m["min"],
+                        m["max"],
+                        m["tunable"],
+                        False,
+                    )
+                )
         else:
             out.append(ParamInfo(f.name, default, m["unit"], m["description"], m["min"], m["max"], m["tunable"], m["integer"]))
     return out

@@ -25,8 +25,9 @@ L_NODES = 9
 
 @dataclass(frozen=True)
 class RBFParams:
-    Gamma_w: float = par(10.0, "1", "weight adaptation rate Gamma_w of the sigma-modification law (not in the paper); > 0",
-                         0.0, tunable=True)
+    Gamma_w: float = par(
+        10.0, "1", "weight adaptation rate Gamma_w of the sigma-modification law (not in the paper); > 0", 0.0, tunable=True
+    )
     sigma_w: float = par(0.01, "1", "sigma-modification leakage sigma_w (not in the paper); >= 0", 0.0, tunable=True)
     b_rbf: float = par(70.0, "1", "width b_j of every basis function, eq. (45) (paper: 70); > 0", 0.0, tunable=True)
     c_tau: tuple[float, ...] = par((0.0,) * L_NODES, "N.m", "centre component on tau (paper: delta = 0)", tunable=True)

@@ -67,8 +67,12 @@ class _NaiveLoop:
         self.fmus, self.outs, self.ins = {}, {}, {}
         for c in comps:
             md = read_model_description(str(c.fmu))
-            fmu = FMU2Slave(guid=md.guid, unzipDirectory=_unzipped(c.fmu), modelIdentifier=md.coSimulation.modelIdentifier,
-                            instanceName=c.name)
+            fmu = FMU2Slave(
+                guid=md.guid,
+                unzipDirectory=_unzipped(c.fmu),
+                modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName=c.name,
+            )
             self.fmus[c.name] = fmu
             fmu.instantiate()
             fmu.setupExperiment(startTime=sc.start)
@@ -200,8 +204,9 @@ def run_floor(sc: Scenario) -> Trajectory:
     return times, data, names
 
 
-def _floor_loop(n: int, t0: float, h: float, gs: bool, times: np.ndarray, data: np.ndarray, plant: Any, ref: Any,
-                ctrl: Any, held: tuple) -> None:
+def _floor_loop(
+    n: int, t0: float, h: float, gs: bool, times: np.ndarray, data: np.ndarray, plant: Any, ref: Any, ctrl: Any, held: tuple
+) -> None:
     """The master's row semantics: plant and reference at t_k, the torque the plant holds over the step
     (Gauss-Seidel: tau_k, computed first; Jacobi: tau_{k-1}, the controller steps after the row)."""
     step, plant_step, g1_true, outputs = ctrl.step, plant.step, plant.g1_true, ref.outputs
@@ -213,8 +218,20 @@ def _floor_loop(n: int, t0: float, h: float, gs: bool, times: np.ndarray, data: 
         if gs:
             held = step(t, h, (x[0], x[1], x[2]), (x[3], x[4], x[5]), r, dr, ddr)
         times[k] = t
-        data[k] = (*x, *inertia(), *theta_true(), *dist(), *g1_true(held), *r, *dr, *ddr,
-                   *held, *ctrl.e_theta, *ctrl.theta_used, *ctrl.lumped_hat)
+        data[k] = (
+            *x,
+            *inertia(),
+            *theta_true(),
+            *dist(),
+            *g1_true(held),
+            *r,
+            *dr,
+            *ddr,
+            *held,
+            *ctrl.e_theta,
+            *ctrl.theta_used,
+            *ctrl.lumped_hat,
+        )
         if gs:
             plant_step(t, h, held)
         else:
@@ -226,11 +243,14 @@ def _floor_loop(n: int, t0: float, h: float, gs: bool, times: np.ndarray, data: 
 
 def _floor_names(plant: str, ref: str, ctrl: str) -> list[str]:
     angles = ("roll", "pitch", "yaw")
-    return ([f"{plant}.{v}" for v in (*angles, "p", "q", "r")]
-            + [f"{plant}.{s}_{a}" for s in ("J", "theta_true", "D", "G1_true") for a in "xyz"]
-            + [f"{ref}.{a}_ref{s}" for s in ("", "_dot", "_ddot") for a in angles]
-            + [f"{ctrl}.tau_{a}" for a in "xyz"] + [f"{ctrl}.e_{a}" for a in angles]
-            + [f"{ctrl}.{s}_{a}" for s in ("theta_hat", "G1_hat") for a in "xyz"])
+    return (
+        [f"{plant}.{v}" for v in (*angles, "p", "q", "r")]
+        + [f"{plant}.{s}_{a}" for s in ("J", "theta_true", "D", "G1_true") for a in "xyz"]
+        + [f"{ref}.{a}_ref{s}" for s in ("", "_dot", "_ddot") for a in angles]
+        + [f"{ctrl}.tau_{a}" for a in "xyz"]
+        + [f"{ctrl}.e_{a}" for a in angles]
+        + [f"{ctrl}.{s}_{a}" for s in ("theta_hat", "G1_hat") for a in "xyz"]
+    )
 
 
 def run_libcosim(sc: Scenario) -> Trajectory:
@@ -391,8 +411,15 @@ def _timed(fn: Callable[[], Trajectory]) -> tuple[float, float, Trajectory]:
     return time.perf_counter() - t0, time.process_time() - c0, out
 
 
-def benchmark(sc: Scenario, repeat: int = 3, libcosim: bool = True, process: bool = True,
-              scenario_path: Path = PAPER, fmu_dir: Path | None = None, costs_steps: int = 5000) -> dict:
+def benchmark(
+    sc: Scenario,
+    repeat: int = 3,
+    libcosim: bool = True,
+    process: bool = True,
+    scenario_path: Path = PAPER,
+    fmu_dir: Path | None = None,
+    costs_steps: int = 5000,
+) -> dict:
     """Run every engine `repeat` times, interleaved; medians, ratios and the side measurements."""
     from .costs import estimator_costs, estimator_only_costs
 
@@ -418,8 +445,13 @@ def benchmark(sc: Scenario, repeat: int = 3, libcosim: bool = True, process: boo
     sim = sc.stop - sc.start
     n = int(round(sim / sc.step))
     out: dict = {
-        "scenario": sc.name, "steps": n, "simulated_s": sim, "repeat": repeat,
-        "wall_s": med, "walls_s": walls, "cpu_s": cpu,
+        "scenario": sc.name,
+        "steps": n,
+        "simulated_s": sim,
+        "repeat": repeat,
+        "wall_s": med,
+        "walls_s": walls,
+        "cpu_s": cpu,
         "rtf": sim / med["master"],
         "rtf_each": {name: sim / w for name, w in med.items()},
         "us_per_step": {name: w / n * 1e6 for name, w in med.items()},
@@ -430,13 +462,17 @@ def benchmark(sc: Scenario, repeat: int = 3, libcosim: bool = True, process: boo
         "cpu_vs_naive": cpu["naive"] / cpu["master"],
         "cpu_vs_floor": cpu["master"] / cpu["floor"],
         "cpu_vs_libcosim": (cpu["libcosim"] / cpu["master_jacobi"]) if libcosim else None,
-        "max_abs_difference_vs_master": {name: max_difference(last["master"], tr) for name, tr in last.items()
-                                         if name not in ("master", "master_jacobi", "libcosim")},
+        "max_abs_difference_vs_master": {
+            name: max_difference(last["master"], tr)
+            for name, tr in last.items()
+            if name not in ("master", "master_jacobi", "libcosim")
+        },
     }
     if libcosim:
         out["max_abs_difference_vs_master"]["libcosim (vs master jacobi, without G1_true)"] = max_difference(
-            last["master_jacobi"], (last["libcosim"][0], last["libcosim"][1],
-                                    [c if "G1_true" not in c else "-" for c in last["libcosim"][2]]))
+            last["master_jacobi"],
+            (last["libcosim"][0], last["libcosim"][1], [c if "G1_true" not in c else "-" for c in last["libcosim"][2]]),
+        )
     del last
     out["fmu_call_us_per_step"] = fmu_call_costs(sc, costs_steps)
     out["controller_step_us"] = estimator_costs(costs_steps)
@@ -456,38 +492,51 @@ def benchmark(sc: Scenario, repeat: int = 3, libcosim: bool = True, process: boo
 
 
 def report(r: dict) -> str:
-    lines = [f"scenario {r['scenario']}: {r['steps']} steps ({r['simulated_s']:g} s simulated), median of {r['repeat']} "
-             "interleaved rounds"]
+    lines = [
+        f"scenario {r['scenario']}: {r['steps']} steps ({r['simulated_s']:g} s simulated), median of {r['repeat']} "
+        "interleaved rounds"
+    ]
     lines.append(f"  {'engine':16s} {'wall [s]':>9s} {'x real time':>12s} {'us/step':>9s} {'CPU [s]':>9s}")
     for name, w in r["wall_s"].items():
         lines.append(f"  {name:16s} {w:9.3f} {r['rtf_each'][name]:12.1f} {r['us_per_step'][name]:9.2f} {r['cpu_s'][name]:9.3f}")
     lines.append(f"  master vs naive FMPy loop: {r['vs_naive']:.2f}x faster (CPU time: {r['cpu_vs_naive']:.2f}x; target >= 1.5)")
-    lines.append(f"  master vs in-process floor: {r['vs_floor']:.2f}x the floor's time (CPU time: {r['cpu_vs_floor']:.2f}x; "
-                 "target <= 1.5)")
+    lines.append(
+        f"  master vs in-process floor: {r['vs_floor']:.2f}x the floor's time (CPU time: {r['cpu_vs_floor']:.2f}x; target <= 1.5)"
+    )
     if r.get("vs_libcosim") is not None:
-        lines.append(f"  master (jacobi) vs OSP libcosim: {r['vs_libcosim']:.2f}x faster (CPU time: {r['cpu_vs_libcosim']:.2f}x; "
-                     "target > 1)")
-    lines.append("  same trajectory: max |difference| vs master: " + ", ".join(
-        f"{k} {v:.3g}" for k, v in r["max_abs_difference_vs_master"].items()))
+        lines.append(
+            f"  master (jacobi) vs OSP libcosim: {r['vs_libcosim']:.2f}x faster (CPU time: {r['cpu_vs_libcosim']:.2f}x; "
+            "target > 1)"
+        )
+    lines.append(
+        "  same trajectory: max |difference| vs master: "
+        + ", ".join(f"{k} {v:.3g}" for k, v in r["max_abs_difference_vs_master"].items())
+    )
     lines.append("  FMU calls in the master [us per step]:")
     for name, calls in r["fmu_call_us_per_step"].items():
-        lines.append(f"    {name:12s} " + "  ".join(f"{c} {v:5.2f}" for c, v in calls.items())
-                     + f"  total {sum(calls.values()):5.2f}")
+        lines.append(
+            f"    {name:12s} " + "  ".join(f"{c} {v:5.2f}" for c, v in calls.items()) + f"  total {sum(calls.values()):5.2f}"
+        )
     lines.append("  controller compute in process [us per step]: step (estimator alone)")
     for m, v in r["controller_step_us"].items():
         lines.append(f"    {m:24s} {v:6.2f}  ({r['estimator_only_us'][m]:5.2f})")
     if "run_wall_s" in r:
         rtf = f" = {r['run_rtf']:.1f}x real time (target >= 20)" if r.get("run_rtf") else ""
-        lines.append(f"  quadcosim run {Path(r['run_scenario']).name} (whole process, CSV + metrics + figures): "
-                     f"{r['run_wall_s']:.2f} s{rtf}")
-        lines.append(f"    peak memory {r['peak_mb']:.0f} MB, the run and its helpers together (Pss; largest single process "
-                     f"VmHWM {r['peak_main_mb']:.0f} MB; target < 300)")
+        lines.append(
+            f"  quadcosim run {Path(r['run_scenario']).name} (whole process, CSV + metrics + figures): "
+            f"{r['run_wall_s']:.2f} s{rtf}"
+        )
+        lines.append(
+            f"    peak memory {r['peak_mb']:.0f} MB, the run and its helpers together (Pss; largest single process "
+            f"VmHWM {r['peak_main_mb']:.0f} MB; target < 300)"
+        )
     lines.append(f"  this benchmark process: peak RSS {r['bench_peak_mb']:.0f} MB")
     return "\n".join(lines)
 
 
-def memory_growth(scenario: Path = PAPER, stops: tuple[float, ...] = (80.0, 400.0, 1200.0, 3600.0),
-                  fmu_dir: Path | None = None) -> list[dict[str, float]]:
+def memory_growth(
+    scenario: Path = PAPER, stops: tuple[float, ...] = (80.0, 400.0, 1200.0, 3600.0), fmu_dir: Path | None = None
+) -> list[dict[str, float]]:
     """Peak RSS of `quadcosim run --stream-only` for runs of growing length (flat memory means streaming works)."""
     from ..cosim.scenario import load
 

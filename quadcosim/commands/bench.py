@@ -19,8 +19,11 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--no-libcosim", action="store_true", help="leave OSP libcosim out")
     p.add_argument("--no-process", action="store_true", help="leave out the whole-process `quadcosim run` measurement")
-    p.add_argument("--memory", action="store_true",
-                   help="also the peak RSS of `quadcosim run --stream-only` for 80 s, 400 s, 1200 s and 3600 s runs (slow)")
+    p.add_argument(
+        "--memory",
+        action="store_true",
+        help="also the peak RSS of `quadcosim run --stream-only` for 80 s, 400 s, 1200 s and 3600 s runs (slow)",
+    )
     p.set_defaults(handler=handle)
 
 
@@ -41,8 +44,14 @@ def handle(args) -> int:
             sc = sc.with_settings(stop=args.stop)
             process_path = Path(tmp) / path.name
             process_path.write_text(B._with_stop(path.read_text(encoding="utf-8"), args.stop), encoding="utf-8")
-        result = B.benchmark(sc, repeat=args.repeat, libcosim=not args.no_libcosim, process=not args.no_process,
-                             scenario_path=process_path, fmu_dir=fmu_dir)
+        result = B.benchmark(
+            sc,
+            repeat=args.repeat,
+            libcosim=not args.no_libcosim,
+            process=not args.no_process,
+            scenario_path=process_path,
+            fmu_dir=fmu_dir,
+        )
         if args.memory:
             result["stream_only_memory"] = B.memory_growth(path, fmu_dir=fmu_dir)
     if args.json:
@@ -50,6 +59,8 @@ def handle(args) -> int:
     else:
         print(B.report(result))
         for m in result.get("stream_only_memory", []):
-            print(f"  quadcosim run --stream-only, {m['stop_s']:g} s ({m['steps']} steps): {m['wall_s']:.1f} s, "
-                  f"peak memory {m['peak_mb']:.0f} MB (Pss of the run and its helpers; largest VmHWM {m['peak_main_mb']:.0f} MB)")
+            print(
+                f"  quadcosim run --stream-only, {m['stop_s']:g} s ({m['steps']} steps): {m['wall_s']:.1f} s, "
+                f"peak memory {m['peak_mb']:.0f} MB (Pss of the run and its helpers; largest VmHWM {m['peak_main_mb']:.0f} MB)"
+            )
     return 0

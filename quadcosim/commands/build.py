@@ -5,9 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import BuildError
+from ..errors import BuildError, UsageError
 from ..fmus.catalog import FMU_DIR, MODELS
-from ..errors import UsageError
 
 
 def add_parser(sub) -> None:

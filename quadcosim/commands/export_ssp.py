@@ -27,6 +27,8 @@ def handle(args) -> int:
     if out.is_dir():
         raise UsageError(f"-o {out}: is a folder; give a file name ending in .ssp")
     export_ssp(sc, out)
-    print(f"wrote {out}  ({len(sc.components)} components, {len(sc.connections)} connections, "
-          f"{sc.start:g}-{sc.stop:g} s, step {sc.step:g} s)")
+    print(
+        f"wrote {out}  ({len(sc.components)} components, {len(sc.connections)} connections, "
+        f"{sc.start:g}-{sc.stop:g} s, step {sc.step:g} s)"
+    )
     return 0

@@ -3,22 +3,31 @@
 from __future__ import annotations
 
 from pathlib import Path
+
 from ..errors import UsageError
 
 DEFAULT_OUT = Path("results") / "reproduce"
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("reproduce", help="run every paper scenario in parallel and write the study report",
-                       description="Runs the study (scenarios/paper*.toml, the Jacobi and theta_min sets) in parallel, then "
-                                   "writes DIR/report.md, DIR/report.html, DIR/tables.json, DIR/figures/*.png and "
-                                   "DIR/runs/<scenario>/.")
+    p = sub.add_parser(
+        "reproduce",
+        help="run every paper scenario in parallel and write the study report",
+        description="Runs the study (scenarios/paper*.toml, the Jacobi and theta_min sets) in parallel, then "
+        "writes DIR/report.md, DIR/report.html, DIR/tables.json, DIR/figures/*.png and "
+        "DIR/runs/<scenario>/.",
+    )
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"results folder (default: {DEFAULT_OUT})")
     p.add_argument("--jobs", type=int, help="worker processes (default: the cores this process may use)")
     p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
     p.add_argument("--scenario-dir", type=Path, help="folder of the study's scenario files (default: scenarios/)")
-    p.add_argument("--sweeps", type=Path, nargs="+", metavar="DIR",
-                   help="sweep result folders to include (default: results/sweeps/*/ with a summary.md)")
+    p.add_argument(
+        "--sweeps",
+        type=Path,
+        nargs="+",
+        metavar="DIR",
+        help="sweep result folders to include (default: results/sweeps/*/ with a summary.md)",
+    )
     p.set_defaults(handler=handle)
 
 
@@ -28,21 +37,25 @@ def handle(args) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs {args.jobs}: must be at least 1")
     if args.fmu_dir is not None and not args.fmu_dir.is_dir():
-        raise UsageError(f"--fmu-dir {args.fmu_dir}: not a folder; build the FMUs first: "
-                         f"python build_fmu.py --out {args.fmu_dir}")
+        raise UsageError(
+            f"--fmu-dir {args.fmu_dir}: not a folder; build the FMUs first: python build_fmu.py --out {args.fmu_dir}"
+        )
     if args.scenario_dir is not None and not args.scenario_dir.is_dir():
         raise UsageError(f"--scenario-dir {args.scenario_dir}: not a folder")
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out}: exists and is not a folder")
     res = run_study(args.out, jobs=args.jobs, fmu_dir=args.fmu_dir, scenario_dir=args.scenario_dir, sweeps=args.sweeps)
     t = res.tables
-    lines = [f"reproduce: {len(t['runs'])} runs in {res.wall:.0f} s; report in {args.out / 'report.md'} "
-             f"(and report.html, tables.json, figures/)",
-             "sigma_e over 0-80 s, ours [deg] (paper's printed value):"]
+    lines = [
+        f"reproduce: {len(t['runs'])} runs in {res.wall:.0f} s; report in {args.out / 'report.md'} "
+        f"(and report.html, tables.json, figures/)",
+        "sigma_e over 0-80 s, ours [deg] (paper's printed value):",
+    ]
     for row in t["comparison"]:
         ours, paper = row.get("sigma_e_deg") or {}, row.get("paper") or {}
-        cells = "  ".join(f"{a} {ours.get(a, float('nan')):.4g} ({paper.get(a, float('nan')):.4g})"
-                          for a in ("roll", "pitch", "yaw"))
+        cells = "  ".join(
+            f"{a} {ours.get(a, float('nan')):.4g} ({paper.get(a, float('nan')):.4g})" for a in ("roll", "pitch", "yaw")
+        )
         lines.append(f"  {row['label']:38s} {cells}")
     stopped = [f"{n} (t = {r['stop_time_s']:.4g} s)" for n, r in t["runs"].items() if not r.get("completed") and "crash" not in r]
     if stopped:

@@ -5,23 +5,37 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
+
 from ..errors import UsageError
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("sweep", help="run a sweep file (grid and/or Monte Carlo) on a local or remote Dask cluster",
-                       description="Run every run of a sweep file on Dask, append each finished run to DIR/runs.csv, "
-                                   "then write DIR/summary.md, summary.json and figures.")
+    p = sub.add_parser(
+        "sweep",
+        help="run a sweep file (grid and/or Monte Carlo) on a local or remote Dask cluster",
+        description="Run every run of a sweep file on Dask, append each finished run to DIR/runs.csv, "
+        "then write DIR/summary.md, summary.json and figures.",
+    )
     p.add_argument("sweep", help="sweep TOML file (see docs/sweeps.md)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="connect to this Dask scheduler (e.g. tcp://host:8786) instead "
-                                                          "of starting a local cluster")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="connect to this Dask scheduler (e.g. tcp://host:8786) instead of starting a local cluster",
+    )
     p.add_argument("--workers", type=int, metavar="N", help="local cluster: worker processes (default: one per core)")
     p.add_argument("--out", metavar="DIR", help="results folder (default: results/sweeps/<sweep name>)")
     p.add_argument("--resume", action="store_true", help="continue the sweep recorded in DIR: skip the runs already there")
-    p.add_argument("--fmu-dir", type=Path, metavar="DIR", help="folder of the built FMUs (default: build/fmus); on a "
-                                                               "cluster, a path every worker can read")
-    p.add_argument("--upload-fmus", action="store_true", help="send the .fmu files to every worker's local directory "
-                                                              "(for workers without a shared filesystem)")
+    p.add_argument(
+        "--fmu-dir",
+        type=Path,
+        metavar="DIR",
+        help="folder of the built FMUs (default: build/fmus); on a cluster, a path every worker can read",
+    )
+    p.add_argument(
+        "--upload-fmus",
+        action="store_true",
+        help="send the .fmu files to every worker's local directory (for workers without a shared filesystem)",
+    )
     p.add_argument("--dry-run", action="store_true", help="validate the file and list the runs; run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=handle)
@@ -51,11 +65,20 @@ def handle(args) -> int:
     from ..sweeps.run import run_sweep
 
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.name
-    res = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-                    upload=args.upload_fmus, progress=False if args.no_progress else None,
-                    echo=lambda s: print(s, file=sys.stderr, flush=True))
+    res = run_sweep(
+        sweep,
+        out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        resume=args.resume,
+        upload=args.upload_fmus,
+        progress=False if args.no_progress else None,
+        echo=lambda s: print(s, file=sys.stderr, flush=True),
+    )
     c = res.counts
-    print(f"{sweep.name}: ran {res.ran} run(s) in {res.wall:.1f} s; recorded {sum(c.values())} of {res.planned}: "
-          f"{c.get('ok', 0)} completed, {c.get('failed', 0)} stopped, {c.get('error', 0)} could not run")
+    print(
+        f"{sweep.name}: ran {res.ran} run(s) in {res.wall:.1f} s; recorded {sum(c.values())} of {res.planned}: "
+        f"{c.get('ok', 0)} completed, {c.get('failed', 0)} stopped, {c.get('error', 0)} could not run"
+    )
     print(f"  results in {out}/ (runs.csv, runs/, summary.md, summary.json, figures)")
     return 0 if res.complete else 1

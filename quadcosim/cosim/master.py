@@ -103,8 +103,9 @@ class Instance:
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.log = log
         unzip = _Extracted.get(spec.fmu)
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=unzip,
-                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=spec.name)
+        self.slave = FMU2Slave(
+            guid=self.md.guid, unzipDirectory=unzip, modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=spec.name
+        )
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -129,7 +130,7 @@ class Instance:
         text = message.decode("utf-8", "replace") if message else ""
         who = instance_name.decode("utf-8", "replace") if instance_name else self.name
         if text.startswith(who + ": "):  # our FMUs already name the instance
-            text = text[len(who) + 2:]
+            text = text[len(who) + 2 :]
         self.log.append(f"[{STATUS[status] if 0 <= status < len(STATUS) else status}] {who}: {text}")
 
     def call(self, fname: str, *args) -> int:
@@ -240,8 +241,14 @@ class Wiring:
         for inst in insts:
             offsets[inst.name] = len(columns)
             for v in inst.outputs:
-                columns.append(Column(f"{inst.name}.{v.name}", v.unit or (v.declaredType.unit if v.declaredType else "") or "",
-                                      inst.name, v.name))
+                columns.append(
+                    Column(
+                        f"{inst.name}.{v.name}",
+                        v.unit or (v.declaredType.unit if v.declaredType else "") or "",
+                        inst.name,
+                        v.name,
+                    )
+                )
         self.columns = columns
         self.offsets = offsets
         self.index = {c.name: i for i, c in enumerate(columns)}
@@ -278,8 +285,16 @@ class Wiring:
                     if len(runs) <= 4:  # a few blocks: one memcpy each
                         ops, at = [], 0
                         for run in runs:
-                            ops.append((_MEMCPY, (ctypes.c_void_p(ctypes.addressof(in_buf) + at * dsize),
-                                                  ctypes.c_void_p(base + run[0] * dsize), ctypes.c_size_t(len(run) * dsize))))
+                            ops.append(
+                                (
+                                    _MEMCPY,
+                                    (
+                                        ctypes.c_void_p(ctypes.addressof(in_buf) + at * dsize),
+                                        ctypes.c_void_p(base + run[0] * dsize),
+                                        ctypes.c_size_t(len(run) * dsize),
+                                    ),
+                                )
+                            )
                             at += len(run)
                         w.gather = tuple(ops)
                     else:
@@ -287,8 +302,7 @@ class Wiring:
                         w.gather = ((functools.partial(np.take, self.cur, np.array(src, dtype=np.intp), out=view), ()),)
                 w._keep = (in_vrs, w.set_args[3])
             direct = inst.direct_outputs() if w.is_plant else set()
-            post = [j for j, v in enumerate(inst.outputs)
-                    if v.name not in direct or f"{inst.name}.{v.name}" in sources]
+            post = [j for j, v in enumerate(inst.outputs) if v.name not in direct or f"{inst.name}.{v.name}" in sources]
             snap = [j for j, v in enumerate(inst.outputs) if v.name in direct]
 
             def get_calls(positions: list[int], w: _Wired = w, inst: Instance = inst) -> tuple[tuple, ...]:
@@ -373,8 +387,9 @@ ALGORITHMS = tuple(ORDERINGS)
 class _Record:
     """The rows of a run: a preallocated chunk handed to the sink when full, and (keep) the whole record."""
 
-    def __init__(self, n: int, n_out: int, keep: bool, chunk: int, sink: Sink | None,
-                 progress: Callable[[int], None] | None) -> None:
+    def __init__(
+        self, n: int, n_out: int, keep: bool, chunk: int, sink: Sink | None, progress: Callable[[int], None] | None
+    ) -> None:
         self.chunk = max(1, min(chunk, n))
         self.time = np.empty(self.chunk)
         self.data = np.empty((self.chunk, n_out))
@@ -403,8 +418,16 @@ class _Record:
 class Master:
     """Builds instances and connections once; `run()` runs the fixed-step loop."""
 
-    def __init__(self, components: list[ComponentSpec], connections: list[Connection], *, step: float,
-                 start: float = 0.0, stop: float, algorithm: str = "gauss-seidel") -> None:
+    def __init__(
+        self,
+        components: list[ComponentSpec],
+        connections: list[Connection],
+        *,
+        step: float,
+        start: float = 0.0,
+        stop: float,
+        algorithm: str = "gauss-seidel",
+    ) -> None:
         if algorithm not in ORDERINGS:
             raise ValueError(f"algorithm {algorithm!r}: must be one of {ALGORITHMS}")
         self.components = components
@@ -417,8 +440,9 @@ class Master:
         if not math.isclose(self.n_steps * step, stop - start, rel_tol=1e-9, abs_tol=1e-12):
             raise ValueError(f"stop - start = {stop - start} s is not a whole number of steps of {step} s")
 
-    def run(self, sink: Sink | None = None, keep: bool = True, chunk: int = 8192,
-            progress: Callable[[int], None] | None = None) -> RunResult:
+    def run(
+        self, sink: Sink | None = None, keep: bool = True, chunk: int = 8192, progress: Callable[[int], None] | None = None
+    ) -> RunResult:
         """Run the loop. Rows go to `sink` chunk by chunk and, if `keep`, into the returned arrays."""
         log: list[str] = []
         insts: list[Instance] = []
@@ -442,8 +466,15 @@ class Master:
                 except Exception:  # pragma: no cover - freeing after a fatal FMU error
                     pass
 
-    def _run(self, insts: list[Instance], log: list[str], sink: Sink | None, keep: bool, chunk: int,
-             progress: Callable[[int], None] | None) -> RunResult:
+    def _run(
+        self,
+        insts: list[Instance],
+        log: list[str],
+        sink: Sink | None,
+        keep: bool,
+        chunk: int,
+        progress: Callable[[int], None] | None,
+    ) -> RunResult:
         wiring = Wiring(insts, self.connections)
         if sink is not None:
             sink.set_columns(wiring.columns)
@@ -457,8 +488,9 @@ class Master:
         rows, error = self._loop(wiring, before, after, tc, record)
         return RunResult(wiring.columns, *record.kept(rows), rows, log, error)
 
-    def _loop(self, wiring: Wiring, before: list[Call], after: list[Call], tc: ctypes.c_double,
-              record: _Record) -> tuple[int, SimulationError | None]:
+    def _loop(
+        self, wiring: Wiring, before: list[Call], after: list[Call], tc: ctypes.c_double, record: _Record
+    ) -> tuple[int, SimulationError | None]:
         """The fixed-step loop: the calls before the row, the row, the calls after it, for every step; returns the
         number of rows recorded and the error that stopped the run, if any. This is the numeric hot loop (240 000
         FMI calls in the paper's 80 s): everything it touches is a local, every call's arguments are built once

@@ -77,11 +77,15 @@ class SignalMap:
         tau = cols(f"{controller}.tau_", VEC) if controller else cols(f"{plant}.tau_", VEC)
         if angle is None or ref is None or tau is None:
             raise KeyError("the record lacks plant attitude, reference or torque columns")
-        return cls(angle, ref, tau,
-                   cols(f"{controller}.theta_hat_", VEC) if controller else None,
-                   cols(f"{plant}.theta_true_", VEC),
-                   cols(f"{controller}.G1_hat_", VEC) if controller else None,
-                   cols(f"{plant}.G1_true_", VEC))
+        return cls(
+            angle,
+            ref,
+            tau,
+            cols(f"{controller}.theta_hat_", VEC) if controller else None,
+            cols(f"{plant}.theta_true_", VEC),
+            cols(f"{controller}.G1_hat_", VEC) if controller else None,
+            cols(f"{plant}.G1_true_", VEC),
+        )
 
 
 def lumped_truth(data: np.ndarray, sm: SignalMap, controller_model: str) -> np.ndarray | None:
@@ -179,14 +183,21 @@ class MetricsAccumulator:
             rmse = np.sqrt(w.sq / n)
             out["tracking"][name] = {
                 ax: {
-                    "sigma_e_rad": float(sig[i]), "sigma_e_deg": float(math.degrees(sig[i])),
-                    "rmse_rad": float(rmse[i]), "rmse_deg": float(math.degrees(rmse[i])),
-                    "iae": float(w.iae[i]), "itae": float(w.itae[i]), "max_abs_deg": float(math.degrees(w.emax[i])),
-                } for i, ax in enumerate(AXES)
+                    "sigma_e_rad": float(sig[i]),
+                    "sigma_e_deg": float(math.degrees(sig[i])),
+                    "rmse_rad": float(rmse[i]),
+                    "rmse_deg": float(math.degrees(rmse[i])),
+                    "iae": float(w.iae[i]),
+                    "itae": float(w.itae[i]),
+                    "max_abs_deg": float(math.degrees(w.emax[i])),
+                }
+                for i, ax in enumerate(AXES)
             }
             out["effort"][name] = {
-                **{f"tau_{v}": {"effort": float(w.effort[i]), "peak": float(w.peak[i]), "tv": float(w.tv[i])}
-                   for i, v in enumerate(VEC)},
+                **{
+                    f"tau_{v}": {"effort": float(w.effort[i]), "peak": float(w.peak[i]), "tv": float(w.tv[i])}
+                    for i, v in enumerate(VEC)
+                },
                 "total": {"effort": float(w.effort.sum()), "peak": float(w.peak.max()), "tv": float(w.tv.sum())},
             }
             est = {}
@@ -202,8 +213,9 @@ class MetricsAccumulator:
         return out
 
 
-def compute(time: np.ndarray, data: np.ndarray, sm: SignalMap, step: float, start: float, stop: float,
-            controller_model: str = "") -> dict:
+def compute(
+    time: np.ndarray, data: np.ndarray, sm: SignalMap, step: float, start: float, stop: float, controller_model: str = ""
+) -> dict:
     acc = MetricsAccumulator(sm, step, start, stop, controller_model)
     acc.update(time, data)
     return acc.result()

@@ -34,8 +34,9 @@ def _save(fig, path: Path) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
-def figures(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str, controller_model: str,
-            only: set[str] | None = None) -> list[Path]:
+def figures(
+    time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str, controller_model: str, only: set[str] | None = None
+) -> list[Path]:
     """Write the standard figures of one run into `out` (those named in `only`, if given); return their paths."""
     s = _decimate(len(time))
     t = time[s]
@@ -51,8 +52,7 @@ def figures(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title:
     return paths
 
 
-def figures_in_two(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str,
-                   controller_model: str) -> list[Path]:
+def figures_in_two(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str, controller_model: str) -> list[Path]:
     """`figures`, drawn by this process and a forked second one, about half each (2 cores); the same files."""
     names = list(FIGURES)
     mine, theirs = set(names[:2]), set(names[2:])  # tracking + errors (insets) | torques, theta_hat, G1_hat
@@ -97,6 +97,7 @@ def _finish(axs, title: str, legend: bool = False) -> None:
     axs[0].set_title(title)
     axs[-1].set_xlabel("time [s]")
 
+
 def _tracking(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
     fig, axs = _three_axes()
     for i, ax in enumerate(axs):
@@ -112,7 +113,7 @@ def _errors(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
     for i, ax in enumerate(axs):
         ax.plot(t, np.degrees(d[:, sm.angle[i]] - d[:, sm.ref[i]]), lw=0.8)
         ax.set_ylabel(f"e_{AXES[i]} [deg]")
-        steady = (t >= 2.0)
+        steady = t >= 2.0
         if steady.any():
             lim = np.abs(np.degrees(d[steady, sm.angle[i]] - d[steady, sm.ref[i]])).max()
             inset = ax.inset_axes([0.55, 0.5, 0.43, 0.45])
@@ -162,5 +163,10 @@ def _g1_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
 
 
 # The figures, in order; each draws one or returns None when the run has nothing to show for it.
-FIGURES = {"tracking.png": _tracking, "errors.png": _errors, "torques.png": _torques, "theta_hat.png": _theta_hat,
-           "G1_hat.png": _g1_hat}
+FIGURES = {
+    "tracking.png": _tracking,
+    "errors.png": _errors,
+    "torques.png": _torques,
+    "theta_hat.png": _theta_hat,
+    "G1_hat.png": _g1_hat,
+}

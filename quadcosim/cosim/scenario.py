@@ -187,8 +187,22 @@ def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]
 
 
 # Parameters that must be > 0 (an FMU would refuse them at initialization; checked here to name the file's key).
-POSITIVE = ("k", "Gamma", "k_Theta", "k_Omega", "omega0", "J_x0", "J_y0", "J_z0", "J_x1", "J_y1", "J_z1", "Gamma_w", "b_rbf",
-            "t_rise")
+POSITIVE = (
+    "k",
+    "Gamma",
+    "k_Theta",
+    "k_Omega",
+    "omega0",
+    "J_x0",
+    "J_y0",
+    "J_z0",
+    "J_x1",
+    "J_y1",
+    "J_z1",
+    "Gamma_w",
+    "b_rbf",
+    "t_rise",
+)
 
 
 def _check_constraints(source, comp: ComponentDef, merged: dict[str, Any], params: dict[str, Any]) -> None:

@@ -120,8 +120,7 @@ def _fmt(x: float) -> str:
 
 def model_description(slave, digest: str) -> bytes:
     """modelDescription.xml: pythonfmu's, completed (units, ranges, structure, experiment, GUID)."""
-    options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True,
-               "canHandleVariableCommunicationStepSize": True}
+    options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, "canHandleVariableCommunicationStepSize": True}
     root = slave.to_xml(options)
     root.attrib.pop("generationDateAndTime", None)
     root.set("version", type(slave).version)
@@ -228,9 +227,22 @@ def documentation(slave, model: str, identity: str, root: Path = ROOT) -> bytes:
             rng = f"[{m.get('min', '')}, {m.get('max', '')}]"
         deps = ", ".join(m.get("depends", ())) if v.causality.name == "output" else ""
         rows.append(
-            "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in
-                             (v.name, v.causality.name, v.variability.name if v.variability else "", m["unit"],
-                              start, rng, deps, m["description"])) + "</tr>")
+            "<tr>"
+            + "".join(
+                f"<td>{html.escape(str(c))}</td>"
+                for c in (
+                    v.name,
+                    v.causality.name,
+                    v.variability.name if v.variability else "",
+                    m["unit"],
+                    start,
+                    rng,
+                    deps,
+                    m["description"],
+                )
+            )
+            + "</tr>"
+        )
     page = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{model}</title>
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}table{{border-collapse:collapse}}
@@ -241,9 +253,9 @@ The FMU runs Python code: the importing process needs a CPython 3 interpreter (o
 itself Python must load <code>libpython3.x.so</code> with global symbols before loading the FMU).
 Controller outputs are computed in fmi2DoStep from the inputs set at the start of the step (sampled-data,
 no direct feedthrough); the plant's outputs are states, except G1_true, which depends on the torque input.</p>
-<h2>Equations</h2>{''.join(sections)}
+<h2>Equations</h2>{"".join(sections)}
 <h2>Variables</h2><table><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th><th>start</th>
-<th>range</th><th>direct dependencies</th><th>description</th></tr>{''.join(rows)}</table>
+<th>range</th><th>direct dependencies</th><th>description</th></tr>{"".join(rows)}</table>
 </body></html>
 """
     return page.encode()
@@ -280,8 +292,11 @@ def build_one(model: str, out_dir: Path = FMU_DIR, validate: bool = True, source
                 files["resources/" + f.relative_to(stage).as_posix()] = (f.read_bytes(), False)
         files["resources/slavemodule.txt"] = (module.encode(), False)
         binaries = Path(pythonfmu.__file__).parent / "resources" / "binaries"
-        for plat, lib in (("linux64", "libpythonfmu-export.so"), ("win64", "pythonfmu-export.dll"),
-                          ("darwin64", "libpythonfmu-export.dylib")):
+        for plat, lib in (
+            ("linux64", "libpythonfmu-export.so"),
+            ("win64", "pythonfmu-export.dll"),
+            ("darwin64", "libpythonfmu-export.dylib"),
+        ):
             src = binaries / plat / lib
             if src.exists():
                 ext = src.suffix
@@ -309,4 +324,3 @@ def validate_fmu(path: Path) -> list[str]:
 
 def build(models: list[str] | None = None, out_dir: Path = FMU_DIR, source_root: Path | None = None) -> list[BuiltFMU]:
     return [build_one(m, out_dir, source_root=source_root) for m in (models or list(MODELS))]
-

@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import LibcosimError
 from ..cosim.scenario import Scenario
+from ..errors import LibcosimError
 
 LOG_LEVELS = ("trace", "debug", "info", "warning", "error", "fatal")
 
@@ -52,8 +52,9 @@ def _last_error() -> str:
         return "(no message from libcosim)"
 
 
-def run_scenario_libcosim(scenario: Scenario, ssp_path: str | Path | None = None, *, chunk: int = 4000,
-                          log_level: str = "warning") -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def run_scenario_libcosim(
+    scenario: Scenario, ssp_path: str | Path | None = None, *, chunk: int = 4000, log_level: str = "warning"
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Run `scenario` in OSP libcosim and return (time [s], {"instance.variable": values}).
 
     ssp_path: an SSP archive of this scenario (`quadcosim export-ssp`); when None the scenario is
@@ -122,16 +123,25 @@ def _observe(ex, obs, scenario: Scenario) -> list[tuple[str, int, int]]:
     return observed
 
 
-def _simulate(ex, obs, observed: list[tuple[str, int, int]], ssp_path: Path, n: int, t0_ns: int, h_ns: int,
-              chunk: int) -> tuple[np.ndarray, np.ndarray]:
+def _simulate(
+    ex, obs, observed: list[tuple[str, int, int]], ssp_path: Path, n: int, t0_ns: int, h_ns: int, chunk: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Run n steps, `chunk` at a time, reading every observed series after each chunk: (times [ns], data
     (series x steps)); the time points are checked against the scenario's."""
     data = np.empty((len(observed), n))
     times = np.empty(n, dtype=np.int64)
     get = _lib()["cosim_observer_slave_get_real_samples"]  # our own function object: libcosimpy's keeps its argtypes
     get.restype = ctypes.c_int64
-    get.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint32, ctypes.c_int64, ctypes.c_size_t,
-                    ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+    get.argtypes = [
+        ctypes.c_void_p,
+        ctypes.c_int,
+        ctypes.c_uint32,
+        ctypes.c_int64,
+        ctypes.c_size_t,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+    ]
     obs_ptr = ctypes.cast(obs.ptr(), ctypes.c_void_p)
     steps = np.empty(chunk, dtype=np.int64)
     tpts = np.empty(chunk, dtype=np.int64)
@@ -140,8 +150,9 @@ def _simulate(ex, obs, observed: list[tuple[str, int, int]], ssp_path: Path, n: 
         end = min(done + chunk, n)
         target = t0_ns + end * h_ns  # after `end` steps in all; rows done..end-1 are then recorded
         if not ex.simulate_until(target):
-            raise LibcosimError(f"libcosim stopped before t = {target * 1e-9:.6g} s: {_last_error()}",
-                                time=ex.status().current_time * 1e-9)
+            raise LibcosimError(
+                f"libcosim stopped before t = {target * 1e-9:.6g} s: {_last_error()}", time=ex.status().current_time * 1e-9
+            )
         m = end - done
         expected = t0_ns + np.arange(done, end, dtype=np.int64) * h_ns
         for j, (col, idx, vr) in enumerate(observed):
@@ -149,12 +160,15 @@ def _simulate(ex, obs, observed: list[tuple[str, int, int]], ssp_path: Path, n: 
             got = get(obs_ptr, idx, vr, done, m, row.ctypes.data, steps.ctypes.data, tpts.ctypes.data)
             if j == 0 and got > 0 and not np.array_equal(tpts[:got], expected[:got]):
                 k = done + int(np.argmax(tpts[:got] != expected[:got]))
-                raise LibcosimError(f"{ssp_path}: libcosim's step {k} is at {tpts[k - done] / 1e9:.9g} s, the "
-                                    f"scenario's at {expected[k - done] / 1e9:.9g} s: the SSP's step size or "
-                                    "start time is not the scenario's")
+                raise LibcosimError(
+                    f"{ssp_path}: libcosim's step {k} is at {tpts[k - done] / 1e9:.9g} s, the "
+                    f"scenario's at {expected[k - done] / 1e9:.9g} s: the SSP's step size or "
+                    "start time is not the scenario's"
+                )
             if got != m or steps[0] != done or steps[m - 1] != end - 1:
-                raise LibcosimError(f"libcosim observer returned {got} samples of {col} from step {done} "
-                                    f"(wanted {m}, steps {done}..{end - 1})")
+                raise LibcosimError(
+                    f"libcosim observer returned {got} samples of {col} from step {done} (wanted {m}, steps {done}..{end - 1})"
+                )
             if j == 0:
                 times[done:end] = tpts[:m]
         done = end

@@ -79,8 +79,9 @@ def system_structure(sc: Scenario) -> bytes:
     for prefix, uri in PREFIXES.items():
         ET.register_namespace(prefix, uri)
     sources = _resource_names(sc)
-    root = ET.Element(_q("ssd", "SystemStructureDescription"),
-                      {"name": sc.name, "version": "1.0", "generationTool": "quadcosim export-ssp"})
+    root = ET.Element(
+        _q("ssd", "SystemStructureDescription"), {"name": sc.name, "version": "1.0", "generationTool": "quadcosim export-ssp"}
+    )
     sys_attrs = {"name": sc.name, **({"description": sc.description} if sc.description else {})}
     system = ET.SubElement(root, _q("ssd", "System"), sys_attrs)
     elements = ET.SubElement(system, _q("ssd", "Elements"))
@@ -89,10 +90,12 @@ def system_structure(sc: Scenario) -> bytes:
         md = _fmu_xml(comp.fmu)
         for u in md.iter("Unit"):
             bu = u.find("BaseUnit")
-            units.setdefault(u.get("name"), {k: v for k, v in (bu.attrib if bu is not None else {}).items()
-                                              if k in BASE_UNIT_KEYS})
-        ce = ET.SubElement(elements, _q("ssd", "Component"),
-                           {"name": comp.name, "type": FMU_MIME, "source": sources[comp.fmu.resolve()]})
+            units.setdefault(
+                u.get("name"), {k: v for k, v in (bu.attrib if bu is not None else {}).items() if k in BASE_UNIT_KEYS}
+            )
+        ce = ET.SubElement(
+            elements, _q("ssd", "Component"), {"name": comp.name, "type": FMU_MIME, "source": sources[comp.fmu.resolve()]}
+        )
         connectors = ET.SubElement(ce, _q("ssd", "Connectors"))
         values: list[tuple[str, str, str]] = []  # (name, ssv type, value text)
         for sv in md.find("ModelVariables").findall("ScalarVariable"):
@@ -100,9 +103,15 @@ def system_structure(sc: Scenario) -> bytes:
             if kind not in KINDS:
                 continue
             typ = sv[0]
-            cn = ET.SubElement(connectors, _q("ssd", "Connector"),
-                               {"name": sv.get("name"), "kind": kind,
-                                **({"description": sv.get("description")} if sv.get("description") else {})})
+            cn = ET.SubElement(
+                connectors,
+                _q("ssd", "Connector"),
+                {
+                    "name": sv.get("name"),
+                    "kind": kind,
+                    **({"description": sv.get("description")} if sv.get("description") else {}),
+                },
+            )
             attrs = {"unit": typ.get("unit")} if typ.tag == "Real" and typ.get("unit") else {}
             ET.SubElement(cn, _q("ssc", typ.tag), attrs)
             if kind == "parameter":
@@ -119,8 +128,11 @@ def system_structure(sc: Scenario) -> bytes:
         if values:
             pb = ET.SubElement(ET.SubElement(ce, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"))
             what = f"every parameter of {comp.model}: the scenario's values, the FMU's defaults elsewhere"
-            pset = ET.SubElement(ET.SubElement(pb, _q("ssd", "ParameterValues")), _q("ssv", "ParameterSet"),
-                                 {"version": "1.0", "name": comp.name, "description": what})
+            pset = ET.SubElement(
+                ET.SubElement(pb, _q("ssd", "ParameterValues")),
+                _q("ssv", "ParameterSet"),
+                {"version": "1.0", "name": comp.name, "description": what},
+            )
             params = ET.SubElement(pset, _q("ssv", "Parameters"))
             for name, typ_name, text in values:
                 pe = ET.SubElement(params, _q("ssv", "Parameter"), {"name": name})
@@ -128,25 +140,33 @@ def system_structure(sc: Scenario) -> bytes:
     conns = ET.SubElement(system, _q("ssd", "Connections"))
     for c in sc.connections:
         (se, sc_), (ee, ec) = c.src.split(".", 1), c.dst.split(".", 1)
-        ET.SubElement(conns, _q("ssd", "Connection"),
-                      {"startElement": se, "startConnector": sc_, "endElement": ee, "endConnector": ec})
+        ET.SubElement(
+            conns, _q("ssd", "Connection"), {"startElement": se, "startConnector": sc_, "endElement": ee, "endConnector": ec}
+        )
 
     ue = ET.SubElement(root, _q("ssd", "Units"))
     for name in sorted(units):
         u = ET.SubElement(ue, _q("ssc", "Unit"), {"name": name})
         ET.SubElement(u, _q("ssc", "BaseUnit"), units[name])
     de = ET.SubElement(root, _q("ssd", "DefaultExperiment"), {"startTime": _fmt(sc.start), "stopTime": _fmt(sc.stop)})
-    ann = ET.SubElement(ET.SubElement(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"),
-                        {"type": "com.opensimulationplatform"})
+    ann = ET.SubElement(
+        ET.SubElement(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"), {"type": "com.opensimulationplatform"}
+    )
     # numWorkerThreads = 0: libcosim steps the FMUs one after the other in the calling thread. Python
     # FMUs cannot run in parallel (one interpreter lock), and libcosim's worker threads wait in a
     # yield loop: with them 2 s of the paper loop took 0.82 s instead of 0.24 s on our 2-core machine.
-    ET.SubElement(ET.SubElement(ann, _q("osp", "Algorithm")), _q("osp", "FixedStepAlgorithm"),
-                  {"baseStepSize": _fmt(sc.step), "numWorkerThreads": "0"})
+    ET.SubElement(
+        ET.SubElement(ann, _q("osp", "Algorithm")),
+        _q("osp", "FixedStepAlgorithm"),
+        {"baseStepSize": _fmt(sc.step), "numWorkerThreads": "0"},
+    )
     order = sorted(sc.components.values(), key=lambda c: ROLE_ORDER.get(c.role, 1))
     qa = ET.SubElement(ET.SubElement(root, _q("ssd", "Annotations")), _q("ssc", "Annotation"), {"type": "org.quadcosim"})
-    ET.SubElement(qa, _q("qc", "Master"), {"algorithm": sc.algorithm, "stepSize": _fmt(sc.step),
-                                           "gaussSeidelOrder": " ".join(c.name for c in order)})
+    ET.SubElement(
+        qa,
+        _q("qc", "Master"),
+        {"algorithm": sc.algorithm, "stepSize": _fmt(sc.step), "gaussSeidelOrder": " ".join(c.name for c in order)},
+    )
     ET.indent(root, "  ")
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8", xml_declaration=False) + b"\n"
 

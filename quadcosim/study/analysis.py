@@ -97,9 +97,11 @@ def analyse(sc: S.Scenario, time_: np.ndarray, data: np.ndarray, columns: list, 
 def _theta_events(t: np.ndarray, th: np.ndarray, params: dict[str, float]) -> dict[str, Any]:
     """Lowest theta_hat, when it first reached theta_min and when it first reached -1, per axis."""
     lo = np.array([params.get(f"theta_min_{a}", 0.0) for a in VEC])
-    return {"theta_hat_min": {a: float(th[:, i].min()) for i, a in enumerate(VEC)},
-            "theta_hat_at_min": {a: _first_time(t, th[:, i] <= lo[i] + 1e-12) for i, a in enumerate(VEC)},
-            "theta_hat_below_minus1": {a: _first_time(t, th[:, i] <= -1.0) for i, a in enumerate(VEC)}}
+    return {
+        "theta_hat_min": {a: float(th[:, i].min()) for i, a in enumerate(VEC)},
+        "theta_hat_at_min": {a: _first_time(t, th[:, i] <= lo[i] + 1e-12) for i, a in enumerate(VEC)},
+        "theta_hat_below_minus1": {a: _first_time(t, th[:, i] <= -1.0) for i, a in enumerate(VEC)},
+    }
 
 
 def _g1_target_check(sig: dict[str, np.ndarray], masks: dict[str, np.ndarray]) -> dict:
@@ -111,27 +113,43 @@ def _g1_target_check(sig: dict[str, np.ndarray], masks: dict[str, np.ndarray]) -
     chk = {}
     for w, m in masks.items():
         if m.any():
-            chk[w] = {"vs_G1": {a: float(np.sqrt(np.mean((sig["G1_hat"][m, i] - sig["G1_truth"][m, i]) ** 2)))
-                                for i, a in enumerate(VEC)},
-                      "vs_G1_plus_G2_mismatch": {a: float(np.sqrt(np.mean((sig["G1_hat"][m, i] - target[m, i]) ** 2)))
-                                                 for i, a in enumerate(VEC)}}
+            chk[w] = {
+                "vs_G1": {
+                    a: float(np.sqrt(np.mean((sig["G1_hat"][m, i] - sig["G1_truth"][m, i]) ** 2))) for i, a in enumerate(VEC)
+                },
+                "vs_G1_plus_G2_mismatch": {
+                    a: float(np.sqrt(np.mean((sig["G1_hat"][m, i] - target[m, i]) ** 2))) for i, a in enumerate(VEC)
+                },
+            }
     return chk
 
 
-def _rbf_events(data: np.ndarray, col: dict[str, int], plant: str, angle: np.ndarray, tau: np.ndarray,
-                params: dict[str, float], masks: dict[str, np.ndarray]) -> dict[str, Any]:
+def _rbf_events(
+    data: np.ndarray,
+    col: dict[str, int],
+    plant: str,
+    angle: np.ndarray,
+    tau: np.ndarray,
+    params: dict[str, float],
+    masks: dict[str, np.ndarray],
+) -> dict[str, Any]:
     """zeta of eq. (45) at each step, from the measured x2 and the previous torque (as the network sees it)."""
     b = params.get("b_rbf", 70.0)
-    centres_equal = all(params.get(f"c_tau_{j}", 0.0) == params.get("c_tau_1", 0.0) and
-                        params.get(f"c_x2_{j}", 0.0) == params.get("c_x2_1", 0.0) for j in range(1, 10))
+    centres_equal = all(
+        params.get(f"c_tau_{j}", 0.0) == params.get("c_tau_1", 0.0) and params.get(f"c_x2_{j}", 0.0) == params.get("c_x2_1", 0.0)
+        for j in range(1, 10)
+    )
     omega = data[:, [col[f"{plant}.{w}"] for w in ("p", "q", "r")]]
     x2 = rate_matrix_apply(angle[:, 0], angle[:, 1], omega)  # x2 = R(Theta) Omega
     tau_prev = np.vstack([np.zeros((1, 3)), tau[:-1]])
     c_tau, c_x2 = params.get("c_tau_1", 0.0), params.get("c_x2_1", 0.0)
     zeta = np.exp(-((tau_prev - c_tau) ** 2 + (x2 - c_x2) ** 2) / (2.0 * b * b))
-    return {"centres_all_equal": centres_equal, "b_rbf": b,
-            "zeta_min": {w: float(zeta[m].min()) for w, m in masks.items() if m.any()},
-            "zeta_max": {w: float(zeta[m].max()) for w, m in masks.items() if m.any()}}
+    return {
+        "centres_all_equal": centres_equal,
+        "b_rbf": b,
+        "zeta_min": {w: float(zeta[m].min()) for w, m in masks.items() if m.any()},
+        "zeta_max": {w: float(zeta[m].max()) for w, m in masks.items() if m.any()},
+    }
 
 
 def _traces(t: np.ndarray, sig: dict[str, np.ndarray]) -> dict[str, Any]:
@@ -156,6 +174,7 @@ def effective_parameters(sc: S.Scenario) -> dict[str, float]:
 
 
 # -- the delay explanation: linear analysis and nonlinear scan ----------------------------------------------
+
 
 def _flatten(state: Any, out: list[float]) -> None:
     if isinstance(state, dict):
@@ -252,10 +271,15 @@ def crossover_estimate(rho: float, k: float = 0.01, h: float = 1e-3) -> dict[str
     g = rho - 1.0
     wc = math.sqrt(max(g * g - 1.0, 0.0)) / k
     lag = math.degrees(math.atan(k * wc))
-    return {"rho": rho, "crossover_rad_s": wc, "lag_phase_deg": lag, "delay_phase_deg": math.degrees(h * wc),
-            "hold_phase_deg": math.degrees(0.5 * h * wc),
-            "margin_without_delay_deg": 180.0 - lag - math.degrees(0.5 * h * wc),
-            "margin_with_delay_deg": 180.0 - lag - math.degrees(1.5 * h * wc)}
+    return {
+        "rho": rho,
+        "crossover_rad_s": wc,
+        "lag_phase_deg": lag,
+        "delay_phase_deg": math.degrees(h * wc),
+        "hold_phase_deg": math.degrees(0.5 * h * wc),
+        "margin_without_delay_deg": 180.0 - lag - math.degrees(0.5 * h * wc),
+        "margin_with_delay_deg": 180.0 - lag - math.degrees(1.5 * h * wc),
+    }
 
 
 def simulate_in_process(theta_min: float, delay: int, horizon: float = SCAN_HORIZON, h: float = 1e-3) -> dict:
@@ -292,8 +316,15 @@ def simulate_in_process(theta_min: float, delay: int, horizon: float = SCAN_HORI
             outcome, when, why = "diverged", t + h, str(exc)
             break
         held = tau
-    return {"theta_min": theta_min, "delay_steps": delay, "horizon_s": horizon, "outcome": outcome,
-            "time_s": when, "reason": why, "theta_hat_reached_min_at_s": reached}
+    return {
+        "theta_min": theta_min,
+        "delay_steps": delay,
+        "horizon_s": horizon,
+        "outcome": outcome,
+        "time_s": when,
+        "reason": why,
+        "theta_hat_reached_min_at_s": reached,
+    }
 
 
 def delay_check() -> dict:
@@ -306,12 +337,15 @@ def delay_check() -> dict:
     pp = PlantParams()
     b_true = {"x": 1.0 / pp.J_x0, "y": 1.0 / pp.J_y0, "z": 1.0 / pp.J_z0}  # 1 + theta before the switch
     crit = {name: critical_theta_hat(d) for name, d in (("gauss-seidel", 0), ("jacobi", 1))}
-    ratios = {"USDE only (theta_hat = 0)": b_true["x"], "theta_min = 0 (default)": b_true["x"],
-              "theta_min = -0.5": b_true["x"] / 0.5}
+    ratios = {
+        "USDE only (theta_hat = 0)": b_true["x"],
+        "theta_min = 0 (default)": b_true["x"],
+        "theta_min = -0.5": b_true["x"] / 0.5,
+    }
     radius = {name: {str(th): spectral_radius(th, d) for th in (0.0, -0.5)} for name, d in (("gauss-seidel", 0), ("jacobi", 1))}
     linear = {
         "model": "Jacobian of one closed-loop step of the in-process cores (plant RK4, adaptive-USDE controller) at rest: "
-                 "zero reference and disturbance, J before the switch, theta_hat frozen on every axis, h = 1 ms",
+        "zero reference and disturbance, J before the switch, theta_hat frozen on every axis, h = 1 ms",
         "b_true_before_switch": b_true,
         "critical_theta_hat": crit,
         "critical_ratio_roll_pitch": {name: (b_true["x"] / (1.0 + v) if v is not None else None) for name, v in crit.items()},

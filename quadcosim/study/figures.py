@@ -67,13 +67,27 @@ def figures(fig_dir: Path, tables: dict, traces: Traces) -> dict[str, dict]:
     comparators(plt, save, runs, traces)
     comp = [(e["scenario"], traces.get(e["scenario"], {})) for e in tables["comparison"]]
     comparison(plt, save, runs, [(n, tr) for n, tr in comp if _has(tr, "e")], len(tables["comparison"]))
-    head_panel(plt, save, runs, traces, tables.get("literal_runs", []), "fig_literal",
-               "Paper-literal parameters (theta_min = -5): the first 2 s (red: theta_hat = -1)",
-               "The paper-literal runs: theta_hat, roll error and torque over the first 2 s, up to the stop of a failed run.")
-    head_panel(plt, save, runs, traces, list(DELAY_RUNS), "fig_delay",
-               "theta_min = -0.5 with and without one step of loop delay, and the default under Jacobi (first 2 s)",
-               "One step of loop delay: adaptive + USDE with theta_min = -0.5 under Gauss-Seidel and Jacobi, and the "
-               "default (theta_min = 0) under Jacobi.")
+    head_panel(
+        plt,
+        save,
+        runs,
+        traces,
+        tables.get("literal_runs", []),
+        "fig_literal",
+        "Paper-literal parameters (theta_min = -5): the first 2 s (red: theta_hat = -1)",
+        "The paper-literal runs: theta_hat, roll error and torque over the first 2 s, up to the stop of a failed run.",
+    )
+    head_panel(
+        plt,
+        save,
+        runs,
+        traces,
+        list(DELAY_RUNS),
+        "fig_delay",
+        "theta_min = -0.5 with and without one step of loop delay, and the default under Jacobi (first 2 s)",
+        "One step of loop delay: adaptive + USDE with theta_min = -0.5 under Gauss-Seidel and Jacobi, and the "
+        "default (theta_min = 0) under Jacobi.",
+    )
     jac = [(e["scenario"], traces.get(e["scenario"], {})) for e in tables["study"] if e["group"] == "jacobi"]
     jac = [(n, tr) for n, tr in jac if _has(tr, "e")]
     if jac:
@@ -88,17 +102,29 @@ def figures(fig_dir: Path, tables: dict, traces: Traces) -> dict[str, dict]:
 def paper_method(plt, save: Save, paper: dict) -> None:
     """Figs. 3-10 of the paper's method on the paper scenario (`paper`: its traces)."""
     if _has(paper, "angle"):
-        save("fig03_tracking", _fig03_tracking(plt, paper),
-             "Fig. 3: attitude tracking of the paper's method (reference assumed: 0.2 sin(0.5 t) rad).")
-        save("fig04_errors", _fig04_errors(plt, paper),
-             "Fig. 4: tracking errors of the paper's method; left the transient, right the whole run.")
+        save(
+            "fig03_tracking",
+            _fig03_tracking(plt, paper),
+            "Fig. 3: attitude tracking of the paper's method (reference assumed: 0.2 sin(0.5 t) rad).",
+        )
+        save(
+            "fig04_errors",
+            _fig04_errors(plt, paper),
+            "Fig. 4: tracking errors of the paper's method; left the transient, right the whole run.",
+        )
     if _has(paper, "theta_hat"):
-        save("fig05_07_theta_hat", _fig05_07_theta_hat(plt, paper),
-             "Figs. 5-7: theta_hat against the true 1/J - 1 (the inertia switches at 40 s).")
+        save(
+            "fig05_07_theta_hat",
+            _fig05_07_theta_hat(plt, paper),
+            "Figs. 5-7: theta_hat against the true 1/J - 1 (the inertia switches at 40 s).",
+        )
     if _has(paper, "G1_hat") and "G1_truth" in paper:
-        save("fig08_10_G1_hat", _fig08_10_g1_hat(plt, paper),
-             "Figs. 8-10: the USDE's G1_hat against the true G1 and against what it tracks when "
-             "theta_hat is wrong, G1 + R diag(theta - theta_hat) tau.")
+        save(
+            "fig08_10_G1_hat",
+            _fig08_10_g1_hat(plt, paper),
+            "Figs. 8-10: the USDE's G1_hat against the true G1 and against what it tracks when "
+            "theta_hat is wrong, G1 + R diag(theta - theta_hat) tau.",
+        )
 
 
 def _fig03_tracking(plt, paper: dict):
@@ -246,10 +272,18 @@ def comparison(plt, save: Save, runs: dict, comp: list[tuple[str, dict]], n_cont
     """|e| of every controller side by side, and each one's torques."""
     if not comp:
         return
-    fig = _error_magnitudes(plt, comp, runs, f"Tracking error magnitude of the {count(n_controllers)} controllers "
-                            "(block maxima, log scale)", switch_at=40.0)
-    save("fig_comparison_errors", fig,
-         f"Side by side: |e| of the {count(n_controllers)} controllers on a log scale; the inertia switches at 40 s.")
+    fig = _error_magnitudes(
+        plt,
+        comp,
+        runs,
+        f"Tracking error magnitude of the {count(n_controllers)} controllers (block maxima, log scale)",
+        switch_at=40.0,
+    )
+    save(
+        "fig_comparison_errors",
+        fig,
+        f"Side by side: |e| of the {count(n_controllers)} controllers on a log scale; the inertia switches at 40 s.",
+    )
     for n, tr in comp:
         fig, axs = plt.subplots(3, 2, figsize=(12, 7), sharex="col")
         for i, v in enumerate(VEC):

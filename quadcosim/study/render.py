@@ -22,8 +22,13 @@ from .findings import findings
 from .format import count, fmt, outcome, table
 
 WINDOW_NAMES = ("0-2", "2-40", "40-42", "42-80", "all")
-WINDOW_TITLES = {"0-2": "0-2 s (initial transient)", "2-40": "2-40 s (steady, first inertia)",
-                 "40-42": "40-42 s (inertia switch)", "42-80": "42-80 s (steady, second inertia)", "all": "0-80 s (whole run)"}
+WINDOW_TITLES = {
+    "0-2": "0-2 s (initial transient)",
+    "2-40": "2-40 s (steady, first inertia)",
+    "40-42": "40-42 s (inertia switch)",
+    "42-80": "42-80 s (steady, second inertia)",
+    "all": "0-80 s (whole run)",
+}
 SWEEP_HINT = "quadcosim sweep scenarios/sweeps/<file>.toml"
 
 
@@ -38,7 +43,7 @@ def assumptions(tables: dict) -> list[str]:
     return [
         "**Reference trajectory (assumed).** Theta_d(t) = 0.2 sin(0.5 t) rad on roll, pitch and yaw. The paper does not "
         "state its reference; every comparison with its numbers rests on this assumption (DESIGN section 4).",
-        "**The paper's table unit.** Tables 2 and 3 print \"RMSE (rad)\", but the quantity is eq. (41), "
+        '**The paper\'s table unit.** Tables 2 and 3 print "RMSE (rad)", but the quantity is eq. (41), '
         "sigma_e = sqrt(mean((|e| - mean|e|)^2)), the standard deviation of |e| (not an RMSE), and the values look like "
         "degrees. We give sigma_e in deg and in rad, and the RMSE separately.",
         "**Adaptive law.** sigma = phi^T e_Omega with phi = R diag(tau) (the paper prints phi e_Omega; its Lyapunov "
@@ -77,11 +82,14 @@ def _comparators() -> str:
     """What the comparators estimate, from the registry."""
     theta_only = [k for k in CONTROLLERS.values() if k.estimates_theta and k.lumped_truth is None]
     lumped = [k for k in CONTROLLERS.values() if k.lumped_truth == DW]
-    return ("**Comparators.** " + "".join(f"{k.label.capitalize()} {k.reference}: G1_hat = 0, same adaptive law and "
-                                          "projection. " for k in theta_only)
-            + ", ".join(f"{k.label} {k.reference}" for k in lumped) + ": theta_hat = 0 and one lumped estimate of "
-            "Dw = G1 + G2 (so their G1_hat columns are compared with G1 + G2). "
-            f"All {count(len(CONTROLLERS))} share the backstepping law (25), (29) with k_Theta = 5, k_Omega = 10.")
+    return (
+        "**Comparators.** "
+        + "".join(f"{k.label.capitalize()} {k.reference}: G1_hat = 0, same adaptive law and projection. " for k in theta_only)
+        + ", ".join(f"{k.label} {k.reference}" for k in lumped)
+        + ": theta_hat = 0 and one lumped estimate of "
+        "Dw = G1 + G2 (so their G1_hat columns are compared with G1 + G2). "
+        f"All {count(len(CONTROLLERS))} share the backstepping law (25), (29) with k_Theta = 5, k_Omega = 10."
+    )
 
 
 def main_table(tables: dict) -> str:
@@ -90,10 +98,24 @@ def main_table(tables: dict) -> str:
         p = r.get("paper") or {}
         d = r.get("sigma_e_deg") or {}
         rad = r.get("sigma_e_rad") or {}
-        rows.append([r["paper_table"] or r["label"], *[p.get(a) for a in AXES], *[d.get(a) for a in AXES],
-                     *[rad.get(a) for a in AXES]])
-    return table(["method (paper's row)", "paper roll", "paper pitch", "paper yaw", "ours sigma_e roll [deg]", "pitch [deg]",
-                  "yaw [deg]", "ours sigma_e roll [rad]", "pitch [rad]", "yaw [rad]"], rows)
+        rows.append(
+            [r["paper_table"] or r["label"], *[p.get(a) for a in AXES], *[d.get(a) for a in AXES], *[rad.get(a) for a in AXES]]
+        )
+    return table(
+        [
+            "method (paper's row)",
+            "paper roll",
+            "paper pitch",
+            "paper yaw",
+            "ours sigma_e roll [deg]",
+            "pitch [deg]",
+            "yaw [deg]",
+            "ours sigma_e roll [rad]",
+            "pitch [rad]",
+            "yaw [rad]",
+        ],
+        rows,
+    )
 
 
 def window_tables(tables: dict, names: list[str]) -> list[str]:
@@ -107,28 +129,88 @@ def window_tables(tables: dict, names: list[str]) -> list[str]:
             ef = r.get("effort", {}).get(w)
             if not tr:
                 continue
-            rows_a.append([r["label"], *[tr[a]["sigma_e_deg"] for a in AXES], *[tr[a]["sigma_e_rad"] for a in AXES],
-                           *[tr[a]["rmse_deg"] for a in AXES]])
-            rows_b.append([r["label"], *[tr[a]["iae"] for a in AXES], *[tr[a]["itae"] for a in AXES],
-                           *[tr[a]["max_abs_deg"] for a in AXES]])
+            rows_a.append(
+                [
+                    r["label"],
+                    *[tr[a]["sigma_e_deg"] for a in AXES],
+                    *[tr[a]["sigma_e_rad"] for a in AXES],
+                    *[tr[a]["rmse_deg"] for a in AXES],
+                ]
+            )
+            rows_b.append(
+                [r["label"], *[tr[a]["iae"] for a in AXES], *[tr[a]["itae"] for a in AXES], *[tr[a]["max_abs_deg"] for a in AXES]]
+            )
             if ef:
-                rows_c.append([r["label"], *[ef[f"tau_{v}"]["effort"] for v in VEC], *[ef[f"tau_{v}"]["peak"] for v in VEC],
-                               *[ef[f"tau_{v}"]["tv"] for v in VEC]])
+                rows_c.append(
+                    [
+                        r["label"],
+                        *[ef[f"tau_{v}"]["effort"] for v in VEC],
+                        *[ef[f"tau_{v}"]["peak"] for v in VEC],
+                        *[ef[f"tau_{v}"]["tv"] for v in VEC],
+                    ]
+                )
         out.append(f"### Window {WINDOW_TITLES[w]}")
-        out.append(table(["controller", "sigma_e roll [deg]", "pitch", "yaw", "sigma_e roll [rad]", "pitch", "yaw",
-                          "RMSE roll [deg]", "pitch", "yaw"], rows_a))
-        out.append(table(["controller", "IAE roll [rad.s]", "pitch", "yaw", "ITAE roll [rad.s2]", "pitch", "yaw",
-                          "max abs e roll [deg]", "pitch", "yaw"], rows_b))
-        out.append(table(["controller", "effort tau_x [N2.m2.s]", "tau_y", "tau_z", "peak tau_x [N.m]", "tau_y", "tau_z",
-                          "TV tau_x [N.m]", "tau_y", "tau_z"], rows_c))
+        out.append(
+            table(
+                [
+                    "controller",
+                    "sigma_e roll [deg]",
+                    "pitch",
+                    "yaw",
+                    "sigma_e roll [rad]",
+                    "pitch",
+                    "yaw",
+                    "RMSE roll [deg]",
+                    "pitch",
+                    "yaw",
+                ],
+                rows_a,
+            )
+        )
+        out.append(
+            table(
+                [
+                    "controller",
+                    "IAE roll [rad.s]",
+                    "pitch",
+                    "yaw",
+                    "ITAE roll [rad.s2]",
+                    "pitch",
+                    "yaw",
+                    "max abs e roll [deg]",
+                    "pitch",
+                    "yaw",
+                ],
+                rows_b,
+            )
+        )
+        out.append(
+            table(
+                [
+                    "controller",
+                    "effort tau_x [N2.m2.s]",
+                    "tau_y",
+                    "tau_z",
+                    "peak tau_x [N.m]",
+                    "tau_y",
+                    "tau_z",
+                    "TV tau_x [N.m]",
+                    "tau_y",
+                    "tau_z",
+                ],
+                rows_c,
+            )
+        )
     return out
 
 
 def sweeps_section(tables: dict, out_dir: Path) -> list[str]:
     sw = tables.get("sweeps") or []
     if not sw:
-        return [f"No sweep results were found (no results/sweeps/*/summary.md). To produce them: `{SWEEP_HINT}`, then "
-                "run `quadcosim reproduce` again (or pass `--sweeps DIR ...`)."]
+        return [
+            f"No sweep results were found (no results/sweeps/*/summary.md). To produce them: `{SWEEP_HINT}`, then "
+            "run `quadcosim reproduce` again (or pass `--sweeps DIR ...`)."
+        ]
     out = []
     for s in sw:
         d = Path(s["dir"])
@@ -149,21 +231,24 @@ def sweeps_section(tables: dict, out_dir: Path) -> list[str]:
 def markdown(tables: dict, figs: dict[str, dict], out_dir: Path) -> str:
     runs = tables["runs"]
     comp_names = [r["scenario"] for r in tables["comparison"]]
-    parts = ["# Reproduction study: adaptive control with a USDE for quadrotor attitude",
-             f"Generated by `quadcosim reproduce` from {len(runs)} co-simulation runs of the FMUs "
-             f"(wall time {fmt(tables.get('wall_time_s'), 3)} s). Every number below is in `tables.json`; the time series "
-             "are in `runs/<scenario>/timeseries.csv`.",
-             "## Assumptions and interpretations",
-             "\n".join(f"- {a}" for a in assumptions(tables)),
-             "## Main table: the paper's Tables 2 and 3 beside ours",
-             "The paper's values as printed (labelled \"RMSE (rad)\"; eq. (41)'s sigma_e, apparently in degrees) and our "
-             "sigma_e per eq. (41) over the whole run (0-80 s), in degrees and radians. Paper scenario, every FMU "
-             "parameter at its default, Gauss-Seidel, reference 0.2 sin(0.5 t) rad assumed.",
-             main_table(tables)]
+    parts = [
+        "# Reproduction study: adaptive control with a USDE for quadrotor attitude",
+        f"Generated by `quadcosim reproduce` from {len(runs)} co-simulation runs of the FMUs "
+        f"(wall time {fmt(tables.get('wall_time_s'), 3)} s). Every number below is in `tables.json`; the time series "
+        "are in `runs/<scenario>/timeseries.csv`.",
+        "## Assumptions and interpretations",
+        "\n".join(f"- {a}" for a in assumptions(tables)),
+        "## Main table: the paper's Tables 2 and 3 beside ours",
+        "The paper's values as printed (labelled \"RMSE (rad)\"; eq. (41)'s sigma_e, apparently in degrees) and our "
+        "sigma_e per eq. (41) over the whole run (0-80 s), in degrees and radians. Paper scenario, every FMU "
+        "parameter at its default, Gauss-Seidel, reference 0.2 sin(0.5 t) rad assumed.",
+        main_table(tables),
+    ]
     surprises = [n for n, r in runs.items() if r.get("surprise") or "crash" in r]
     if surprises:
-        parts.append("**Unexpected outcomes:** " +
-                     "; ".join(f"{runs[n]['label']} ({n}): {outcome(runs[n])}" for n in surprises) + ".")
+        parts.append(
+            "**Unexpected outcomes:** " + "; ".join(f"{runs[n]['label']} ({n}): {outcome(runs[n])}" for n in surprises) + "."
+        )
     parts.append("## Findings")
     parts.extend(findings(tables))
     parts.append("## Tables per window (paper scenario, defaults)")
@@ -177,17 +262,19 @@ def markdown(tables: dict, figs: dict[str, dict], out_dir: Path) -> str:
     rows = []
     for n, r in runs.items():
         ov = ", ".join(f"{k} = {fmt(v)}" for k, v in r.get("overrides", {}).items()) or "defaults"
-        rows.append([f"`{n}`", r["label"], r["controller"], r["algorithm"], ov, outcome(r), r.get("rows"),
-                     r.get("wall_time_s")])
+        rows.append([f"`{n}`", r["label"], r["controller"], r["algorithm"], ov, outcome(r), r.get("rows"), r.get("wall_time_s")])
     parts.append(table(["scenario", "what", "controller FMU", "master", "parameters", "outcome", "steps", "wall [s]"], rows))
     logs = [(n, r["fmu_log_errors"]) for n, r in runs.items() if r.get("fmu_log_errors")]
     if logs:
-        parts.append("FMU error messages of the runs that stopped:\n\n" + "\n".join(
-            f"- `{n}`: " + " | ".join(f"`{m}`" for m in msgs) for n, msgs in logs))
+        parts.append(
+            "FMU error messages of the runs that stopped:\n\n"
+            + "\n".join(f"- `{n}`: " + " | ".join(f"`{m}`" for m in msgs) for n, msgs in logs)
+        )
     return "\n\n".join(parts) + "\n"
 
 
 # -- Markdown to HTML (the subset the report uses) -------------------------------------------------------------
+
 
 def _inline(text: str) -> str:
     parts = re.split(r"(`[^`]*`)", text)
@@ -226,7 +313,7 @@ def to_html(md: str, base: Path, title: str = "Reproduction study") -> str:
             j = i + 1
             while j < len(lines) and not lines[j].startswith("```"):
                 j += 1
-            out.append("<pre>" + html.escape("\n".join(lines[i + 1:j])) + "</pre>")
+            out.append("<pre>" + html.escape("\n".join(lines[i + 1 : j])) + "</pre>")
             i = j + 1
             continue
         m = re.match(r"^(#{1,6}) (.*)$", line)
@@ -249,9 +336,13 @@ def to_html(md: str, base: Path, title: str = "Reproduction study") -> str:
                 rows.append([c.strip().replace("\\|", "|") for c in cells])
                 i += 1
             head, body = rows[0], [r for r in rows[1:] if not all(re.fullmatch(r":?-+:?", c) for c in r)]
-            out.append("<table><thead><tr>" + "".join(f"<th>{_inline(c)}</th>" for c in head) + "</tr></thead><tbody>" +
-                       "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in body) +
-                       "</tbody></table>")
+            out.append(
+                "<table><thead><tr>"
+                + "".join(f"<th>{_inline(c)}</th>" for c in head)
+                + "</tr></thead><tbody>"
+                + "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in body)
+                + "</tbody></table>"
+            )
             continue
         if re.match(r"^\s*[-*] ", line):
             items = []
@@ -264,16 +355,25 @@ def to_html(md: str, base: Path, title: str = "Reproduction study") -> str:
             out.append("<ul>" + "".join(f"<li>{_inline(x)}</li>" for x in items) + "</ul>")
             continue
         para = []
-        while i < len(lines) and lines[i].strip() and not lines[i].startswith(("|", "#", "```")) \
-                and not re.match(r"^\s*[-*] ", lines[i]) and not re.match(r"^!\[", lines[i]):
+        while (
+            i < len(lines)
+            and lines[i].strip()
+            and not lines[i].startswith(("|", "#", "```"))
+            and not re.match(r"^\s*[-*] ", lines[i])
+            and not re.match(r"^!\[", lines[i])
+        ):
             para.append(lines[i])
             i += 1
         out.append("<p>" + _inline(" ".join(para)) + "</p>")
-    style = ("body{font-family:sans-serif;max-width:78em;margin:2em auto;padding:0 1em;line-height:1.4}"
-             "table{border-collapse:collapse;margin:0.8em 0;font-size:85%}td,th{border:1px solid #bbb;padding:2px 6px}"
-             "th{background:#eee}img{max-width:100%}code{background:#f3f3f3}pre{background:#f6f6f6;padding:1em}")
-    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
-            f"<style>{style}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n")
+    style = (
+        "body{font-family:sans-serif;max-width:78em;margin:2em auto;padding:0 1em;line-height:1.4}"
+        "table{border-collapse:collapse;margin:0.8em 0;font-size:85%}td,th{border:1px solid #bbb;padding:2px 6px}"
+        "th{background:#eee}img{max-width:100%}code{background:#f3f3f3}pre{background:#f6f6f6;padding:1em}"
+    )
+    return (
+        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
+        f"<style>{style}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n"
+    )
 
 
 def write(out: Path, tables: dict, traces: dict[str, dict]) -> dict[str, dict]:

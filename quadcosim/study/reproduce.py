@@ -49,8 +49,14 @@ def find_sweeps(dirs: list[Path] | None) -> list[dict]:
             found.append(d)
     else:
         found = sorted(p.parent for p in (Path.cwd() / "results" / "sweeps").glob("*/summary.md"))
-    return [{"dir": str(d), "summary_md": str(d / "summary.md"),
-             "summary_json": str(d / "summary.json") if (d / "summary.json").is_file() else None} for d in found]
+    return [
+        {
+            "dir": str(d),
+            "summary_md": str(d / "summary.md"),
+            "summary_json": str(d / "summary.json") if (d / "summary.json").is_file() else None,
+        }
+        for d in found
+    ]
 
 
 # -- worker side -------------------------------------------------------------------------------------------
@@ -73,20 +79,32 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str) -> dict:
         params = effective_parameters(sc)
         events, traces = ({}, {"t": [], "head_t": []})
         if res.time is not None and res.rows > 0:
-            events, traces = analyse(sc, res.time[:res.rows], res.data[:res.rows], res.columns, params)
+            events, traces = analyse(sc, res.time[: res.rows], res.data[: res.rows], res.columns, params)
         err = res.error
-        return {"name": name, "metrics": summary.metrics, "log": list(res.log), "params": params,
-                "stop_time": (None if err is None else getattr(err, "time", None)),
-                "failed_instance": (None if err is None else getattr(err, "instance", None)),
-                "events": events, "traces": traces, "wall": time.perf_counter() - t0}
+        return {
+            "name": name,
+            "metrics": summary.metrics,
+            "log": list(res.log),
+            "params": params,
+            "stop_time": (None if err is None else getattr(err, "time", None)),
+            "failed_instance": (None if err is None else getattr(err, "instance", None)),
+            "events": events,
+            "traces": traces,
+            "wall": time.perf_counter() - t0,
+        }
     except ScenarioError:
         raise
     except Exception as exc:  # a crash (not a simulation stop): reported, the study goes on
-        return {"name": name, "crash": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc(),
-                "wall": time.perf_counter() - t0}
+        return {
+            "name": name,
+            "crash": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc(),
+            "wall": time.perf_counter() - t0,
+        }
 
 
 # -- compute cost of each controller ----------------------------------------------------------------------
+
 
 def controller_costs() -> dict:
     """Per-step costs of every registered controller, measured in process by quadcosim.bench.costs."""
@@ -96,12 +114,15 @@ def controller_costs() -> dict:
         full, own = _costs.estimator_costs(), _costs.estimator_only_costs()
     except (ImportError, AttributeError) as exc:
         return {"source": f"not measured: quadcosim.bench.costs unavailable ({exc})", "controllers": {}}
-    return {"source": "quadcosim.bench.costs: estimator_costs() and estimator_only_costs(), median of interleaved rounds "
-                      "on a recorded closed-loop input trajectory, in process",
-            "controllers": {m: {"step_us": float(full[m]), "estimator_us": float(own[m])} for m in full if m in own}}
+    return {
+        "source": "quadcosim.bench.costs: estimator_costs() and estimator_only_costs(), median of interleaved rounds "
+        "on a recorded closed-loop input trajectory, in process",
+        "controllers": {m: {"step_us": float(full[m]), "estimator_us": float(own[m])} for m in full if m in own},
+    }
 
 
 # -- the study ------------------------------------------------------------------------------------------
+
 
 @dataclass
 class StudyResult:
@@ -132,8 +153,15 @@ def _progress(total: int, enabled: bool) -> tuple[Callable[[str], None], Callabl
     return note, lambda: None
 
 
-def run_study(out: Path, jobs: int | None = None, fmu_dir: Path | None = None, scenario_dir: Path | None = None,
-              sweeps: list[Path] | None = None, progress: bool | None = None, study: tuple[StudyRun, ...] = STUDY) -> StudyResult:
+def run_study(
+    out: Path,
+    jobs: int | None = None,
+    fmu_dir: Path | None = None,
+    scenario_dir: Path | None = None,
+    sweeps: list[Path] | None = None,
+    progress: bool | None = None,
+    study: tuple[StudyRun, ...] = STUDY,
+) -> StudyResult:
     """Run every study scenario (in parallel), the in-process checks and the cost measurement; write
     tables.json, the figures and the report into `out`."""
     t_start = time.perf_counter()
@@ -193,26 +221,44 @@ def _fmu_errors(log: list[str]) -> list[str]:
     return [line for line in log if line.startswith(("[Error]", "[Fatal]"))]
 
 
-def build_tables(study: tuple[StudyRun, ...], paths: dict, results: dict[str, dict], check: dict, costs: dict,
-                 sweeps: list[dict], wall: float) -> dict:
+def build_tables(
+    study: tuple[StudyRun, ...], paths: dict, results: dict[str, dict], check: dict, costs: dict, sweeps: list[dict], wall: float
+) -> dict:
     """Everything the report says, as numbers (tables.json)."""
     runs: dict[str, dict] = {}
     for e in study:
         _, sc = paths[e.scenario]
         r = results.get(e.scenario, {"crash": "no result"})
-        base = {"scenario": e.scenario, "group": e.group, "label": e.label, "expect": e.expect,
-                "controller": sc.controller.model, "algorithm": sc.algorithm, "file": f"scenarios/{e.scenario}.toml",
-                "overrides": dict(sc.controller.parameters), "paper_table": sc.paper_table}
+        base = {
+            "scenario": e.scenario,
+            "group": e.group,
+            "label": e.label,
+            "expect": e.expect,
+            "controller": sc.controller.model,
+            "algorithm": sc.algorithm,
+            "file": f"scenarios/{e.scenario}.toml",
+            "overrides": dict(sc.controller.parameters),
+            "paper_table": sc.paper_table,
+        }
         if "crash" in r:
             runs[e.scenario] = {**base, "crash": r["crash"], "completed": False}
             continue
         m = r["metrics"]
         runs[e.scenario] = {
-            **base, "completed": bool(m["completed"]), "rows": m["rows"], "error": m["error"],
-            "stop_time_s": r["stop_time"], "failed_instance": r["failed_instance"], "fmu_log_errors": _fmu_errors(r["log"]),
-            "wall_time_s": m["wall_time_s"], "parameters": r["params"],
-            "tracking": m.get("tracking", {}), "effort": m.get("effort", {}), "estimation": m.get("estimation", {}),
-            "samples": m.get("samples", {}), "events": r["events"],
+            **base,
+            "completed": bool(m["completed"]),
+            "rows": m["rows"],
+            "error": m["error"],
+            "stop_time_s": r["stop_time"],
+            "failed_instance": r["failed_instance"],
+            "fmu_log_errors": _fmu_errors(r["log"]),
+            "wall_time_s": m["wall_time_s"],
+            "parameters": r["params"],
+            "tracking": m.get("tracking", {}),
+            "effort": m.get("effort", {}),
+            "estimation": m.get("estimation", {}),
+            "samples": m.get("samples", {}),
+            "events": r["events"],
             "surprise": (e.expect == "complete" and not m["completed"]) or (e.expect == "stop" and m["completed"]),
         }
     comparison = []
@@ -220,8 +266,12 @@ def build_tables(study: tuple[StudyRun, ...], paths: dict, results: dict[str, di
         if e.group != "comparison":
             continue
         run = runs[e.scenario]
-        row = {"scenario": e.scenario, "label": e.label, "paper_table": run["paper_table"],
-               "paper": PAPER_TABLE.get(run["paper_table"])}
+        row = {
+            "scenario": e.scenario,
+            "label": e.label,
+            "paper_table": run["paper_table"],
+            "paper": PAPER_TABLE.get(run["paper_table"]),
+        }
         tr = run.get("tracking", {}).get("all")
         if tr and run.get("completed"):
             row["sigma_e_deg"] = {a: tr[a]["sigma_e_deg"] for a in AXES}
@@ -232,7 +282,8 @@ def build_tables(study: tuple[StudyRun, ...], paths: dict, results: dict[str, di
         "windows": {k: list(v) for k, v in WINDOWS.items()},
         "paper_table": {"unit_as_printed": "rad (the values look like degrees)", "rows": PAPER_TABLE},
         "study": [{"scenario": e.scenario, "group": e.group, "label": e.label, "expect": e.expect} for e in study],
-        "gamma_runs": list(GAMMA_RUNS), "literal_runs": list(LITERAL_RUNS),
+        "gamma_runs": list(GAMMA_RUNS),
+        "literal_runs": list(LITERAL_RUNS),
         "runs": runs,
         "comparison": comparison,
         "delay_check": {k: v for k, v in check.items() if k != "wall"},

@@ -31,8 +31,8 @@ def _watch_parent() -> None:
 
 def main(workdir: str) -> int:
     _watch_parent()
-    from ..errors import SimulationError
     from ..cosim.runner import run
+    from ..errors import SimulationError
 
     d = Path(workdir)
     with open(d / CHILD_IN, "rb") as f:
@@ -43,8 +43,12 @@ def main(workdir: str) -> int:
         res = {"status": "failed", "error": str(exc), "fail_time_s": exc.time, "metrics": None}
     else:
         err = summary.result.error
-        res = {"status": "ok" if err is None else "failed", "error": str(err) if err is not None else None,
-               "fail_time_s": err.time if err is not None else None, "metrics": summary.metrics}
+        res = {
+            "status": "ok" if err is None else "failed",
+            "error": str(err) if err is not None else None,
+            "fail_time_s": err.time if err is not None else None,
+            "metrics": summary.metrics,
+        }
     tmp = d / (CHILD_OUT + ".tmp")
     tmp.write_text(json.dumps(res, allow_nan=True), encoding="utf-8")
     os.replace(tmp, d / CHILD_OUT)

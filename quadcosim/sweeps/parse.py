@@ -50,8 +50,16 @@ from ..errors import ScenarioError
 from .plan import SCALES, Distribution, SweepDef, quoted
 
 TOP_KEYS = ("sweep", "parameters", "controller_parameters", "grid", "random", "summary")
-SWEEP_KEYS: dict[str, type] = {"name": str, "description": str, "base": str, "controllers": list, "stop": float,
-                               "seed": int, "draws": int, "timeout": float}
+SWEEP_KEYS: dict[str, type] = {
+    "name": str,
+    "description": str,
+    "base": str,
+    "controllers": list,
+    "stop": float,
+    "seed": int,
+    "draws": int,
+    "timeout": float,
+}
 SUMMARY_KEYS: dict[str, type] = {"metrics": list, "divergence": dict, "heatmap": list}
 DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {  # name -> (required, optional)
     "uniform": (("low", "high"), ()),
@@ -106,13 +114,18 @@ def _metric(source: Path, key: str, path: Any, windows: dict[str, tuple[float, f
         raise ScenarioError(source, key, f"expected a metric path string such as 'tracking.2-40.roll.rmse_deg', got {path!r}")
     parts = path.split(".")
     if len(parts) != 4 or parts[0] not in METRIC_PARTS:
-        raise ScenarioError(source, key, f"{path!r}: expected SECTION.WINDOW.NAME.QUANTITY with SECTION one of "
-                                         f"{', '.join(METRIC_PARTS)} (e.g. 'tracking.2-40.roll.rmse_deg')")
+        raise ScenarioError(
+            source,
+            key,
+            f"{path!r}: expected SECTION.WINDOW.NAME.QUANTITY with SECTION one of "
+            f"{', '.join(METRIC_PARTS)} (e.g. 'tracking.2-40.roll.rmse_deg')",
+        )
     section, window, middle, leaf = parts
     if window not in windows:
         a, b = windows["all"]
-        raise ScenarioError(source, key, f"{path!r}: window {window!r} is not in this run of {a:g}-{b:g} s; "
-                                         f"windows: {', '.join(windows)}")
+        raise ScenarioError(
+            source, key, f"{path!r}: window {window!r} is not in this run of {a:g}-{b:g} s; windows: {', '.join(windows)}"
+        )
     middles, leaves = METRIC_PARTS[section]
     if middle not in middles:
         raise ScenarioError(source, key, f"{path!r}: {middle!r} is not one of {', '.join(middles)}")
@@ -123,7 +136,7 @@ def _metric(source: Path, key: str, path: Any, windows: dict[str, tuple[float, f
 
 def _distribution(source: Path, key: str, raw: Any) -> Distribution:
     if not isinstance(raw, dict):
-        raise ScenarioError(source, key, f"expected a table such as {{ dist = \"uniform\", low = 0.7, high = 1.3 }}, got {raw!r}")
+        raise ScenarioError(source, key, f'expected a table such as {{ dist = "uniform", low = 0.7, high = 1.3 }}, got {raw!r}')
     kind = raw.get("dist")
     if kind not in DISTRIBUTIONS:
         raise ScenarioError(source, f"{key}.dist", f"{kind!r}: must be one of {', '.join(DISTRIBUTIONS)}")
@@ -181,11 +194,27 @@ def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None) -> Sw
     name = vals.get("name") or source.stem
     if not name or any(ch in name for ch in "/\\") or name in (".", ".."):
         raise ScenarioError(source, "sweep.name", f"{name!r}: must be a plain folder name")
-    sweep = SweepDef(name=name, description=vals.get("description", ""), source=source, base_path=base_path, base=base,
-                     controllers=list(controllers), fmu_dir=ctrl_dir, stop=stop, seed=seed, draws=draws,
-                     timeout=vals.get("timeout"), parameters=parameters, controller_parameters=cparams, grid=grid,
-                     random=random, metrics=metrics_, divergence=divergence, heatmap=heatmap,
-                     keep_base_controller=keep_base_controller)
+    sweep = SweepDef(
+        name=name,
+        description=vals.get("description", ""),
+        source=source,
+        base_path=base_path,
+        base=base,
+        controllers=list(controllers),
+        fmu_dir=ctrl_dir,
+        stop=stop,
+        seed=seed,
+        draws=draws,
+        timeout=vals.get("timeout"),
+        parameters=parameters,
+        controller_parameters=cparams,
+        grid=grid,
+        random=random,
+        metrics=metrics_,
+        divergence=divergence,
+        heatmap=heatmap,
+        keep_base_controller=keep_base_controller,
+    )
     sweep.plan()  # validates every run's parameters now, so that a bad value is reported before anything runs
     return sweep
 
@@ -194,14 +223,14 @@ def _sweep_table(data: dict[str, Any], source: Path, fmu_dir: Path | None) -> tu
     """The [sweep] table's values, and the base scenario it names (loaded: it must have a controller and a plant)."""
     sw = data.get("sweep")
     if sw is None:
-        raise ScenarioError(source, "sweep", "missing; a sweep file needs a [sweep] table with at least base = \"SCENARIO.toml\"")
+        raise ScenarioError(source, "sweep", 'missing; a sweep file needs a [sweep] table with at least base = "SCENARIO.toml"')
     S._unknown(source, "sweep.", sw, SWEEP_KEYS)
     vals: dict[str, Any] = {}
     for k, v in sw.items():
         t = SWEEP_KEYS[k]
         vals[k] = _integer(source, f"sweep.{k}", v) if t is int else S._expect(source, f"sweep.{k}", v, t)
     if "base" not in vals:
-        raise ScenarioError(source, "sweep.base", "missing; give the base scenario file, e.g. base = \"../paper.toml\"")
+        raise ScenarioError(source, "sweep.base", 'missing; give the base scenario file, e.g. base = "../paper.toml"')
     base_path = _base_path(source, vals["base"])
     base = S.load(base_path, fmu_dir)
     if base.controller is None:
@@ -224,8 +253,11 @@ def _controllers(controllers: list | None, source: Path, base: Scenario, ctrl_di
         if controllers.index(m) != i:
             raise ScenarioError(source, f"sweep.controllers[{i}]", f"{m!r} is listed twice")
         if not (ctrl_dir / f"{m}.fmu").is_file():
-            raise ScenarioError(source, f"sweep.controllers[{i}]", f"{ctrl_dir / f'{m}.fmu'} not found; build the FMUs "
-                                                                   "first: python build_fmu.py (or pass --fmu-dir)")
+            raise ScenarioError(
+                source,
+                f"sweep.controllers[{i}]",
+                f"{ctrl_dir / f'{m}.fmu'} not found; build the FMUs first: python build_fmu.py (or pass --fmu-dir)",
+            )
     return controllers, False
 
 
@@ -248,8 +280,12 @@ def _check_key(source: Path, base: Scenario, key: str, where: str) -> None:
         return
     inst, _, pname = key.partition(".")
     if inst not in base.components or not pname:
-        raise ScenarioError(source, where, f"{key!r}: expected \"instance.parameter\" with instance one of "
-                                           f"{', '.join(base.components)}, or one of {', '.join(SCALES)}")
+        raise ScenarioError(
+            source,
+            where,
+            f'{key!r}: expected "instance.parameter" with instance one of '
+            f"{', '.join(base.components)}, or one of {', '.join(SCALES)}",
+        )
 
 
 def _parameters(table: dict[str, Any], source: Path, base: Scenario) -> dict[str, float]:
@@ -317,15 +353,19 @@ def _seed_and_draws(vals: dict[str, Any], source: Path, random: dict[str, Distri
         if draws is None:
             raise ScenarioError(source, "sweep.draws", "missing; [random] needs the number of draws")
     elif draws is not None or seed is not None:
-        raise ScenarioError(source, "sweep.draws" if draws is not None else "sweep.seed",
-                            "given without a [random] table; remove it or add random variables")
+        raise ScenarioError(
+            source,
+            "sweep.draws" if draws is not None else "sweep.seed",
+            "given without a [random] table; remove it or add random variables",
+        )
     if draws is not None and not 1 <= draws <= 1_000_000:
         raise ScenarioError(source, "sweep.draws", f"{draws!r}: must be between 1 and 1000000")
     return seed, draws
 
 
-def _summary(summary: dict[str, Any], source: Path, windows: dict[str, tuple[float, float]],
-             grid: dict[str, list[float]]) -> tuple[list[str], dict[str, float], list[str]]:
+def _summary(
+    summary: dict[str, Any], source: Path, windows: dict[str, tuple[float, float]], grid: dict[str, list[float]]
+) -> tuple[list[str], dict[str, float], list[str]]:
     """[summary]: (the metrics summarised, the divergence bounds, the two heat-map keys)."""
     S._unknown(source, "summary.", summary, SUMMARY_KEYS)
     mlist = summary.get("metrics", DEFAULT_METRICS)
@@ -336,7 +376,7 @@ def _summary(summary: dict[str, Any], source: Path, windows: dict[str, tuple[flo
         raise ScenarioError(source, "summary.metrics", "lists a metric twice")
     div_raw = summary.get("divergence", {})
     if not isinstance(div_raw, dict):
-        raise ScenarioError(source, "summary.divergence", f"expected a table {{ \"METRIC\" = bound }}, got {div_raw!r}")
+        raise ScenarioError(source, "summary.divergence", f'expected a table {{ "METRIC" = bound }}, got {div_raw!r}')
     divergence = {}
     for m, bound in div_raw.items():
         key = f"summary.divergence.{quoted(m)}"

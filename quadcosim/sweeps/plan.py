@@ -125,10 +125,14 @@ class SweepDef:
 def describe(sc: Scenario) -> dict[str, Any]:
     """The complete resolved description of a run, from which its id is hashed."""
     return {
-        "start": sc.start, "stop": sc.stop, "step": sc.step, "algorithm": sc.algorithm,
-        "components": {c.name: {"model": c.model, "role": c.role,
-                                "parameters": {k: c.parameters[k] for k in sorted(c.parameters)}}
-                       for c in sorted(sc.components.values(), key=lambda c: c.name)},
+        "start": sc.start,
+        "stop": sc.stop,
+        "step": sc.step,
+        "algorithm": sc.algorithm,
+        "components": {
+            c.name: {"model": c.model, "role": c.role, "parameters": {k: c.parameters[k] for k in sorted(c.parameters)}}
+            for c in sorted(sc.components.values(), key=lambda c: c.name)
+        },
         "connections": [[c.src, c.dst] for c in sc.connections],
     }
 
@@ -215,8 +219,9 @@ def _plan(sweep: SweepDef) -> list[RunSpec]:
     ids = [r.id for r in runs]
     if len(set(ids)) != len(ids):
         dup = next(i for i in ids if ids.count(i) > 1)
-        raise ScenarioError(sweep.source, "", f"two runs have the same parameters (id {dup}): a grid or random variable "
-                                              "has no effect")
+        raise ScenarioError(
+            sweep.source, "", f"two runs have the same parameters (id {dup}): a grid or random variable has no effect"
+        )
     return runs
 
 
@@ -225,5 +230,3 @@ def find(sweep: SweepDef, run_id_: str) -> RunSpec:
         if r.id == run_id_:
             return r
     raise KeyError(run_id_)
-
-

@@ -63,8 +63,9 @@ class RunRecord:
         if path.exists():
             if not resume:
                 n = sum(1 for _ in self._read(path))
-                raise RecordError(f"{path} already records {n} run(s) of a sweep: pass --resume to continue it, "
-                                  "or choose another --out")
+                raise RecordError(
+                    f"{path} already records {n} run(s) of a sweep: pass --resume to continue it, or choose another --out"
+                )
             self._open_existing()
         else:
             tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
@@ -102,8 +103,10 @@ class RunRecord:
             reader = csv.reader(f)
             header = next(reader, None)
             if header != self.columns:
-                raise RecordError(f"{self.path} was written for a sweep with other columns (parameters or metrics differ); "
-                                  "choose another --out, or restore the sweep file it was made with")
+                raise RecordError(
+                    f"{self.path} was written for a sweep with other columns (parameters or metrics differ); "
+                    "choose another --out, or restore the sweep file it was made with"
+                )
             for values in reader:
                 if len(values) != len(header):
                     raise RecordError(f"{self.path}, line {reader.line_num}: {len(values)} fields, expected {len(header)}")

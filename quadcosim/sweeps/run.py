@@ -33,9 +33,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import SweepSetupError
 from ..cosim.results import atomic_write_json
 from ..cosim.scenario import Scenario
+from ..errors import SweepSetupError
 from .child import CHILD_IN, CHILD_OUT
 from .plan import RunSpec, SweepDef
 from .record import RunRecord, columns_for
@@ -81,30 +81,46 @@ def _tail(text: str, n: int = 600) -> str:
 def run_task(run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: float | None) -> dict[str, Any]:
     """One run, in a child process; returns {status, error, fail_time_s, wall_s, worker, metrics} and never raises."""
     t0 = time.perf_counter()
-    out: dict[str, Any] = {"id": run_id, "status": "error", "error": None, "fail_time_s": None, "wall_s": None,
-                           "worker": _worker_name(), "metrics": None}
+    out: dict[str, Any] = {
+        "id": run_id,
+        "status": "error",
+        "error": None,
+        "fail_time_s": None,
+        "wall_s": None,
+        "worker": _worker_name(),
+        "metrics": None,
+    }
     try:
         if upload:
             sc = _localize(sc, upload)
         missing = [str(c.fmu) for c in sc.components.values() if not os.access(c.fmu, os.R_OK)]
         if missing:
-            out["error"] = (f"worker {out['worker']} cannot read {', '.join(missing)}: give the workers a shared --fmu-dir "
-                            "or use --upload-fmus")
+            out["error"] = (
+                f"worker {out['worker']} cannot read {', '.join(missing)}: give the workers a shared --fmu-dir "
+                "or use --upload-fmus"
+            )
             return out
         with tempfile.TemporaryDirectory(prefix=f"qc_run_{run_id}_") as d:
             with open(Path(d) / CHILD_IN, "wb") as f:
                 pickle.dump(sc, f)
             env = dict(os.environ, TMPDIR=d)  # the child's FMU extraction goes here and is removed with it
             try:
-                proc = subprocess.run([sys.executable, "-m", "quadcosim.sweeps.child", d], env=env, capture_output=True,
-                                      text=True, timeout=timeout, stdin=subprocess.DEVNULL)
+                proc = subprocess.run(
+                    [sys.executable, "-m", "quadcosim.sweeps.child", d],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    timeout=timeout,
+                    stdin=subprocess.DEVNULL,
+                )
             except subprocess.TimeoutExpired:
                 out["error"] = f"the run exceeded the sweep's timeout of {timeout:g} s and was stopped"
                 return out
             result_file = Path(d) / CHILD_OUT
             if proc.returncode != 0 or not result_file.is_file():
-                how = (f"signal {signal.Signals(-proc.returncode).name}" if proc.returncode < 0
-                       else f"exit status {proc.returncode}")
+                how = (
+                    f"signal {signal.Signals(-proc.returncode).name}" if proc.returncode < 0 else f"exit status {proc.returncode}"
+                )
                 out["error"] = f"the simulation process ended with {how}: {_tail(proc.stderr) or 'no message'}"
                 return out
             res = json.loads(result_file.read_text(encoding="utf-8"))
@@ -217,8 +233,7 @@ def _connect(scheduler: str | None, workers: int | None):
         except (OSError, TimeoutError) as exc:
             raise SweepSetupError(f"cannot connect to the Dask scheduler at {scheduler}: {exc}") from None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
     try:
         return Client(cluster), cluster
     except BaseException:
@@ -244,8 +259,10 @@ def _prepare_workers(client, files: list[Path], upload: bool, echo: Callable[[st
     bad = {w: m for w, m in missing.items() if m}
     if bad:
         w, m = next(iter(bad.items()))
-        raise SweepSetupError(f"{len(bad)} worker(s) cannot read the FMUs (e.g. {w}: {', '.join(m)}); give the workers a "
-                              "shared folder with --fmu-dir, or pass --upload-fmus")
+        raise SweepSetupError(
+            f"{len(bad)} worker(s) cannot read the FMUs (e.g. {w}: {', '.join(m)}); give the workers a "
+            "shared folder with --fmu-dir, or pass --upload-fmus"
+        )
     return None
 
 
@@ -255,9 +272,17 @@ def _fmu_guids(files: list[Path]) -> dict[str, str]:
     return {str(p): read_model_description(str(p)).guid for p in files}
 
 
-def run_sweep(sweep: SweepDef, out_dir: Path, *, scheduler: str | None = None, workers: int | None = None,
-              resume: bool = False, upload: bool = False, progress: bool | None = None,
-              echo: Callable[[str], None] = print) -> SweepOutcome:
+def run_sweep(
+    sweep: SweepDef,
+    out_dir: Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    resume: bool = False,
+    upload: bool = False,
+    progress: bool | None = None,
+    echo: Callable[[str], None] = print,
+) -> SweepOutcome:
     """Run every run of `sweep` not yet in out_dir/runs.csv, record each as it finishes, then summarise."""
     from .summary import write_summary
 
@@ -278,11 +303,22 @@ def run_sweep(sweep: SweepDef, out_dir: Path, *, scheduler: str | None = None, w
             changed = sorted(Path(p).stem for p, g in guids.items() if p in old and old[p] != g)
             if changed:
                 echo(f"warning: {', '.join(changed)} changed since the recorded runs were made; the record mixes two builds")
-        atomic_write_json(meta_path, {
-            "name": sweep.name, "source": str(sweep.source), "base": str(sweep.base_path), "seed": sweep.seed,
-            "draws": sweep.draws, "controllers": sweep.controllers, "stop": sweep.stop, "runs": len(plan),
-            "varied": sweep.varied, "metrics": sweep.recorded_metrics, "fmus": guids,
-        })
+        atomic_write_json(
+            meta_path,
+            {
+                "name": sweep.name,
+                "source": str(sweep.source),
+                "base": str(sweep.base_path),
+                "seed": sweep.seed,
+                "draws": sweep.draws,
+                "controllers": sweep.controllers,
+                "stop": sweep.stop,
+                "runs": len(plan),
+                "varied": sweep.varied,
+                "metrics": sweep.recorded_metrics,
+                "fmus": guids,
+            },
+        )
         note = f"; {stale} recorded run(s) are not in this sweep file and are left out of the summary" if stale else ""
         if record.torn:
             note += "; a torn last row (interrupted write) was cut off and that run is done again"
@@ -301,8 +337,17 @@ def run_sweep(sweep: SweepDef, out_dir: Path, *, scheduler: str | None = None, w
     return SweepOutcome(len(plan), before, len(todo), counts, stale, time.perf_counter() - t0, complete)
 
 
-def _execute(sweep: SweepDef, todo: list[RunSpec], record: RunRecord, out_dir: Path, scheduler: str | None,
-             workers: int | None, upload: bool, progress: bool | None, echo: Callable[[str], None]) -> None:
+def _execute(
+    sweep: SweepDef,
+    todo: list[RunSpec],
+    record: RunRecord,
+    out_dir: Path,
+    scheduler: str | None,
+    workers: int | None,
+    upload: bool,
+    progress: bool | None,
+    echo: Callable[[str], None],
+) -> None:
     from distributed import as_completed
     from tqdm import tqdm
 
@@ -321,8 +366,9 @@ def _execute(sweep: SweepDef, todo: list[RunSpec], record: RunRecord, out_dir: P
         done = total - len(todo)
         planned = {r.id for r in sweep.plan()}
         failed = sum(1 for row in record.rows.values() if row["status"] != "ok" and row["id"] in planned)
-        bar = tqdm(total=total, initial=done, unit="run", desc=sweep.name, disable=progress is False,
-                   mininterval=0.5, dynamic_ncols=True)
+        bar = tqdm(
+            total=total, initial=done, unit="run", desc=sweep.name, disable=progress is False, mininterval=0.5, dynamic_ncols=True
+        )
         bar.set_postfix(failed=failed, left=len(todo))
         left = len(todo)
         runs_dir = out_dir / "runs"
@@ -335,10 +381,20 @@ def _execute(sweep: SweepDef, todo: list[RunSpec], record: RunRecord, out_dir: P
             row = row_for(sweep, spec, res)
             with _deferred_sigint():
                 if spec.id not in record:
-                    atomic_write_json(runs_dir / f"{spec.id}.json", {
-                        "id": spec.id, "controller": spec.controller, "draw": spec.draw, "values": spec.values,
-                        "status": row["status"], "error": row["error"], "worker": row["worker"],
-                        "run": spec.description(), "metrics": _finite(res.get("metrics"))})
+                    atomic_write_json(
+                        runs_dir / f"{spec.id}.json",
+                        {
+                            "id": spec.id,
+                            "controller": spec.controller,
+                            "draw": spec.draw,
+                            "values": spec.values,
+                            "status": row["status"],
+                            "error": row["error"],
+                            "worker": row["worker"],
+                            "run": spec.description(),
+                            "metrics": _finite(res.get("metrics")),
+                        },
+                    )
                     if record.append(row):
                         left -= 1
                         failed += row["status"] != "ok"
@@ -371,4 +427,3 @@ def _finite(obj: Any) -> Any:
 
 
 __all__ = ["run_sweep", "run_task", "SweepOutcome", "FmuUpload", "row_for", "metric_value"]
-

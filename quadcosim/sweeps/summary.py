@@ -24,18 +24,38 @@ from ..cosim.results import atomic_write_bytes, atomic_write_json
 from .plan import RunSpec, SweepDef
 from .record import parse_float
 
-REFERENCE_NOTE = ("The attitude reference is the base scenario's; the paper does not state its reference, the project "
-                  "assumes Theta_d(t) = 0.2 sin(0.5 t) [1, 1, 1] rad (DESIGN section 4).")
+REFERENCE_NOTE = (
+    "The attitude reference is the base scenario's; the paper does not state its reference, the project "
+    "assumes Theta_d(t) = 0.2 sin(0.5 t) [1, 1, 1] rad (DESIGN section 4)."
+)
 
 
 def _stats(values: Sequence[float]) -> dict[str, float | int | None]:
     if not values:
-        return {"n": 0, "median": None, "q1": None, "q3": None, "iqr": None, "min": None, "max": None, "worst": None,
-                "mean": None}
+        return {
+            "n": 0,
+            "median": None,
+            "q1": None,
+            "q3": None,
+            "iqr": None,
+            "min": None,
+            "max": None,
+            "worst": None,
+            "mean": None,
+        }
     a = np.asarray(values, dtype=float)
     q1, med, q3 = (float(x) for x in np.percentile(a, [25, 50, 75]))
-    return {"n": int(a.size), "median": med, "q1": q1, "q3": q3, "iqr": q3 - q1, "min": float(a.min()),
-            "max": float(a.max()), "worst": float(a.max()), "mean": float(a.mean())}
+    return {
+        "n": int(a.size),
+        "median": med,
+        "q1": q1,
+        "q3": q3,
+        "iqr": q3 - q1,
+        "min": float(a.min()),
+        "max": float(a.max()),
+        "worst": float(a.max()),
+        "mean": float(a.mean()),
+    }
 
 
 def _shown(path: Path) -> str:
@@ -73,10 +93,21 @@ def summarise(sweep: SweepDef, rows: dict[str, dict[str, str]]) -> dict[str, Any
     for r in plan:
         by_ctrl[r.controller].append(r)
     out: dict[str, Any] = {
-        "sweep": sweep.name, "description": sweep.description, "source": _shown(sweep.source), "base": _shown(sweep.base_path),
-        "stop_s": sweep.stop, "seed": sweep.seed, "draws": sweep.draws, "controllers": sweep.controllers,
-        "grid": sweep.grid, "random": {k: d.describe() for k, d in sweep.random.items()},
-        "metrics": sweep.metrics, "divergence": sweep.divergence, "runs": {}, "per_controller": {}, "heatmaps": [],
+        "sweep": sweep.name,
+        "description": sweep.description,
+        "source": _shown(sweep.source),
+        "base": _shown(sweep.base_path),
+        "stop_s": sweep.stop,
+        "seed": sweep.seed,
+        "draws": sweep.draws,
+        "controllers": sweep.controllers,
+        "grid": sweep.grid,
+        "random": {k: d.describe() for k, d in sweep.random.items()},
+        "metrics": sweep.metrics,
+        "divergence": sweep.divergence,
+        "runs": {},
+        "per_controller": {},
+        "heatmaps": [],
     }
     total = {"planned": len(plan), "recorded": 0, "ok": 0, "failed": 0, "error": 0}
     for model, specs in by_ctrl.items():
@@ -87,12 +118,18 @@ def summarise(sweep: SweepDef, rows: dict[str, dict[str, str]]) -> dict[str, Any
         n_div = sum(1 for row in ok if _diverged(sweep, row))
         n = len(recorded)
         entry: dict[str, Any] = {
-            "runs": len(specs), "recorded": n, "ok": len(ok), "failed": n_failed, "error": n_error, "diverged": n_div,
+            "runs": len(specs),
+            "recorded": n,
+            "ok": len(ok),
+            "failed": n_failed,
+            "error": n_error,
+            "diverged": n_div,
             "failure_rate": (n_failed + n_error) / n if n else None,
             "divergence_rate": (n_failed + n_error + n_div) / n if n else None,
             "metrics": {m: _stats([v for v in (parse_float(row.get(m)) for row in ok) if v is not None]) for m in sweep.metrics},
-            "failures": [{"id": row["id"], "status": row["status"], "error": row["error"]}
-                         for row in recorded if row["status"] != "ok"][:3],
+            "failures": [
+                {"id": row["id"], "status": row["status"], "error": row["error"]} for row in recorded if row["status"] != "ok"
+            ][:3],
         }
         out["per_controller"][model] = entry
         total["recorded"] += n
@@ -116,9 +153,19 @@ def summarise(sweep: SweepDef, rows: dict[str, dict[str, str]]) -> dict[str, Any
                         vals = [v for v in (parse_float(row.get(m)) for row in cell if row["status"] == "ok") if v is not None]
                         med[j][i] = float(np.median(vals)) if vals else None
                         fails[j][i] = sum(1 for row in cell if row["status"] != "ok")
-                out["heatmaps"].append({"controller": model, "metric": m, "x": kx, "y": ky, "x_values": xs, "y_values": ys,
-                                        "median": med, "failed": fails,
-                                        "figure": f"heat_{_slug(model)}_{_slug(m)}.png"})
+                out["heatmaps"].append(
+                    {
+                        "controller": model,
+                        "metric": m,
+                        "x": kx,
+                        "y": ky,
+                        "x_values": xs,
+                        "y_values": ys,
+                        "median": med,
+                        "failed": fails,
+                        "figure": f"heat_{_slug(model)}_{_slug(m)}.png",
+                    }
+                )
     return out
 
 
@@ -140,8 +187,11 @@ def _box_plot(summary: dict[str, Any], sweep: SweepDef, rows: dict[str, dict[str
     data, labels = [], []
     for model in sweep.controllers:
         specs = [r for r in sweep.plan() if r.controller == model]
-        vals = [v for v in (parse_float(rows[r.id].get(metric)) for r in specs if r.id in rows and rows[r.id]["status"] == "ok")
-                if v is not None]
+        vals = [
+            v
+            for v in (parse_float(rows[r.id].get(metric)) for r in specs if r.id in rows and rows[r.id]["status"] == "ok")
+            if v is not None
+        ]
         e = summary["per_controller"][model]
         data.append(vals)
         labels.append(f"{model.replace('Controller', '')}\n{e['ok']} ok, {e['failed'] + e['error']} failed")
@@ -213,50 +263,80 @@ def _markdown(summary: dict[str, Any], sweep: SweepDef, figures: dict[str, str])
         f"(step {sweep.base.step:g} s, {sweep.base.algorithm}).",
         f"- Runs: {runs['planned']} ({shape}); recorded {runs['recorded']}: {runs['ok']} completed, "
         f"{runs['failed']} stopped, {runs['error']} could not run"
-        + ("." if summary["complete"] else f"; **incomplete: {runs['pending']} run(s) not done yet** "
-                                             "(`quadcosim sweep ... --resume` finishes them)."),
+        + (
+            "."
+            if summary["complete"]
+            else f"; **incomplete: {runs['pending']} run(s) not done yet** (`quadcosim sweep ... --resume` finishes them)."
+        ),
         f"- Reproduce: `quadcosim sweep {_shown(sweep.source)}` (add `--resume` to continue an interrupted sweep); "
         f"the runs took {summary['runs']['run_time_s']:.0f} s of worker time in all.",
     ]
     for k, vals in sweep.grid.items():
         parts.append(f"- Grid `{k}`: {', '.join(f'{v:g}' for v in vals)}.")
     if sweep.random:
-        parts.append(f"- Random (seed {sweep.seed}, {sweep.draws} draws, the same draws for every controller): "
-                     + "; ".join(f"`{k}` ~ {d.describe()}" for k, d in sweep.random.items())
-                     + (". `inertia_scale_a` multiplies the plant's J_a0 and J_a1." if any(k.startswith("inertia_scale")
-                                                                                         for k in sweep.random) else "."))
+        parts.append(
+            f"- Random (seed {sweep.seed}, {sweep.draws} draws, the same draws for every controller): "
+            + "; ".join(f"`{k}` ~ {d.describe()}" for k, d in sweep.random.items())
+            + (
+                ". `inertia_scale_a` multiplies the plant's J_a0 and J_a1."
+                if any(k.startswith("inertia_scale") for k in sweep.random)
+                else "."
+            )
+        )
     if sweep.divergence:
         bounds = " or ".join(f"`{m}` > {b:g}" for m, b in sweep.divergence.items())
         parts.append(f"- Diverged: stopped, or completed with {bounds}.")
-    parts += [f"- {REFERENCE_NOTE}", "",
-              "Median, IQR (q3 - q1) and worst (largest value) are over the completed runs of each controller. "
-              "Failure rate: share of the recorded runs that stopped or could not run; divergence rate: failed or "
-              "above a divergence bound.", "", "## Runs per controller", "",
-              "| controller | runs | recorded | completed | stopped | could not run | diverged | failure rate "
-              "| divergence rate |",
-              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    parts += [
+        f"- {REFERENCE_NOTE}",
+        "",
+        "Median, IQR (q3 - q1) and worst (largest value) are over the completed runs of each controller. "
+        "Failure rate: share of the recorded runs that stopped or could not run; divergence rate: failed or "
+        "above a divergence bound.",
+        "",
+        "## Runs per controller",
+        "",
+        "| controller | runs | recorded | completed | stopped | could not run | diverged | failure rate | divergence rate |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for model in sweep.controllers:
         e = summary["per_controller"][model]
         fr = "-" if e["failure_rate"] is None else f"{100 * e['failure_rate']:.1f} %"
         dr = "-" if e["divergence_rate"] is None else f"{100 * e['divergence_rate']:.1f} %"
-        parts.append(f"| {model} | {e['runs']} | {e['recorded']} | {e['ok']} | {e['failed']} | {e['error']} | "
-                     f"{e['diverged']} | {fr} | {dr} |")
+        parts.append(
+            f"| {model} | {e['runs']} | {e['recorded']} | {e['ok']} | {e['failed']} | {e['error']} | "
+            f"{e['diverged']} | {fr} | {dr} |"
+        )
     for m in sweep.metrics:
-        parts += ["", f"## `{m}`", "", "| controller | n | median | q1 | q3 | IQR | worst |",
-                  "|---|---:|---:|---:|---:|---:|---:|"]
+        parts += [
+            "",
+            f"## `{m}`",
+            "",
+            "| controller | n | median | q1 | q3 | IQR | worst |",
+            "|---|---:|---:|---:|---:|---:|---:|",
+        ]
         for model in sweep.controllers:
             s = summary["per_controller"][model]["metrics"][m]
-            parts.append(f"| {model} | {s['n']} | {_fmt(s['median'])} | {_fmt(s['q1'])} | {_fmt(s['q3'])} | "
-                         f"{_fmt(s['iqr'])} | {_fmt(s['worst'])} |")
+            parts.append(
+                f"| {model} | {s['n']} | {_fmt(s['median'])} | {_fmt(s['q1'])} | {_fmt(s['q3'])} | "
+                f"{_fmt(s['iqr'])} | {_fmt(s['worst'])} |"
+            )
         if m in figures:
             parts += ["", f"![{m}]({figures[m]})"]
     if summary["heatmaps"]:
-        parts += ["", "## Heat maps", "", "Median of the metric over the runs of each grid cell; "
-                  "cells where every run stopped are marked."]
+        parts += [
+            "",
+            "## Heat maps",
+            "",
+            "Median of the metric over the runs of each grid cell; cells where every run stopped are marked.",
+        ]
         for h in summary["heatmaps"]:
-            parts += ["", f"### {h['controller']}: `{h['metric']}`", "",
-                      f"| {h['y']} \\ {h['x']} | " + " | ".join(f"{v:g}" for v in h["x_values"]) + " |",
-                      "|---|" + "---:|" * len(h["x_values"])]
+            parts += [
+                "",
+                f"### {h['controller']}: `{h['metric']}`",
+                "",
+                f"| {h['y']} \\ {h['x']} | " + " | ".join(f"{v:g}" for v in h["x_values"]) + " |",
+                "|---|" + "---:|" * len(h["x_values"]),
+            ]
             for j, yv in enumerate(h["y_values"]):
                 cells = []
                 for i in range(len(h["x_values"])):
@@ -271,8 +351,12 @@ def _markdown(summary: dict[str, Any], sweep: SweepDef, figures: dict[str, str])
         for model, f in examples:
             msg = (f["error"] or "").replace("|", "/")
             parts.append(f"- {model}, run `{f['id']}` ({f['status']}): {msg[:300]}")
-    parts += ["", "Files beside this page: `runs.csv` (one row per run), `runs/<id>.json` (each run's full metrics and "
-              "parameters), `summary.json`.", ""]
+    parts += [
+        "",
+        "Files beside this page: `runs.csv` (one row per run), `runs/<id>.json` (each run's full metrics and "
+        "parameters), `summary.json`.",
+        "",
+    ]
     return "\n".join(parts)
 
 
