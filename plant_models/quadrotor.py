@@ -1,6 +1,6 @@
 """Quadrotor attitude plant (the truth model): rigid-body Euler-angle dynamics with a switching inertia.
 
-Equations (paper eqs. (1), (2), (40); DESIGN section 2):
+Equations (paper eqs. (1), (2), (40); docs/design.md section 2):
 
     dTheta/dt = R(Theta) Omega
     J dOmega/dt = -Omega x (J Omega) + tau + D(t)
@@ -9,7 +9,7 @@ Equations (paper eqs. (1), (2), (40); DESIGN section 2):
 
 tau is held over a communication step; the step is integrated with fixed-step RK4 in `substeps`
 substeps and split at t_switch so that the switch takes effect exactly. The lumped term of the
-controller design (DESIGN section 3) is exposed as truth:
+controller design (docs/design.md section 3) is exposed as truth:
 
     G1 = dR/dt Omega + R J^-1 (-Omega x J Omega + D) + (R - I) tau
 """
@@ -122,7 +122,7 @@ def _rk4(p: PlantParams, t: float, x: list[float], tau: Vec3, jj: Vec3, h: float
 
 
 def lumped_g1(p: PlantParams, t: float, x: list[float], tau: Vec3, d: Vec3 | None = None) -> Vec3:
-    """True lumped term G1 (DESIGN section 3) at time t, state x and applied torque tau (d: D(t) if known).
+    """True lumped term G1 (docs/design.md section 3) at time t, state x and applied torque tau (d: D(t) if known).
 
     R, dR/dt and the matrix products are written out over scalars with the operation order of
     `euler_rate_matrix`, `euler_rate_matrix_dot`, `matvec` and `cross` (bit-identical to composing

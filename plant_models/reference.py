@@ -7,7 +7,7 @@ Modes, per axis i (roll, pitch, yaw):
     step (2):     Theta_d = offset_i + amp_i s((t - t_step)/t_rise), s the quintic smoothstep
                   10u^3 - 15u^4 + 6u^5 on [0, 1] (C2: finite first and second derivative)
 
-The paper does not state its reference; the sinusoid is DESIGN section 4's assumption.
+The paper does not state its reference; the sinusoid is docs/design.md section 4's assumption.
 """
 
 from __future__ import annotations

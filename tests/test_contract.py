@@ -24,7 +24,7 @@ from quadcosim.fmus.catalog import MODELS
 
 CONTROLLER_MODELS = list(CONTROLLERS)
 ANGLES = ("roll", "pitch", "yaw")
-# The public interface of DESIGN section 1: name -> unit, for every controller FMU.
+# The public interface of docs/design.md section 1: name -> unit, for every controller FMU.
 INPUTS = {
     **{a: "rad" for a in ANGLES},
     **{w: "rad/s" for w in ("p", "q", "r")},
@@ -73,7 +73,7 @@ def _unit(v) -> str:
 @pytest.mark.integration
 @pytest.mark.parametrize("model", CONTROLLER_MODELS)
 def test_controller_fmu_has_the_public_inputs_and_outputs_with_their_units(descriptions, model):
-    """Every controller FMU has exactly the public inputs and outputs of DESIGN section 1, Real, with the documented units."""
+    """Every controller FMU has exactly the public inputs and outputs of docs/design.md section 1, Real, with their units."""
     md = descriptions[model]
     ins, outs = _vars(md, "input"), _vars(md, "output")
     assert {n: _unit(v) for n, v in ins.items()} == INPUTS

@@ -53,7 +53,7 @@ def test_rate_matrix_derivative_matches_finite_difference():
 
 
 def test_g1_decomposition_is_exact():
-    """x2' = G1 + R diag(theta) tau + tau holds exactly with G1 as defined (DESIGN section 3)."""
+    """x2' = G1 + R diag(theta) tau + tau holds exactly with G1 as defined (docs/design.md section 3)."""
     p = PlantParams()
     rng = np.random.default_rng(3)
     for t in (1.0, 45.0):

@@ -38,7 +38,7 @@ SI = {
     "1/s": {"s": -1},
     "1": {},
 }
-# The public interface (DESIGN section 1): unit of each signal, by name pattern.
+# The public interface (docs/design.md section 1): unit of each signal, by name pattern.
 SIGNAL_UNITS = [
     (r"(roll|pitch|yaw)(_ref)?$|e_(roll|pitch|yaw)$", "rad"),
     (r"[pqr]$|\w+_ref_dot$", "rad/s"),
@@ -88,7 +88,7 @@ def test_every_real_variable_has_a_defined_si_unit(fmu_dir, model):
 
 @pytest.mark.parametrize("model", list(MODELS))
 def test_signal_and_parameter_units_are_the_documented_ones(fmu_dir, model):
-    """Interface signals carry the units of DESIGN section 1 and every parameter the unit of its dataclass field."""
+    """Interface signals carry the units of docs/design.md section 1 and every parameter the unit of its dataclass field."""
     root = md_root(fmu_dir / f"{model}.fmu")
     by_name = {sv.get("name"): sv for sv in variables(root)}
     infos = {p.name: p for p in param_infos(model)}

@@ -5,6 +5,7 @@ nor pythonfmu."""
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -164,3 +165,14 @@ def test_every_folder_of_the_package_is_a_regular_package() -> None:
     """Every folder of quadcosim holding Python modules has an __init__.py, so pyproject's packages.find ships it."""
     folders = {p.parent for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts}
     assert [str(f.relative_to(ROOT)) for f in sorted(folders) if not (f / "__init__.py").is_file()] == []
+
+
+def test_readme_map_names_every_folder_and_only_existing_paths() -> None:
+    """README's "What is here" names every folder of quadcosim, and every path it names exists."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## What is here", 1)[1].split("\n## ", 1)[0]
+    named = set(re.findall(r"`([A-Za-z_./]+)`", section))
+    folders = {f"quadcosim/{p.name}/" for p in PACKAGE.iterdir() if (p / "__init__.py").is_file()}
+    assert folders <= named, sorted(folders - named)
+    paths = {n for n in named if "/" in n or n.endswith(".py")}
+    assert [p for p in sorted(paths) if not (ROOT / p).exists()] == []

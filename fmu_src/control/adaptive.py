@@ -3,7 +3,7 @@
     theta_hat' = Proj(Gamma sigma),   sigma = phi^T e_Omega,   phi = R diag(tau)
 
 The paper prints sigma = phi e_Omega; its Lyapunov steps (32)-(36) need e_Omega^T phi theta_tilde to
-cancel, which holds for phi^T (DESIGN section 3). Discrete time: forward Euler over the step, then a
+cancel, which holds for phi^T (docs/design.md section 3). Discrete time: forward Euler over the step, then a
 componentwise clamp into [theta_min, theta_max] (the discrete projection).
 """
 

@@ -10,7 +10,7 @@ With x1 = Theta, x2 = R(Theta) Omega:
     tau     = v - G1_hat - R diag(theta_hat) tau        (29), solved exactly:
               (I + R diag(theta_hat)) tau = v - G1_hat
 
-Order within a communication step t_k -> t_k + h (DESIGN section 3): tau_k from the estimator state
+Order within a communication step t_k -> t_k + h (docs/design.md section 3): tau_k from the estimator state
 at t_k, then the estimator advances to t_k + h with x2_k, tau_k and e_Omega_k.
 """
 

@@ -1,4 +1,4 @@
-"""Plain-float 3-vector and 3x3 matrix helpers for the FMU runtime (no numpy: see DESIGN section 6).
+"""Plain-float 3-vector and 3x3 matrix helpers for the FMU runtime (no numpy: see docs/design.md section 6).
 
 Vectors are tuples of three floats; matrices are tuples of three row tuples. For objects this small,
 plain floats are several times faster than numpy and keep the FMUs free of third-party imports.

@@ -6,16 +6,16 @@ medians keep the ratios fair). Every run records every output of every FMU at ev
 
 - naive: FMPy's FMU2Slave API as in the FMPy examples: per step and FMU setReal(list), doStep,
   getReal(list), values in a dict, one list per row, numpy at the end.
-- master: `Scenario.master().run()` (quadcosim.master), the engine of `quadcosim run`.
+- master: `Scenario.master().run()` (quadcosim.cosim.master), the engine of `quadcosim run`.
 - floor: the same plant, controller and reference cores called in process with no FMI in between
   (`QuadrotorCore.step`, `BacksteppingController.step`, the reference, the plant's truth outputs),
   recording the same signals into a preallocated array: the cost of the model itself.
-- libcosim: OSP libcosim through libcosimpy (`quadcosim.libcosim.run_scenario_libcosim`). libcosim
+- libcosim: OSP libcosim through libcosimpy (`quadcosim.interop.libcosim.run_scenario_libcosim`). libcosim
   always runs the Jacobi ordering, so it is compared with our master in Jacobi ordering too.
 
 Ratios: vs_naive = naive / master, vs_libcosim = libcosim / master(jacobi) (how many times faster our
 master is), vs_floor = master / floor (what the FMI costs on top of the model). Also measured: the
-cost of each FMU call per step, each controller's compute per step (quadcosim.costs), the whole
+cost of each FMU call per step, each controller's compute per step (quadcosim.bench.costs), the whole
 `quadcosim run` process (a subprocess: wall time and peak RSS).
 """
 

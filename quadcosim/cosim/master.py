@@ -1,6 +1,6 @@
 """Fixed-step co-simulation master over FMPy's FMU2Slave: Gauss-Seidel and Jacobi orderings.
 
-Orderings (DESIGN section 4):
+Orderings (docs/design.md section 4):
 
 - Gauss-Seidel: controller(s), then plant(s), then reference(s); each FMU steps on the newest outputs
   of the others. The controller sees Theta_k and Theta_d(t_k) and publishes tau_k, which the plant

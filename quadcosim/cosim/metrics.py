@@ -1,4 +1,4 @@
-"""Metrics of a closed-loop run (DESIGN section 5), per axis and per time window, computed chunk by chunk.
+"""Metrics of a closed-loop run (docs/design.md section 5), per axis and per time window, computed chunk by chunk.
 
 With e = Theta - Theta_d (plant attitude minus reference, both at t_k) and h the communication step:
 

@@ -1,6 +1,6 @@
 """Runs a scenario in OSP libcosim (through libcosimpy), a second co-simulation engine independent of ours.
 
-    from quadcosim.libcosim import run_scenario_libcosim
+    from quadcosim.interop.libcosim import run_scenario_libcosim
     time, cols = run_scenario_libcosim(scenario)          # exports the scenario to a temporary SSP
     time, cols = run_scenario_libcosim(scenario, "x.ssp") # or runs an SSP written by `quadcosim export-ssp`
     cols["plant.roll"], cols["controller.tau_x"], ...

@@ -5,7 +5,7 @@ FMU call cannot be interrupted from Python); an FMU crash (a segfault) ends one 
 not the worker; and every run starts from a clean interpreter (pythonfmu 0.7 releases a slave module's
 namespace at each instantiation, NTNU-IHB/PythonFMU issue 228, which made a second run in one process fail
 before the FMU runtime worked around it). It costs about 0.3 s of Python start-up per run (measured:
-`time python -c "import quadcosim.runner"`).
+`time python -c "import quadcosim.cosim.runner"`, then `quadcosim.runner`).
 
 FMUs travel as files. Every task carries the paths the client resolved; the workers must be able to
 read them (a shared filesystem, same path), or `upload=True` ships the .fmu files once per worker
