@@ -450,15 +450,15 @@ class QuadSlave(Fmi2Slave):
         super().set_string(vrs, values)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        # On the hot path: one flag, the step size (0 < h <= the largest double) and the time (one comparison
-        # when the master's time is bit-equal to the instance's; |t - time| <= 1e-9 max(1, |time|) is accepted:
-        # masters compute t0 + k h, the instance sums its steps).
+        # On the hot path: one flag, the step size (0 < h <= the largest double) and the time. The time must be
+        # the instance's within 1e-9 max(1, |time|) (masters compute t0 + k h, the instance sums its steps): one
+        # comparison when they are bit-equal, three for a rounding difference (|t - time| <= 1e-9 passes at once).
         time = self.time
         if not self._stepping or not 0.0 < step_size <= 1.7976931348623157e308:
             return self._refused_step(current_time, step_size)
         if current_time != time:
-            tol = 1e-9 * time if time > 1.0 else -1e-9 * time if time < -1.0 else 1e-9
-            if not -tol <= current_time - time <= tol:
+            d = current_time - time
+            if not -1e-9 <= d <= 1e-9 and not abs(d) <= 1e-9 * abs(time):
                 return self._refused_step(current_time, step_size)
         try:
             if self._dirty:
