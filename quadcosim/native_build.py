@@ -18,7 +18,6 @@ import copy
 import hashlib
 import html
 import importlib.util
-import os
 import re
 import shutil
 import subprocess
@@ -41,7 +40,6 @@ DEFAULT_PYTHON_FMUS = ROOT / "build" / "fmus"
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fno-builtin", "-fPIC", "-fvisibility=hidden")
 WARNINGS = ("-Wall", "-Wextra")
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
-WINDOWS_PLATFORM = {2: "win64", 3: "x86_64-windows"}
 FMI_HEADERS = {
     2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
     3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
@@ -499,27 +497,62 @@ def zig_cc() -> list[str] | None:
     return [sys.executable, "-m", "ziglang", "cc"]
 
 
-def _cross_compile_windows(stage: Path, c_files: list[str], model: str, fmi_version: int, what: str) -> bytes | None:
-    """A win64 DLL built with zig cc (x86_64-windows-gnu), its exports checked; None without zig."""
+def _cross_compile(stage: Path, c_files: list[str], model: str, fmi_version: int, what: str) -> dict[str, bytes]:
+    """Binaries for the other platforms, built with zig cc, their exports checked: {FMU path: bytes}; {} without zig."""
     zig = zig_cc()
     if zig is None:
-        return None
-    out = stage / "win"
-    out.mkdir()
-    dll = out / f"{model}.dll"
-    cmd = [*zig, "-target", "x86_64-windows-gnu", *CFLAGS, "-I.", "-shared", "-o", str(dll), *c_files]
-    env = dict(os.environ, ZIG_GLOBAL_CACHE_DIR=str(stage / "zig-cache"), ZIG_LOCAL_CACHE_DIR=str(stage / "zig-cache"))
-    proc = subprocess.run(cmd, cwd=stage, capture_output=True, text=True, timeout=600, env=env)
-    if proc.returncode != 0:
-        raise NativeBuildError(f"{what}: zig cc (x86_64-windows-gnu) failed:\n{proc.stderr.strip()}")
-    exported = set(pe_exports(dll.read_bytes()))
-    expected = expected_exports(fmi_version)
-    if exported != expected:
-        raise NativeBuildError(
-            f"{what}: {dll.name} exports {sorted(exported - expected)} beyond the FMI functions "
-            f"and lacks {sorted(expected - exported)}"
-        )
-    return dll.read_bytes()
+        return {}
+    out: dict[str, bytes] = {}
+    for target, platforms, suffix, exports in CROSS_TARGETS:
+        if fmi_version not in platforms:
+            continue
+        rel = f"cross/{target}/{model}{suffix}"
+        lib = stage / rel
+        lib.parent.mkdir(parents=True)
+        # stripped, and the output named relative to the stage: no temporary path ends up in the binary
+        cmd = [*zig, "-target", target, *CFLAGS, "-s", "-I.", "-shared", "-o", rel, *c_files]
+        if suffix == ".dylib":
+            cmd.insert(-len(c_files), f"-Wl,-install_name,@rpath/{model}{suffix}")
+        proc = subprocess.run(cmd, cwd=stage, capture_output=True, text=True, timeout=900)
+        if proc.returncode != 0:
+            raise NativeBuildError(f"{what}: zig cc -target {target} failed:\n{proc.stderr.strip()}")
+        exported = set(exports(lib.read_bytes()))
+        expected = expected_exports(fmi_version)
+        if exported != expected:
+            raise NativeBuildError(
+                f"{what}: {target} {lib.name} exports {sorted(exported - expected)} beyond the FMI functions "
+                f"and lacks {sorted(expected - exported)}"
+            )
+        out[f"binaries/{platforms[fmi_version]}/{model}{suffix}"] = lib.read_bytes()
+    return out
+
+
+# What the macOS linker defines in every dylib (the image header, the C++ ABI's DSO handle): not exports of ours.
+MACHO_LINKER_SYMBOLS = {"_mh_dylib_header", "__dso_handle"}
+
+
+def macho_exports(data: bytes) -> list[str]:
+    """The external symbols a Mach-O (macOS dylib) defines, from its LC_SYMTAB, read with the standard library."""
+    import struct
+
+    if struct.unpack_from("<I", data, 0)[0] != 0xFEEDFACF:
+        raise NativeBuildError("not a 64-bit little-endian Mach-O file")
+    ncmds = struct.unpack_from("<I", data, 16)[0]
+    at = 32
+    for _ in range(ncmds):
+        cmd, size = struct.unpack_from("<II", data, at)
+        if cmd == 0x2:  # LC_SYMTAB
+            symoff, nsyms, stroff, _ = struct.unpack_from("<IIII", data, at + 8)
+            names = []
+            for i in range(nsyms):
+                strx, n_type = struct.unpack_from("<IB", data, symoff + 16 * i)
+                # defined in a section (N_SECT), external (N_EXT), not private (N_PEXT), not a debug entry
+                if n_type & 0xE0 == 0 and n_type & 0x0E == 0x0E and n_type & 0x01 and not n_type & 0x10:
+                    p = stroff + strx
+                    names.append(data[p : data.index(b"\0", p)].decode().removeprefix("_"))
+            return [n for n in names if n not in MACHO_LINKER_SYMBOLS]
+        at += size
+    return []
 
 
 def pe_exports(data: bytes) -> list[str]:
@@ -558,13 +591,23 @@ def pe_exports(data: bytes) -> list[str]:
     return out
 
 
+# zig target, FMU platform folder per FMI version, library suffix, export reader. FMI 2 names one macOS
+# platform (darwin64, x86_64); FMI 3 tells x86_64 and aarch64 apart.
+CROSS_TARGETS = (
+    ("x86_64-windows-gnu", {2: "win64", 3: "x86_64-windows"}, ".dll", pe_exports),
+    ("x86_64-macos", {2: "darwin64", 3: "x86_64-darwin"}, ".dylib", macho_exports),
+    ("aarch64-macos", {3: "aarch64-darwin"}, ".dylib", macho_exports),
+)
+
+
 # -- the build --------------------------------------------------------------------------------------
 
 
 def build_native(
     model: str, fmi_version: int, out_dir: Path, python_fmu: Path, validate: bool = True, cross: bool = True
 ) -> Path:
-    """Build `out_dir`/<model>.fmu, FMI `fmi_version` (2 or 3) Co-Simulation, from the Python FMU `python_fmu`."""
+    """Build `out_dir`/<model>.fmu, FMI `fmi_version` (2 or 3) Co-Simulation, from the Python FMU `python_fmu`
+    (`cross`: also the Windows and macOS binaries, when zig is installed)."""
     what = f"{model} (FMI {fmi_version})"
     if fmi_version not in (2, 3):
         raise NativeBuildError(f"{model}: FMI version {fmi_version!r} is not 2 or 3")
@@ -610,10 +653,9 @@ def build_native(
             f"binaries/{plat}/{model}.so": (so.read_bytes(), True),
         }
         platforms = [plat]
-        dll = _cross_compile_windows(stage, c_files, model, fmi_version, what) if cross else None
-        if dll is not None:
-            files[f"binaries/{WINDOWS_PLATFORM[fmi_version]}/{model}.dll"] = (dll, True)
-            platforms.append(WINDOWS_PLATFORM[fmi_version])
+        for arc, data in (_cross_compile(stage, c_files, model, fmi_version, what) if cross else {}).items():
+            files[arc] = (data, True)
+            platforms.append(arc.split("/")[1])
         for name, data in sources.items():
             files[f"sources/{name}"] = (data, False)
         if fmi_version == 3:
@@ -633,13 +675,14 @@ def build_native(
     return dest
 
 
-def build_all_native(out_root: Path = DEFAULT_OUT, python_fmu_dir: Path = DEFAULT_PYTHON_FMUS) -> list[Path]:
-    """Every native model, FMI 2 and FMI 3: `out_root`/fmi2/<Model>.fmu and `out_root`/fmi3/<Model>.fmu."""
+def build_all_native(out_root: Path = DEFAULT_OUT, python_fmu_dir: Path = DEFAULT_PYTHON_FMUS, cross: bool = True) -> list[Path]:
+    """Every native model, FMI 2 and FMI 3: `out_root`/fmi2/<Model>.fmu and `out_root`/fmi3/<Model>.fmu (with the
+    Windows and macOS binaries when `cross` and zig is installed)."""
     built = []
     for model in native_models():
         python_fmu = Path(python_fmu_dir) / f"{model}.fmu"
         if not python_fmu.is_file():
             raise NativeBuildError(f"{model}: the Python FMU {python_fmu} is missing (build it first: python build_fmu.py)")
         for version in (2, 3):
-            built.append(build_native(model, version, Path(out_root) / f"fmi{version}", python_fmu))
+            built.append(build_native(model, version, Path(out_root) / f"fmi{version}", python_fmu, cross=cross))
     return built

@@ -27,12 +27,16 @@ from fmpy.fmi2 import (
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 
 from quadcosim.native_build import (
+    CROSS_TARGETS,
     NativeBuildError,
     build_all_native,
     build_native,
     check_elf,
     expected_exports,
+    macho_exports,
     native_models,
+    pe_exports,
+    zig_cc,
 )
 
 pytestmark = pytest.mark.integration
@@ -48,7 +52,7 @@ H = 1e-3
 def native_dir(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Every native FMU, FMI 2 and 3, built from the session's freshly built Python FMUs."""
     out = tmp_path_factory.mktemp("fmus-native")
-    build_all_native(out, fmu_dir)
+    build_all_native(out, fmu_dir, cross=False)  # the cross-built binaries: test_cross_built_binaries
     return out
 
 
@@ -285,9 +289,31 @@ def test_build_errors_name_the_model_and_the_reason(fmu_dir, tmp_path):
         build_native("QuadrotorPlant", 2, tmp_path, tmp_path / "missing.fmu")
 
 
+@pytest.mark.parametrize("version", VERSIONS)
+def test_cross_built_binaries(fmu_dir, native_dir, version, tmp_path):
+    """With zig installed: Windows and macOS binaries beside the Linux one, each exporting exactly the FMI
+    functions, the archive still valid and deterministic, the Linux binary the same as without them."""
+    if zig_cc() is None:
+        pytest.skip("zig is not installed (pip install ziglang)")
+    fmus = [build_native("AttitudeReference", version, tmp_path / d, fmu_dir / "AttitudeReference.fmu") for d in "ab"]
+    assert fmus[0].read_bytes() == fmus[1].read_bytes()
+    assert fmpy.validation.validate_fmu(str(fmus[0])) == []
+    with zipfile.ZipFile(fmus[0]) as zf, zipfile.ZipFile(native(native_dir, version, "AttitudeReference")) as plain:
+        plats = {n.split("/")[1]: zf.read(n) for n in zf.namelist() if n.startswith("binaries/")}
+        expected = {p[version] for _, p, _, _ in CROSS_TARGETS if version in p} | {"linux64" if version == 2 else "x86_64-linux"}
+        assert set(plats) == expected
+        linux = "linux64" if version == 2 else "x86_64-linux"
+        assert plats[linux] == plain.read(f"binaries/{linux}/AttitudeReference.so")
+    for plat, data in plats.items():
+        if plat in ("win64", "x86_64-windows"):
+            assert set(pe_exports(data)) == expected_exports(version), plat
+        elif "darwin" in plat:
+            assert set(macho_exports(data)) == expected_exports(version), plat
+
+
 def test_the_build_is_deterministic(fmu_dir, native_dir, tmp_path):
     """Building again from the same sources gives a byte-identical FMU."""
-    again = build_native("AttitudeReference", 3, tmp_path, fmu_dir / "AttitudeReference.fmu", validate=False)
+    again = build_native("AttitudeReference", 3, tmp_path, fmu_dir / "AttitudeReference.fmu", validate=False, cross=False)
     assert again.read_bytes() == native(native_dir, 3, "AttitudeReference").read_bytes()
 
 
