@@ -757,6 +757,37 @@ def test_fmpy_compiles_the_sources_to_the_same_result(native_dir, version, tmp_p
         assert np.array_equal(compiled[name], original[name]), name
 
 
+def test_fmu_container_of_native_fmus_equals_one_of_python_fmus(fmu_dir, native_dir, tmp_path):
+    """fmu-manipulation-toolbox's FMU container (its own C importer, sequential controller -> plant -> reference,
+    links by name) run by FMPy for 2 s: every exposed signal of the native container equals the Python one's."""
+    pytest.importorskip("fmu_manipulation_toolbox", reason="pip install fmu-manipulation-toolbox")
+    from fmu_manipulation_toolbox.container import FMUContainer
+
+    models = ("AdaptiveUSDEController", "QuadrotorPlant", "AttitudeReference")
+    results = []
+    for kind, source in (("native", lambda m: native(native_dir, 2, m)), ("python", lambda m: fmu_dir / f"{m}.fmu")):
+        d = tmp_path / kind
+        d.mkdir()
+        for m in models:
+            shutil.copyfile(source(m), d / f"{m}.fmu")
+        c = FMUContainer("loop", d, fmi_version=2)
+        for m in models:
+            c.get_fmu(f"{m}.fmu")
+        for n in ("roll", "pitch", "yaw", "p", "q", "r", "G1_true_x", "D_x"):
+            c.add_output("QuadrotorPlant.fmu", n, f"plant_{n}")
+        for n in ("tau_x", "tau_y", "tau_z", "theta_hat_x", "G1_hat_y"):
+            c.add_output("AdaptiveUSDEController.fmu", n, f"controller_{n}")
+        c.add_output("AttitudeReference.fmu", "pitch_ref", "reference_pitch_ref")
+        c.add_implicit_rule(auto_input=False, auto_output=False, auto_link=True)
+        c.make_fmu("loop.fmu", step_size=H, sequential=True)
+        results.append(fmpy.simulate_fmu(str(d / "loop.fmu"), stop_time=2.0, step_size=H, output_interval=H))
+    nat, py = results
+    assert len(nat) == len(py) == 2001
+    for name in py.dtype.names:
+        assert np.array_equal(nat[name], py[name]), name
+    assert np.abs(py["controller_tau_y"]).max() > 0.0
+
+
 def _clean_environment() -> dict[str, str]:
     """No Python in the environment: no PYTHON* variables, no LD_PRELOAD, no virtual environment on PATH."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON") and k not in ("LD_PRELOAD", "VIRTUAL_ENV")}
