@@ -788,6 +788,46 @@ def test_fmu_container_of_native_fmus_equals_one_of_python_fmus(fmu_dir, native_
     assert np.abs(py["controller_tau_y"]).max() > 0.0
 
 
+def _ecos_loop(fmu_dir: Path, models: dict[str, str], steps: int) -> np.ndarray:
+    """Plant, reference and controller in Ecos (ecospy), connected by name; the plant states and torques per step."""
+    from ecospy import EcosSimulation, EcosSimulationStructure
+
+    ss = EcosSimulationStructure()
+    for inst, m in models.items():
+        ss.add_model(inst, str(fmu_dir / f"{m}.fmu"))
+    for a in ("roll", "pitch", "yaw", "p", "q", "r"):
+        ss.make_real_connection(f"plant::{a}", f"controller::{a}")
+    for a in ("roll", "pitch", "yaw"):
+        for suffix in ("_ref", "_ref_dot", "_ref_ddot"):
+            ss.make_real_connection(f"reference::{a}{suffix}", f"controller::{a}{suffix}")
+    for a in "xyz":
+        ss.make_real_connection(f"controller::tau_{a}", f"plant::tau_{a}")
+    names = [f"plant::{a}" for a in ("roll", "pitch", "yaw", "p", "q", "r")] + [f"controller::tau_{a}" for a in "xyz"]
+    rows = []
+    with EcosSimulation(structure=ss, step_size=H) as sim:
+        sim.init()
+        for _ in range(steps):
+            sim.step()
+            rows.append([sim.get_real(n) for n in names])
+        sim.terminate()
+    return np.array(rows)
+
+
+def test_ecos_runs_the_native_fmus_like_the_python_fmus(fmu_dir, native_dir, tmp_path):
+    """Ecos (PyPI ecospy, its own C++ FMI 2 importer and master) runs the native closed loop for 2 s: plant states
+    and torques equal the same Ecos run over the Python FMUs."""
+    try:
+        import ecospy  # noqa: F401
+    except (ImportError, OSError) as exc:  # OSError: its library needs Debian's libtbb12
+        pytest.skip(f"ecospy unavailable: {exc}")
+    models = {"controller": "AdaptiveUSDEController", "plant": "QuadrotorPlant", "reference": "AttitudeReference"}
+    nat = _ecos_loop(native_dir / "fmi2", models, 2000)
+    py = _ecos_loop(fmu_dir, models, 2000)
+    assert nat.shape == py.shape == (2000, 9)
+    assert np.isfinite(py).all() and np.abs(py[:, 7]).max() > 0.0
+    assert float(np.abs(nat - py).max()) == 0.0
+
+
 def _clean_environment() -> dict[str, str]:
     """No Python in the environment: no PYTHON* variables, no LD_PRELOAD, no virtual environment on PATH."""
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON") and k not in ("LD_PRELOAD", "VIRTUAL_ENV")}
