@@ -497,6 +497,10 @@ def _tunable_out_of_range(i: Instance) -> list[int]:
     return [i.step(0.0), i.set("omega_roll", -1.0), i.step(H)]
 
 
+def _g1_overflow(i: Instance) -> list[int]:
+    return [i.set_many(["tau_x", "tau_y", "tau_z"], [1.7e308] * 3), i.get_status("real", [i.vr["G1_true_x"]]), i.step(0.0)]
+
+
 # (case, model, parameters, misuse, index of the first call refused)
 MISUSES = [
     ("nan-input", "QuadrotorPlant", {}, _plant_nan_input, 0),
@@ -514,6 +518,7 @@ MISUSES = [
     ("set-output", "QuadrotorPlant", {}, _set_output, 0),
     ("singularity", "QuadrotorPlant", {"pitch0": 1.5, "roll0": 0.0}, _singularity, -1),
     ("tunable-out-of-range", "AttitudeReference", {}, _tunable_out_of_range, 2),
+    ("g1-overflow", "QuadrotorPlant", {}, _g1_overflow, 1),
 ]
 
 
@@ -616,16 +621,31 @@ def test_parameter_checks_at_initialization(fmu_dir, native_dir, version):
     assert inst.errors()[-1].startswith("inst: t = 0 s: non-finite value inf at J_y0; value refused (instance stopped")
     assert fmi in inst.errors()[-1]
     inst.slave.freeInstance()
-    # the model's own validation (J_x0 = 0 is inside [0, inf) but not > 0): the Python core's text
+
+
+INIT_REFUSALS = [
+    ("QuadrotorPlant", {"J_x0": 0.0}),  # inside [0, inf) but not > 0: the core's validation
+    ("QuadrotorPlant", {"pitch0": 1.56}),  # beyond pitch_limit
+    ("AttitudeReference", {"t_rise": 0.0}),
+    ("AttitudeReference", {"amp_roll": 1e300, "omega_roll": 1e10}),  # valid, but the initial outputs overflow
+]
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize(("model", "params"), INIT_REFUSALS)
+def test_initialization_refusals_match_the_python_fmu(fmu_dir, native_dir, model, params, version):
+    """Parameters the model itself refuses at fmiXExitInitializationMode: fmiXError and the Python FMU's text."""
     texts = []
-    for fmu in (fmu_dir / "QuadrotorPlant.fmu", native(native_dir, version, "QuadrotorPlant")):
+    for fmu in (fmu_dir / f"{model}.fmu", native(native_dir, version, model)):
         inst = Instance(fmu, init=False, logging_on=True)
         enter_initialization(inst)
-        inst.set("J_x0", 0.0)
-        status = inst.call("exitInitializationMode")
-        texts.append((status, inst.errors()))
+        for k, v in params.items():
+            assert inst.set(k, v) == 0
+        texts.append((inst.call("exitInitializationMode"), inst.errors()))
         inst.slave.freeInstance()
-    assert texts[1][0] == 3 and texts[1][1] == texts[0][1] and texts[1][1][0].startswith("inst: parameter out of range: ")
+    (py_status, py_errors), (status, errors) = texts
+    assert py_status in (3, 4) and status == 3 and len(errors) == 1
+    assert errors == (py_errors if version == 2 else [_to_fmi3(e) for e in py_errors])
 
 
 @pytest.mark.parametrize("version", VERSIONS)

@@ -73,4 +73,4 @@ static int step(void *c, double *v, double t, double h, qc_msg *err)
     return QC_OK;
 }
 
-const qc_model QC_MODEL = {"Gain", sizeof VARS / sizeof VARS[0], VARS, sizeof(core), init, retune, publish, step, refresh};
+const qc_model QC_MODEL = {"Gain", sizeof VARS / sizeof VARS[0], VARS, sizeof(core), init, retune, publish, step, refresh, NULL};

@@ -260,7 +260,16 @@ static int refresh_outputs(qc_instance *inst, const char *fn)
     inst->stale = 0;
     if (m->refresh == NULL || !inst->core_ready || !(inst->state & (QC_STEP_MODE | QC_TERMINATED))) return QC_STATUS_OK;
     memcpy(inst->v_before, inst->v, m->n_vars * sizeof(double));
-    m->refresh(inst->core, inst->v);
+    if (m->refresh_checked != NULL) {
+        /* The model's own check, with the Python slave's message (which names the time); v unchanged. */
+        qc_msg err = {{0}};
+        if (m->refresh_checked(inst->core, inst->v, inst->time, &err) != QC_OK) {
+            memcpy(inst->v, inst->v_before, m->n_vars * sizeof(double));
+            return qc_error(inst, "%s", err.text);
+        }
+    } else {
+        m->refresh(inst->core, inst->v);
+    }
     for (size_t i = 0; i < m->n_vars; i++)
         if (m->vars[i].causality == QC_OUTPUT && !isfinite(inst->v[i])) {
             char value[QC_REPR_LEN], t[QC_REPR_LEN];
@@ -285,10 +294,10 @@ int qc_get(qc_instance *inst, const char *fn, const unsigned int vr[], size_t n,
         if (check_reference(inst, fn, vr[i], type, 0, &var) != QC_STATUS_OK) return QC_STATUS_ERROR;
         if (var != NULL && var->causality == QC_OUTPUT) wants_output = 1;
     }
-    if (wants_output && inst->stale && inst->state != QC_FAILED && refresh_outputs(inst, fn) != QC_STATUS_OK)
-        return QC_STATUS_ERROR;
+    /* A refresh that fails is an error, and the values served are the last finite ones. */
+    int status = wants_output && inst->stale && inst->state != QC_FAILED ? refresh_outputs(inst, fn) : QC_STATUS_OK;
     for (size_t i = 0; i < n; i++) out[i] = is_time_variable(inst, vr[i]) ? inst->time : inst->v[vr[i]];
-    return QC_STATUS_OK;
+    return status;
 }
 
 int qc_set(qc_instance *inst, const char *fn, const unsigned int vr[], size_t n, qc_type type, const double values[])
@@ -379,8 +388,9 @@ int qc_exit_init(qc_instance *inst, const char *fn)
     }
     qc_msg err = {{0}};
     memset(inst->core, 0, m->core_size ? m->core_size : 1);
-    if (m->init(inst->core, inst->v, inst->start_time, &err) != QC_OK)
-        return qc_error(inst, "parameter out of range: %s", err.text);
+    int rc = m->init(inst->core, inst->v, inst->start_time, &err);
+    if (rc == QC_FAIL_OUTPUTS) return qc_error(inst, "%s: %s", fn, err.text); /* valid parameters, non-finite outputs */
+    if (rc != QC_OK) return qc_error(inst, "parameter out of range: %s", err.text);
     m->publish(inst->core, inst->v);
     inst->core_ready = 1;
     inst->stale = 1;
