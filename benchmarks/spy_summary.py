@@ -32,36 +32,40 @@ def bundle_names(fmu_dir: Path) -> dict[str, str]:
 
 
 FMI_CALLS = (("get_real", "getReal"), ("set_real", "setReal"), ("do_step", "doStep"))
+# The master's frames (quadcosim.cosim.master): run, its setup and the fixed-step loop.
+MASTER = ("Master.run", "Master._run", "Master._loop")
 
 
 def phase(frames: list[str], bundles: dict[str, str]) -> str:
     joined = ";".join(frames)
-    if "_helper (" in joined:  # the forked writer (py-spy --subprocesses)
-        if "_figures_in_two" in joined or "figures (" in joined:
+    if "_serve (" in joined:  # the forked writer, quadcosim.cosim.sink (py-spy --subprocesses)
+        if "figures_in_two" in joined or "figures (" in joined:
             return "writer: figures"
         if "_savetxt_bytes" in joined:
             return "writer: CSV"
         return "writer: imports and the rest"
-    if "Master._run" not in joined and "Master.run" not in joined:
+    if not any(m in joined for m in MASTER):
         for key, name in (
             ("figures (", "figures"),
             ("CsvSink", "CSV"),
+            ("ForkedSink", "CSV"),
             ("MetricsAccumulator", "metrics"),
             ("atomic_write", "result files"),
         ):
             if key in joined:
                 return name
         return "start-up and the rest (imports, scenario, FMU loading)"
-    i = max(j for j, f in enumerate(frames) if f.startswith("Master._run") or f.startswith("Master.run"))
+    i = max(j for j, f in enumerate(frames) if f.startswith(MASTER))
     rest = frames[i + 1 :]
     if not rest:
         return "master loop (Python + ctypes + pythonfmu C++ wrapper)"
     head = ";".join(rest)
     for key, name in (
         ("CsvSink", "CSV"),
+        ("ForkedSink", "CSV"),
         ("savetxt", "CSV"),
         ("MetricsAccumulator", "metrics"),
-        ("_flush", "master: chunk hand-off"),
+        ("_Record.flush", "master: chunk hand-off"),
     ):
         if key in head:
             return name
