@@ -666,6 +666,43 @@ def test_logger_gets_names_and_categories_and_a_null_logger_is_fine(native_dir, 
 
 
 @pytest.mark.parametrize("version", VERSIONS)
+def test_what_the_fmus_do_not_provide_is_refused_with_a_reason(native_dir, version):
+    """Input derivatives, output derivatives, Event Mode, Model Exchange calls: fmiXError saying why; the status
+    queries FMI 2 defines answer (last successful time) or return fmi2Discard."""
+    fmu = native(native_dir, version, "QuadrotorPlant")
+    inst = Instance(fmu)
+    if version == 2:
+        assert inst.call("setRealInputDerivatives", [0], [1], [0.1]) == 3
+        assert "fmi2SetRealInputDerivatives is not supported: canInterpolateInputs is false" in inst.errors()[-1]
+        fresh = Instance(fmu)
+        fresh.step(0.0)
+        assert fresh.slave.getRealStatus(2) == H  # fmi2LastSuccessfulTime
+        assert fresh.call("getStatus", 0) == 2 and fresh.step(H) == 0  # Discard: the instance goes on
+        assert fresh.call("getRealOutputDerivatives", [3], [1]) == 3
+        assert "maxOutputDerivativeOrder is 0" in fresh.errors()[-1]
+        fresh.free()
+    else:
+        assert inst.call("enterEventMode") == 3
+        assert "fmi3EnterEventMode is not supported: hasEventMode is false" in inst.errors()[-1]
+        fresh = Instance(fmu)
+        assert fresh.call("getOutputDerivatives", [3], [1]) == 3
+        assert "fmi3GetOutputDerivatives is not supported: maxOutputDerivativeOrder is 0" in fresh.errors()[-1]
+        fresh.free()
+        md = read_model_description(str(fmu))
+        unzip = extract(str(fmu))
+        log: list[str] = []
+        slave = FMU3Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier="QuadrotorPlant", instanceName="ev")
+        with pytest.raises(Exception, match="Failed to instantiate"):
+            slave.instantiate(eventModeUsed=True, logMessage=lambda env, status, cat, msg: log.append(msg.decode()))
+        assert log == [
+            "ev: fmi3InstantiateCoSimulation: eventModeUsed = true refused: hasEventMode is false "
+            "(the instance is in Step Mode from fmi3ExitInitializationMode on)"
+        ]
+        shutil.rmtree(unzip)
+    inst.free()
+
+
+@pytest.mark.parametrize("version", VERSIONS)
 def test_instantiation_with_a_wrong_token_is_refused(native_dir, version):
     """A GUID / instantiation token that is not the FMU's: instantiation returns NULL after an error log."""
     fmu = native(native_dir, version, "AttitudeReference")
