@@ -164,6 +164,37 @@ def test_usde_estimate_is_a_first_order_lag_of_g1():
     assert 3.2 < errors[0] / errors[1] < 4.8  # second order in h: it is discretization error
 
 
+def test_usde_zero_order_hold_matches_its_closed_form():
+    """x2_hold = 0 filters x2 by x2_f <- a x2_f + (1 - a) x2_prev (c = 0): its closed form, the estimate off by h/(2k)."""
+    k, h, n = 0.01, 1e-3, 400
+    a = math.exp(-h / k)
+
+    def x2_of(t):
+        return (math.sin(2 * t) + 0.3 * math.cos(7 * t), 0.5 * math.cos(3 * t) - 0.1, 0.2 * math.sin(11 * t) + t)
+
+    zoh, foh = USDEFilters(USDEParams(k=k, x2_hold=0)), USDEFilters(USDEParams(k=k))
+    samples = [np.array(x2_of(j * h)) for j in range(n)]
+    zero = (0.0, 0.0, 0.0)
+    ratios = []
+    for j, x2 in enumerate(samples):
+        est0, est1 = np.array(zoh.estimate(tuple(x2))), np.array(foh.estimate(tuple(x2)))
+        # closed form: x2_f(t_j) = a^j x2_0 + sum_{i<j} a^(j-1-i) (1 - a) x2_i
+        closed = a**j * samples[0] + sum(a ** (j - 1 - i) * (1 - a) * samples[i] for i in range(j))
+        assert np.allclose(zoh.x2_f, closed, rtol=0, atol=1e-12)
+        if j * h >= 10 * k:  # zero-order hold ~ a delay h/2: (x2 - x2_f)/k grows by the factor 1 + h/(2k)
+            ratios.append((est0 - est1) / est1)
+        zoh.advance(h, tuple(x2), zero, None)
+        foh.advance(h, tuple(x2), zero, None)
+    r = np.concatenate(ratios)
+    assert abs(float(np.median(r)) - h / (2 * k)) < 0.1 * h / (2 * k)
+
+
+def test_usde_x2_hold_is_refused_outside_0_and_1():
+    """x2_hold = 2 is refused with a message naming x2_hold."""
+    with pytest.raises(ValueError, match="x2_hold = 2"):
+        USDEFilters(USDEParams(x2_hold=2))
+
+
 def test_adaptive_law_uses_phi_transpose_and_projects():
     """theta_hat' = Gamma diag(tau) R^T e_Omega (phi^T e), then clamped into [theta_min, theta_max]."""
     p = AdaptiveParams(Gamma=2.0, theta_hat0_x=1.0, theta_hat0_y=1.0, theta_hat0_z=1.0)

@@ -8,6 +8,8 @@ First-order filters (.)_f = (.)/(k s + 1), discretized exactly over a step h, a 
   uses the first-order-hold (ramp-invariant) update, exact for x2 linear over the step:
   x2_f(t_k) = a x2_f(t_{k-1}) + (1 - a) x2_{k-1} + c (x2_k - x2_{k-1}),  c = 1 - (k/h)(1 - a),
   applied when x2_k arrives (the estimate at t_k uses x2_f(t_k)).
+  `x2_hold = 0` selects the zero-order hold for x2 as well (c = 0: x2_f(t_k) = a x2_f(t_{k-1}) + (1 - a) x2_{k-1}),
+  kept to measure how much of a result is the sampling (docs/design.md section 3).
 
 Then
 
@@ -33,9 +35,19 @@ from .paramspec import par
 @dataclass(frozen=True)
 class USDEParams:
     k: float = par(0.01, "s", "USDE filter time constant k, eq. (7) (paper Table 1); > 0", 0.0, tunable=True)
+    x2_hold: int = par(
+        1,
+        "1",
+        "x2 filter discretisation: 1 first-order hold (ramp-invariant, error O(h^2)), 0 zero-order hold (error about h/(2k))",
+        0,
+        1,
+        integer=True,
+    )
 
     def validate(self) -> None:
         check_positive("k", self.k, "s")
+        if self.x2_hold not in (0, 1):
+            raise ValueError(f"x2_hold = {self.x2_hold!r}: must be 0 (zero-order hold) or 1 (first-order hold)")
 
 
 class USDEFilters:
@@ -63,7 +75,7 @@ class USDEFilters:
             k = self.params.k
             self._h = h
             self._a = math.exp(-h / k)
-            self._c = 1.0 - (k / h) * (1.0 - self._a)
+            self._c = 1.0 - (k / h) * (1.0 - self._a) if self.params.x2_hold == 1 else 0.0
         return self._a, self._c
 
     def estimate(self, x2: Vec3) -> Vec3:
