@@ -1,12 +1,15 @@
-"""The `quadcosim` command line: one subcommand per job; user mistakes give one message and exit status 2."""
+"""The `quadcosim` command line: one subcommand per job; every error a user can cause is one line
+`quadcosim <command>: error: <message>`: exit status 2 for a mistake, 1 for a failed run, 130 for an interrupt."""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 
-from .errors import USER_ERRORS
+from .errors import RUN_ERRORS, USER_ERRORS, Interrupted
 
 # Subcommand name -> module that defines `add_parser(subparsers)`; each module's handler returns an exit code.
 COMMANDS = {
@@ -19,6 +22,17 @@ COMMANDS = {
 }
 
 
+def _sigterm_as_interrupt() -> None:
+    """SIGTERM stops a command as Ctrl-C does (clean-up runs, temporaries are removed), unless it is ignored."""
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
+
+
+def _one_line(exc: BaseException) -> str:
+    lines = [ln for ln in str(exc).splitlines() if ln.strip()]
+    return " ".join(ln.strip() for ln in lines) if lines else type(exc).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="quadcosim", description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench"
@@ -27,14 +41,29 @@ def main(argv: list[str] | None = None) -> int:
     for module in COMMANDS.values():
         importlib.import_module(module).add_parser(sub)
     args = ap.parse_args(argv)
+    _sigterm_as_interrupt()
+    name = f"quadcosim {args.command}"
     try:
         return int(args.handler(args) or 0)
     except USER_ERRORS as exc:
-        print(f"quadcosim {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"quadcosim {args.command}: interrupted; no partial result file was left behind", file=sys.stderr)
+    except RUN_ERRORS as exc:
+        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except Interrupted as exc:
+        print(f"{name}: interrupted: {_one_line(exc)}", file=sys.stderr)
         return 130
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted; the result folder holds the previous complete run or nothing", file=sys.stderr)
+        return 130
+    except MemoryError:
+        print(f"{name}: error: out of memory", file=sys.stderr)
+        return 1
+    except OSError as exc:  # the file system refused something the checks could not foresee
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"{name}: error: {exc.strerror or _one_line(exc)}{where}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

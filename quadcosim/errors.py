@@ -30,6 +30,11 @@ class SimulationError(RuntimeError):
         self.instance = instance
 
 
+class InitializationError(SimulationError):
+    """An FMU refused its parameters at initialization (inside the modelDescription range, refused by the model):
+    a mistake in the scenario (exit status 2); the message carries the FMU's log."""
+
+
 class LibcosimError(SimulationError):
     """libcosim refused the SSP or stopped the run; the message carries libcosim's last error."""
 
@@ -46,5 +51,19 @@ class SweepSetupError(Exception):
     """The cluster cannot run this sweep: no dask, unreachable scheduler, FMUs the workers cannot read (exit status 2)."""
 
 
+class FolderBusy(UsageError):
+    """Another live process holds the lock of this result folder (exit status 2); the message names both."""
+
+
+class ResultWriteError(OSError):
+    """The result files could not be written (a full disk, ...); the folder keeps the previous run (exit status 1)."""
+
+
+class Interrupted(Exception):
+    """Ctrl-C, SIGINT or SIGTERM stopped a command; the message says what is left (exit status 130)."""
+
+
 # What the command line reports as a user mistake (exit status 2) rather than a failed run.
-USER_ERRORS: tuple[type[Exception], ...] = (UsageError, ScenarioError, RecordError, SweepSetupError)
+USER_ERRORS: tuple[type[Exception], ...] = (UsageError, ScenarioError, RecordError, SweepSetupError, InitializationError)
+# What it reports as a failed run (exit status 1), in one line.
+RUN_ERRORS: tuple[type[Exception], ...] = (ResultWriteError, SimulationError, BuildError)

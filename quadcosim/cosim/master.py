@@ -45,7 +45,7 @@ except ImportError:  # pragma: no cover - FMPy layout differences
     from fmpy.fmi1 import calloc, free  # type: ignore[no-redef]
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 
-from ..errors import SimulationError
+from ..errors import InitializationError, SimulationError
 from .sink import Column, Sink
 
 ROLE_ORDER = {"controller": 0, "plant": 1, "reference": 2}
@@ -66,17 +66,52 @@ class Connection:
     dst: str
 
 
+EXTRACT_PREFIX = "quadcosim-fmu-"  # <tmp>/quadcosim-fmu-<pid>-<model>-<random>/: an unpacked FMU of process <pid>
+
+
+def clean_stale_extractions(tmp: str | None = None) -> list[str]:
+    """Remove the unpacked FMU folders of processes that are gone (a SIGKILL leaves them); returns what went."""
+    tmp = tmp or tempfile.gettempdir()
+    gone = []
+    try:
+        names = os.listdir(tmp)
+    except OSError:
+        return gone
+    for name in names:
+        if not name.startswith(EXTRACT_PREFIX):
+            continue
+        pid = name[len(EXTRACT_PREFIX) :].partition("-")[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+            continue
+        except ProcessLookupError:
+            pass
+        except PermissionError:
+            continue
+        shutil.rmtree(os.path.join(tmp, name), ignore_errors=True)
+        gone.append(name)
+    return gone
+
+
 class _Extracted:
-    """Unzip each FMU once per process (shared by its instances); removed at exit."""
+    """Unzip each FMU once per process (shared by its instances), under EXTRACT_PREFIX and this pid; removed at exit
+    (and after SIGTERM, which the master and the command line turn into a clean stop). The first extraction of a
+    process removes those of dead processes."""
 
     dirs: dict[Path, str] = {}
+    cleaned = False
 
     @classmethod
     def get(cls, path: Path) -> str:
         key = path.resolve()
         d = cls.dirs.get(key)
         if d is None or not os.path.isdir(d):
-            d = extract(str(key), unzipdir=tempfile.mkdtemp(prefix=f"qc_{key.stem}_"))
+            if not cls.cleaned:
+                cls.cleaned = True
+                clean_stale_extractions()
+            d = extract(str(key), unzipdir=tempfile.mkdtemp(prefix=f"{EXTRACT_PREFIX}{os.getpid()}-{key.stem}-"))
             cls.dirs[key] = d
         return d
 
@@ -449,17 +484,20 @@ class Master:
         # Ctrl-C would otherwise land inside an FMU's Python code, which pythonfmu turns into fmi2Fatal:
         # note it here and stop between steps instead.
         self._interrupted: list[int] = []
-        previous = None
-        # (Left alone where SIGINT is ignored, as for a background job.)
-        if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
-            previous = signal.signal(signal.SIGINT, lambda signum, frame: self._interrupted.append(signum))
+        # SIGTERM likewise: the same clean stop as Ctrl-C (the FMUs freed, their unpacked folders removed).
+        previous: dict[int, Any] = {}
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                # (Left alone where it is ignored, as SIGINT for a background job.)
+                if signal.getsignal(signum) is not signal.SIG_IGN:
+                    previous[signum] = signal.signal(signum, lambda signum, frame: self._interrupted.append(signum))
         try:
             for spec in self.components:
                 insts.append(Instance(spec, log))
             return self._run(insts, log, sink, keep, chunk, progress)
         finally:
-            if previous is not None:
-                signal.signal(signal.SIGINT, previous)
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
             for inst in insts:
                 try:
                     inst.free()
@@ -479,7 +517,13 @@ class Master:
         if sink is not None:
             sink.set_columns(wiring.columns)
         for inst in insts:
-            inst.instantiate(self.start, self.stop)
+            try:
+                inst.instantiate(self.start, self.stop)
+            except SimulationError as exc:
+                given = ", ".join(f"{k} = {v!r}" for k, v in inst.spec.parameters.items()) or "none"
+                raise InitializationError(
+                    f"{exc}; {inst.name} refused its parameters at initialization (given: {given})", self.start, inst.name
+                ) from None
         wiring.connect()
         # fmi2DoStep without argtypes: the time goes in one shared c_double, updated once per step.
         tc, hc = ctypes.c_double(self.start), ctypes.c_double(self.step)

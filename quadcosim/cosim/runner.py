@@ -1,7 +1,9 @@
-"""Runs one scenario end to end: co-simulation, streamed time series, metrics, figures, all atomic."""
+"""Runs one scenario end to end: co-simulation, streamed time series, metrics, figures, into a result folder
+replaced as a whole (one complete run or the previous one, never a mix)."""
 
 from __future__ import annotations
 
+import os
 import sys
 import time as _time
 from collections.abc import Callable
@@ -11,9 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ResultWriteError, UsageError
 from . import metrics as M
 from .master import RunResult
-from .results import atomic_write_json
+from .results import ResultFolder, atomic_write_json
 from .scenario import Scenario
 from .sink import Column, CsvSink, FileSink, ForkedSink, can_fork
 
@@ -118,12 +121,65 @@ def _progress_bar(sc: Scenario, n: int, progress: bool | None) -> tuple[Callable
 def run(
     sc: Scenario, out_dir: Path | None = None, *, plots: bool = True, progress: bool | None = None, keep: bool = True
 ) -> RunSummary:
-    """Run `sc`; with `out_dir`, stream timeseries.csv and write metrics.json (+ figures) atomically."""
+    """Run `sc`; with `out_dir`, write timeseries.csv, metrics.json (+ figures) into a fresh sibling folder that
+    replaces `out_dir` as a whole at the end (cosim.results.ResultFolder): never a mix of two runs."""
     master = sc.master()
+    if keep:
+        _check_memory(sc, master.n_steps, copies=2 if (plots and out_dir is not None) else 1)
+    if out_dir is None:
+        return _run(sc, master, None, None, plots, progress, keep)
+    out_dir = Path(out_dir)
+    with ResultFolder(out_dir) as folder:
+        try:
+            summary = _run(sc, master, folder, out_dir, plots, progress, keep)
+        except OSError as exc:
+            raise ResultWriteError(_write_failure(out_dir, exc)) from None
+        except RuntimeError as exc:
+            if "writ" not in str(exc):  # the writer helper's failure (a full disk, ...): one line of it
+                raise
+            raise ResultWriteError(_write_failure(out_dir, exc)) from None
+        return summary
+
+
+def _check_memory(sc: Scenario, n_steps: int, copies: int) -> None:
+    """Refuse, before anything is allocated, a record kept in memory that is larger than this machine's memory."""
+    from .scenario import _variables
+
+    cols = 1 + sum(sum(1 for v in _variables(c.fmu).values() if v.causality == "output") for c in sc.components.values())
+    need = n_steps * cols * 8 * copies
+    try:
+        have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return
+    if need > have:
+        raise UsageError(
+            f"{sc.source or sc.name}: {n_steps:,} steps x {cols} columns need {need / 2**30:.1f} GiB to keep the record "
+            f"in memory, more than this machine's {have / 2**30:.1f} GiB; pass --stream-only (no figures), or a longer step"
+        )
+
+
+def _write_failure(out_dir: Path, exc: BaseException) -> str:
+    """One line: the folder and the last line of the failure (the writer helper sends a whole traceback)."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    reason = lines[-1] if lines else type(exc).__name__
+    if isinstance(exc, OSError) and exc.strerror:
+        reason = f"{exc.strerror} ({exc.filename})" if exc.filename else exc.strerror
+    return f"cannot write the results into {out_dir}: {reason}; {out_dir} is left as it was before this run"
+
+
+def _run(
+    sc: Scenario,
+    master: Any,
+    folder: ResultFolder | None,
+    out_dir: Path | None,
+    plots: bool,
+    progress: bool | None,
+    keep: bool,
+) -> RunSummary:
     draw = plots and keep
     # The CSV writer (and, at the end, the figures) in a helper process on another core; forked first,
     # before any FMU is loaded or a progress thread runs.
-    file = _file_sink(out_dir, master.n_steps if draw else 0, draw)
+    file = _file_sink(folder.path if folder else None, master.n_steps if draw else 0, draw)
     bar = None
     try:
         cb, bar = _progress_bar(sc, master.n_steps, progress)
@@ -133,15 +189,17 @@ def run(
         wall = _time.perf_counter() - t0
         mets = {
             "scenario": scenario_info(sc),
+            "run_id": folder.run_id if folder else None,
             "rows": result.rows,
             "wall_time_s": wall,
             "completed": result.error is None,
             "error": str(result.error) if result.error else None,
             **record.metrics(),
         }
-        if file is not None:
-            _write_files(sc, out_dir, file, result, draw, mets)
+        if file is not None and folder is not None:
+            _write_files(sc, folder.path, file, result, draw, mets)
             file = None
+            folder.commit({"scenario": sc.name, "completed": result.error is None})
         return RunSummary(sc, result, mets, out_dir, wall)
     finally:
         if file is not None:

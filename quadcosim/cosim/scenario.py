@@ -12,6 +12,7 @@ and what is allowed; the command line turns it into exit status 2 without a trac
     step = 0.001                   # s, communication step
     algorithm = "gauss-seidel"     # or "jacobi"
     fmu_dir = "build/fmus"         # optional; relative to the scenario file's project, else the working folder
+    unconnected = []               # inputs deliberately left at their start value, e.g. ["controller.yaw_ref_ddot"]
 
     [components.plant]             # instance name
     fmu = "QuadrotorPlant"         # a model name in fmu_dir, or a path to a .fmu file
@@ -26,6 +27,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -47,7 +49,15 @@ SCENARIO_KEYS = {
     "algorithm": str,
     "fmu_dir": str,
     "paper_table": str,
+    "unconnected": list,
 }
+
+# A scenario name becomes a folder name (results/<name>): these characters only, not starting with ".".
+NAME_RE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,127}")
+# Component names become FMI instance names and column prefixes.
+INSTANCE_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
+# The most steps a run may have (checked before anything is allocated: a kept record is 8 bytes x ~60 columns a step).
+MAX_STEPS = 100_000_000
 COMPONENT_KEYS = {"fmu": str, "role": str, "parameters": dict}
 TOP_KEYS = {"scenario", "components", "connections"}
 
@@ -75,6 +85,7 @@ class Scenario:
     components: dict[str, ComponentDef]
     connections: list[Connection]
     paper_table: str = ""  # which row of the paper's tables this scenario corresponds to, if any
+    unconnected: tuple[str, ...] = ()  # inputs left at their start value on purpose (scenario.unconnected)
 
     def role(self, role: str) -> ComponentDef | None:
         return next((c for c in self.components.values() if c.role == role), None)
@@ -236,7 +247,13 @@ def parse(
     components = _components(data.get("components"), source, fmu_dir, base_dir)
     connections = _connections(data.get("connections", "standard"), source, components)
     _check_connections(connections, source, components)
+    unconnected = _check_wiring(connections, source, components, vals.get("unconnected", []))
     name = vals.get("name") or (Path(source).stem if str(source) != "<scenario>" else "scenario")
+    if not NAME_RE.fullmatch(name):
+        key = "scenario.name" if vals.get("name") else "scenario.name (default: the file name)"
+        raise ScenarioError(
+            source, key, f"{name!r}: a name is used as a folder name: 1 to 128 of A-Z a-z 0-9 . _ -, not starting with '.'"
+        )
     return Scenario(
         name=name,
         description=vals.get("description", ""),
@@ -248,6 +265,7 @@ def parse(
         components=components,
         connections=connections,
         paper_table=vals.get("paper_table", ""),
+        unconnected=unconnected,
     )
 
 
@@ -267,6 +285,13 @@ def _settings(
         raise ScenarioError(source, "scenario.step", f"{step!r}: must be > 0")
     if stop <= start:
         raise ScenarioError(source, "scenario.stop", f"{stop!r}: must be greater than start = {start!r}")
+    if (stop - start) / step > MAX_STEPS:
+        raise ScenarioError(
+            source,
+            "scenario.step",
+            f"(stop - start) / step = {(stop - start) / step:.3g} steps; at most {MAX_STEPS:,} steps per run "
+            "(a longer step or a shorter run)",
+        )
     n = round((stop - start) / step)
     if not math.isclose(n * step, stop - start, rel_tol=1e-9, abs_tol=1e-12):
         raise ScenarioError(
@@ -287,6 +312,11 @@ def _components(comps_raw: Any, source, fmu_dir: Path, base_dir: Path | None) ->
     """The [components.NAME] tables."""
     if not isinstance(comps_raw, dict) or not comps_raw:
         raise ScenarioError(source, "components", "expected at least one [components.NAME] table")
+    for cname in comps_raw:
+        if not INSTANCE_RE.fullmatch(cname):
+            raise ScenarioError(
+                source, f"components.{cname!r}", "an instance name: a letter or _, then up to 63 of A-Z a-z 0-9 _"
+            )
     return {cname: _component(cname, craw, source, fmu_dir, base_dir) for cname, craw in comps_raw.items()}
 
 
@@ -311,6 +341,10 @@ def _component(cname: str, craw: Any, source, fmu_dir: Path, base_dir: Path | No
         model, path = fmu_ref, fmu_dir / f"{fmu_ref}.fmu"
     if not path.is_file():
         raise ScenarioError(source, prefix + ".fmu", f"{path} not found; build the FMUs first: python build_fmu.py")
+    try:
+        _variables(path)
+    except Exception as exc:  # a corrupt zip, no modelDescription.xml, bad XML: FMPy's many exception types
+        raise ScenarioError(source, prefix + ".fmu", f"{path}: not a valid FMU ({_fmu_problem(exc)})") from None
     role = craw.get("role", KNOWN_ROLES.get(model))
     if role is None:
         raise ScenarioError(source, prefix + ".role", f"missing for FMU {model}; one of {', '.join(ROLES)}")
@@ -372,6 +406,99 @@ def _check_connections(connections: list[Connection], source, components: dict[s
         if c.dst in seen_dst:
             raise ScenarioError(source, f"connections[{i}].to", f"{c.dst!r} is connected twice")
         seen_dst.add(c.dst)
+
+
+def _fmu_problem(exc: BaseException) -> str:
+    """What is wrong with an FMU file, from the exception FMPy raised reading it."""
+    import zipfile
+
+    if isinstance(exc, zipfile.BadZipFile):
+        return "not a zip archive"
+    if isinstance(exc, KeyError) and "modelDescription.xml" in str(exc):
+        return "no modelDescription.xml in the archive"
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return f"its modelDescription.xml cannot be read: {text}"
+
+
+def _dependencies(fmu: Path) -> dict[str, set[str]]:
+    """Output name -> the inputs it depends on directly (ModelStructure; no dependencies attribute: every input)."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu))
+    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    out: dict[str, set[str]] = {}
+    for u in md.outputs:
+        deps = u.dependencies
+        out[u.variable.name] = set(inputs) if deps is None else {d.name for d in deps if d.name in inputs}
+    return out
+
+
+def _check_wiring(
+    connections: list[Connection], source, components: dict[str, ComponentDef], unconnected: list
+) -> tuple[str, ...]:
+    """Every input of a plant, controller or reference is connected or listed in scenario.unconnected, and no
+    chain of connections and direct dependencies (ModelStructure) leads from an output back to itself."""
+    connected = {c.dst for c in connections}
+    left: list[str] = []
+    for i, ref in enumerate(unconnected):
+        key = f"scenario.unconnected[{i}]"
+        if not isinstance(ref, str):
+            raise ScenarioError(source, key, f"expected a string 'instance.input', got {ref!r}")
+        inst, _, var = ref.partition(".")
+        comp = components.get(inst)
+        if comp is None or getattr(_variables(comp.fmu).get(var), "causality", None) != "input":
+            raise ScenarioError(source, key, f"{ref!r} is not an input of a component")
+        if ref in connected:
+            raise ScenarioError(source, key, f"{ref!r} is connected; list only inputs left at their start value")
+        left.append(ref)
+    for comp in components.values():
+        if comp.role not in ROLES:
+            continue
+        for var, v in _variables(comp.fmu).items():
+            ref = f"{comp.name}.{var}"
+            if v.causality == "input" and ref not in connected and ref not in left:
+                raise ScenarioError(
+                    source,
+                    "connections",
+                    f"input {ref} ({comp.model}, {comp.role}) is not connected; connect it, or list it in "
+                    f'[scenario] unconnected = ["{ref}"] to leave it at its start value ({v.start})',
+                )
+    _check_loops(connections, source, components)
+    return tuple(left)
+
+
+def _check_loops(connections: list[Connection], source, components: dict[str, ComponentDef]) -> None:
+    """No algebraic loop: an output feeding, through connections and direct feedthrough, an input it depends on."""
+    edges: dict[str, list[tuple[str, str]]] = {}  # node -> [(next node, what the edge is)]
+    for i, c in enumerate(connections):
+        edges.setdefault(c.src, []).append((c.dst, f"connections[{i}]"))
+    for comp in components.values():
+        for out, ins in _dependencies(comp.fmu).items():
+            for inp in ins:
+                edges.setdefault(f"{comp.name}.{inp}", []).append((f"{comp.name}.{out}", "direct feedthrough"))
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    path: list[str] = []
+
+    def visit(node: str) -> None:
+        state[node] = 1
+        path.append(node)
+        for nxt, _ in edges.get(node, ()):
+            if state.get(nxt) == 1:
+                loop = path[path.index(nxt) :] + [nxt]
+                raise ScenarioError(
+                    source,
+                    "connections",
+                    "algebraic loop through direct feedthrough: " + " -> ".join(loop) + "; an output that depends directly "
+                    "on an input (ModelStructure) must not feed that input back; remove one of these connections",
+                )
+            if nxt not in state:
+                visit(nxt)
+        path.pop()
+        state[node] = 2
+
+    for node in list(edges):
+        if node not in state:
+            visit(node)
 
 
 def read_toml(path: Path) -> dict[str, Any]:
