@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from operator import mul
 
 from .estimator import ZERO3, check_nonnegative, check_positive
 from .linalg3 import Mat3, Vec3
@@ -70,7 +69,10 @@ class RBFNNEstimator:
             ti, xi = self.tau_prev[i], x2[i]
             zeta = [exp(-((ti - ct) ** 2 + (xi - cx) ** 2) * inv) for ct, cx in centres]
             self._zeta[i] = zeta
-            out.append(sum(map(mul, self.w[i], zeta)))  # the same left-to-right sum from 0 as sum(w_j zeta_j)
+            acc = 0.0  # left to right, uncompensated: sum() compensates float sums from Python 3.12 on
+            for w, z in zip(self.w[i], zeta, strict=True):
+                acc += w * z
+            out.append(acc)
         return (out[0], out[1], out[2])
 
     def advance(self, h: float, r: Mat3, x2: Vec3, tau: Vec3, e_omega: Vec3) -> None:
