@@ -356,6 +356,16 @@ def test_calls_out_of_sequence_are_refused(fmu_dir, call, message):
         twin.free()
 
 
+@pytest.mark.parametrize("start", [math.nan, math.inf])
+def test_non_finite_start_time_is_refused(fmu_dir, start):
+    """fmi2SetupExperiment with a start time that is not finite is refused (every later step would be refused)."""
+    log: list[str] = []
+    _refused(lambda: Driven(fmu_dir / "QuadrotorPlant.fmu", start=start, log=log), FATAL)
+    assert [m[2:] for m in log if m.startswith("3:")] == [
+        f"inst: fmi2SetupExperiment: start time {start!r} s must be finite; call refused"
+    ]
+
+
 LIMIT = "8.99e+307"  # half the largest double: the reference's outputs are kept below it
 
 
