@@ -550,7 +550,7 @@ def controller_values(model: str) -> st.SearchStrategy[dict]:
                                "cond_max": st.floats(1.0, 1e9) | st.sampled_from([1e8, 1.0, 30.0])})
     ]  # fmt: skip
     if "k" in names:
-        parts.append(st.fixed_dictionaries({"k": st.floats(1e-3, 1.0) | st.just(0.01)}))
+        parts.append(st.fixed_dictionaries({"k": st.floats(1e-3, 1.0) | st.just(0.01), "x2_hold": st.integers(0, 1)}))
     if "Gamma" in names:
         axis = st.tuples(st.floats(-3.0, 2.0) | st.just(0.0), st.floats(0.01, 10.0), st.floats(0.0, 1.0))
         parts.append(st.builds(adaptive, st.floats(0.1, 100.0), st.tuples(axis, axis, axis)))

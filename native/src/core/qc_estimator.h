@@ -29,7 +29,8 @@ typedef enum {
 } qc_estimator_kind;
 
 typedef struct {
-    double k; /* USDEParams */
+    double k;       /* USDEParams */
+    double x2_hold; /* 1 first-order hold of x2 (default), 0 zero-order hold (c = 0) */
 } qc_usde_params;
 
 typedef struct { /* AdaptiveParams, per axis x, y, z */
@@ -53,7 +54,7 @@ typedef struct {
     qc_rbf_params rbf;
 } qc_estimator_params;
 
-/* USDEFilters: x2_f (first-order hold), tau_f and G2hat_f (zero-order hold); a, c cached for one h. */
+/* USDEFilters: x2_f (first-order hold, or zero-order hold with x2_hold = 0), tau_f and G2hat_f (zero-order hold); a, c cached for one h. */
 typedef struct {
     qc_usde_params p;
     int has_x2_f, has_x2_prev; /* Python's None */

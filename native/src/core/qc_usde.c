@@ -8,6 +8,7 @@
  *   update, exact for x2 linear over the step:
  *   x2_f(t_k) = a x2_f(t_{k-1}) + (1 - a) x2_{k-1} + c (x2_k - x2_{k-1}),  c = 1 - (k/h)(1 - a),
  *   applied when x2_k arrives (the estimate at t_k uses x2_f(t_k)).
+ *   x2_hold = 0 selects the zero-order hold for x2 as well (c = 0).
  *
  * Then
  *
@@ -30,6 +31,11 @@ int qc_usde_validate(const qc_usde_params *p, qc_msg *err)
         qc_repr(p->k, a);
         return qc_fail(err, "k = %s s: must be finite and > 0", a);
     }
+    if (!(p->x2_hold == 0.0 || p->x2_hold == 1.0)) { /* x2_hold not in (0, 1) */
+        char a[QC_REPR_LEN];
+        qc_repr_value(p->x2_hold, QC_INTEGER, a);
+        return qc_fail(err, "x2_hold = %s: must be 0 (zero-order hold) or 1 (first-order hold)", a);
+    }
     return QC_OK;
 }
 
@@ -47,14 +53,14 @@ void qc_usde_filters_retune(qc_usde_filters *f, const qc_usde_params *p)
     f->h_cached = -1.0;
 }
 
-/* USDEFilters._coefficients: a = exp(-h/k), c = 1 - (k/h)(1 - a). */
+/* USDEFilters._coefficients: a = exp(-h/k), c = 1 - (k/h)(1 - a) (first-order hold) or 0 (zero-order hold). */
 static void coefficients(qc_usde_filters *f, double h, double *a, double *c)
 {
     if (h != f->h_cached) {
         double k = f->p.k;
         f->h_cached = h;
         f->a_cached = exp(-h / k); /* -h/k < 0: no math range error */
-        f->c_cached = 1.0 - (k / h) * (1.0 - f->a_cached);
+        f->c_cached = f->p.x2_hold == 1.0 ? 1.0 - (k / h) * (1.0 - f->a_cached) : 0.0;
     }
     *a = f->a_cached;
     *c = f->c_cached;

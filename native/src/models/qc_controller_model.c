@@ -11,7 +11,7 @@ static void read_params(const qc_controller_layout *lay, const double *v, qc_gai
     memset(p, 0, sizeof *p);
     g->k_Theta = v[lay->gains[0]], g->k_Omega = v[lay->gains[1]], g->cond_max = v[lay->gains[2]];
     if (lay->usde[0] >= 0)
-        p->usde.k = v[lay->usde[0]];
+        p->usde.k = v[lay->usde[0]], p->usde.x2_hold = v[lay->usde[1]];
     if (lay->adaptive[0] >= 0) {
         const int *a = lay->adaptive;
         p->adaptive.Gamma = v[a[0]];

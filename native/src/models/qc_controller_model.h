@@ -24,7 +24,7 @@ typedef struct {
     int in[15];    /* Theta, Omega, Theta_d, dTheta_d, ddTheta_d */
     int out[12];   /* tau, e_Theta, theta_hat, G1_hat */
     int gains[3];  /* k_Theta, k_Omega, cond_max */
-    int usde[1];   /* k */
+    int usde[2];   /* k, x2_hold */
     int adaptive[10]; /* Gamma, theta_hat0_xyz, theta_min_xyz, theta_max_xyz */
     int eso[1];    /* omega0 */
     int rbf[3 + 2 * QC_RBF_NODES]; /* Gamma_w, sigma_w, b_rbf, c_tau_1..9, c_x2_1..9 */
@@ -43,7 +43,7 @@ int qc_controller_step(const qc_controller_layout *lay, void *core, double *v, d
             QC_VR_theta_hat_y, QC_VR_theta_hat_z, QC_VR_G1_hat_x, QC_VR_G1_hat_y, QC_VR_G1_hat_z},                \
     .gains = {QC_VR_k_Theta, QC_VR_k_Omega, QC_VR_cond_max}
 #define QC_NO_PARAMS(group) .group = {-1}
-#define QC_USDE_PARAMS .usde = {QC_VR_k}
+#define QC_USDE_PARAMS .usde = {QC_VR_k, QC_VR_x2_hold}
 #define QC_ADAPTIVE_PARAMS                                                                                        \
     .adaptive = {QC_VR_Gamma,       QC_VR_theta_hat0_x, QC_VR_theta_hat0_y, QC_VR_theta_hat0_z, QC_VR_theta_min_x, \
                  QC_VR_theta_min_y, QC_VR_theta_min_z,  QC_VR_theta_max_x,  QC_VR_theta_max_y,  QC_VR_theta_max_z}
