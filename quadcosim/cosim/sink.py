@@ -1,9 +1,10 @@
-"""Where the master's rows go: the `Sink` protocol, the CSV file sink, and `ForkedSink`, which runs a file sink in
-a helper process on another core.
+"""Where the master's rows go: the `Sink` protocol, the two file sinks (`NpzSink`: compressed numpy arrays, the
+default; `CsvSink`: the 17-digit CSV), the time-series formats (`FORMATS`) and their reader (`read_timeseries`),
+and `ForkedSink`, which runs a file sink in a helper process on another core.
 
 The master hands a sink the record's columns once (`set_columns`), then the rows chunk by chunk (`write`).
 A `FileSink` writes one file all or nothing: under a temporary name, moved into place by `commit()`,
-removed by `abort()`. A second time-series format (a compact binary one, say) is one more `FileSink` class.
+removed by `abort()`. The formats are described in docs/results.md ("Time-series formats").
 
 Formatting 17 significant digits is the dearest part of writing the CSV (a fifth of a whole
 `quadcosim run` when done in line, measured). `ForkedSink` therefore forks a helper process, before any
@@ -16,12 +17,14 @@ line. Either way the file holds the same bytes.
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import pickle
 import signal
 import sys
 import threading
 import traceback
+import zipfile
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -122,6 +125,122 @@ def _savetxt_bytes(block: np.ndarray, fmt: str) -> bytes:
             texts[key] = text
         columns.append(text)
     return ("\n".join(map(",".join, zip(*columns, strict=True))) + "\n").encode("ascii")
+
+
+class NpzSink:
+    """The record as a numpy .npz archive (zip, deflate): one array per column, named like the CSV column without
+    its unit ("time", "plant.roll"), so `dict(np.load(path))` is the table; the units are JSON in the archive's
+    comment ({"units": {name: unit}}, `npz_units`). Time is always float64 (exact); the other columns are `dtype`
+    (float32: 7 significant digits, the default, compressed with LZMA; float64: every bit,
+    deflate, faster). The rows are kept in memory until `commit()`
+    writes the archive; the temporary file exists from `set_columns` on. The bytes depend on the data only."""
+
+    def __init__(self, path: Path, dtype: type = np.float32, compression: int = zipfile.ZIP_LZMA) -> None:
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+        self.dtype = np.dtype(dtype)
+        self.compression = compression
+        self.rows = 0
+        self.names: list[str] | None = None
+        self.units: list[str] = []
+        self.chunks: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def set_columns(self, columns: list[Column]) -> None:
+        if self.names is None:
+            self.names = ["time"] + [c.name for c in columns]
+            self.units = ["s"] + [c.unit or "1" for c in columns]
+            self.tmp.touch()
+
+    def write(self, time: np.ndarray, data: np.ndarray) -> None:
+        self.chunks.append((np.array(time, dtype=np.float64), np.array(data, dtype=self.dtype)))
+        self.rows += len(time)
+
+    def commit(self) -> None:
+        n = len(self.names) - 1
+        time = np.concatenate([c[0] for c in self.chunks]) if self.chunks else np.empty(0)
+        data = np.concatenate([c[1] for c in self.chunks]) if self.chunks else np.empty((0, n), dtype=self.dtype)
+        self.chunks = []
+        with open(self.tmp, "wb") as f:
+            with zipfile.ZipFile(f, "w", compression=self.compression) as z:
+                z.comment = json.dumps({"units": dict(zip(self.names, self.units, strict=True))}).encode()
+                for j, name in enumerate(self.names):
+                    info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+                    info.compress_type = self.compression
+                    info.external_attr = 0o644 << 16
+                    with z.open(info, "w", force_zip64=True) as member:
+                        np.lib.format.write_array(member, np.ascontiguousarray(time if j == 0 else data[:, j - 1]))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(self.tmp, self.path)
+
+    def abort(self) -> None:
+        self.chunks = []
+        self.tmp.unlink(missing_ok=True)
+
+
+@dataclass(frozen=True)
+class TimeseriesFormat:
+    """A time-series format: its option name, the file it writes and how."""
+
+    key: str
+    file: str
+    description: str
+
+    def sink(self, out_dir: Path) -> FileSink:
+        path = out_dir / self.file
+        if self.key == "npz":
+            return NpzSink(path, np.float32, zipfile.ZIP_LZMA)
+        if self.key == "npz-exact":
+            return NpzSink(path, np.float64, zipfile.ZIP_DEFLATED)
+        return CsvSink(path)
+
+
+FORMATS: dict[str, TimeseriesFormat] = {
+    f.key: f
+    for f in (
+        TimeseriesFormat(
+            "npz", "timeseries.npz", "numpy arrays (LZMA), time float64, the other columns float32 (7 significant digits)"
+        ),
+        TimeseriesFormat("npz-exact", "timeseries.npz", "numpy arrays (deflate), every column float64 (every bit)"),
+        TimeseriesFormat("csv-exact", "timeseries.csv", "CSV text, 17 significant digits (every bit; about 9 times larger)"),
+    )
+}
+DEFAULT_FORMAT = "npz"
+
+
+def timeseries_format(key: str, where: str = "--format") -> TimeseriesFormat:
+    """The format named `key`; a ValueError naming `where` and the choices otherwise."""
+    try:
+        return FORMATS[key]
+    except (KeyError, TypeError):
+        raise ValueError(f"{where} {key!r}: unknown time-series format; choose one of {', '.join(FORMATS)}") from None
+
+
+def npz_units(path: Path) -> dict[str, str]:
+    """{column: unit} of a timeseries.npz written by NpzSink (from the archive's comment)."""
+    with zipfile.ZipFile(path) as z:
+        try:
+            return json.loads(z.comment.decode() or "{}").get("units", {})
+        except ValueError:
+            return {}
+
+
+def read_timeseries(path: Path) -> tuple[list[str], list[str], np.ndarray]:
+    """(names, units, data as float64, column 0 time) of a time series in any of FORMATS: a file, or a run's folder
+    (its timeseries.npz, else its timeseries.csv)."""
+    path = Path(path)
+    if path.is_dir():
+        path = next((path / f for f in ("timeseries.npz", "timeseries.csv") if (path / f).is_file()), path / "timeseries.npz")
+    if path.suffix == ".csv":
+        from .results import read_csv
+
+        return read_csv(path)
+    with np.load(path) as z:
+        names = list(z.files)
+        data = np.column_stack([z[n].astype(np.float64) for n in names]) if names else np.empty((0, 0))
+    units = npz_units(path)
+    return names, [units.get(n, "") for n in names], data
 
 
 class ForkedSink:

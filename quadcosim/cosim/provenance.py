@@ -1,0 +1,69 @@
+"""Where a result comes from: date (UTC), git commit and whether the tree was dirty, each FMU's identity, the
+platform, Python and the command line; recorded in every metrics.json and study report."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import platform
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from ..fmus.catalog import ROOT
+
+
+def git_state(root: Path = ROOT) -> dict:
+    """{"commit": hash or None, "dirty": bool or None} of the source tree (None where git or the repository is absent)."""
+
+    def git(*args: str) -> str | None:
+        try:
+            res = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10, check=False)
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return res.stdout if res.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    if commit is None:
+        return {"commit": None, "dirty": None}
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {"commit": commit.strip(), "dirty": None if status is None else bool(status.strip())}
+
+
+def fmu_identity(path: Path) -> dict:
+    """An FMU's identity: file, sha256, modelName, GUID, version, generation tool and implementation (python or native)."""
+    path = Path(path)
+    out: dict = {"file": str(path)}
+    try:
+        data = path.read_bytes()
+        out["sha256"] = hashlib.sha256(data).hexdigest()
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+            root = ET.fromstring(z.read("modelDescription.xml"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError) as exc:
+        out["error"] = f"cannot read {path}: {exc}"
+        return out
+    tool = root.get("generationTool") or ""
+    python = tool.startswith("PythonFMU") or any(n.startswith("resources/") and n.endswith(".py") for n in names)
+    out.update(
+        model_name=root.get("modelName"),
+        guid=root.get("guid"),
+        version=root.get("version"),
+        generation_tool=tool,
+        implementation="python (pythonfmu)" if python else "native (C)",
+    )
+    return out
+
+
+def provenance(fmus: dict[str, Path] | None = None, argv: list[str] | None = None) -> dict:
+    """The provenance record: date_utc, git, fmus ({instance: fmu_identity}), platform, python, command_line."""
+    return {
+        "date_utc": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "git": git_state(),
+        "fmus": {name: fmu_identity(p) for name, p in (fmus or {}).items()},
+        "platform": platform.platform(),
+        "python": f"{platform.python_implementation()} {platform.python_version()}",
+        "command_line": " ".join(sys.argv if argv is None else argv),
+    }
