@@ -1,5 +1,6 @@
-"""Figures of a run (PNG): attitude tracking, tracking errors, torques, theta_hat vs truth, G1_hat vs truth;
-`figures_in_two` draws them in two processes."""
+"""Figures of a run (PNG, 200 dpi): attitude tracking, tracking errors, torques, theta_hat vs truth, G1_hat vs truth;
+`figures_in_two` draws them in two processes. Also the figures' common style (print sizes, legends of at least 9 pt),
+the labels in mathtext with the time-series column they show (`label`), and the 40 s inertia-switch marker."""
 
 from __future__ import annotations
 
@@ -21,6 +22,63 @@ from .metrics import AXES, VEC, SignalMap, lumped_truth  # noqa: E402
 from .results import atomic_write_bytes  # noqa: E402
 
 MAX_POINTS = 8000
+DPI = 200  # a run's own figures: a quick look; the study's figures (quadcosim.study.figures) are for print
+STYLE = {
+    "font.size": 10,
+    "legend.fontsize": 9,
+    "axes.titlesize": 10,
+    "axes.labelsize": 10,
+    "xtick.labelsize": 9,
+    "ytick.labelsize": 9,
+    "svg.hashsalt": "quadcosim",  # reproducible SVG ids
+    "svg.fonttype": "none",
+}
+matplotlib.rcParams.update(STYLE)
+
+# Mathtext symbols and the time-series column of each quantity (axis/component index 0, 1, 2).
+ANGLE = (r"$\phi$", r"$\theta$", r"$\psi$")
+AXIS_SUB = (r"\phi", r"\theta", r"\psi")
+
+
+def label(quantity: str, i: int, unit: str = "") -> str:
+    """An axis or legend label: the symbol in mathtext, the time-series column in brackets, then the unit."""
+    ax, v = AXES[i], VEC[i]
+    sym, col = {
+        "angle": (ANGLE[i], f"plant.{ax}"),
+        "ref": (rf"${AXIS_SUB[i]}_d$", f"reference.{ax}_ref"),
+        "e": (rf"$e_{AXIS_SUB[i]}$", f"controller.e_{ax}"),
+        "tau": (rf"$\tau_{v}$", f"controller.tau_{v}"),
+        "theta_hat": (rf"$\hat\theta_{v}$", f"controller.theta_hat_{v}"),
+        "theta_true": (rf"$\theta_{v} = 1/J_{v} - 1$", f"plant.theta_true_{v}"),
+        "G1_hat": (rf"$\hat G_{{1,{v}}}$", f"controller.G1_hat_{v}"),
+        "G1_true": (rf"$G_{{1,{v}}}$", f"plant.G1_true_{v}"),
+    }[quantity]
+    return f"{sym} ({col})" + (f" [{unit}]" if unit else "")
+
+
+def switch_time(t: np.ndarray, theta_true: np.ndarray | None) -> float | None:
+    """The first time the plant's inertia changes (theta_true, rows x 3, changes between rows); None if it never does."""
+    if theta_true is None or len(t) < 2:
+        return None
+    changed = np.flatnonzero(np.any(np.diff(theta_true, axis=0) != 0.0, axis=1))
+    return float(t[changed[0] + 1]) if changed.size else None
+
+
+def mark_switch(ax, at: float | None, text: bool = True) -> None:
+    """A thin vertical line at the inertia switch `at` (none without one), labelled when `text`."""
+    if at is None:
+        return
+    ax.axvline(at, color="0.4", lw=0.6, ls="-", zorder=0)
+    if text:
+        ax.annotate(
+            "inertia switch",
+            (at, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(-3, -10),
+            textcoords="offset points",
+            fontsize=8,
+            ha="right",
+        )
 
 
 def _decimate(n: int) -> slice:
@@ -29,7 +87,7 @@ def _decimate(n: int) -> slice:
 
 def _save(fig, path: Path) -> None:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
     plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
 
@@ -91,20 +149,27 @@ def _three_axes():
     return plt.subplots(3, 1, figsize=(9, 7), sharex=True)
 
 
-def _finish(axs, title: str, legend: bool = False) -> None:
+def _switch(t: np.ndarray, d: np.ndarray, sm: SignalMap) -> float | None:
+    return switch_time(t, d[:, sm.theta_true] if sm.theta_true else None)
+
+
+def _finish(axs, title: str, legend: bool = False, at: float | None = None) -> None:
     if legend:
-        axs[0].legend(loc="upper right")
+        for ax in axs:
+            ax.legend(loc="best")
+    for k, ax in enumerate(axs):
+        mark_switch(ax, at, text=k == 0)
     axs[0].set_title(title)
-    axs[-1].set_xlabel("time [s]")
+    axs[-1].set_xlabel("time t [s]")
 
 
 def _tracking(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_model: str):
     fig, axs = _three_axes()
     for i, ax in enumerate(axs):
-        ax.plot(t, np.degrees(d[:, sm.ref[i]]), "k--", lw=1, label="reference")
-        ax.plot(t, np.degrees(d[:, sm.angle[i]]), lw=1, label="plant")
-        ax.set_ylabel(f"{AXES[i]} [deg]")
-    _finish(axs, f"{title}: attitude tracking", legend=True)
+        ax.plot(t, np.degrees(d[:, sm.angle[i]]), lw=1.2, color="tab:blue", label=label("angle", i))
+        ax.plot(t, np.degrees(d[:, sm.ref[i]]), "k--", lw=0.9, label=label("ref", i))
+        ax.set_ylabel(f"{ANGLE[i]} [deg]")
+    _finish(axs, f"{title}: attitude tracking", legend=True, at=_switch(t, d, sm))
     return fig
 
 
@@ -112,15 +177,18 @@ def _errors(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
     fig, axs = _three_axes()
     for i, ax in enumerate(axs):
         ax.plot(t, np.degrees(d[:, sm.angle[i]] - d[:, sm.ref[i]]), lw=0.8)
-        ax.set_ylabel(f"e_{AXES[i]} [deg]")
+        ax.set_ylabel(label("e", i, "deg"), fontsize=8)
         steady = t >= 2.0
         if steady.any():
             lim = np.abs(np.degrees(d[steady, sm.angle[i]] - d[steady, sm.ref[i]])).max()
             inset = ax.inset_axes([0.55, 0.5, 0.43, 0.45])
             inset.plot(t[steady], np.degrees(d[steady, sm.angle[i]] - d[steady, sm.ref[i]]), lw=0.6)
             inset.set_ylim(-1.1 * lim, 1.1 * lim)
-            inset.tick_params(labelsize=7)
-    _finish(axs, f"{title}: attitude tracking errors (inset: t >= 2 s)")
+            inset.tick_params(labelsize=8)
+            inset.set_ylabel("[deg]", fontsize=8)
+            inset.set_xlabel("t [s]", fontsize=8, labelpad=0)
+            mark_switch(inset, _switch(t, d, sm), text=False)
+    _finish(axs, f"{title}: attitude tracking errors (inset: t >= 2 s)", at=_switch(t, d, sm))
     return fig
 
 
@@ -128,8 +196,8 @@ def _torques(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller
     fig, axs = _three_axes()
     for i, ax in enumerate(axs):
         ax.plot(t, d[:, sm.tau[i]], lw=0.8)
-        ax.set_ylabel(f"tau_{VEC[i]} [N.m]")
-    _finish(axs, f"{title}: control torques")
+        ax.set_ylabel(label("tau", i, "N m"), fontsize=8)
+    _finish(axs, f"{title}: control torques", at=_switch(t, d, sm))
     return fig
 
 
@@ -138,10 +206,10 @@ def _theta_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controll
         return None
     fig, axs = _three_axes()
     for i, ax in enumerate(axs):
-        ax.plot(t, d[:, sm.theta_true[i]], "k--", lw=1, label="true 1/J - 1")
-        ax.plot(t, d[:, sm.theta_hat[i]], lw=1, label="theta_hat")
-        ax.set_ylabel(f"theta_{i + 1}")
-    _finish(axs, f"{title}: parameter estimates", legend=True)
+        ax.plot(t, d[:, sm.theta_true[i]], "k-", lw=1.6, label=label("theta_true", i))
+        ax.plot(t, d[:, sm.theta_hat[i]], "--", color="tab:orange", lw=1.1, label=label("theta_hat", i))
+        ax.set_ylabel(rf"$\theta_{VEC[i]}$ [1]")
+    _finish(axs, f"{title}: parameter estimates", legend=True, at=_switch(t, d, sm))
     return fig
 
 
@@ -149,16 +217,16 @@ def _g1_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
     truth = lumped_truth(d, sm, controller_model)
     if truth is None or not sm.g1_hat:
         return None
-    label = "Dw = G1 + G2" if CONTROLLERS[controller_model].lumped_truth == DW else "G1"
+    what = "Dw = G1 + G2" if CONTROLLERS[controller_model].lumped_truth == DW else "G1"
     fig, axs = _three_axes()
     for i, ax in enumerate(axs):
-        ax.plot(t, truth[:, i], "k--", lw=1, label=f"true {label}")
-        ax.plot(t, d[:, sm.g1_hat[i]], lw=0.8, label="estimate")
+        ax.plot(t, truth[:, i], "k-", lw=1.4, label=f"true {what}" + (f" ({label('G1_true', i)})" if what == "G1" else ""))
+        ax.plot(t, d[:, sm.g1_hat[i]], "--", color="tab:orange", lw=0.9, label=f"estimate ({label('G1_hat', i)})")
         lim = np.percentile(np.abs(truth[t >= 1.0, i]), 99.5) * 1.5 if (t >= 1.0).any() else None
         if lim:
             ax.set_ylim(-lim, lim)
-        ax.set_ylabel(f"{label.split(' ')[0]}_{i + 1} [rad/s2]")
-    _finish(axs, f"{title}: lumped-term estimate vs truth (y axis clipped to t >= 1 s)", legend=True)
+        ax.set_ylabel(f"{what.split(' ')[0]}, {VEC[i]} " + r"[rad/s$^2$]")
+    _finish(axs, f"{title}: lumped-term estimate vs truth (y axis clipped to t >= 1 s)", legend=True, at=_switch(t, d, sm))
     return fig
 
 

@@ -1,5 +1,6 @@
 """The study's figures (paper Figs. 3-15, the comparison, the torques, the paper-literal and delay runs), drawn from
-the runs' traces (quadcosim.study.analysis) and the numbers of tables.json; one function per figure or family."""
+the runs' traces (quadcosim.study.analysis) and the numbers of tables.json; one function per figure or family.
+Each is written for print, as PNG at 300 dpi and as SVG, with a 100-dpi preview for the HTML report."""
 
 from __future__ import annotations
 
@@ -12,29 +13,39 @@ import numpy as np
 
 from fmu_src.control.controllers import CONTROLLERS, PAPER_METHOD
 
-from ..cosim.metrics import AXES, VEC
+from ..cosim.metrics import VEC
+from ..cosim.plots import ANGLE, label, mark_switch, switch_time
 from ..cosim.results import atomic_write_bytes
-from .format import count, fmt
+from .format import count, fmt, outcome
 from .runs import DELAY_RUNS, PAPER, comparison_scenario
 
+PRINT_DPI = 300
+PREVIEW_DPI = 100
 Traces = dict[str, dict]
 Save = Callable[[str, Any, str], None]  # (figure key, matplotlib figure, caption)
 
 
 def _plt():
-    import matplotlib
+    from ..cosim import plots  # the common style (Agg, font sizes, legends of at least 9 pt)
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return plots.plt
 
 
-def _save(fig, path: Path) -> None:
+def _render(fig, fmt: str, dpi: int) -> bytes:
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, metadata={"Software": None})
-    _plt().close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+    meta = {"Date": None} if fmt == "svg" else {"Software": None}
+    fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
+    return buf.getvalue()
+
+
+def _save(fig, path: Path) -> bytes:
+    """`path` (PNG, 300 dpi) and the same name .svg; returns a 100-dpi PNG preview."""
+    try:
+        atomic_write_bytes(path, _render(fig, "png", PRINT_DPI))
+        atomic_write_bytes(path.with_suffix(".svg"), _render(fig, "svg", PRINT_DPI))
+        return _render(fig, "png", PREVIEW_DPI)
+    finally:
+        _plt().close(fig)
 
 
 def _has(tr: dict, key: str) -> bool:
@@ -50,16 +61,19 @@ def _absmax_blocks(y: np.ndarray) -> np.ndarray:
     return np.repeat(m, 2, axis=0)
 
 
-def figures(fig_dir: Path, tables: dict, traces: Traces) -> dict[str, dict]:
-    """Write the study figures; return {key: {"file": name, "caption": text}} for those written."""
+def figures(fig_dir: Path, tables: dict, traces: Traces, previews: dict[str, bytes] | None = None) -> dict[str, dict]:
+    """Write the study figures; return {key: {"file": PNG, "vector": SVG, "caption": text}} for those written
+    (`previews`, if given, receives each figure's 100-dpi PNG by its file)."""
     plt = _plt()
     runs = tables["runs"]
     made: dict[str, dict] = {}
 
     def save(key: str, fig, caption: str) -> None:
         name = f"{key}.png"
-        _save(fig, fig_dir / name)
-        made[key] = {"file": f"figures/{name}", "caption": caption}
+        preview = _save(fig, fig_dir / name)
+        made[key] = {"file": f"figures/{name}", "vector": f"figures/{key}.svg", "caption": caption}
+        if previews is not None:
+            previews[made[key]["file"]] = preview
 
     paper = traces.get(PAPER, {})
     paper_method(plt, save, paper)
@@ -74,7 +88,7 @@ def figures(fig_dir: Path, tables: dict, traces: Traces) -> dict[str, dict]:
         traces,
         tables.get("literal_runs", []),
         "fig_literal",
-        "Paper-literal parameters (theta_min = -5): the first 2 s (red: theta_hat = -1)",
+        r"Paper-literal parameters ($\theta_{min} = -5$): the first 2 s (red dotted: $\hat\theta = -1$)",
         "The paper-literal runs: theta_hat, roll error and torque over the first 2 s, up to the stop of a failed run.",
     )
     head_panel(
@@ -84,7 +98,7 @@ def figures(fig_dir: Path, tables: dict, traces: Traces) -> dict[str, dict]:
         traces,
         list(DELAY_RUNS),
         "fig_delay",
-        "theta_min = -0.5 with and without one step of loop delay, and the default under Jacobi (first 2 s)",
+        r"$\theta_{min} = -0.5$ with and without one step of loop delay, and the default under Jacobi (first 2 s)",
         "One step of loop delay: adaptive + USDE with theta_min = -0.5 under Gauss-Seidel and Jacobi, and the "
         "default (theta_min = 0) under Jacobi.",
     )
@@ -98,6 +112,18 @@ def figures(fig_dir: Path, tables: dict, traces: Traces) -> dict[str, dict]:
 
 # -- the paper's method ------------------------------------------------------------------------------------
 
+LINES = (("-", None), ("--", "o"), (":", "s"), ("-.", "^"), ((0, (5, 1, 1, 1)), "v"))  # line style, marker per run
+
+
+def _at(tr: dict) -> float | None:
+    """The inertia switch in a run's traces (None without one)."""
+    return switch_time(np.asarray(tr["t"]), tr.get("theta_true"))
+
+
+def _switch_all(axs, at: float | None) -> None:
+    for k, a in enumerate(np.ravel(axs)):
+        mark_switch(a, at, text=k == 0)
+
 
 def paper_method(plt, save: Save, paper: dict) -> None:
     """Figs. 3-10 of the paper's method on the paper scenario (`paper`: its traces)."""
@@ -105,91 +131,132 @@ def paper_method(plt, save: Save, paper: dict) -> None:
         save(
             "fig03_tracking",
             _fig03_tracking(plt, paper),
-            "Fig. 3: attitude tracking of the paper's method (reference assumed: 0.2 sin(0.5 t) rad).",
+            "Fig. 3: attitude tracking of the paper's method (reference assumed: 0.2 sin(0.5 t) rad); columns "
+            "plant.roll, plant.pitch, plant.yaw and reference.*_ref.",
         )
         save(
             "fig04_errors",
             _fig04_errors(plt, paper),
-            "Fig. 4: tracking errors of the paper's method; left the transient, right the whole run.",
+            "Fig. 4: tracking errors e = Theta - Theta_d of the paper's method (columns controller.e_roll, e_pitch, "
+            "e_yaw); left the transient, right the whole run.",
         )
     if _has(paper, "theta_hat"):
         save(
             "fig05_07_theta_hat",
             _fig05_07_theta_hat(plt, paper),
-            "Figs. 5-7: theta_hat against the true 1/J - 1 (the inertia switches at 40 s).",
+            "Figs. 5-7: theta_hat (controller.theta_hat_x, _y, _z) against the true 1/J - 1 (plant.theta_true_*); "
+            "the inertia switches at 40 s.",
         )
     if _has(paper, "G1_hat") and "G1_truth" in paper:
         save(
             "fig08_10_G1_hat",
             _fig08_10_g1_hat(plt, paper),
-            "Figs. 8-10: the USDE's G1_hat against the true G1 and against what it tracks when "
-            "theta_hat is wrong, G1 + R diag(theta - theta_hat) tau.",
+            "Figs. 8-10: left, the USDE's G1_hat (controller.G1_hat_*, dashed) against the true G1 (plant.G1_true_*) "
+            "and against what it tracks when theta_hat is wrong, G1 + R diag(theta - theta_hat) tau; right, the "
+            "distance of G1_hat from each on a log scale (G1_hat lies on the second curve, far from the first).",
         )
 
 
 def _fig03_tracking(plt, paper: dict):
     t = paper["t"]
-    fig, axs = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
-    for i, ax in enumerate(AXES):
-        axs[i].plot(t, np.degrees(paper["ref"][:, i]), "k--", lw=1, label="reference")
-        axs[i].plot(t, np.degrees(paper["angle"][:, i]), lw=1, label="plant")
-        axs[i].set_ylabel(f"{ax} [deg]")
-    axs[0].legend(loc="upper right")
+    fig, axs = plt.subplots(3, 1, figsize=(7.2, 6.0), sharex=True)
+    for i in range(3):
+        axs[i].plot(t, np.degrees(paper["angle"][:, i]), color="tab:blue", lw=1.4, label=label("angle", i))
+        axs[i].plot(t, np.degrees(paper["ref"][:, i]), "k--", lw=0.9, label=label("ref", i))
+        axs[i].set_ylabel(f"{ANGLE[i]} [deg]")
+        axs[i].legend(loc="upper right")
+    _switch_all(axs, _at(paper))
     axs[0].set_title("Adaptive + USDE (paper scenario, defaults): attitude tracking")
-    axs[-1].set_xlabel("time [s]")
+    axs[-1].set_xlabel("time t [s]")
+    fig.tight_layout()
     return fig
 
 
 def _fig04_errors(plt, paper: dict):
     t = paper["t"]
-    fig, axs = plt.subplots(3, 2, figsize=(12, 7), sharex="col")
-    for i, ax in enumerate(AXES):
+    fig, axs = plt.subplots(3, 2, figsize=(7.2, 6.0), sharex="col")
+    for i in range(3):
         axs[i, 0].plot(paper["head_t"], np.degrees(paper["head_e"][:, i]), lw=1)
-        axs[i, 0].set_ylabel(f"e_{ax} [deg]")
+        axs[i, 0].set_ylabel(label("e", i, "deg"), fontsize=8)
         e = np.degrees(paper["e"][:, i])
         axs[i, 1].plot(t, e, lw=0.6)
+        axs[i, 1].set_ylabel("[deg]")
         late = t >= 2.0
         if late.any():
             lim = 1.1 * float(np.abs(e[late]).max()) or 1e-9
             axs[i, 1].set_ylim(-lim, lim)
+    _switch_all(axs[:, 1], _at(paper))
     axs[0, 0].set_title("0-2 s (full resolution)")
     axs[0, 1].set_title("0-80 s, y axis scaled to t >= 2 s")
-    axs[-1, 0].set_xlabel("time [s]")
-    axs[-1, 1].set_xlabel("time [s]")
+    axs[-1, 0].set_xlabel("time t [s]")
+    axs[-1, 1].set_xlabel("time t [s]")
     fig.suptitle("Adaptive + USDE: attitude tracking errors")
     fig.tight_layout()
     return fig
 
 
 def _fig05_07_theta_hat(plt, paper: dict):
-    fig, axs = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    fig, axs = plt.subplots(3, 1, figsize=(7.2, 6.0), sharex=True)
     for i in range(3):
-        axs[i].plot(paper["t"], paper["theta_true"][:, i], "k--", lw=1, label="true 1/J - 1")
-        axs[i].plot(paper["t"], paper["theta_hat"][:, i], lw=1, label="theta_hat")
-        axs[i].set_ylabel(f"theta_{i + 1}")
-    axs[0].legend(loc="upper right")
+        axs[i].plot(paper["t"], paper["theta_true"][:, i], "k-", lw=1.6, label=label("theta_true", i))
+        axs[i].plot(paper["t"], paper["theta_hat"][:, i], "--", color="tab:orange", lw=1.1, label=label("theta_hat", i))
+        axs[i].set_ylabel(rf"$\theta_{VEC[i]}$ [1]")
+        axs[i].legend(loc="best")
+    _switch_all(axs, _at(paper))
     axs[0].set_title("Adaptive + USDE: parameter estimates vs truth")
-    axs[-1].set_xlabel("time [s]")
+    axs[-1].set_xlabel("time t [s]")
+    fig.tight_layout()
     return fig
 
 
 def _fig08_10_g1_hat(plt, paper: dict):
     t = paper["t"]
-    fig, axs = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
-    for i in range(3):
-        axs[i].plot(t, paper["G1_truth"][:, i], "k--", lw=1, label="true G1")
+    fig, axs = plt.subplots(3, 2, figsize=(7.2, 6.6), sharex=True)
+    unit = r"[rad/s$^2$]"
+    for i, v in enumerate(VEC):
+        a, b = axs[i, 0], axs[i, 1]
+        a.plot(t, paper["G1_truth"][:, i], color="0.55", lw=1.6, label=label("G1_true", i))
         if "G1_target" in paper:
-            axs[i].plot(t, paper["G1_target"][:, i], color="tab:green", lw=0.8, label="G1 + R diag(theta - theta_hat) tau")
-        axs[i].plot(t, paper["G1_hat"][:, i], color="tab:orange", lw=0.7, label="G1_hat (USDE)")
+            a.plot(
+                t,
+                paper["G1_target"][:, i],
+                color="tab:green",
+                lw=1.6,
+                label=r"$G_1 + R\,\mathrm{diag}(\theta - \hat\theta)\,\tau$",
+            )
+        a.plot(t, paper["G1_hat"][:, i], "--", color="k", lw=0.8, label=label("G1_hat", i))
         late = t >= 1.0
         if late.any():
             both = np.concatenate([paper["G1_truth"][late, i], paper["G1_hat"][late, i]])
             lim = 1.5 * float(np.percentile(np.abs(both), 99.5))
-            axs[i].set_ylim(-lim, lim)
-        axs[i].set_ylabel(f"G1_{i + 1} [rad/s2]")
-    axs[0].legend(loc="upper right", fontsize=8)
-    axs[0].set_title("Adaptive + USDE: G1_hat vs truth (y axis clipped to t >= 1 s)")
-    axs[-1].set_xlabel("time [s]")
+            a.set_ylim(-lim, lim)
+        a.set_ylabel(rf"$G_{{1,{v}}}$ " + unit)
+        floor = 1e-9
+        b.semilogy(
+            t,
+            np.maximum(_absmax_blocks(paper["G1_hat"][:, i] - paper["G1_truth"][:, i]), floor),
+            color="0.55",
+            lw=0.8,
+            label=r"$|\hat G_1 - G_1|$",
+        )
+        if "G1_target" in paper:
+            diff = _absmax_blocks(paper["G1_hat"][:, i] - paper["G1_target"][:, i])
+            b.semilogy(
+                t,
+                np.maximum(diff, floor),
+                color="tab:green",
+                lw=0.8,
+                label=r"$|\hat G_1 - (G_1 + R\,\mathrm{diag}(\theta - \hat\theta)\,\tau)|$",
+            )
+        b.set_ylabel(r"$|\Delta|$ " + unit)
+    axs[0, 0].legend(loc="upper right", fontsize=9)
+    axs[0, 1].legend(loc="upper right", fontsize=9)
+    _switch_all(axs, _at(paper))
+    axs[0, 0].set_title(r"$\hat G_1$ and two truths (y clipped to t $\geq$ 1 s)")
+    axs[0, 1].set_title("distance of G1_hat from each (block maxima)")
+    axs[-1, 0].set_xlabel("time t [s]")
+    axs[-1, 1].set_xlabel("time t [s]")
+    fig.tight_layout()
     return fig
 
 
@@ -197,32 +264,53 @@ def gamma(plt, save: Save, runs: dict, gam: list[tuple[str, dict]]) -> None:
     """Fig. 11 (theta_hat for three adaptation gains) and the torques of the Gamma study."""
     if not (gam and all(_has(tr, "theta_hat") for _, tr in gam)):
         return
-    fig, axs = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True)
+    fig, axs = plt.subplots(3, 1, figsize=(7.2, 6.0), sharex=True)
     for i in range(3):
-        axs[i].plot(gam[0][1]["t"], gam[0][1]["theta_true"][:, i], "k--", lw=1, label="true 1/J - 1")
-        for n, tr in gam:
-            axs[i].plot(tr["t"], tr["theta_hat"][:, i], lw=1, label=f"Gamma = {fmt(runs[n]['parameters']['Gamma'])}")
-        axs[i].set_ylabel(f"theta_{i + 1}")
-    axs[0].legend(loc="upper right", fontsize=8)
+        axs[i].plot(gam[0][1]["t"], gam[0][1]["theta_true"][:, i], "k-", lw=1.6, label=label("theta_true", i))
+        for k, (n, tr) in enumerate(gam):
+            ls, _ = LINES[(k + 1) % len(LINES)]
+            axs[i].plot(
+                tr["t"],
+                tr["theta_hat"][:, i],
+                ls=ls,
+                lw=1.1,
+                label=rf"$\hat\theta_{VEC[i]}$, $\Gamma$ = {fmt(runs[n]['parameters']['Gamma'])}",
+            )
+        axs[i].set_ylabel(rf"$\theta_{VEC[i]}$ [1]")
+        axs[i].legend(loc="best", fontsize=9, ncol=2)
+    _switch_all(axs, _at(gam[0][1]))
     axs[0].set_title("Fig. 11: parameter identification for three adaptive rates (defaults otherwise)")
-    axs[-1].set_xlabel("time [s]")
-    save("fig11_gamma", fig, "Fig. 11: theta_hat for Gamma = 5, 15, 25 against the truth.")
-
-    fig, axs = plt.subplots(3, 2, figsize=(12, 7.5), sharex="col")
-    for i, v in enumerate(VEC):
-        for n, tr in gam:
-            lab = f"Gamma = {fmt(runs[n]['parameters']['Gamma'])}"
-            axs[i, 0].plot(tr["head_t"], tr["head_tau"][:, i], lw=0.8, label=lab)
-            late = tr["t"] >= 2.0
-            axs[i, 1].plot(tr["t"][late], tr["tau"][late, i], lw=0.6, label=lab)
-        axs[i, 0].set_ylabel(f"tau_{v} [N.m]")
-    axs[0, 0].legend(loc="upper right", fontsize=8)
-    axs[0, 0].set_title("0-2 s (full resolution)")
-    axs[0, 1].set_title("2-80 s (min/max envelope: chattering shows as band width)")
-    axs[-1, 0].set_xlabel("time [s]")
-    axs[-1, 1].set_xlabel("time [s]")
+    axs[-1].set_xlabel("time t [s]")
     fig.tight_layout()
-    save("fig11_gamma_torques", fig, "Torques of the Gamma study (the paper states that a larger Gamma chatters more).")
+    save(
+        "fig11_gamma",
+        fig,
+        "Fig. 11: theta_hat (controller.theta_hat_*) for Gamma = 5, 15, 25 against the truth (plant.theta_true_*).",
+    )
+
+    fig, axs = plt.subplots(3, 2, figsize=(7.2, 6.6), sharex="col")
+    for i in range(3):
+        for k, (n, tr) in enumerate(gam):
+            ls, _ = LINES[k % len(LINES)]
+            lab = rf"$\Gamma$ = {fmt(runs[n]['parameters']['Gamma'])}"
+            axs[i, 0].plot(tr["head_t"], tr["head_tau"][:, i], ls=ls, lw=0.9, label=lab)
+            late = tr["t"] >= 2.0
+            axs[i, 1].plot(tr["t"][late], tr["tau"][late, i], lw=0.6, label=lab, alpha=0.8)
+        axs[i, 0].set_ylabel(label("tau", i, "N m"), fontsize=8)
+        axs[i, 1].set_ylabel("[N m]")
+    _switch_all(axs[:, 1], _at(gam[0][1]))
+    axs[0, 0].legend(loc="upper right", fontsize=9)
+    axs[0, 0].set_title("0-2 s (full resolution)")
+    axs[0, 1].set_title("2-80 s (min/max envelope)")
+    axs[-1, 0].set_xlabel("time t [s]")
+    axs[-1, 1].set_xlabel("time t [s]")
+    fig.tight_layout()
+    save(
+        "fig11_gamma_torques",
+        fig,
+        "Torques (controller.tau_*) of the Gamma study (the paper states that a larger Gamma chatters more); "
+        "right: min/max envelope, chattering would show as band width.",
+    )
 
 
 # -- the comparators ---------------------------------------------------------------------------------------
@@ -240,30 +328,36 @@ def comparators(plt, save: Save, runs: dict, traces: Traces) -> None:
         figs = kind.paper_figures
         key = f"fig{figs.replace('-', '_')}_{kind.key}" if figs else f"fig_{kind.key}"
         what = f"Figs. {figs}" if figs else f"{kind.label} (no figure in the paper)"
-        save(key, _tracking_errors(plt, tr, runs[n]["label"]), f"{what}: tracking and tracking errors of {runs[n]['label']}.")
+        save(
+            key,
+            _tracking_errors(plt, tr, runs[n]["label"]),
+            f"{what}: tracking (plant.roll, pitch, yaw against reference.*_ref) and tracking errors "
+            f"(controller.e_*) of {runs[n]['label']}.",
+        )
 
 
 def _tracking_errors(plt, tr: dict, title: str):
-    fig, axs = plt.subplots(3, 2, figsize=(12, 7.5), sharex="col")
+    fig, axs = plt.subplots(3, 2, figsize=(7.2, 6.0), sharex="col")
     t = tr["t"]
     late = t >= 2.0
-    for i, ax in enumerate(AXES):
+    for i in range(3):
         a = axs[i, 0]
-        a.plot(t, np.degrees(tr["ref"][:, i]), "k--", lw=1, label="reference")
-        a.plot(t, np.degrees(tr["angle"][:, i]), lw=0.9, label="plant")
-        a.set_ylabel(f"{ax} [deg]")
+        a.plot(t, np.degrees(tr["angle"][:, i]), color="tab:blue", lw=1.3, label=label("angle", i))
+        a.plot(t, np.degrees(tr["ref"][:, i]), "k--", lw=0.9, label=label("ref", i))
+        a.set_ylabel(f"{ANGLE[i]} [deg]")
         b = axs[i, 1]
         e = np.degrees(tr["e"][:, i])
         b.plot(t, e, lw=0.6)
         if late.any():
             lim = 1.1 * float(np.abs(e[late]).max()) or 1e-9
             b.set_ylim(-lim, lim)
-        b.set_ylabel(f"e_{ax} [deg]")
-    axs[0, 0].legend(loc="upper right", fontsize=8)
+        b.set_ylabel(label("e", i, "deg"), fontsize=8)
+    _switch_all(axs, _at(tr))
+    axs[0, 0].legend(loc="upper right", fontsize=9)
     axs[0, 0].set_title(f"{title}: attitude tracking")
-    axs[0, 1].set_title("tracking error (y axis scaled to t >= 2 s; the transient is clipped)")
-    axs[-1, 0].set_xlabel("time [s]")
-    axs[-1, 1].set_xlabel("time [s]")
+    axs[0, 1].set_title("tracking error (y scaled to t >= 2 s)")
+    axs[-1, 0].set_xlabel("time t [s]")
+    axs[-1, 1].set_xlabel("time t [s]")
     fig.tight_layout()
     return fig
 
@@ -277,68 +371,75 @@ def comparison(plt, save: Save, runs: dict, comp: list[tuple[str, dict]], n_cont
         comp,
         runs,
         f"Tracking error magnitude of the {count(n_controllers)} controllers (block maxima, log scale)",
-        switch_at=40.0,
     )
     save(
         "fig_comparison_errors",
         fig,
-        f"Side by side: |e| of the {count(n_controllers)} controllers on a log scale; the inertia switches at 40 s.",
+        f"Side by side: |e| (controller.e_*) of the {count(n_controllers)} controllers on a log scale; the inertia "
+        "switches at 40 s.",
     )
     for n, tr in comp:
-        fig, axs = plt.subplots(3, 2, figsize=(12, 7), sharex="col")
-        for i, v in enumerate(VEC):
+        fig, axs = plt.subplots(3, 2, figsize=(7.2, 6.0), sharex="col")
+        for i in range(3):
             axs[i, 0].plot(tr["head_t"], tr["head_tau"][:, i], lw=0.8)
             late = tr["t"] >= 2.0
             axs[i, 1].plot(tr["t"][late], tr["tau"][late, i], lw=0.6)
-            axs[i, 0].set_ylabel(f"tau_{v} [N.m]")
+            axs[i, 0].set_ylabel(label("tau", i, "N m"), fontsize=8)
+            axs[i, 1].set_ylabel("[N m]")
+        _switch_all(axs[:, 1], _at(tr))
         axs[0, 0].set_title("0-2 s (full resolution)")
         axs[0, 1].set_title("2-80 s (min/max envelope)")
-        axs[-1, 0].set_xlabel("time [s]")
-        axs[-1, 1].set_xlabel("time [s]")
+        axs[-1, 0].set_xlabel("time t [s]")
+        axs[-1, 1].set_xlabel("time t [s]")
         fig.suptitle(f"{runs[n]['label']}: control torques")
         fig.tight_layout()
-        save(f"torques_{n}", fig, f"Control torques of {runs[n]['label']} (the paper shows none).")
+        save(f"torques_{n}", fig, f"Control torques (controller.tau_*) of {runs[n]['label']} (the paper shows none).")
 
 
-def _error_magnitudes(plt, traces: list, runs: dict, title: str, switch_at: float | None = None):
-    """|e| per axis of several runs on a log scale (block maxima), one row per axis."""
-    fig, axs = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
-    for i, ax in enumerate(AXES):
-        for n, tr in traces:
+def _error_magnitudes(plt, traces: list, runs: dict, title: str):
+    """|e| per axis of several runs on a log scale (block maxima), one row per axis, the inertia switch marked."""
+    fig, axs = plt.subplots(3, 1, figsize=(7.2, 6.6), sharex=True)
+    for i in range(3):
+        for k, (n, tr) in enumerate(traces):
+            ls, _ = LINES[k % len(LINES)]
             mag = np.maximum(np.degrees(_absmax_blocks(tr["e"][:, i])), 1e-7)
-            axs[i].semilogy(tr["t"], mag, lw=0.8, label=runs[n]["label"])
-        axs[i].set_ylabel(f"|e_{ax}| [deg]")
-        if switch_at is not None:
-            axs[i].axvline(switch_at, color="k", lw=0.5, ls=":")
-    axs[0].legend(loc="upper right", fontsize=7, ncol=2)
+            axs[i].semilogy(tr["t"], mag, ls=ls, lw=0.8, label=runs[n]["label"])
+        axs[i].set_ylabel(rf"$|e_{{{ANGLE[i][1:-1]}}}|$ [deg]")
+    _switch_all(axs, _at(traces[0][1]))
+    axs[0].legend(loc="upper right", fontsize=9, ncol=2)
     axs[0].set_title(title)
-    axs[-1].set_xlabel("time [s]")
+    axs[-1].set_xlabel("time t [s]")
+    fig.tight_layout()
     return fig
 
 
 def head_panel(plt, save: Save, runs: dict, traces: Traces, names: list[str], key: str, title: str, caption: str) -> None:
-    """theta_hat (x, y), the roll error and the torque of several runs over their first 2 s."""
+    """theta_hat (x, y), the roll error and the torque of several runs over their first 2 s; each run its own line
+    style and markers, so that curves lying on one another stay visible."""
     items = [(n, traces.get(n, {})) for n in names if len(traces.get(n, {}).get("head_t", [])) > 0]
     if not items:
         return
-    fig, axs = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
-    for n, tr in items:
+    fig, axs = plt.subplots(4, 1, figsize=(7.2, 8.0), sharex=True)
+    for k, (n, tr) in enumerate(items):
         r = runs[n]
-        lab = r["label"] + ("" if r.get("completed") else f" (stopped at {fmt(r.get('stop_time_s'))} s)")
+        lab = r["label"] + ("" if r.get("completed") else f" ({outcome(r)})")
+        ls, marker = LINES[k % len(LINES)]
         ht = tr["head_t"]
+        style = {"ls": ls, "lw": 1.4 if k == 0 else 1.0, "marker": marker, "markevery": 0.1 + 0.02 * k, "ms": 4, "label": lab}
         for i in range(2):
             if "head_theta_hat" in tr:
-                axs[i].plot(ht, tr["head_theta_hat"][:, i], lw=1, label=lab)
-        axs[2].plot(ht, np.degrees(tr["head_e"][:, 0]), lw=1, label=lab)
-        axs[3].semilogy(ht, np.maximum(np.abs(tr["head_tau"]).max(axis=1), 1e-6), lw=1, label=lab)
-    axs[0].set_ylabel("theta_hat_x")
-    axs[1].set_ylabel("theta_hat_y")
+                axs[i].plot(ht, tr["head_theta_hat"][:, i], **style)
+        axs[2].plot(ht, np.degrees(tr["head_e"][:, 0]), **style)
+        axs[3].semilogy(ht, np.maximum(np.abs(tr["head_tau"]).max(axis=1), 1e-6), **style)
+    axs[0].set_ylabel(label("theta_hat", 0, "1"), fontsize=8)
+    axs[1].set_ylabel(label("theta_hat", 1, "1"), fontsize=8)
     for a in axs[:2]:
         a.axhline(-1.0, color="r", lw=0.6, ls=":")
-    axs[2].set_ylabel("e_roll [deg]")
+    axs[2].set_ylabel(label("e", 0, "deg"), fontsize=8)
     axs[2].set_ylim(-60, 60)
-    axs[3].set_ylabel("max |tau| [N.m]")
-    axs[0].legend(loc="upper right", fontsize=7)
+    axs[3].set_ylabel(r"$\max_i |\tau_i|$ [N m]")
+    axs[0].legend(loc="best", fontsize=9)
     axs[0].set_title(title)
-    axs[-1].set_xlabel("time [s]")
+    axs[-1].set_xlabel("time t [s]")
+    fig.tight_layout()
     save(key, fig, caption)

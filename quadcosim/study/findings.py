@@ -14,8 +14,23 @@ import math
 from fmu_src.control.controllers import PAPER_METHOD, by_key
 
 from ..cosim.metrics import AXES, VEC
-from .format import count, fmt, log_message, outcome, pct, ranking, sig, table
-from .runs import DELAY_RUNS, THETA_MIN_GS, THETA_MIN_JACOBI
+from .format import (
+    about,
+    count,
+    fmt,
+    log_message,
+    lower,
+    near_singular,
+    outcome,
+    pct,
+    pct_upper,
+    ranking,
+    sig,
+    span,
+    table,
+    upper,
+)
+from .runs import DELAY_RUNS, THETA_EXACT, THETA_MIN_GS, THETA_MIN_JACOBI
 
 Runs = dict[str, dict]
 Labels = dict[str, str]
@@ -105,13 +120,11 @@ def ranking_against_paper(comparison: list[dict], runs: Runs, labels: Labels, ma
     if ratios:
         lo, hi = min(ratios), max(ratios)
         unit = (
-            "so the paper's values are degrees, as DESIGN suspected (in rad they would be about 57 times ours)"
+            "so the paper's values are degrees, as docs/design.md section 5 argues (in rad they would be about 57 times ours)"
             if 0.5 < lo and hi < 2.0
             else "which does not settle the paper's unit"
         )
-        lines.append(
-            f"On roll and pitch our sigma_e in degrees is {fmt(lo, 3)} to {fmt(hi, 3)} times the paper's printed value, {unit}."
-        )
+        lines.append(f"On roll and pitch our sigma_e in degrees is {span(lo, hi)} times the paper's printed value, {unit}.")
     return "\n".join(lines)
 
 
@@ -132,30 +145,31 @@ def transient_dominates(
     spread = {a: (min(r["sigma_e_deg"][a] for r in comparison), max(r["sigma_e_deg"][a] for r in comparison)) for a in AXES}
     e0 = sig(runs[main], "0-2", "roll", "max_abs_deg")
     y0 = sig(runs[main], "0-2", "yaw", "max_abs_deg")
+    share = span(100 * min(shares), 100 * max(shares))
     txt = (
-        f"**Why the whole-run numbers barely separate the methods.** The first 2 s hold {pct(min(shares))} to "
-        f"{pct(max(shares))} of the squared roll and pitch error of the whole run for every controller: "
-        f"sigma_e over 0-80 s mostly measures how the initial error of {fmt(e0, 3)} deg decays, which the "
+        "**Why the whole-run numbers barely separate the methods.** The first 2 s hold "
+        f"{share} % of the squared roll and pitch error of the whole run for every controller: "
+        f"sigma_e over 0-80 s mostly measures how the initial error of {fmt(e0)} deg decays, which the "
         f"backstepping gains k_Theta and k_Omega (shared by all {count(n_all)}) set, not the estimator. "
     )
     rel = max((hi - lo) / lo for lo, hi in (spread["roll"], spread["pitch"]))
     txt += (
-        f"Across the {count(n_all)} controllers whole-run sigma_e differs by at most {pct(rel)} on roll and pitch, "
+        f"Across the {count(n_all)} controllers whole-run sigma_e differs by at most {pct_upper(rel)} on roll and pitch, "
         "while in the steady windows the worst-axis RMSE spans "
     )
     for w in STEADY:
         v = steady[w]
-        txt += f"{fmt(min(v.values()), 3)} to {fmt(max(v.values()), 3)} deg ({w} s){'; ' if w == '2-40' else '. '}"
+        txt += f"{span(min(v.values()), max(v.values()), 'deg')} ({w} s){'; ' if w == '2-40' else '. '}"
     best = ranking({r["scenario"]: r["sigma_e_deg"]["roll"] for r in comparison})[0]
     s02 = {r["scenario"]: sig(runs[r["scenario"]], "0-2", "roll") for r in comparison}
     if s02[best] == min(s02.values()):
         txt += (
             f"The smallest whole-run roll sigma_e ({labels[best]}) goes with the smallest over 0-2 s "
-            f"({fmt(s02[best], 4)} deg against {fmt(min(v for k, v in s02.items() if k != best), 4)} deg for the "
+            f"({fmt(s02[best])} deg against {fmt(min(v for k, v in s02.items() if k != best))} deg for the "
             "next), i.e. with the shape of the initial transient. "
         )
     txt += (
-        f"Yaw starts only {fmt(y0, 3)} deg from its reference, so on yaw the whole-run numbers do reflect the "
+        f"Yaw starts only {fmt(y0)} deg from its reference, so on yaw the whole-run numbers do reflect the "
         "estimators, and the yaw ranking is the informative one."
     )
     return [txt]
@@ -168,7 +182,7 @@ def steady_windows(steady: dict[str, dict[str, float]], labels: Labels) -> list[
         v = steady[w]
         order = sorted(v, key=v.get)
         out.append(
-            f"**Steady window {w} s (worst axis RMSE).** " + ", ".join(f"{labels[n]} {fmt(v[n], 3)} deg" for n in order) + "."
+            f"**Steady window {w} s (worst axis RMSE).** " + ", ".join(f"{labels[n]} {fmt(v[n])} deg" for n in order) + "."
         )
     return out
 
@@ -179,10 +193,10 @@ def disturbance_rejection(steady: dict[str, dict[str, float]], main: str, no_est
         return []
     r1 = steady["2-40"][no_estimate] / max(steady["2-40"][main], 1e-300)
     r2 = steady["42-80"][no_estimate] / max(steady["42-80"][main], 1e-300)
-    verdict = "it cannot reject the disturbance D(t)" if min(r1, r2) >= 10.0 else "less than the tenfold gap DESIGN expects"
+    verdict = "it cannot reject the disturbance D(t)" if min(r1, r2) >= 10.0 else "less than the tenfold gap expected"
     return [
         f"**Disturbance rejection.** Adaptive-only has no disturbance estimate: its steady RMSE is "
-        f"{fmt(r1, 3)} times (2-40 s) and {fmt(r2, 3)} times (42-80 s) that of adaptive + USDE; {verdict}. "
+        f"{fmt(r1)} times (2-40 s) and {fmt(r2)} times (42-80 s) that of adaptive + USDE; {verdict}. "
         "The adaptive law alone only rescales the control effectiveness; the sinusoidal D(t) is left to "
         "the feedback gains."
     ]
@@ -233,12 +247,21 @@ def usde_scaling(runs: Runs, usde_only: str | None, main: str, candidates: list[
         rows,
     )
     lo, hi = min(errs), max(errs)
-    txt += f"\n\nMeasured over predicted ratio: {fmt(lo, 3)} to {fmt(hi, 3)}. "
+    txt += f"\n\nMeasured over predicted ratio: {span(lo, hi)}. "
+    exact = runs.get(THETA_EXACT, {})
+    worse_exact = THETA_EXACT in cand and all(
+        (sig(exact, "2-40", a, "rmse_deg") or 0.0) > (sig(runs[main], "2-40", a, "rmse_deg") or 0.0) for a in AXES
+    )
     if 0.67 < lo and hi < 1.5:
         txt += (
             "The scaling holds: the adaptive law makes the USDE's job harder in proportion to how much control "
-            "effectiveness it attributes to the plant, and a perfectly identified inertia (theta_hat = theta, "
-            "the last row if present) is worse still. USDE only, by assuming b_hat = 1, below the true 1/J, "
+            "effectiveness it attributes to the plant"
+            + (
+                f", and with theta_hat held at the truth ({exact.get('label', THETA_EXACT)}) the error is larger still"
+                if worse_exact
+                else ""
+            )
+            + ". USDE only, by assuming b_hat = 1, below the true 1/J, "
             "runs its estimation loop at a gain b/b_hat > 1; that gain costs delay margin (see the "
             "one-step-delay finding). The paper's claim that identifying theta relieves the USDE is not borne "
             "out in this scenario."
@@ -256,7 +279,7 @@ def inertia_switch(comparison: list[dict], runs: Runs, labels: Labels) -> str:
     return (
         "**The inertia switch at 40 s (largest |e| over 40-42 s, any axis; in brackets its ratio to the largest "
         "|e| over 2-40 s).** "
-        + ", ".join(f"{labels[n]} {fmt(sw[n], 3)} deg ({fmt(sw[n] / max(pre[n], 1e-300), 3)})" for n in order)
+        + ", ".join(f"{labels[n]} {fmt(sw[n])} deg ({fmt(sw[n] / max(pre[n], 1e-300))})" for n in order)
         + ". A ratio near or below 1 means the switch is no larger than what the controller lets through anyway; "
         "the paper's remark that the yaw error 'fluctuates a bit' at the switch is about this window."
     )
@@ -280,17 +303,17 @@ def chattering(comparison: list[dict], runs: Runs, labels: Labels) -> list[str]:
     if spread < 0.05:
         txt += (
             f"In the steady windows no controller chatters: over 2-40 s the TV of every controller is within "
-            f"{pct(spread)} of {fmt(min(v.values()), 4)} N.m, the variation of the smooth torque that follows "
+            f"{pct_upper(spread)} of {fmt(min(v.values()))} N.m (the smallest), the variation of the smooth torque that follows "
             "the reference and cancels D(t). "
         )
     else:
         order = sorted(v, key=v.get)
-        txt += "Over 2-40 s: " + ", ".join(f"{labels[n]} {fmt(v[n], 3)} N.m" for n in order) + ". "
+        txt += "Over 2-40 s: " + ", ".join(f"{labels[n]} {fmt(v[n])} N.m" for n in order) + ". "
     v = tv["0-2"]
     order = sorted(v, key=v.get)
     txt += (
         "The transient is where they differ (TV over 0-2 s): "
-        + ", ".join(f"{labels[n]} {fmt(v[n], 3)} N.m" for n in order)
+        + ", ".join(f"{labels[n]} {fmt(v[n])} N.m" for n in order)
         + ". The lumped estimators start from theta_hat = 0, so their first torque is the full backstepping command "
         "(peak |tau| in the 0-2 s table), while the adaptive controllers divide it by 1 + theta_hat(0)."
     )
@@ -349,13 +372,13 @@ def gamma_study(runs: Runs, gamma_runs: list[str], main: str) -> list[str]:
             spread = (max(tvs) - min(tvs)) / min(tvs)
             rising = all(tvs[i] < tvs[i + 1] for i in range(len(tvs) - 1))
             how = (
-                f"is the same for every Gamma (within {fmt(100.0 * spread, 2)} %)"
+                f"is the same for every Gamma (within {pct_upper(spread)})"
                 if spread < 0.01
                 else f"grows with Gamma, by {pct(spread)} from the smallest to the largest"
                 if rising
                 else "does not grow monotonically with Gamma"
             )
-            txt += f" The torque's total variation over {w} {how} (" + ", ".join(fmt(x, 4) for x in tvs) + " N.m)."
+            txt += f" The torque's total variation over {w} {how} (" + ", ".join(fmt(x) for x in tvs) + " N.m)."
     txt += (
         " The paper's remark that a larger Gamma chatters more concerns the transient at most: in the steady "
         "windows theta_hat no longer moves, whatever Gamma."
@@ -376,11 +399,10 @@ def _convergence(runs: Runs, gam: list[str]) -> str:
     if not conv:
         return ""
     worst = max(conv)
+    least = lower(100 * min(conv))
     if worst > 0.2:
-        return (
-            f"It does not: the relative error of theta_hat at those instants reaches {pct(worst)} (smallest {pct(min(conv))}). "
-        )
-    return f"It does: every end value is within {pct(worst)} of the truth. "
+        f"It does not: the relative error of theta_hat at those instants reaches {pct(worst)} (smallest {least} %). "
+    return f"It does: every end value is within {pct_upper(worst)} of the truth. "
 
 
 def _absorption(chk: dict | None) -> str:
@@ -392,15 +414,15 @@ def _absorption(chk: dict | None) -> str:
     if a < b:
         return (
             f"The USDE absorbs the mismatch first: over 2-40 s G1_hat follows G1 + R diag(theta - theta_hat) tau "
-            f"(RMSE at most {fmt(a, 3)} rad/s2 per axis) far more closely than the G1 it is meant to estimate "
-            f"(RMSE at least {fmt(b, 3)} rad/s2). With the mismatch compensated, e_Omega is small, and the "
+            f"(RMSE at most {fmt(a)} rad/s2 per axis) far more closely than the G1 it is meant to estimate "
+            f"(RMSE at least {fmt(b)} rad/s2). With the mismatch compensated, e_Omega is small, and the "
             "adaptive law, driven by sigma = phi^T e_Omega, has almost nothing left to learn from: theta_hat "
             "stops wherever the transient left it. The paper's text and Figs. 5-7 say the estimates approach "
             "the real values; ours do not."
         )
     return (
-        f"G1_hat's RMSE against G1 + R diag(theta - theta_hat) tau ({fmt(a, 3)}) is not below its RMSE "
-        f"against G1 ({fmt(b, 3)}): the absorption explanation is not supported here."
+        f"G1_hat's RMSE against G1 + R diag(theta - theta_hat) tau ({fmt(a)}) is not below its RMSE "
+        f"against G1 ({fmt(b)}): the absorption explanation is not supported here."
     )
 
 
@@ -421,7 +443,11 @@ def paper_literal(runs: Runs, literal_runs: list[str], gamma_runs: list[str]) ->
             "torque grows without bound and the attitude runs away until an FMU refuses to go on. The FMU log "
             "below names which one: the matrix I + R diag(theta_hat) of the algebraic loop is exactly singular "
             "only on a thin set of theta_hat, which the discrete update can step over, so the controller's "
-            "singularity check need not be the one that fires. This is why the FMUs' default is theta_min = 0."
+            "singularity check need not be the one that fires. This is why the FMUs' default is theta_min = 0. "
+            "After theta_hat passes -1 the loop is near-singular and rounding decides the rest: when the run stops, "
+            "at what attitude and with what torque changes with the last bits of any computation (another "
+            "implementation or the other discretisation of the x2 filter stops elsewhere), so those numbers are "
+            "given to one significant digit; the time theta_hat passes -1 comes before and is reproducible."
         )
     else:
         lead += "In these runs none stopped."
@@ -441,12 +467,15 @@ def _literal_item(runs: Runs, r: dict, gamma_runs: list[str]) -> str:
         s += f"; theta_hat_{first} first reached -1 at t = {fmt(below[first])} s"
     else:
         mins = ev.get("theta_hat_min", {})
-        s += "; theta_hat stayed above -1" + (f" (lowest {fmt(min(mins.values()), 3)})" if mins else "")
+        s += "; theta_hat stayed above -1" + (f" (lowest {fmt(min(mins.values()))})" if mins else "")
     if not r.get("completed"):
-        return s + f"; peak |tau| {fmt(max(ev.get('tau_peak', {0: 0.0}).values()), 3)} N.m. FMU log: `{log_message(r)}`."
+        peak = max(ev.get("tau_peak", {0: 0.0}).values())
+        if near_singular(r):
+            return s + f"; peak |tau| of order {about(peak)} N.m; the FMU that refused is named in the log under Runs."
+        return s + f"; peak |tau| {fmt(peak)} N.m. FMU log: `{log_message(r)}`."
     s += (
-        f"; whole-run sigma_e roll {fmt(sig(r, 'all', 'roll'), 4)} deg, steady RMSE (2-40 s, worst axis) "
-        f"{fmt(max(sig(r, '2-40', a, 'rmse_deg') or 0.0 for a in AXES), 3)} deg"
+        f"; whole-run sigma_e roll {fmt(sig(r, 'all', 'roll'))} deg, steady RMSE (2-40 s, worst axis) "
+        f"{fmt(max(sig(r, '2-40', a, 'rmse_deg') or 0.0 for a in AXES))} deg"
     )
     twin = next(
         (
@@ -490,7 +519,7 @@ def rbf_network(runs: Runs, comparison_runs: list[str]) -> list[str]:
     if zmin is not None:
         txt += (
             f"With width b = {fmt(ev['b_rbf'])} and the torques and rates met here, zeta stays between "
-            f"{fmt(zmin, 6)} and 1 over the whole run ({fmt(zmin2, 6)} to 1 over 2-40 s): the estimate "
+            f"{lower(zmin)} and 1 over the whole run (over 2-40 s, 1 - zeta stays below {upper(1.0 - zmin2)}): the estimate "
             f"Dw_hat = sum(w) zeta is almost sum(w), which the weight law integrates from e_Omega with gain about "
             f"L Gamma_w = {fmt(9 * p.get('Gamma_w', 10.0))} 1/s and leakage sigma_w = {fmt(p.get('sigma_w', 0.01))}. "
             "It is effectively an integral action on e_Omega, not a function approximator."
@@ -522,12 +551,27 @@ def jacobi_delay(runs: Runs, jacobi_runs: list[str], by_model: dict[str, str]) -
             ]
         )
     rel = [abs(r[2] / r[3] - 1.0) for r in rows if r[2] and r[3]] + [abs(r[4] / r[5] - 1.0) for r in rows if r[4] and r[5]]
+    per_axis = []  # (relative difference, controller label, axis, window) of every completed Jacobi run
+    for n in jacobi_runs:
+        gs = by_model.get(runs[n].get("controller"))
+        if runs[n].get("completed") and gs in runs:
+            for w in STEADY:
+                for a in AXES:
+                    j, g = sig(runs[n], w, a, "rmse_deg"), sig(runs[gs], w, a, "rmse_deg")
+                    if j and g:
+                        per_axis.append((abs(j / g - 1.0), runs[n]["label"], a, w))
     done = sum(1 for n in jacobi_runs if runs[n].get("completed"))
+    close = ""
+    if rel:
+        close = f"; their worst-axis steady RMSE is within {pct_upper(max(rel))} of Gauss-Seidel's"
+        if per_axis:
+            big, label, axis, w = max(per_axis)
+            close += f", axis by axis within {pct_upper(big)} (the largest: {label}, {axis}, {w} s)"
     return [
         (
             f"**One step of loop delay (Jacobi master, every default).** {done} of {len(jacobi_runs)} controllers complete "
             "the paper scenario under Jacobi"
-            + (f"; their steady RMSE is within {pct(max(rel))} of Gauss-Seidel's" if rel else "")
+            + close
             + ".\n\n"
             + table(
                 [
@@ -565,21 +609,21 @@ def delay_explanation(
         "control effectiveness. "
     )
     if reached is not None:
-        txt += f"The initial transient drives theta_hat to theta_min (in the Gauss-Seidel run at t = {fmt(reached, 3)} s). "
+        txt += f"The initial transient drives theta_hat to theta_min (in the Gauss-Seidel run at t = {fmt(reached)} s). "
     txt += (
-        f"With theta_min = -0.5 the ratio on roll and pitch is {fmt(lin['b_true_before_switch']['x'], 3)}/0.5 = "
-        f"{fmt(est['rho'], 3)}: the loop crosses over near {fmt(est['crossover_rad_s'], 3)} rad/s, where the "
-        f"filter lag takes {fmt(est['lag_phase_deg'], 3)} deg, one step of delay {fmt(est['delay_phase_deg'], 3)} deg "
-        f"and the hold {fmt(est['hold_phase_deg'], 3)} deg: a margin of {fmt(est['margin_with_delay_deg'], 3)} deg "
-        f"with the delay and {fmt(est['margin_without_delay_deg'], 3)} deg without. USDE only and theta_min = 0 "
-        f"(ratio {fmt(est0['rho'], 3)}) cross over near {fmt(est0['crossover_rad_s'], 3)} rad/s with a margin of "
-        f"{fmt(est0['margin_with_delay_deg'], 3)} deg even with the delay. "
+        f"With theta_min = -0.5 the ratio on roll and pitch is {fmt(lin['b_true_before_switch']['x'])}/0.5 = "
+        f"{fmt(est['rho'])}: the loop crosses over near {fmt(est['crossover_rad_s'])} rad/s, where the "
+        f"filter lag takes {fmt(est['lag_phase_deg'])} deg, one step of delay {fmt(est['delay_phase_deg'])} deg "
+        f"and the hold {fmt(est['hold_phase_deg'])} deg: a margin of {fmt(est['margin_with_delay_deg'])} deg "
+        f"with the delay and {fmt(est['margin_without_delay_deg'])} deg without. USDE only and theta_min = 0 "
+        f"(ratio {fmt(est0['rho'])}) cross over near {fmt(est0['crossover_rad_s'])} rad/s with a margin of "
+        f"{fmt(est0['margin_with_delay_deg'])} deg even with the delay. "
     )
     txt += (
         f"The exact discrete-time linearisation of the in-process cores (Jacobian of one closed-loop step at rest, "
-        f"theta_hat frozen) puts the stability limit at theta_hat = {fmt(crit.get('jacobi'), 3)} with one step of "
-        f"delay (ratio {fmt(cr.get('jacobi'), 3)}) and at theta_hat = {fmt(crit.get('gauss-seidel'), 3)} without "
-        f"(ratio {fmt(cr.get('gauss-seidel'), 3)}). "
+        f"theta_hat frozen) puts the stability limit at theta_hat = {fmt(crit.get('jacobi'))} with one step of "
+        f"delay (ratio {fmt(cr.get('jacobi'))}) and at theta_hat = {fmt(crit.get('gauss-seidel'))} without "
+        f"(ratio {fmt(cr.get('gauss-seidel'))}). "
     )
     default = runs.get(default_jacobi, {})
     consistent = (
@@ -669,14 +713,14 @@ def compute_cost(costs: dict, runs: Runs, comparison_runs: list[str]) -> list[st
     )
     txt += (
         f"The paper's claim that the {usde.estimator} is cheaper than {eso.estimator} and {rbf.estimator} {claim} here: "
-        f"estimator alone {fmt(u, 3)} us ({usde.estimator}) vs {fmt(e, 3)} us ({eso.estimator}) and {fmt(n, 3)} us "
+        f"estimator alone {fmt(u)} us ({usde.estimator}) vs {fmt(e)} us ({eso.estimator}) and {fmt(n)} us "
         f"({rbf.estimator}). These are pure-Python timings; the ordering follows the number of operations "
         "(first-order filters; a 2x2 exact update per axis; nine exponentials and nine weights per axis). "
     )
     a = per_model.get(PAPER_METHOD.model_name, {}).get("estimator_us")
     if a is not None:
         txt += (
-            f"The paper's own estimator ({PAPER_METHOD.estimator}) costs {fmt(a, 3)} us, "
+            f"The paper's own estimator ({PAPER_METHOD.estimator}) costs {fmt(a)} us, "
             f"{'more' if a > e else 'less'} than the {eso.estimator}. "
         )
     per_step = [
@@ -686,7 +730,112 @@ def compute_cost(costs: dict, runs: Runs, comparison_runs: list[str]) -> list[st
     ]
     if per_step:
         txt += (
-            f"In the co-simulation a whole step of the three FMUs took {fmt(min(per_step), 3)} to "
-            f"{fmt(max(per_step), 3)} us of wall time (on a shared machine): the estimator is a small part of it."
+            f"In the co-simulation a whole step of the three FMUs took {fmt(min(per_step))} to "
+            f"{fmt(max(per_step))} us of wall time (on a shared machine): the estimator is a small part of it."
         )
     return [txt]
+
+
+# -- the summary at the top of the report ---------------------------------------------------------------------
+
+
+def summary_ranking(tables: dict) -> list[dict]:
+    """The comparison runs ranked by worst-axis RMSE over 2-40 s: label, scenario, the RMSE [deg] and the rank in
+    each steady window (1 = best), and whether the value is the best of its window."""
+    runs = tables["runs"]
+    comparison = [r for r in tables["comparison"] if runs.get(r["scenario"], {}).get("completed")]
+    if not comparison:
+        return []
+    steady = steady_rmse(runs, comparison)
+    ranks = {w: {n: i + 1 for i, n in enumerate(ranking(steady[w]))} for w in STEADY}
+    rows = [
+        {
+            "scenario": n,
+            "label": runs[n]["label"],
+            **{f"rmse_{w}": steady[w][n] for w in STEADY},
+            **{f"rank_{w}": ranks[w][n] for w in STEADY},
+            **{f"best_{w}": ranks[w][n] == 1 for w in STEADY},
+        }
+        for n in steady["2-40"]
+    ]
+    return sorted(rows, key=lambda r: (r["rank_2-40"], r["rank_42-80"]))
+
+
+def headlines(tables: dict) -> list[str]:
+    """The headline findings, one line each with its number, from the same numbers as the findings below."""
+    runs = tables["runs"]
+    rank = summary_ranking(tables)
+    out: list[str] = []
+    by_model = {runs[r["scenario"]]["controller"]: r["scenario"] for r in tables["comparison"] if r["scenario"] in runs}
+    main = by_model.get(PAPER_METHOD.model_name, "paper")
+    if rank:
+        best = rank[0]
+        mine = next((r for r in rank if r["scenario"] == main), None)
+        line = (
+            f"**Steady tracking:** {best['label']} tracks best ({fmt(best['rmse_2-40'])} deg over 2-40 s, "
+            f"{fmt(best['rmse_42-80'])} deg over 42-80 s, worst-axis RMSE)"
+        )
+        if mine and mine is not best:
+            line += (
+                f"; the paper's method ranks {mine['rank_2-40']} of {len(rank)} over 2-40 s and {mine['rank_42-80']} over "
+                f"42-80 s ({fmt(mine['rmse_2-40'])} and {fmt(mine['rmse_42-80'])} deg)"
+            )
+        usde = by_model.get(by_key("usde").model_name)
+        u = next((r for r in rank if r["scenario"] == usde), None)
+        if mine and u and u["rmse_2-40"] < mine["rmse_2-40"] and u["rmse_42-80"] < mine["rmse_42-80"]:
+            line += (
+                f"; {u['label']}, the same estimator without the adaptive law, is ahead of it in both windows "
+                f"({fmt(mine['rmse_2-40'] / u['rmse_2-40'])} and {fmt(mine['rmse_42-80'] / u['rmse_42-80'])} times smaller)"
+            )
+        out.append(line + ".")
+        no_est = by_model.get(by_key("adaptive").model_name)
+        a = next((r for r in rank if r["scenario"] == no_est), None)
+        if a and mine:
+            out.append(
+                f"**Disturbance estimate needed:** without one ({a['label']}) the steady RMSE is "
+                f"{fmt(a['rmse_2-40'] / mine['rmse_2-40'])} times (2-40 s) and {fmt(a['rmse_42-80'] / mine['rmse_42-80'])} "
+                "times (42-80 s) that of the paper's method."
+            )
+    comp = [r for r in tables["comparison"] if r.get("sigma_e_deg")]
+    if len(comp) > 1:
+        rel = max(
+            (max(r["sigma_e_deg"][a] for r in comp) - min(r["sigma_e_deg"][a] for r in comp))
+            / min(r["sigma_e_deg"][a] for r in comp)
+            for a in ("roll", "pitch")
+        )
+        out.append(
+            f"**The paper's Tables 2-3 (whole-run sigma_e) barely separate the methods:** on roll and pitch the "
+            f"{count(len(comp))} controllers differ by at most {pct_upper(rel)}; the initial transient, set by the shared "
+            "backstepping gains, dominates them (the steady windows above are the informative comparison)."
+        )
+    conv = []
+    for n in tables.get("gamma_runs", []):
+        for w in STEADY:
+            est = runs.get(n, {}).get("estimation", {}).get(w, {})
+            for v in VEC:
+                th, tt = est.get("theta_hat_end", {}).get(v), est.get("theta_true_end", {}).get(v)
+                if th is not None and tt:
+                    conv.append(abs(th - tt) / abs(tt))
+    if conv:
+        verdict = "does not converge" if max(conv) > 0.2 else "converges"
+        out.append(
+            f"**Parameter estimate:** theta_hat {verdict} to 1/J - 1 (relative error at 40 s and 80 s up to "
+            f"{pct(max(conv))} for Gamma = 5, 15, 25)."
+        )
+    lit = [runs[n] for n in tables.get("literal_runs", []) if near_singular(runs.get(n, {}))]
+    for r in lit:
+        below = [t for t in r["events"]["theta_hat_below_minus1"].values() if t is not None]
+        out.append(
+            f"**Paper-literal theta_min = -5, Gamma = {fmt(r.get('parameters', {}).get('Gamma'))}:** theta_hat passes -1 at "
+            f"{fmt(min(below))} s and the run stops at about {about(r.get('stop_time_s'))} s (near-singular: the exact "
+            "time is decided by rounding); the FMUs' default theta_min = 0 prevents it."
+        )
+    jac = [e["scenario"] for e in tables["study"] if e["group"] == "jacobi"]
+    if jac:
+        done = sum(1 for n in jac if runs.get(n, {}).get("completed"))
+        m05, jm05 = runs.get(THETA_MIN_GS, {}), runs.get(THETA_MIN_JACOBI, {})
+        line = f"**One step of loop delay (Jacobi):** {done} of {len(jac)} controllers complete with their defaults"
+        if m05 and jm05:
+            line += f"; with theta_min = -0.5 the paper's method {outcome(m05)} without the delay and {outcome(jm05)} with it"
+        out.append(line + ".")
+    return out

@@ -18,8 +18,8 @@ from fmu_src.control.controllers import CONTROLLERS, DW
 from ..cosim.metrics import AXES, VEC
 from ..cosim.results import atomic_write_bytes
 from .figures import figures
-from .findings import findings
-from .format import count, fmt, outcome, table
+from .findings import findings, headlines, summary_ranking
+from .format import FORMAT_NOTE, count, fmt, outcome, printed, table
 
 WINDOW_NAMES = ("0-2", "2-40", "40-42", "42-80", "all")
 WINDOW_TITLES = {
@@ -42,7 +42,7 @@ def assumptions(tables: dict) -> list[str]:
 
     return [
         "**Reference trajectory (assumed).** Theta_d(t) = 0.2 sin(0.5 t) rad on roll, pitch and yaw. The paper does not "
-        "state its reference; every comparison with its numbers rests on this assumption (DESIGN section 4).",
+        "state its reference; every comparison with its numbers rests on this assumption (docs/design.md section 4).",
         '**The paper\'s table unit.** Tables 2 and 3 print "RMSE (rad)", but the quantity is eq. (41), '
         "sigma_e = sqrt(mean((|e| - mean|e|)^2)), the standard deviation of |e| (not an RMSE), and the values look like "
         "degrees. We give sigma_e in deg and in rad, and the RMSE separately.",
@@ -99,7 +99,12 @@ def main_table(tables: dict) -> str:
         d = r.get("sigma_e_deg") or {}
         rad = r.get("sigma_e_rad") or {}
         rows.append(
-            [r["paper_table"] or r["label"], *[p.get(a) for a in AXES], *[d.get(a) for a in AXES], *[rad.get(a) for a in AXES]]
+            [
+                r["paper_table"] or r["label"],
+                *[printed(p.get(a)) for a in AXES],
+                *[d.get(a) for a in AXES],
+                *[rad.get(a) for a in AXES],
+            ]
         )
     return table(
         [
@@ -150,6 +155,7 @@ def window_tables(tables: dict, names: list[str]) -> list[str]:
                     ]
                 )
         out.append(f"### Window {WINDOW_TITLES[w]}")
+        out.append(f"<details><summary>tracking, errors and effort over {WINDOW_TITLES[w]}: three tables</summary>")
         out.append(
             table(
                 [
@@ -201,6 +207,7 @@ def window_tables(tables: dict, names: list[str]) -> list[str]:
                 rows_c,
             )
         )
+        out.append("</details>")
     return out
 
 
@@ -228,15 +235,90 @@ def sweeps_section(tables: dict, out_dir: Path) -> list[str]:
     return out
 
 
+def slug(title: str) -> str:
+    """The anchor of a heading, as GitHub makes it (lowercase, punctuation dropped, spaces to hyphens)."""
+    text = re.sub(r"[`*]", "", title).strip().lower()
+    text = re.sub(r"[^\w\- ]", "", text)
+    return text.replace(" ", "-")
+
+
+def summary_section(tables: dict) -> list[str]:
+    """The ranking in the steady windows (worst-axis RMSE, the best of each window in bold) and the headlines."""
+    rows = summary_ranking(tables)
+    out = [
+        "Ranked by the worst-axis RMSE of the tracking error in the steady windows (the inertia switches at 40 s; "
+        "lower is better, the best of each window in **bold**). Paper scenario, every default, Gauss-Seidel."
+    ]
+    if rows:
+
+        def cell(r: dict, w: str) -> str:
+            v = fmt(r[f"rmse_{w}"])
+            return f"**{v}**" if r[f"best_{w}"] else v
+
+        out.append(
+            table(
+                ["rank (2-40 s)", "controller", "RMSE 2-40 s [deg]", "RMSE 42-80 s [deg]", "rank (42-80 s)"],
+                [[r["rank_2-40"], r["label"], cell(r, "2-40"), cell(r, "42-80"), r["rank_42-80"]] for r in rows],
+            )
+        )
+    else:
+        out.append("No comparison run completed: no ranking.")
+    lines = headlines(tables)
+    if lines:
+        out.append("\n".join(f"- {x}" for x in lines))
+    return out
+
+
+def provenance_section(tables: dict) -> list[str]:
+    """Date, commit, platform, command line and each FMU's identity (tables.json "provenance")."""
+    pv = tables.get("provenance") or {}
+    if not pv:
+        return ["No provenance was recorded."]
+    git = pv.get("git") or {}
+    commit = git.get("commit") or "unknown (not a git checkout)"
+    dirty = {True: " (working tree with uncommitted changes)", False: " (clean working tree)"}.get(git.get("dirty"), "")
+    out = [
+        f"Date {pv.get('date_utc')} (UTC); commit `{commit}`{dirty}; {pv.get('python')} on {pv.get('platform')}; "
+        f"command line `{pv.get('command_line')}`."
+    ]
+    rows = [
+        [f"`{m}`", f.get("implementation"), f"`{f.get('guid')}`", f.get("version"), f"`{(f.get('sha256') or '')[:16]}`"]
+        for m, f in sorted((pv.get("fmus") or {}).items())
+    ]
+    if rows:
+        out.append(table(["FMU", "implementation", "GUID", "version", "sha256 (first 16)"], rows))
+    return out
+
+
+SECTIONS = (
+    "Summary",
+    "Assumptions",
+    "Main table: the paper's Tables 2 and 3 beside ours",
+    "Findings",
+    "Tables per window (paper scenario, defaults)",
+    "Sweeps",
+    "Figures",
+    "Runs",
+    "Provenance",
+)
+
+
 def markdown(tables: dict, figs: dict[str, dict], out_dir: Path) -> str:
     runs = tables["runs"]
     comp_names = [r["scenario"] for r in tables["comparison"]]
+    pv = tables.get("provenance") or {}
+    commit = ((pv.get("git") or {}).get("commit") or "unknown")[:12]
+    series = sorted({(r.get("timeseries") or {}).get("file", "") for r in runs.values()} - {""}) or ["timeseries.npz"]
     parts = [
         "# Reproduction study: adaptive control with a USDE for quadrotor attitude",
-        f"Generated by `quadcosim reproduce` from {len(runs)} co-simulation runs of the FMUs "
-        f"(wall time {fmt(tables.get('wall_time_s'), 3)} s). Every number below is in `tables.json`; the time series "
-        "are in `runs/<scenario>/timeseries.csv`.",
-        "## Assumptions and interpretations",
+        f"Generated by `quadcosim reproduce` on {pv.get('date_utc', 'an unknown date')} (commit `{commit}`) from "
+        f"{len(runs)} co-simulation runs of the FMUs; wall time of the runs and checks {fmt(tables.get('wall_time_s'))} s. "
+        f"Every number below is in `tables.json`; the time series are in `runs/<scenario>/{series[0]}`. {FORMAT_NOTE}",
+        "**Contents:** " + " · ".join(f"[{t}](#{slug(t)})" for t in SECTIONS),
+        "## Summary",
+        *summary_section(tables),
+        "## Assumptions",
+        "The choices every number rests on, in short; docs/design.md gives each in full.",
         "\n".join(f"- {a}" for a in assumptions(tables)),
         "## Main table: the paper's Tables 2 and 3 beside ours",
         "The paper's values as printed (labelled \"RMSE (rad)\"; eq. (41)'s sigma_e, apparently in degrees) and our "
@@ -256,20 +338,30 @@ def markdown(tables: dict, figs: dict[str, dict], out_dir: Path) -> str:
     parts.append("## Sweeps")
     parts.extend(sweeps_section(tables, out_dir))
     parts.append("## Figures")
+    parts.append(
+        "Each figure as PNG (300 dpi) and as vector graphics (SVG) beside it in `figures/`; the symbols in the figures "
+        "name the columns of the time series (e.g. theta_hat_x is the column `controller.theta_hat_x`)."
+    )
     for key, f in figs.items():
-        parts.append(f"![{key}]({f['file']})\n\n*{f['caption']}*")
+        vector = f" ([vector]({f['vector']}))" if f.get("vector") else ""
+        parts.append(f"![{key}]({f['file']})\n\n*{f['caption']}*{vector}")
     parts.append("## Runs")
     rows = []
     for n, r in runs.items():
         ov = ", ".join(f"{k} = {fmt(v)}" for k, v in r.get("overrides", {}).items()) or "defaults"
         rows.append([f"`{n}`", r["label"], r["controller"], r["algorithm"], ov, outcome(r), r.get("rows"), r.get("wall_time_s")])
+    parts.append("<details><summary>every run: parameters, outcome, steps, wall time</summary>")
     parts.append(table(["scenario", "what", "controller FMU", "master", "parameters", "outcome", "steps", "wall [s]"], rows))
+    parts.append("</details>")
     logs = [(n, r["fmu_log_errors"]) for n, r in runs.items() if r.get("fmu_log_errors")]
     if logs:
         parts.append(
-            "FMU error messages of the runs that stopped:\n\n"
+            "FMU error messages of the runs that stopped, verbatim (a near-singular run's numbers in them are not "
+            "reproducible beyond their order of magnitude):\n\n"
             + "\n".join(f"- `{n}`: " + " | ".join(f"`{m}`" for m in msgs) for n, msgs in logs)
         )
+    parts.append("## Provenance")
+    parts.extend(provenance_section(tables))
     return "\n\n".join(parts) + "\n"
 
 
@@ -291,7 +383,11 @@ def _inline(text: str) -> str:
     return "".join(out)
 
 
-def _img(alt: str, src: str, base: Path) -> str:
+def _img(alt: str, src: str, base: Path, previews: dict[str, bytes] | None = None) -> str:
+    """The image inline: its screen preview (PNG, 100 dpi) when there is one, else the file, linked to the file."""
+    if previews and src in previews:
+        data = base64.b64encode(previews[src]).decode()
+        return f'<a href="{html.escape(src)}"><img alt="{html.escape(alt)}" src="data:image/png;base64,{data}"></a>'
     p = base / src
     if p.is_file():
         data = base64.b64encode(p.read_bytes()).decode()
@@ -299,14 +395,41 @@ def _img(alt: str, src: str, base: Path) -> str:
     return f'<img alt="{html.escape(alt)}" src="{html.escape(src)}">'
 
 
-def to_html(md: str, base: Path, title: str = "Reproduction study") -> str:
-    """HTML of the Markdown subset used here, images inlined as base64 PNG."""
+def to_html(md: str, base: Path, title: str = "Reproduction study", previews: dict[str, bytes] | None = None) -> str:
+    """HTML of the Markdown subset used here: headings with anchors, raw <details> lines kept, tables, lists, and the
+    figures (with their captions) side by side in a grid, inlined as base64 PNG (`previews`: screen versions)."""
     lines = md.split("\n")
     out: list[str] = []
+    grid: list[str] = []
     i = 0
+
+    def flush() -> None:
+        if grid:
+            out.append('<div class="grid">' + "".join(grid) + "</div>")
+            grid.clear()
+
     while i < len(lines):
         line = lines[i]
         if not line.strip():
+            i += 1
+            continue
+        m = re.match(r"^!\[([^\]]*)\]\(([^)]+)\)\s*$", line)
+        if m:
+            j = i + 1
+            while j < len(lines) and not lines[j].strip():
+                j += 1
+            caption = ""
+            if j < len(lines) and lines[j].startswith("*"):
+                caption, i = lines[j], j + 1
+            else:
+                i += 1
+            grid.append(
+                f"<figure>{_img(m.group(1), m.group(2), base, previews)}<figcaption>{_inline(caption)}</figcaption></figure>"
+            )
+            continue
+        flush()
+        if re.match(r"^</?(details|summary)", line):
+            out.append(line)
             i += 1
             continue
         if line.startswith("```"):
@@ -319,12 +442,7 @@ def to_html(md: str, base: Path, title: str = "Reproduction study") -> str:
         m = re.match(r"^(#{1,6}) (.*)$", line)
         if m:
             n = len(m.group(1))
-            out.append(f"<h{n}>{_inline(m.group(2))}</h{n}>")
-            i += 1
-            continue
-        m = re.match(r"^!\[([^\]]*)\]\(([^)]+)\)\s*$", line)
-        if m:
-            out.append(f"<figure>{_img(m.group(1), m.group(2), base)}</figure>")
+            out.append(f'<h{n} id="{slug(m.group(2))}">{_inline(m.group(2))}</h{n}>')
             i += 1
             continue
         if line.startswith("|"):
@@ -365,10 +483,13 @@ def to_html(md: str, base: Path, title: str = "Reproduction study") -> str:
             para.append(lines[i])
             i += 1
         out.append("<p>" + _inline(" ".join(para)) + "</p>")
+    flush()
     style = (
         "body{font-family:sans-serif;max-width:78em;margin:2em auto;padding:0 1em;line-height:1.4}"
         "table{border-collapse:collapse;margin:0.8em 0;font-size:85%}td,th{border:1px solid #bbb;padding:2px 6px}"
         "th{background:#eee}img{max-width:100%}code{background:#f3f3f3}pre{background:#f6f6f6;padding:1em}"
+        ".grid{display:grid;grid-template-columns:repeat(auto-fill,minmax(34em,1fr));gap:1em}"
+        "figure{margin:0}figcaption{font-size:85%}details{margin:0.4em 0}summary{cursor:pointer;color:#235}"
     )
     return (
         f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
@@ -378,9 +499,10 @@ def to_html(md: str, base: Path, title: str = "Reproduction study") -> str:
 
 def write(out: Path, tables: dict, traces: dict[str, dict]) -> dict[str, dict]:
     """Figures into out/figures, then out/report.md and out/report.html; records the figures in `tables`."""
-    figs = figures(out / "figures", tables, traces)
+    previews: dict[str, bytes] = {}
+    figs = figures(out / "figures", tables, traces, previews)
     tables["figures"] = figs
     md = markdown(tables, figs, out)
     atomic_write_bytes(out / "report.md", md.encode("utf-8"))
-    atomic_write_bytes(out / "report.html", to_html(md, out).encode("utf-8"))
+    atomic_write_bytes(out / "report.html", to_html(md, out, previews=previews).encode("utf-8"))
     return figs

@@ -1,0 +1,154 @@
+"""The time-series formats of cosim.sink: the compact default (npz, float32), the exact ones (npz-exact, csv-exact),
+their reader, and the size of an 80 s run's file."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadcosim.cosim import scenario as S
+from quadcosim.cosim.results import read_csv
+from quadcosim.cosim.runner import run
+from quadcosim.cosim.sink import FORMATS, Column, CsvSink, NpzSink, npz_units, read_timeseries, timeseries_format
+from quadcosim.fmus.catalog import ROOT
+
+COLUMNS = [
+    Column("plant.roll", "rad", "plant", "roll"),
+    Column("plant.p", "rad/s", "plant", "p"),
+    Column("controller.theta_hat_x", "", "controller", "theta_hat_x"),
+]
+
+
+def _record(rows: int = 2500, seed: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """A record with awkward values: random floats, a constant column, tiny and large magnitudes."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(rows) * 1e-3
+    data = np.column_stack(
+        [0.2 * np.sin(0.5 * t) + 1e-9 * rng.standard_normal(rows), rng.standard_normal(rows) * 1e5, np.full(rows, 0.3)]
+    )
+    return t, data
+
+
+def _write(sink, t: np.ndarray, data: np.ndarray, chunk: int = 1000) -> None:
+    """Columns once, then the rows chunk by chunk, then commit: as the master and the runner do."""
+    sink.set_columns(COLUMNS)
+    for k in range(0, len(t), chunk):
+        sink.write(t[k : k + chunk], data[k : k + chunk])
+    sink.commit()
+
+
+def test_npz_default_is_one_np_load_with_named_float32_columns_and_exact_time(tmp_path: Path) -> None:
+    """The default npz: np.load gives one array per column named like the CSV column, time float64 bit for bit, the
+    other columns float32 equal to the values rounded to float32; the units are in the archive's comment."""
+    t, data = _record()
+    path = tmp_path / "timeseries.npz"
+    _write(timeseries_format("npz").sink(tmp_path), t, data)
+    z = np.load(path)
+    assert z.files == ["time", "plant.roll", "plant.p", "controller.theta_hat_x"]
+    assert z["time"].dtype == np.float64 and np.array_equal(z["time"], t)
+    for j, c in enumerate(COLUMNS):
+        assert z[c.name].dtype == np.float32
+        assert np.array_equal(z[c.name], data[:, j].astype(np.float32)), c.name
+    assert npz_units(path) == {"time": "s", "plant.roll": "rad", "plant.p": "rad/s", "controller.theta_hat_x": "1"}
+    names, units, back = read_timeseries(tmp_path)
+    assert names[1:] == [c.name for c in COLUMNS] and units[2] == "rad/s"
+    assert back.shape == (len(t), 4) and np.array_equal(back[:, 0], t)
+
+
+def test_npz_exact_keeps_every_bit(tmp_path: Path) -> None:
+    """npz-exact stores every column as float64: read back, the data equal the written data bit for bit."""
+    t, data = _record()
+    _write(timeseries_format("npz-exact").sink(tmp_path), t, data)
+    _, _, back = read_timeseries(tmp_path / "timeseries.npz")
+    assert back[:, 1:].tobytes() == data.tobytes() and back[:, 0].tobytes() == t.tobytes()
+
+
+def test_csv_exact_is_the_17_digit_csv_bit_for_bit(tmp_path: Path) -> None:
+    """csv-exact writes what CsvSink always wrote (np.savetxt with %.17g under the unit header): the same bytes, and
+    every value read back exactly."""
+    t, data = _record(300)
+    sink = timeseries_format("csv-exact").sink(tmp_path)
+    assert isinstance(sink, CsvSink)
+    _write(sink, t, data, chunk=128)
+    text = (tmp_path / "timeseries.csv").read_bytes()
+    header = "time [s],plant.roll [rad],plant.p [rad/s],controller.theta_hat_x [1]\n"
+    body = "".join(",".join(f"{x:.17g}" for x in row) + "\n" for row in np.column_stack([t, data]))
+    assert text == (header + body).encode()
+    names, _, back = read_csv(tmp_path / "timeseries.csv")
+    assert np.array_equal(back[:, 1:], data)
+
+
+def test_npz_bytes_depend_on_the_data_only(tmp_path: Path) -> None:
+    """The same record written twice (at different times, in different chunks) gives the same bytes."""
+    t, data = _record()
+    _write(NpzSink(tmp_path / "a" / "timeseries.npz"), t, data, chunk=1000)
+    _write(NpzSink(tmp_path / "b" / "timeseries.npz"), t, data, chunk=333)
+    assert (tmp_path / "a" / "timeseries.npz").read_bytes() == (tmp_path / "b" / "timeseries.npz").read_bytes()
+
+
+def test_npz_abort_leaves_nothing_and_the_temporary_exists_while_writing(tmp_path: Path) -> None:
+    """From set_columns on a temporary file exists beside the destination; abort removes it and writes no file."""
+    t, data = _record(100)
+    sink = NpzSink(tmp_path / "timeseries.npz")
+    sink.set_columns(COLUMNS)
+    sink.write(t, data)
+    assert [p.name.startswith(".timeseries.npz.tmp") for p in tmp_path.iterdir()] == [True]
+    sink.abort()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_empty_record_is_a_valid_empty_table(tmp_path: Path) -> None:
+    """A run that fails before its first row still writes an npz with every column, each of length 0."""
+    sink = NpzSink(tmp_path / "timeseries.npz")
+    sink.set_columns(COLUMNS)
+    sink.commit()
+    z = np.load(tmp_path / "timeseries.npz")
+    assert len(z.files) == 4 and all(len(z[n]) == 0 for n in z.files)
+
+
+def test_unknown_format_is_refused_with_the_choices(tmp_path: Path) -> None:
+    """An unknown format name gives one message naming the option, the value and every choice."""
+    with pytest.raises(ValueError) as err:
+        timeseries_format("parquet", "--format")
+    msg = str(err.value)
+    assert "--format 'parquet'" in msg and all(k in msg for k in FORMATS)
+
+
+def test_run_command_rejects_an_unknown_format_with_status_2(tmp_path: Path, capsys) -> None:
+    """`quadcosim run --format bogus` stops with status 2 and names the choices, before anything runs."""
+    from quadcosim.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["run", str(ROOT / "scenarios" / "paper.toml"), "--out", str(tmp_path / "o"), "--format", "bogus"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "bogus" in err and "npz-exact" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.integration
+@pytest.mark.slow
+def test_an_80_s_run_writes_at_most_20_mb_and_the_values_of_the_record(fmu_dir: Path, tmp_path: Path) -> None:
+    """The paper scenario over 80 s in the default format: timeseries.npz of at most 20 MB whose columns are the
+    in-memory record rounded to float32 (time exact), and metrics.json names the format and holds the provenance."""
+    sc = S.load(ROOT / "scenarios" / "paper.toml", fmu_dir)
+    summary = run(sc, tmp_path / "r", plots=False, progress=False)
+    path = tmp_path / "r" / "timeseries.npz"
+    assert path.stat().st_size <= 20e6
+    z = np.load(path)
+    res = summary.result
+    assert len(z["time"]) == res.rows == 80000
+    assert np.array_equal(z["time"], res.time[: res.rows])
+    for j, c in enumerate(res.columns):
+        assert np.array_equal(z[c.name], res.data[: res.rows, j].astype(np.float32)), c.name
+    mets = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert mets["timeseries"]["format"] == "npz" and mets["timeseries"]["file"] == "timeseries.npz"
+    prov = mets["provenance"]
+    assert prov["date_utc"].endswith("Z") and set(prov["fmus"]) == set(sc.components)
+    for name, comp in sc.components.items():
+        with zipfile.ZipFile(comp.fmu) as fmu:
+            assert f'guid="{prov["fmus"][name]["guid"]}"' in fmu.read("modelDescription.xml").decode()
