@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import UsageError
+from ..study.format import fmt
 
 DEFAULT_OUT = Path("results") / "reproduce"
 
@@ -28,6 +29,14 @@ def add_parser(sub) -> None:
         metavar="DIR",
         help="sweep result folders to include (default: results/sweeps/*/ with a summary.md)",
     )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the runs already complete in DIR/runs (same scenario and FMU files) and run only the others",
+    )
+    from .run import add_format_option
+
+    add_format_option(p)
     p.set_defaults(handler=handle)
 
 
@@ -44,10 +53,18 @@ def handle(args) -> int:
         raise UsageError(f"--scenario-dir {args.scenario_dir}: not a folder")
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out}: exists and is not a folder")
-    res = run_study(args.out, jobs=args.jobs, fmu_dir=args.fmu_dir, scenario_dir=args.scenario_dir, sweeps=args.sweeps)
+    res = run_study(
+        args.out,
+        jobs=args.jobs,
+        fmu_dir=args.fmu_dir,
+        scenario_dir=args.scenario_dir,
+        sweeps=args.sweeps,
+        resume=args.resume,
+        timeseries=args.timeseries,
+    )
     t = res.tables
     lines = [
-        f"reproduce: {len(t['runs'])} runs in {res.wall:.0f} s; report in {args.out / 'report.md'} "
+        f"reproduce: {len(t['runs'])} runs, wall time {fmt(res.wall)} s; report in {args.out / 'report.md'} "
         f"(and report.html, tables.json, figures/)",
         "sigma_e over 0-80 s, ours [deg] (paper's printed value):",
     ]

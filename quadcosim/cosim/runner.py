@@ -16,9 +16,10 @@ import numpy as np
 from ..errors import ResultWriteError, UsageError
 from . import metrics as M
 from .master import RunResult
+from .provenance import provenance
 from .results import ResultFolder, atomic_write_json
 from .scenario import Scenario
-from .sink import Column, CsvSink, FileSink, ForkedSink, can_fork
+from .sink import DEFAULT_FORMAT, Column, FileSink, ForkedSink, can_fork, timeseries_format
 
 
 @dataclass
@@ -60,8 +61,31 @@ def scenario_info(sc: Scenario) -> dict:
         "parameters": {c.name: dict(c.parameters) for c in sc.components.values()},
         "fmus": {c.name: c.model for c in sc.components.values()},
         "reference_assumption": "Theta_d(t) = 0.2 sin(0.5 t) [1, 1, 1] rad unless the reference parameters say otherwise "
-        "(the paper does not state its reference; DESIGN section 4)",
+        "(the paper does not state its reference; docs/design.md section 4)",
     }
+
+
+def run_identity(sc: Scenario) -> str:
+    """A hash of what determines a run's result: the FMU files' bytes, every parameter, the time grid, the algorithm
+    and the wiring (a result folder whose manifest carries the same identity holds this run)."""
+    import hashlib
+    import json
+
+    fmus = {}
+    for c in sc.components.values():
+        h = hashlib.sha256()
+        with open(c.fmu, "rb") as f:
+            for block in iter(lambda: f.read(1 << 20), b""):
+                h.update(block)
+        fmus[c.name] = h.hexdigest()
+    what = {
+        "fmus": fmus,
+        "parameters": {c.name: dict(sorted(c.parameters.items())) for c in sc.components.values()},
+        "grid": [sc.start, sc.stop, sc.step],
+        "algorithm": sc.algorithm,
+        "connections": sorted((c.src, c.dst) for c in sc.connections),
+    }
+    return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:32]
 
 
 class _RunSink:
@@ -90,14 +114,15 @@ class _RunSink:
         return self.acc.result() if self.acc is not None else {}
 
 
-def _file_sink(out_dir: Path | None, keep_rows: int, draw: bool) -> FileSink | None:
-    """timeseries.csv in `out_dir`, written by a forked helper where that is safe (and there the figures drawn too)."""
+def _file_sink(out_dir: Path | None, keep_rows: int, draw: bool, fmt: str = DEFAULT_FORMAT) -> FileSink | None:
+    """The time series in `out_dir` in format `fmt` (sink.FORMATS), written by a forked helper where that is safe
+    (and there the figures drawn too)."""
     if out_dir is None:
         return None
-    csv = CsvSink(out_dir / "timeseries.csv")
+    file = timeseries_format(fmt).sink(out_dir)
     if not can_fork():
-        return csv
-    return ForkedSink(csv, keep_rows=keep_rows, preload=("quadcosim.cosim.plots",) if draw else ())
+        return file
+    return ForkedSink(file, keep_rows=keep_rows, preload=("quadcosim.cosim.plots",) if draw else ())
 
 
 def _progress_bar(sc: Scenario, n: int, progress: bool | None) -> tuple[Callable[[int], None] | None, Any]:
@@ -119,10 +144,18 @@ def _progress_bar(sc: Scenario, n: int, progress: bool | None) -> tuple[Callable
 
 
 def run(
-    sc: Scenario, out_dir: Path | None = None, *, plots: bool = True, progress: bool | None = None, keep: bool = True
+    sc: Scenario,
+    out_dir: Path | None = None,
+    *,
+    plots: bool = True,
+    progress: bool | None = None,
+    keep: bool = True,
+    timeseries: str = DEFAULT_FORMAT,
 ) -> RunSummary:
-    """Run `sc`; with `out_dir`, write timeseries.csv, metrics.json (+ figures) into a fresh sibling folder that
-    replaces `out_dir` as a whole at the end (cosim.results.ResultFolder): never a mix of two runs."""
+    """Run `sc`; with `out_dir`, write the time series (format `timeseries`, one of sink.FORMATS), metrics.json
+    (+ figures) into a fresh sibling folder that replaces `out_dir` as a whole at the end
+    (cosim.results.ResultFolder): never a mix of two runs."""
+    fmt = timeseries_format(timeseries, "timeseries")
     master = sc.master()
     if keep:
         _check_memory(sc, master.n_steps, copies=2 if (plots and out_dir is not None) else 1)
@@ -131,7 +164,7 @@ def run(
     out_dir = Path(out_dir)
     with ResultFolder(out_dir) as folder:
         try:
-            summary = _run(sc, master, folder, out_dir, plots, progress, keep)
+            summary = _run(sc, master, folder, out_dir, plots, progress, keep, fmt.key)
         except OSError as exc:
             raise ResultWriteError(_write_failure(out_dir, exc)) from None
         except RuntimeError as exc:
@@ -175,11 +208,12 @@ def _run(
     plots: bool,
     progress: bool | None,
     keep: bool,
+    fmt: str = DEFAULT_FORMAT,
 ) -> RunSummary:
     draw = plots and keep
     # The CSV writer (and, at the end, the figures) in a helper process on another core; forked first,
     # before any FMU is loaded or a progress thread runs.
-    file = _file_sink(folder.path if folder else None, master.n_steps if draw else 0, draw)
+    file = _file_sink(folder.path if folder else None, master.n_steps if draw else 0, draw, fmt)
     bar = None
     try:
         cb, bar = _progress_bar(sc, master.n_steps, progress)
@@ -194,12 +228,19 @@ def _run(
             "wall_time_s": wall,
             "completed": result.error is None,
             "error": str(result.error) if result.error else None,
+            "error_time": getattr(result.error, "time", None),
+            "error_instance": getattr(result.error, "instance", None),
+            "fmu_log": result.log[-200:],
             **record.metrics(),
         }
+        if folder is not None:
+            f = timeseries_format(fmt)
+            mets["timeseries"] = {"file": f.file, "format": f.key, "description": f.description}
+            mets["provenance"] = provenance({c.name: c.fmu for c in sc.components.values()})
         if file is not None and folder is not None:
             _write_files(sc, folder.path, file, result, draw, mets)
             file = None
-            folder.commit({"scenario": sc.name, "completed": result.error is None})
+            folder.commit({"scenario": sc.name, "identity": run_identity(sc), "completed": result.error is None})
         return RunSummary(sc, result, mets, out_dir, wall)
     finally:
         if file is not None:

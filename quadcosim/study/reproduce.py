@@ -14,6 +14,7 @@ scan of the nonlinear closed loop; and the per-step compute cost of every contro
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -21,13 +22,16 @@ import traceback
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
+from functools import partial
 from multiprocessing import get_context
 from pathlib import Path
 
 from ..cosim import scenario as S
 from ..cosim.metrics import AXES, WINDOWS
+from ..cosim.provenance import provenance
 from ..cosim.results import atomic_write_json
-from ..errors import ScenarioError, UsageError
+from ..cosim.sink import DEFAULT_FORMAT
+from ..errors import Interrupted, ScenarioError, UsageError
 from ..fmus.catalog import ROOT
 from .analysis import analyse, delay_check, effective_parameters
 from .render import SWEEP_HINT, write
@@ -62,7 +66,7 @@ def find_sweeps(dirs: list[Path] | None) -> list[dict]:
 # -- worker side -------------------------------------------------------------------------------------------
 
 
-def run_one(path: str, fmu_dir: str | None, out_dir: str) -> dict:
+def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFAULT_FORMAT) -> dict:
     """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run; return its metrics, log and traces."""
     from ..cosim.runner import run
 
@@ -72,9 +76,8 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str) -> dict:
         sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
         name = sc.name
         out = Path(out_dir)
-        for stale in out.glob("*.png"):  # figures of an earlier run of this scenario would mislead
-            stale.unlink()
-        summary = run(sc, out, plots=True, progress=False)
+        # the folder is replaced as a whole: no stale figure
+        summary = run(sc, out, plots=True, progress=False, timeseries=timeseries)
         res = summary.result
         params = effective_parameters(sc)
         events, traces = ({}, {"t": [], "head_t": []})
@@ -94,6 +97,11 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str) -> dict:
         }
     except ScenarioError:
         raise
+    except KeyboardInterrupt:  # SIGTERM from the main process (see _worker_init): the run's folder is cleaned up
+        from ..cosim.master import _Extracted
+
+        _Extracted.cleanup()
+        os._exit(130)  # at once: the pool sees a broken worker and starts no other run
     except Exception as exc:  # a crash (not a simulation stop): reported, the study goes on
         return {
             "name": name,
@@ -101,6 +109,98 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str) -> dict:
             "traceback": traceback.format_exc(),
             "wall": time.perf_counter() - t0,
         }
+    finally:
+        from ..cosim.master import _Extracted
+
+        _Extracted.cleanup()  # a pool worker ends with os._exit: no atexit handler removes the unpacked FMUs
+
+
+def load_one(path: str, fmu_dir: str | None, out_dir: str) -> dict:
+    """Worker, for --resume: the result of a complete run folder, read back (metrics.json, the time series) and
+    analysed as run_one would; {"missing": reason} when the folder cannot be read (the run is then done again)."""
+    from ..cosim import sink as _sink
+    from ..cosim.results import read_csv
+
+    t0 = time.perf_counter()
+    sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
+    out = Path(out_dir)
+    try:
+        mets = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+        reader = getattr(_sink, "read_timeseries", read_csv)
+        names, units, data = reader(out / mets.get("timeseries", {}).get("file", "timeseries.csv"))
+    except (OSError, ValueError, KeyError) as exc:
+        return {"name": sc.name, "missing": f"{out}: {exc}"}
+    columns = [_sink.Column(n, u, *n.split(".", 1)) for n, u in zip(names[1:], units[1:], strict=True)]
+    params = effective_parameters(sc)
+    events, traces = ({}, {"t": [], "head_t": []})
+    if len(data) > 0:
+        events, traces = analyse(sc, data[:, 0], data[:, 1:], columns, params)
+    return {
+        "name": sc.name,
+        "metrics": mets,
+        "log": list(mets.get("fmu_log", [])),
+        "params": params,
+        "stop_time": mets.get("error_time"),
+        "failed_instance": mets.get("error_instance"),
+        "events": events,
+        "traces": traces,
+        "wall": time.perf_counter() - t0,
+        "resumed": True,
+    }
+
+
+def completed_runs(out: Path, paths: dict[str, tuple[Path, S.Scenario]]) -> set[str]:
+    """The study scenarios whose folder under out/runs is complete and holds this scenario with these FMUs."""
+    from ..cosim.results import read_manifest
+    from ..cosim.runner import run_identity
+
+    done = set()
+    for key, (_, sc) in paths.items():
+        man = read_manifest(out / "runs" / sc.name)
+        if man is not None and man.get("identity") == run_identity(sc):
+            done.add(key)
+    return done
+
+
+def _worker_init() -> None:
+    """Worker processes: Ctrl-C at the terminal reaches the whole group, but the main process decides (it
+    terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+
+
+def _stop_pool(pool: ProcessPoolExecutor, grace: float = 0.8, limit: float = 3.0) -> None:
+    """SIGTERM every worker (each stops its run between two steps and leaves at once), SIGKILL those still alive
+    after `grace` seconds; again for any worker the pool starts meanwhile, until the pool's manager has stopped."""
+    import multiprocessing
+
+    t0 = time.monotonic()
+    manager = getattr(pool, "_executor_manager_thread", None)
+    while time.monotonic() - t0 < limit:
+        alive = multiprocessing.active_children()
+        if not alive and (manager is None or not manager.is_alive()):
+            break
+        late = time.monotonic() - t0 > grace
+        for proc in alive:
+            proc.kill() if late else proc.terminate()
+        time.sleep(0.05)
+    pool.shutdown(wait=False)
+    from ..cosim.master import clean_stale_extractions
+
+    clean_stale_extractions()  # the FMUs unpacked by workers killed before they could remove them
+
+
+def _interrupted_message(out: Path, study: tuple[StudyRun, ...], paths: dict, finished: set[str]) -> str:
+    """One line: which runs are complete in out/runs, and how to finish."""
+    done = sorted(completed_runs(out, paths) | {k for k in finished if (out / "runs" / paths[k][1].name).is_dir()})
+    n = len(study)
+    listed = (": " + ", ".join(done)) if done and len(done) <= 6 else ""
+    return (
+        f"{len(done)} of {n} runs complete in {out / 'runs'}{listed}; no report written (the previous one, if any, "
+        f"is left as it was); `quadcosim reproduce --resume` finishes the study without repeating them"
+    )
 
 
 # -- compute cost of each controller ----------------------------------------------------------------------
@@ -133,24 +233,34 @@ class StudyResult:
     wall: float
 
 
-def _progress(total: int, enabled: bool) -> tuple[Callable[[str], None], Callable[[], None]]:
+def _progress(total: int, enabled: bool) -> tuple[Callable[..., None], Callable[[], None]]:
+    """(note(msg, counted=True), close): a bar or `[k/total]` lines counting the runs; an uncounted note has no number."""
     if enabled:
         from tqdm import tqdm
 
         bar = tqdm(total=total, unit="run", desc="reproduce", leave=False)
 
-        def note(msg: str) -> None:
-            bar.update(1)
+        def note(msg: str, counted: bool = True) -> None:
+            if counted:
+                bar.update(1)
             bar.write(msg, file=sys.stderr)
 
         return note, bar.close
     done = [0]
 
-    def note(msg: str) -> None:
+    def note(msg: str, counted: bool = True) -> None:
+        if not counted:
+            print(f"      {msg}", file=sys.stderr, flush=True)
+            return
         done[0] += 1
         print(f"[{done[0]}/{total}] {msg}", file=sys.stderr, flush=True)
 
     return note, lambda: None
+
+
+def _study_fmus(paths: dict) -> dict[str, Path]:
+    """Every FMU file the study's scenarios use, by model name."""
+    return {c.model: c.fmu for _, sc in paths.values() for c in sc.components.values()}
 
 
 def run_study(
@@ -161,9 +271,15 @@ def run_study(
     sweeps: list[Path] | None = None,
     progress: bool | None = None,
     study: tuple[StudyRun, ...] = STUDY,
+    resume: bool = False,
+    timeseries: str = DEFAULT_FORMAT,
 ) -> StudyResult:
     """Run every study scenario (in parallel), the in-process checks and the cost measurement; write
-    tables.json, the figures and the report into `out`."""
+    tables.json, the figures and the report into `out`. With `resume`, a run whose folder is complete and
+    matches (manifest identity: scenario and FMU files) is read back instead of run again. Ctrl-C, SIGINT or
+    SIGTERM stop every worker at once and raise `Interrupted` (its message says what is left)."""
+    from ..cosim.results import FolderLock, check_out_dir
+
     t_start = time.perf_counter()
     scenario_dir = scenario_dir or scenario_dir_default()
     paths = {}
@@ -171,50 +287,127 @@ def run_study(
         p = scenario_dir / f"{entry.scenario}.toml"
         sc = S.load(p, fmu_dir)
         paths[entry.scenario] = (p, sc)
+    if not out.is_dir():
+        check_out_dir(out, "--out")  # a file, under a file, read-only: one message
+    out.mkdir(parents=True, exist_ok=True)
+    lock = FolderLock(out)
+    lock.acquire()
+    try:
+        clean_incomplete_report(out)
+        return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries)
+    finally:
+        lock.release()
+
+
+def _run_study(
+    out: Path,
+    jobs: int | None,
+    fmu_dir: Path | None,
+    paths: dict[str, tuple[Path, S.Scenario]],
+    sweeps: list[Path] | None,
+    progress: bool | None,
+    study: tuple[StudyRun, ...],
+    resume: bool,
+    t_start: float,
+    timeseries: str = DEFAULT_FORMAT,
+) -> StudyResult:
     if not jobs:
         jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if progress is None:
         progress = sys.stderr.isatty()
-    note, close = _progress(len(study) + 1, progress)
+    note, close = _progress(len(study), progress)  # the runs; the delay check is noted without a number
     results: dict[str, dict] = {}
     check: dict = {}
     # Long runs first; the short ones (expected to stop early) and the in-process check fill in.
     order = sorted(study, key=lambda e: e.expect != "complete")
     ctx = get_context("spawn")
+    reuse = completed_runs(out, paths) if resume else set()
+    finished: set[str] = set()
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1, initializer=_worker_init)
+    futures: dict[Future, str] = {}
     try:
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1) as pool:
-            futures: dict[Future, str] = {}
-            for e in order:
-                p, sc = paths[e.scenario]
-                futures[pool.submit(run_one, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))] = e.scenario
-            futures[pool.submit(delay_check)] = ""
-            pending = set(futures)
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in done:
-                    key = futures[f]
-                    res = f.result()
-                    if key == "":
-                        check = res
-                        note(f"delay check (linear analysis + theta_min scan): {res['wall']:.1f} s")
-                        continue
-                    results[key] = res
-                    if "crash" in res:
-                        note(f"{key}: CRASHED: {res['crash']}")
-                    else:
-                        m = res["metrics"]
-                        state = "completed" if m["completed"] else f"stopped at t = {res['stop_time']:.4g} s"
-                        note(f"{key}: {state} ({m['rows']} steps, {res['wall']:.1f} s)")
+        for e in order:
+            p, sc = paths[e.scenario]
+            job = load_one if e.scenario in reuse else partial(run_one, timeseries=timeseries)
+            futures[pool.submit(job, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))] = e.scenario
+        futures[pool.submit(delay_check)] = ""
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                key = futures[f]
+                res = f.result()
+                if key == "":
+                    check = res
+                    note(f"delay check (linear analysis + theta_min scan): {res['wall']:.1f} s", False)
+                    continue
+                if "missing" in res:  # a resumed folder that cannot be read back: run it again
+                    p, sc = paths[key]
+                    rerun = partial(run_one, timeseries=timeseries)
+                    retry = pool.submit(rerun, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))
+                    futures[retry] = key
+                    pending.add(retry)
+                    continue
+                results[key] = res
+                finished.add(key)
+                if "crash" in res:
+                    note(f"{key}: CRASHED: {res['crash']}")
+                else:
+                    m = res["metrics"]
+                    state = "completed" if m["completed"] else f"stopped at t = {res['stop_time']:.4g} s"
+                    how = "kept from the previous run" if res.get("resumed") else f"{res['wall']:.1f} s"
+                    note(f"{key}: {state} ({m['rows']} steps, {how})")
+        pool.shutdown(wait=True)
+    except KeyboardInterrupt:
+        close()
+        _stop_pool(pool)
+        raise Interrupted(_interrupted_message(out, study, paths, finished)) from None
     finally:
         close()
+        pool.shutdown(wait=False, cancel_futures=True)
     costs = controller_costs()
     tables = build_tables(study, paths, results, check, costs, find_sweeps(sweeps), time.perf_counter() - t_start)
     traces = {k: v.get("traces", {}) for k, v in results.items()}
-    write(out, tables, traces)
-    tables["wall_time_s"] = time.perf_counter() - t_start
-    atomic_write_json(out / "tables.json", tables)
+    _write_report(out, tables, traces, t_start)
     crashed = [k for k, v in results.items() if "crash" in v]
-    return StudyResult(tables, traces, out, crashed, time.perf_counter() - t_start)
+    return StudyResult(tables, traces, out, crashed, tables["wall_time_s"])
+
+
+# What the report is made of in the study folder; tables.json is moved in last (a report without it is incomplete).
+REPORT_FILES = ("figures", "report.html", "report.md", "tables.json")
+
+
+def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: float) -> None:
+    """The figures, report.md, report.html and tables.json written into a sibling `<out>.tmp-<pid>-<random>/` (same
+    folder depth: the report's relative links hold), then moved into `out`: the old set removed first (tables.json
+    first of all), the new one moved in with tables.json last. A kill in between leaves a set without tables.json,
+    which the next start removes; never files of two reports."""
+    import secrets
+
+    from ..cosim.results import _rmtree
+
+    stage = out.with_name(f"{out.name}.tmp-{os.getpid()}-{secrets.token_hex(8)}")
+    stage.mkdir()
+    try:
+        write(stage, tables, traces)
+        atomic_write_json(stage / "tables.json", tables)
+        for name in reversed(REPORT_FILES):  # tables.json first
+            _rmtree(out / name)
+        for name in REPORT_FILES:  # tables.json last
+            if (stage / name).exists():
+                os.replace(stage / name, out / name)
+    finally:
+        _rmtree(stage)
+
+
+def clean_incomplete_report(out: Path) -> None:
+    """A report set without tables.json (a kill while the report was moved in): removed."""
+    from ..cosim.results import _rmtree, clean_leftovers
+
+    clean_leftovers(out)
+    if out.is_dir() and not (out / "tables.json").is_file():
+        for name in REPORT_FILES:
+            _rmtree(out / name)
 
 
 def _fmu_errors(log: list[str]) -> list[str]:
@@ -253,6 +446,7 @@ def build_tables(
             "failed_instance": r["failed_instance"],
             "fmu_log_errors": _fmu_errors(r["log"]),
             "wall_time_s": m["wall_time_s"],
+            "timeseries": m.get("timeseries"),
             "parameters": r["params"],
             "tracking": m.get("tracking", {}),
             "effort": m.get("effort", {}),
@@ -279,6 +473,7 @@ def build_tables(
         comparison.append(row)
     return {
         "generated_by": "quadcosim reproduce",
+        "provenance": provenance(_study_fmus(paths)),
         "windows": {k: list(v) for k, v in WINDOWS.items()},
         "paper_table": {"unit_as_printed": "rad (the values look like degrees)", "rows": PAPER_TABLE},
         "study": [{"scenario": e.scenario, "group": e.group, "label": e.label, "expect": e.expect} for e in study],
