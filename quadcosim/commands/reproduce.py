@@ -1,4 +1,4 @@
-"""`quadcosim reproduce [--out DIR] [--jobs N] [--fmu-dir DIR] [--sweeps DIR ...]`: the paper's study and its report."""
+"""`quadcosim reproduce [--out DIR] [--jobs N] [--fmu-dir DIR] [--sweeps DIR ...] [--full]`: the paper's study and its report."""
 
 from __future__ import annotations
 
@@ -34,6 +34,13 @@ def add_parser(sub) -> None:
         action="store_true",
         help="keep the runs already complete in DIR/runs (same scenario and FMU files) and run only the others",
     )
+    p.add_argument(
+        "--full",
+        action="store_true",
+        help="also tune the comparators' free gains (scenarios/sweeps/tune_*.toml), compare tuned and default "
+        "controllers on 20 Monte Carlo draws, and run the sensitivity to the sampling (scenarios/sensitivity/); "
+        "into DIR/full/, in the report (docs/reproduce.md gives its wall time)",
+    )
     from .run import add_format_option
 
     add_format_option(p)
@@ -53,6 +60,13 @@ def handle(args) -> int:
         raise UsageError(f"--scenario-dir {args.scenario_dir}: not a folder")
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out}: exists and is not a folder")
+    full_wall = None
+    if args.full:  # before the study: its report reads DIR/full/full.json
+        from ..study.full import run_full
+        from ..study.reproduce import scenario_dir_default
+
+        full = run_full(args.out, args.scenario_dir or scenario_dir_default(), args.fmu_dir, args.jobs)
+        full_wall = full["full_wall_time_s"]["total"]
     res = run_study(
         args.out,
         jobs=args.jobs,
@@ -77,6 +91,10 @@ def handle(args) -> int:
     stopped = [f"{n} (t = {r['stop_time_s']:.4g} s)" for n, r in t["runs"].items() if not r.get("completed") and "crash" not in r]
     if stopped:
         lines.append("stopped early (reported): " + ", ".join(stopped))
+    if full_wall is not None:
+        lines.append(
+            f"--full: tuning, Monte Carlo comparison and sensitivity runs, wall time {fmt(full_wall)} s (in {args.out / 'full'})"
+        )
     print("\n".join(lines))
     if res.crashed:
         print(f"quadcosim reproduce: run(s) crashed: {', '.join(res.crashed)}; see the report", flush=True)

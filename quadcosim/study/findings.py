@@ -31,6 +31,8 @@ from .format import (
     upper,
 )
 from .runs import DELAY_RUNS, THETA_EXACT, THETA_MIN_GS, THETA_MIN_JACOBI
+from .sensitivity import finding as sensitivity_finding
+from .tuning import finding as tuning_finding
 
 Runs = dict[str, dict]
 Labels = dict[str, str]
@@ -54,11 +56,13 @@ def findings(tables: dict) -> list[str]:
         no_estimate = by_model.get(by_key("adaptive").model_name)
         out += disturbance_rejection(steady, main, no_estimate)
         out += usde_scaling(runs, by_model.get(by_key("usde").model_name), main, _paper_method_runs(tables))
+        out += sensitivity_finding(tables.get("sensitivity"))  # the scaling and ranking under other samplings (--full)
         out.append(inertia_switch(comparison, runs, labels))
         out += chattering(comparison, runs, labels)
     out += gamma_study(runs, tables.get("gamma_runs", []), main)
     out += paper_literal(runs, tables.get("literal_runs", []), tables.get("gamma_runs", []))
     out += rbf_network(runs, [r["scenario"] for r in tables["comparison"]])
+    out += tuning_finding(tables.get("tuning"))  # fair comparators: tuned gains on the Monte Carlo draws (--full)
     out += jacobi_delay(runs, [e["scenario"] for e in tables["study"] if e["group"] == "jacobi"], by_model)
     out += delay_explanation(runs, tables.get("delay_check", {}), *DELAY_RUNS)
     out += compute_cost(tables.get("costs", {}), runs, [x["scenario"] for x in tables["comparison"]])

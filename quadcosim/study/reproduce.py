@@ -34,6 +34,7 @@ from ..cosim.sink import DEFAULT_FORMAT
 from ..errors import Interrupted, ScenarioError, UsageError
 from ..fmus.catalog import ROOT
 from .analysis import analyse, delay_check, effective_parameters
+from .full import full_tables
 from .render import SWEEP_HINT, write
 from .runs import GAMMA_RUNS, LITERAL_RUNS, PAPER_TABLE, STUDY, StudyRun
 
@@ -367,6 +368,7 @@ def _run_study(
         pool.shutdown(wait=False, cancel_futures=True)
     costs = controller_costs()
     tables = build_tables(study, paths, results, check, costs, find_sweeps(sweeps), time.perf_counter() - t_start)
+    tables |= full_tables(out)  # the tuning and sensitivity tables of `reproduce --full` (study/full.py), if run
     traces = {k: v.get("traces", {}) for k, v in results.items()}
     _write_report(out, tables, traces, t_start)
     crashed = [k for k, v in results.items() if "crash" in v]
