@@ -1,4 +1,4 @@
-"""Fixed-step co-simulation master over FMPy's FMU2Slave: Gauss-Seidel and Jacobi orderings.
+"""Fixed-step co-simulation master over FMI 2.0 and FMI 3.0 Co-Simulation FMUs: Gauss-Seidel and Jacobi orderings.
 
 Orderings (docs/design.md section 4):
 
@@ -17,6 +17,12 @@ The hot loop calls the FMI functions through ctypes directly with pre-built argu
 FMU writes its outputs straight into one numpy vector; an FMU whose inputs are consecutive outputs
 there reads them in place, the others get them copied block by block (memcpy) into their input
 buffer. Rows are copied into a preallocated chunk that is handed to a sink (memory stays flat).
+
+FMI 2.0 and FMI 3.0 FMUs (the version is read from each modelDescription.xml; one scenario may mix them) go
+through the same loop: only the functions and the argument tuples differ (`_Api`): fmi2SetReal/GetReal(c, vr, n,
+values) and fmi2DoStep(c, t, h, 1) against fmi3SetFloat64/GetFloat64(c, vr, n, values, nValues) and
+fmi3DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint, &eventHandlingNeeded, &terminateSimulation, &earlyReturn,
+&lastSuccessfulTime), whose out-arguments point into buffers of the instance built once.
 """
 
 from __future__ import annotations
@@ -44,12 +50,30 @@ try:
 except ImportError:  # pragma: no cover - FMPy layout differences
     from fmpy.fmi1 import calloc, free  # type: ignore[no-redef]
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
 from ..errors import InitializationError, SimulationError
 from .sink import Column, Sink
 
 ROLE_ORDER = {"controller": 0, "plant": 1, "reference": 2}
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+REAL_TYPES = ("Real", "Float64")  # FMI 2 and FMI 3 names of the double-precision variables the master exchanges
+
+
+@dataclass(frozen=True)
+class _Api:
+    """The names of one FMI version's functions the loop calls."""
+
+    version: int
+    set_real: str
+    get_real: str
+    do_step: str
+    terminate: str
+    free: str
+
+
+FMI2_API = _Api(2, "fmi2SetReal", "fmi2GetReal", "fmi2DoStep", "fmi2Terminate", "fmi2FreeInstance")
+FMI3_API = _Api(3, "fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep", "fmi3Terminate", "fmi3FreeInstance")
 
 
 @dataclass
@@ -138,7 +162,11 @@ class Instance:
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.log = log
         unzip = _Extracted.get(spec.fmu)
-        self.slave = FMU2Slave(
+        if self.md.coSimulation is None:
+            raise SimulationError(f"{spec.name}: {spec.fmu} is not a Co-Simulation FMU", instance=spec.name)
+        self.api = FMI3_API if self.md.fmiVersion.startswith("3") else FMI2_API
+        slave_class = FMU3Slave if self.api.version == 3 else FMU2Slave
+        self.slave = slave_class(
             guid=self.md.guid, unzipDirectory=unzip, modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=spec.name
         )
         self._callbacks = fmi2CallbackFunctions()
@@ -147,7 +175,7 @@ class Instance:
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         # No fmpy.logging.addLoggerProxy: it keeps one global Python logger, so every instance's messages
         # would reach the last instance registered. pythonfmu passes plain messages (no printf arguments).
-        self.outputs = [v for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+        self.outputs = [v for v in self.md.modelVariables if v.causality == "output" and v.type in REAL_TYPES]
         self.inputs = {v.name: v for v in self.md.modelVariables if v.causality == "input"}
         f = self.slave._functions
         self._do_step = None
@@ -168,6 +196,10 @@ class Instance:
             text = text[len(who) + 2 :]
         self.log.append(f"[{STATUS[status] if 0 <= status < len(STATUS) else status}] {who}: {text}")
 
+    def _logger3(self, env, status, category, message) -> None:
+        """fmi3LogMessageCallback: no instance name (this instance's is used)."""
+        self._logger(env, None, status, category, message)
+
     def call(self, fname: str, *args) -> int:
         status = self._f[fname](*args)
         if status > 1:
@@ -182,6 +214,8 @@ class Instance:
         return f"{self.name} ({self.md.modelName}): {fname} returned {code}{when}{detail}"
 
     def instantiate(self, t0: float, t_end: float) -> None:
+        if self.api.version == 3:
+            return self._instantiate3(t0, t_end)
         s = self.slave
         s.instantiate(callbacks=self._callbacks, loggingOn=True)
         self.instantiated = True
@@ -200,12 +234,34 @@ class Instance:
                 self.call("fmi2SetBoolean", comp, vr, 1, (ctypes.c_int * 1)(int(bool(value))))
         self.call("fmi2ExitInitializationMode", comp)
 
+    def _instantiate3(self, t0: float, t_end: float) -> None:
+        """fmi3InstantiateCoSimulation (no event mode, no early return), initialization with the parameters."""
+        s = self.slave
+        try:
+            s.instantiate(loggingOn=True, logMessage=self._logger3)
+        except Exception:  # FMPy: "Failed to instantiate FMU" (the reason is in the FMU's log)
+            raise SimulationError(self.failure("fmi3InstantiateCoSimulation", 3), instance=self.name) from None
+        self.instantiated = True
+        comp = s.component
+        self.comp = comp
+        self.call("fmi3EnterInitializationMode", comp, fmi3Boolean(False), 0.0, t0, fmi3Boolean(True), t_end)
+        for name, value in self.spec.parameters.items():
+            v = self.vars[name]
+            vr = (fmi2ValueReference * 1)(v.valueReference)
+            if v.type == "Float64":
+                self.call("fmi3SetFloat64", comp, vr, 1, (fmi3Float64 * 1)(float(value)), 1)
+            elif v.type == "Int32":
+                self.call("fmi3SetInt32", comp, vr, 1, (ctypes.c_int32 * 1)(int(value)), 1)
+            elif v.type == "Boolean":
+                self.call("fmi3SetBoolean", comp, vr, 1, (fmi3Boolean * 1)(bool(value)), 1)
+        self.call("fmi3ExitInitializationMode", comp)
+
     def free(self) -> None:
         if self.instantiated:
             try:
-                self._f["fmi2Terminate"](self.comp)
+                self._f[self.api.terminate](self.comp)
             finally:
-                self._f["fmi2FreeInstance"](self.comp)
+                self._f[self.api.free](self.comp)
                 self.slave.freeLibrary()
             self.instantiated = False
 
@@ -229,30 +285,44 @@ class _Wired:
         self.first = first  # index of its first output in the output vector
         # PyDLL: the GIL stays held across the call; pythonfmu's wrapper takes it again right away, so
         # releasing it in between (CDLL) only costs two lock round trips per call.
+        # (A native FMU does not need the GIL; PyDLL still saves the two lock round trips of a CDLL call.)
         lib = ctypes.PyDLL(inst.slave.dll._name, handle=inst.slave.dll._handle)
-        self.do, self.get, self.set = lib.fmi2DoStep, lib.fmi2GetReal, lib.fmi2SetReal
+        api = self.api = inst.api
+        self.do, self.get, self.set = getattr(lib, api.do_step), getattr(lib, api.get_real), getattr(lib, api.set_real)
         for f in (self.do, self.get, self.set):
             f.restype = ctypes.c_int
         self.comp = ctypes.c_void_p(inst.comp)
+        if api.version == 3:
+            # noSetFMUStatePriorToCurrentPoint = true (the master never goes back), then the four out-arguments:
+            # eventHandlingNeeded, terminateSimulation, earlyReturn (false: not allowed), lastSuccessfulTime.
+            self.flags = (fmi3Boolean(), fmi3Boolean(), fmi3Boolean(), fmi3Float64())
+            self.step_tail: tuple = (fmi3Boolean(True), *(ctypes.pointer(f) for f in self.flags))
+        else:
+            self.step_tail = (1,)  # noSetFMUStatePriorToCurrentPoint = fmi2True
         self.set_args: tuple | None = None
         self.gather: tuple[tuple[Callable, tuple], ...] = ()  # (function, arguments): inputs into the set buffer
         self._keep: tuple = ()  # ctypes objects the argument tuples point into
         self.post: tuple[tuple, ...] = ()
         self.direct: tuple[tuple, ...] = ()
 
+    def io_args(self, vrs: Any, n: int, values: Any) -> tuple:
+        """The arguments of a get/set call: (c, vr, nvr, values) in FMI 2, plus nValues (= nvr, scalars) in FMI 3."""
+        size = ctypes.c_size_t(n)
+        return (self.comp, vrs, size, values) if self.api.version == 2 else (self.comp, vrs, size, values, size)
+
     def set_calls(self) -> list[Call]:
         """Its inputs: gathered into the input buffer (if not read in place), then one fmi2SetReal."""
         if self.set_args is None:
             return []
-        return [*((fn, args, None) for fn, args in self.gather), (self.set, self.set_args, (self.name, "fmi2SetReal", 3))]
+        return [*((fn, args, None) for fn, args in self.gather), (self.set, self.set_args, (self.name, self.api.set_real, 3))]
 
     def step_call(self, tc: ctypes.c_double, hc: ctypes.c_double) -> Call:
-        """fmi2DoStep(t, h): the time in the shared c_double `tc`, updated once per step."""
-        return (self.do, (self.comp, tc, hc, 1), (self.name, "fmi2DoStep", None))
+        """fmi2DoStep/fmi3DoStep(t, h, ...): the time in the shared c_double `tc`, updated once per step."""
+        return (self.do, (self.comp, tc, hc, *self.step_tail), (self.name, self.api.do_step, None))
 
     def get_calls(self, which: tuple[tuple, ...]) -> list[Call]:
-        """fmi2GetReal of the output blocks `which` (self.post or self.direct) into the output vector."""
-        return [(self.get, args, (self.name, "fmi2GetReal", 3)) for args in which]
+        """fmi2GetReal/fmi3GetFloat64 of the output blocks `which` (self.post or self.direct) into the output vector."""
+        return [(self.get, args, (self.name, self.api.get_real, 3)) for args in which]
 
     def exchange(self, tc: ctypes.c_double, hc: ctypes.c_double, set_inputs: bool = True) -> list[Call]:
         """Its inputs (unless already set), its step, then its outputs."""
@@ -313,10 +383,10 @@ class Wiring:
                 src = [self.index[c.src] for c in conns]
                 runs = _contiguous(src)
                 if len(runs) == 1:  # the sources are consecutive outputs: setReal reads them in place
-                    w.set_args = (w.comp, in_vrs, ctypes.c_size_t(n_in), ctypes.c_void_p(base + src[0] * dsize))
+                    w.set_args = w.io_args(in_vrs, n_in, ctypes.c_void_p(base + src[0] * dsize))
                 else:
                     in_buf = (fmi2Real * n_in)()
-                    w.set_args = (w.comp, in_vrs, ctypes.c_size_t(n_in), in_buf)
+                    w.set_args = w.io_args(in_vrs, n_in, in_buf)
                     if len(runs) <= 4:  # a few blocks: one memcpy each
                         ops, at = [], 0
                         for run in runs:
@@ -345,14 +415,14 @@ class Wiring:
                 for run in _contiguous(positions):
                     vrs = (fmi2ValueReference * len(run))(*[inst.outputs[j].valueReference for j in run])
                     ptr = ctypes.c_void_p(base + (w.first + run[0]) * dsize)
-                    out.append((w.comp, vrs, ctypes.c_size_t(len(run)), ptr))
+                    out.append(w.io_args(vrs, len(run), ptr))
                 return tuple(out)
 
             w.post, w.direct = get_calls(post), get_calls(snap)
             every = get_calls(list(range(len(inst.outputs))))
             for a in every:
                 if w.get(*a) > 1:
-                    raise self.failure((w.name, "fmi2GetReal", 3), 3, None)
+                    raise self.failure((w.name, w.api.get_real, 3), 3, None)
             self.wired.append(w)
         self.order = sorted(self.wired, key=lambda w: ROLE_ORDER.get(w.inst.role, 1))
 

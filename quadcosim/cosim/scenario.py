@@ -11,7 +11,10 @@ and what is allowed; the command line turns it into exit status 2 without a trac
     stop = 80.0                    # s
     step = 0.001                   # s, communication step
     algorithm = "gauss-seidel"     # or "jacobi"
-    fmu_dir = "build/fmus"         # optional; relative to the scenario file's project, else the working folder
+    fmus = "python"                # which FMUs: "python" (default), "native-fmi2" or "native-fmi3" (the C FMUs in
+                                   # build/fmus-native/fmi2 or fmi3: same models, same results bit for bit)
+    fmu_dir = "build/fmus"         # optional; overrides the folder `fmus` names; relative to the scenario file's
+                                   # project, else the working folder
     unconnected = []               # inputs deliberately left at their start value, e.g. ["controller.yaw_ref_ddot"]
 
     [components.plant]             # instance name
@@ -34,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ScenarioError
-from ..fmus.catalog import FMU_DIR, MODELS
+from ..fmus.catalog import DEFAULT_KIND, FMU_DIR, FMU_KINDS, MODELS, kind_dir
 from ..fmus.catalog import ROLES as KNOWN_ROLES
 from .master import ALGORITHMS, ComponentSpec, Connection, Master
 
@@ -48,6 +51,7 @@ SCENARIO_KEYS = {
     "step": float,
     "algorithm": str,
     "fmu_dir": str,
+    "fmus": str,
     "paper_table": str,
     "unconnected": list,
 }
@@ -86,6 +90,7 @@ class Scenario:
     connections: list[Connection]
     paper_table: str = ""  # which row of the paper's tables this scenario corresponds to, if any
     unconnected: tuple[str, ...] = ()  # inputs left at their start value on purpose (scenario.unconnected)
+    fmus: str = DEFAULT_KIND  # the implementation the model names resolve to (scenario.fmus, --fmus)
 
     def role(self, role: str) -> ComponentDef | None:
         return next((c for c in self.components.values() if c.role == role), None)
@@ -114,12 +119,21 @@ class Scenario:
         return replace(copy.deepcopy(self), **kw)
 
 
-def fmu_dir_default() -> Path:
+def fmu_dir_default(kind: str = DEFAULT_KIND) -> Path:
+    """The folder of the FMUs of `kind` (FMU_KINDS): the working folder's build/..., else this repository's
+    (QUADCOSIM_FMU_DIR overrides the Python FMUs' folder)."""
     env = os.environ.get("QUADCOSIM_FMU_DIR")
-    if env:
+    if env and kind == DEFAULT_KIND:
         return Path(env)
-    local = Path.cwd() / "build" / "fmus"
-    return local if local.is_dir() else FMU_DIR
+    local = Path.cwd() / FMU_KINDS[kind]
+    return local if local.is_dir() else (FMU_DIR if kind == DEFAULT_KIND else kind_dir(kind))
+
+
+def check_kind(source, key: str, kind: Any) -> str:
+    """`kind` is one of FMU_KINDS (else a ScenarioError naming `key`)."""
+    if not isinstance(kind, str) or kind not in FMU_KINDS:
+        raise ScenarioError(source, key, f"{kind!r}: must be one of {', '.join(FMU_KINDS)}")
+    return kind
 
 
 def standard_connections(ctrl: str, plant: str, ref: str) -> list[Connection]:
@@ -178,11 +192,11 @@ def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]
         if v is None or v.causality != "parameter":
             names = sorted(n for n, x in variables.items() if x.causality == "parameter")
             raise ScenarioError(source, key, f"{comp.model} has no parameter {pname!r}; its parameters: {', '.join(names)}")
-        if v.type == "Integer":
+        if v.type in ("Integer", "Int32"):  # FMI 2 and FMI 3 names
             if isinstance(value, bool) or not (isinstance(value, int) or (isinstance(value, float) and value.is_integer())):
                 raise ScenarioError(source, key, f"expected an integer, got {value!r}")
             value = int(value)
-        elif v.type == "Real":
+        elif v.type in ("Real", "Float64"):
             value = _expect(source, key, value, float)
         lo = float(v.min) if v.min is not None else None
         hi = float(v.max) if v.max is not None else None
@@ -239,11 +253,15 @@ def _check_constraints(source, comp: ComponentDef, merged: dict[str, Any], param
 
 
 def parse(
-    data: dict[str, Any], source: str | Path = "<scenario>", fmu_dir: Path | None = None, base_dir: Path | None = None
+    data: dict[str, Any],
+    source: str | Path = "<scenario>",
+    fmu_dir: Path | None = None,
+    base_dir: Path | None = None,
+    fmus: str | None = None,
 ) -> Scenario:
-    """Validate a parsed TOML document and return the Scenario."""
+    """Validate a parsed TOML document and return the Scenario (`fmus`: the FMU kind, overriding the file's)."""
     _unknown(source, "", data, TOP_KEYS)
-    vals, (start, stop, step), algorithm, fmu_dir = _settings(data, source, fmu_dir, base_dir)
+    vals, (start, stop, step), algorithm, fmu_dir = _settings(data, source, fmu_dir, base_dir, fmus)
     components = _components(data.get("components"), source, fmu_dir, base_dir)
     connections = _connections(data.get("connections", "standard"), source, components)
     _check_connections(connections, source, components)
@@ -266,13 +284,16 @@ def parse(
         connections=connections,
         paper_table=vals.get("paper_table", ""),
         unconnected=unconnected,
+        fmus=vals["fmus"],
     )
 
 
 def _settings(
-    data: dict[str, Any], source, fmu_dir: Path | None, base_dir: Path | None
+    data: dict[str, Any], source, fmu_dir: Path | None, base_dir: Path | None, fmus: str | None = None
 ) -> tuple[dict[str, Any], tuple[float, float, float], str, Path]:
-    """The [scenario] table: its values, the time grid (start, stop, step), the algorithm and the FMU folder."""
+    """The [scenario] table: its values (vals["fmus"]: the FMU kind), the time grid (start, stop, step), the
+    algorithm and the FMU folder: `fmu_dir` (--fmu-dir), else `fmus` (--fmus, which overrides the file's fmu_dir),
+    else the file's fmu_dir, else the folder of the file's fmus key (default python)."""
     sc = data.get("scenario", {})
     if not isinstance(sc, dict):
         raise ScenarioError(source, "scenario", "expected a table [scenario]")
@@ -300,12 +321,15 @@ def _settings(
     algorithm = vals.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
         raise ScenarioError(source, "scenario.algorithm", f"{algorithm!r}: must be one of {', '.join(ALGORITHMS)}")
-    if "fmu_dir" in vals and fmu_dir is None:
+    if fmus is not None:
+        vals["fmus"] = check_kind(source, "--fmus", fmus)
+    kind = vals["fmus"] = check_kind(source, "scenario.fmus", vals.get("fmus", DEFAULT_KIND))
+    if "fmu_dir" in vals and fmu_dir is None and fmus is None:
         d = Path(vals["fmu_dir"])
         fmu_dir = d if d.is_absolute() else ((base_dir or Path.cwd()) / d)
         if not fmu_dir.is_dir() and not d.is_absolute():
             fmu_dir = Path.cwd() / d
-    return vals, (start, stop, step), algorithm, fmu_dir or fmu_dir_default()
+    return vals, (start, stop, step), algorithm, fmu_dir or fmu_dir_default(kind)
 
 
 def _components(comps_raw: Any, source, fmu_dir: Path, base_dir: Path | None) -> dict[str, ComponentDef]:
@@ -513,8 +537,8 @@ def read_toml(path: Path) -> dict[str, Any]:
         raise ScenarioError(path, "", f"not UTF-8 text: {exc}") from None
 
 
-def load(path: str | Path, fmu_dir: Path | None = None) -> Scenario:
-    """Read and validate a scenario file."""
+def load(path: str | Path, fmu_dir: Path | None = None, fmus: str | None = None) -> Scenario:
+    """Read and validate a scenario file (`fmus`: the FMU kind, FMU_KINDS, overriding the file's scenario.fmus)."""
     path = Path(path)
     data = read_toml(path)
     base = path.resolve().parent
@@ -522,4 +546,4 @@ def load(path: str | Path, fmu_dir: Path | None = None) -> Scenario:
     project = base.parent if base.name in ("scenarios", "sweeps") or base.parent.name == "scenarios" else base
     if base.parent.name == "scenarios":
         project = base.parent.parent
-    return parse(data, path, fmu_dir, project)
+    return parse(data, path, fmu_dir, project, fmus)

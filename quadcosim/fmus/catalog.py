@@ -12,6 +12,15 @@ from fmu_src.control.controllers import CONTROLLERS
 
 ROOT = Path(__file__).resolve().parent.parent.parent  # the repository (source checkout)
 FMU_DIR = ROOT / "build" / "fmus"  # where `python build_fmu.py` puts them
+NATIVE_DIR = ROOT / "build" / "fmus-native"  # the native (C) FMUs: fmi2/<Model>.fmu and fmi3/<Model>.fmu
+
+# The implementations a scenario can run (`[scenario] fmus`, `--fmus`): kind -> folder under the project.
+FMU_KINDS: dict[str, str] = {
+    "python": "build/fmus",
+    "native-fmi2": "build/fmus-native/fmi2",
+    "native-fmi3": "build/fmus-native/fmi3",
+}
+DEFAULT_KIND = "python"
 
 PLANT, REFERENCE = "QuadrotorPlant", "AttitudeReference"
 
@@ -24,6 +33,13 @@ MODELS: dict[str, str] = {
 
 # Model name -> its role in a scenario (plant, controller or reference).
 ROLES: dict[str, str] = {PLANT: "plant", REFERENCE: "reference", **{model: "controller" for model in CONTROLLERS}}
+
+
+def kind_dir(kind: str, root: Path | None = None) -> Path:
+    """The folder of the FMUs of implementation `kind` (one of FMU_KINDS) under `root` (default: this repository)."""
+    if kind not in FMU_KINDS:
+        raise ValueError(f"FMU kind {kind!r}: must be one of {', '.join(FMU_KINDS)}")
+    return (root or ROOT) / FMU_KINDS[kind]
 
 
 def fmu_path(model: str, fmu_dir: Path | None = None) -> Path:
