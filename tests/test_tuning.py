@@ -113,4 +113,15 @@ def test_run_tuning_selects_and_the_finding_recomputes(tmp_path: Path, fmu_dir: 
     assert (tmp_path / "tuning.json").is_file() and (tmp_path / "monte_carlo_tuned.toml").is_file()
     text = T.finding(res)[0]
     assert "RBFNN: fourth of 5 at its defaults" in text and "first tuned" in text
+    assert "RBFNN sigma_w = 0 (smallest)" in text and "ESO omega0 = 50 (smallest)" in text and "Gamma_w = 50 (" not in text
     assert "USDE only ahead of adaptive + USDE: holds at the defaults and tuned" in text
+
+
+def test_a_tuned_value_at_an_end_of_its_grid_is_flagged() -> None:
+    """A tuned value equal to the largest or smallest of its grid is named as such; an inner one is not."""
+    grid = {"controller.Gamma_w": [5.0, 50.0, 200.0], "controller.sigma_w": [0.0, 0.01, 0.1]}
+    assert T.at_edge(grid, {"controller.Gamma_w": 200.0, "controller.sigma_w": 0.0}) == {
+        "controller.Gamma_w": "largest",
+        "controller.sigma_w": "smallest",
+    }
+    assert T.at_edge(grid, {"controller.Gamma_w": 50.0, "controller.sigma_w": 0.01}) == {}

@@ -109,6 +109,17 @@ def select_best(sweep: SweepDef, rows: dict[str, dict[str, str]], model: str) ->
     return best
 
 
+def at_edge(grid: dict[str, list[float]], values: dict[str, float]) -> dict[str, str]:
+    """The tuned keys at an end of their grid: "largest" or "smallest" (an optimum there is a bound of the sweep)."""
+    out = {}
+    for k, v in values.items():
+        if len(grid[k]) > 1 and v == max(grid[k]):
+            out[k] = "largest"
+        elif len(grid[k]) > 1 and v == min(grid[k]):
+            out[k] = "smallest"
+    return out
+
+
 def defaults_of(model: str, keys: list[str]) -> dict[str, float]:
     """The FMU defaults of the tuned parameters ("controller.<name>" keys)."""
     params = {p.name: p.default for p in CONTROLLERS[model].parameters()}
@@ -193,6 +204,7 @@ def run_tuning(out: Path, sweep_dir: Path, fmu_dir: Path | None, run: Runner, dr
             "tuned": best.values if best else None,
             "tuned_objective_deg": best.objective if best else None,
             "candidates": [{"values": c.values, "objective_deg": c.objective, "eligible": c.eligible} for c in cands],
+            "at_edge": at_edge(sweep.grid, best.values) if best else {},
         }
         if best is not None:
             tuned[model] = best.values
@@ -267,6 +279,20 @@ def finding(tuning: dict[str, Any] | None, labels: dict[str, str] | None = None)
             rows,
         )
     )
+    edges = [
+        f"{labels.get(m, m)} {k.split('.', 1)[1]} = {c['tuned'][k]:g} ({e})"
+        for m, c in per.items()
+        for k, e in (c.get("at_edge") or {}).items()
+    ]
+    if edges:
+        txt += (
+            "\n\nAt an end of its grid: "
+            + ", ".join(edges)
+            + ". There the objective still falls towards the end of the grid (or the next value stops), so such a "
+            "value is a bound of the sweep, not an optimum. The objective weighs the steady tracking error only: "
+            "the scenario has no measurement noise and the objective no control effort, which is what would stop "
+            "a higher estimator bandwidth being better."
+        )
     rd, rt = _rank(d), _rank(t)
     txt += (
         "\n\nRanking by the Monte Carlo median, defaults: "
