@@ -26,13 +26,15 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 
-from quadcosim.native_build import (
+from quadcosim.fmus.native import (
+    CFLAGS,
     CROSS_TARGETS,
     NativeBuildError,
     build_all_native,
     build_native,
     check_elf,
     expected_exports,
+    fmi_headers_dir,
     macho_exports,
     native_models,
     pe_exports,
@@ -273,6 +275,43 @@ def test_model_description_matches_the_python_fmu(fmu_dir, native_dir, model, ve
     for name, d in deps(nat.initialUnknowns).items():
         given = deps(py.initialUnknowns)[name]
         assert d == (given if given is not None else sorted(set(direct[name]) | set(params))), name
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_layers_compile_warning_free_over_any_model(version, tmp_path):
+    """The FMI layer and the shared instance compile with -Wall -Wextra -Wpedantic -Werror over a tiny model of their
+    own (native/tests/Gain.c), and the library exports exactly the standard's functions."""
+    native_root = ROOT / "native"
+    so = tmp_path / "Gain.so"
+    cmd = [
+        "gcc",
+        *CFLAGS,
+        "-Wall",
+        "-Wextra",
+        "-Wpedantic",
+        "-Werror",
+        "-shared",
+        "-I",
+        str(native_root / "include"),
+        "-I",
+        str(native_root / "src" / "common"),
+        "-I",
+        str(native_root / "src" / "core"),
+        "-I",
+        str(native_root / "tests"),
+        "-I",
+        str(fmi_headers_dir()),
+        str(native_root / "src" / f"fmi{version}" / f"qc_fmi{version}.c"),
+        str(native_root / "src" / "common" / "qc_instance.c"),
+        str(native_root / "src" / "core" / "qc_fmt.c"),
+        str(native_root / "tests" / "Gain.c"),
+        "-o",
+        str(so),
+        "-lm",
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    check_elf(so, version, "Gain")
 
 
 def test_build_errors_name_the_model_and_the_reason(fmu_dir, tmp_path):
