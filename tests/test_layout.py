@@ -22,6 +22,7 @@ LAYERS: dict[str, int] = {
     "fmus": 1,  # the package; its builder is layer 2
     "fmus.catalog": 1,
     "fmus.python": 2,
+    "fmus.native": 2,
     "cosim": 2,
     "interop": 3,
     "sweeps": 3,
@@ -31,7 +32,7 @@ LAYERS: dict[str, int] = {
     "cli": 7,
 }
 # Modules other helpers own and the reorganisation leaves where they are (not yet part of a layer).
-UNLAYERED = {"native_build"}
+UNLAYERED: set[str] = set()
 
 
 def module_name(path: Path) -> str:
