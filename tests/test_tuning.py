@@ -125,3 +125,13 @@ def test_a_tuned_value_at_an_end_of_its_grid_is_flagged() -> None:
         "controller.sigma_w": "smallest",
     }
     assert T.at_edge(grid, {"controller.Gamma_w": 50.0, "controller.sigma_w": 0.01}) == {}
+
+
+def test_full_tables_are_read_back_only_when_full_ran(tmp_path: Path) -> None:
+    """The report takes the tuning and sensitivity tables from DIR/full/full.json, and nothing without it."""
+    from quadcosim.study.full import full_tables
+
+    assert full_tables(tmp_path) == {}
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "full.json").write_text('{"tuning": {"rule": "r"}, "sensitivity": {}, "fmu_dir": null}')
+    assert full_tables(tmp_path) == {"tuning": {"rule": "r"}, "sensitivity": {}}
