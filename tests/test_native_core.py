@@ -496,29 +496,21 @@ def test_plant_slave_refusals(shim) -> None:
 
 
 def test_reference_slave_refusals(shim) -> None:
-    """AttitudeReference.py refuses a non-finite output (ReferenceOverflow) at initialization and in a step, in its words."""
+    """AttitudeReference.py refuses parameters whose outputs would overflow (at initialization), and a math error, in its words."""
     from plant_models.AttitudeReference import AttitudeReference
 
     defaults = {p.name: p.default for p in REF_SPECS}
-    values = {**defaults, "amp_pitch": 1e300, "omega_pitch": 1e10}  # amp w overflows
-    nat = Native(shim, "AttitudeReference")
-    nat.set(values)
-    with pytest.raises(CoreError) as got:
-        nat.init(0.0)
-    want = slave_init_error(python_slave(AttitudeReference, values))
-    assert got.value.rc == -2 and f"fmi2ExitInitializationMode: {got.value}" == want
-    values = {**defaults, "mode": 2, "amp_yaw": 1e308, "t_step": 0.001, "t_rise": 0.01}  # amp ds overflows once u > 0
-    slave = python_slave(AttitudeReference, values)
-    slave.exit_initialization_mode()
-    nat = Native(shim, "AttitudeReference")
-    nat.set(values)
-    nat.init(0.0)
-    before = bits(nat.out())
-    assert not slave.do_step(0.0, 0.005)
-    with pytest.raises(CoreError) as got:
-        nat.step(0.0, 0.005)
-    assert got.value.rc == -1 and slave._failed == f"py: {got.value}"
-    assert bits(nat.out()) == before
+    for values in (
+        {**defaults, "amp_pitch": 1e300, "omega_pitch": 1e10},  # sine: |amp| w overflows
+        {**defaults, "mode": 2, "amp_yaw": 1e308, "t_step": 0.001, "t_rise": 0.01},  # step: 1.875 |amp| / t_rise overflows
+        {**defaults, "offset_roll": 1.7e308, "amp_roll": 1e308},  # |offset| + |amp| overflows
+    ):
+        nat = Native(shim, "AttitudeReference")
+        nat.set(values)
+        with pytest.raises(CoreError) as got:
+            nat.init(0.0)
+        want = slave_init_error(python_slave(AttitudeReference, values))
+        assert got.value.rc == -1 and f"parameter out of range: {got.value}" == want, (values, want)
     values = {**defaults, "omega_roll": 1e110}  # sin(w t0) with w t0 = inf: Python's ValueError at initialization
     nat = Native(shim, "AttitudeReference")
     nat.set(values)

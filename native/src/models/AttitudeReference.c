@@ -5,6 +5,7 @@
  * output is refused (the Python slave's ReferenceOverflow). Every parameter except `mode` is tunable.
  * No inputs.
  */
+#include <float.h>
 #include <math.h>
 
 #include "AttitudeReference_vars.h"
@@ -28,6 +29,48 @@ static void write_outputs(const double out[9], double *v)
     v[QC_VR_roll_ref] = out[0], v[QC_VR_pitch_ref] = out[1], v[QC_VR_yaw_ref] = out[2];
     v[QC_VR_roll_ref_dot] = out[3], v[QC_VR_pitch_ref_dot] = out[4], v[QC_VR_yaw_ref_dot] = out[5];
     v[QC_VR_roll_ref_ddot] = out[6], v[QC_VR_pitch_ref_ddot] = out[7], v[QC_VR_yaw_ref_ddot] = out[8];
+}
+
+/* AttitudeReference.bounded: the largest outputs of these parameters stay below half the largest double
+ * (checked once at initialization and retune, not at every step): angle |offset| + |amp|; sine: rate
+ * |amp| omega, acceleration |amp| omega^2; smoothed step: 1.875 |amp| / t_rise and 5.774 |amp| / t_rise^2. */
+#define REF_LIMIT (DBL_MAX / 2)
+static int bounded(const qc_reference_params *p, qc_msg *err)
+{
+    static const char *const axes[3] = {"roll", "pitch", "yaw"};
+    char a1[QC_REPR_LEN], a2[QC_REPR_LEN], lim[QC_REPR_LEN];
+    qc_fmt_g(REF_LIMIT, 3, lim);
+    for (int i = 0; i < 3; i++) {
+        const char *ax = axes[i];
+        double off = p->offset[i], amp = p->amp[i];
+        if (!(fabs(off) + fabs(amp) < REF_LIMIT)) {
+            qc_repr(off, a1), qc_repr(amp, a2);
+            return qc_fail(err, "offset_%s = %s rad, amp_%s = %s rad: the reference angle |offset| + |amp| must stay below %s rad",
+                           ax, a1, ax, a2, lim);
+        }
+        if (p->mode == 0) {
+            double w = p->omega[i];
+            if (!(2.0 * fabs(amp) * w < REF_LIMIT && 2.0 * fabs(amp) * w * w < REF_LIMIT)) {
+                qc_repr(amp, a1), qc_repr(w, a2);
+                return qc_fail(err,
+                               "amp_%s = %s rad, omega_%s = %s rad/s: the reference rate |amp| omega and acceleration "
+                               "|amp| omega^2 must stay below %s",
+                               ax, a1, ax, a2, lim);
+            }
+        } else if (p->mode == 2) {
+            double tr = p->t_rise, tr2 = p->t_rise * p->t_rise;
+            double rate = 1.875 / tr * fabs(amp);
+            double acc = tr2 > 0.0 ? 5.774 / tr2 * fabs(amp) : INFINITY;
+            if (!(rate < REF_LIMIT && acc < REF_LIMIT)) {
+                qc_repr(amp, a1), qc_repr(tr, a2);
+                return qc_fail(err,
+                               "amp_%s = %s rad, t_rise = %s s: the smoothed step's rate 1.875 |amp| / t_rise and "
+                               "acceleration 5.774 |amp| / t_rise^2 must stay below %s (and t_rise^2 > 0)",
+                               ax, a1, a2, lim);
+            }
+        }
+    }
+    return QC_OK;
 }
 
 /* AttitudeReference.publish: the outputs at the core's time, or the Python slave's refusal: a math
@@ -61,7 +104,7 @@ static int init(void *core, const double *v, double t0, qc_msg *err)
     qc_reference_params p;
     double out[9];
     read_params(v, &p);
-    if (qc_reference_init(core, &p, t0, err) != QC_OK)
+    if (qc_reference_init(core, &p, t0, err) != QC_OK || bounded(&p, err) != QC_OK)
         return QC_FAIL;
     return outputs(core, out, 1, err); /* what publish() will write must exist */
 }
@@ -70,6 +113,8 @@ static int retune(void *core, const double *v, qc_msg *err)
 {
     qc_reference_params p;
     read_params(v, &p);
+    if (qc_reference_validate(&p, err) != QC_OK || bounded(&p, err) != QC_OK)
+        return QC_FAIL;
     return qc_reference_retune(core, &p, err);
 }
 
