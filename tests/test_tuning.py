@@ -97,6 +97,9 @@ def test_run_tuning_selects_and_the_finding_recomputes(tmp_path: Path, fmu_dir: 
                 )
                 if sweep.name.endswith("tuned") and s.controller == "RBFNNController":
                     obj = 0.001
+                if sweep.name.endswith("tuned") and s.controller == "ESOController" and s.draw == 0:
+                    rows[s.id] = _row(s.id, s.controller, [obj] * 6, status="failed")
+                    continue
                 obj *= 1.0 + 0.01 * (s.draw or 0)
             rows[s.id] = _row(s.id, s.controller, [obj] * 6)
         return rows
@@ -112,6 +115,8 @@ def test_run_tuning_selects_and_the_finding_recomputes(tmp_path: Path, fmu_dir: 
     assert res["monte_carlo"]["tuned"]["RBFNNController"]["median_deg"] == pytest.approx(0.001 * 1.01)
     assert (tmp_path / "tuning.json").is_file() and (tmp_path / "monte_carlo_tuned.toml").is_file()
     text = T.finding(res)[0]
+    assert res["monte_carlo"]["tuned"]["ESOController"]["diverged"] == 1
+    assert "ESO diverged in 1 of 3 draws tuned, 0 at its defaults (its tuned median is over the 2 others)" in text
     assert "RBFNN: fourth of 5 at its defaults" in text and "first tuned" in text
     assert "RBFNN sigma_w = 0 (smallest)" in text and "ESO omega0 = 50 (smallest)" in text and "Gamma_w = 50 (" not in text
     assert "USDE only ahead of adaptive + USDE: holds at the defaults and tuned" in text

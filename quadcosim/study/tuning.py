@@ -293,6 +293,20 @@ def finding(tuning: dict[str, Any] | None, labels: dict[str, str] | None = None)
             "the scenario has no measurement noise and the objective no control effort, which is what would stop "
             "a higher estimator bandwidth being better."
         )
+    fragile = [m for m in t if (t[m]["diverged"] or 0) > (d.get(m, {}).get("diverged") or 0)]
+    if fragile:
+        txt += (
+            "\n\nTuned and no longer robust: "
+            + "; ".join(
+                f"{labels.get(m, m)} diverged in {t[m]['diverged']} of {t[m]['runs']} draws tuned, {d[m]['diverged']} at its "
+                f"defaults (its tuned median is over the {t[m]['runs'] - t[m]['diverged']} others)"
+                for m in fragile
+            )
+            + (
+                ". The gain that is best on the nominal plant loses stability under the inertia uncertainty; a tuning "
+                "for the Monte Carlo study would have to count divergence, not only the nominal error."
+            )
+        )
     rd, rt = _rank(d), _rank(t)
     txt += (
         "\n\nRanking by the Monte Carlo median, defaults: "
