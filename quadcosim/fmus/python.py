@@ -180,9 +180,16 @@ def model_description(slave, digest: str) -> bytes:
     for name in outputs:
         deps = " ".join(str(index[d]) for d in meta[name].get("depends", ()))
         ET.SubElement(oe, "Unknown", {"index": str(index[name]), "dependencies": deps})
+    # InitialUnknowns with their real dependencies (FMI 2.0, 2.2.8: the knowns an initial value depends on are
+    # inputs and exact-initial parameters): an output's direct inputs (G1_true on the torques, none elsewhere) and
+    # the parameters, from which every output is calculated at initialization. Without the attribute an initial
+    # unknown depends on everything, and importers (OMSimulator, fmu-manipulation-toolbox) see a plant-controller
+    # algebraic loop that does not exist.
+    params = [str(i) for i, sv in enumerate(mv.findall("ScalarVariable"), start=1) if sv.get("causality") == "parameter"]
     ie = ET.SubElement(ms, "InitialUnknowns")
     for name in outputs:
-        ET.SubElement(ie, "Unknown", {"index": str(index[name])})
+        deps = sorted({index[d] for d in meta[name].get("depends", ())} | {int(i) for i in params})
+        ET.SubElement(ie, "Unknown", {"index": str(index[name]), "dependencies": " ".join(str(d) for d in deps)})
 
     for el in root.iter():
         for key in [k for k, v in el.attrib.items() if v is None]:
