@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import UsageError
+from .build import add_fmus_option
 
 
 def add_parser(sub) -> None:
@@ -36,9 +37,35 @@ def add_parser(sub) -> None:
         action="store_true",
         help="send the .fmu files to every worker's local directory (for workers without a shared filesystem)",
     )
+    add_fmus_option(p)
     p.add_argument("--dry-run", action="store_true", help="validate the file and list the runs; run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=handle)
+
+
+# A dry run lists every run up to this many, else the count and the first ones (built lazily).
+DRY_RUN_LIST = 1000
+
+
+def _check_scheduler(url: str) -> None:
+    """A Dask scheduler address: SCHEME://HOST:PORT with a scheme Dask knows."""
+    from urllib.parse import urlsplit
+
+    schemes = ("tcp", "tls", "ucx", "ws", "wss", "inproc")
+    try:
+        parts = urlsplit(url)
+        port = parts.port
+    except ValueError as exc:
+        raise UsageError(f"--scheduler {url!r}: not an address ({exc}); expected e.g. tcp://host:8786") from None
+    if (
+        any(ord(ch) < 33 for ch in url)
+        or parts.scheme not in schemes
+        or not parts.hostname
+        or (port is None and parts.scheme != "inproc")
+    ):
+        raise UsageError(
+            f"--scheduler {url!r}: expected SCHEME://HOST:PORT with SCHEME one of {', '.join(schemes)} (e.g. tcp://host:8786)"
+        )
 
 
 def handle(args) -> int:
@@ -46,13 +73,26 @@ def handle(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be at least 1")
+    cores = os.cpu_count() or 1
+    if args.workers is not None and args.workers > 4 * cores:
+        raise UsageError(f"--workers {args.workers}: at most 4 x the {cores} cores of this machine = {4 * cores}")
+    if args.scheduler is not None:
+        _check_scheduler(args.scheduler)
     if args.workers is not None and args.scheduler:
         raise UsageError("--workers sizes the local cluster only; with --scheduler the cluster's own workers run the sweep")
-    sweep = SW.load(args.sweep, args.fmu_dir)
-    plan = sweep.plan()
+    sweep = SW.load(args.sweep, args.fmu_dir, args.fmus)
     if args.dry_run:
+        import itertools
+        import math
+
+        from ..sweeps.plan import iter_plan
+
+        n = len(sweep.controllers) * math.prod(len(v) for v in sweep.grid.values()) * (sweep.draws or 1)
         varied = ", ".join(sweep.varied) or "nothing"
-        lines = [f"{sweep.name}: {len(plan)} runs ({', '.join(sweep.controllers)}); varied: {varied}"]
+        shown = n if n <= DRY_RUN_LIST else DRY_RUN_LIST
+        more = "" if n <= DRY_RUN_LIST else f"; the first {DRY_RUN_LIST} listed"
+        lines = [f"{sweep.name}: {n} runs ({', '.join(sweep.controllers)}); varied: {varied}{more}"]
+        plan = list(itertools.islice(iter_plan(sweep), shown)) if n > DRY_RUN_LIST else sweep.plan()
         for r in plan:
             vals = ", ".join(f"{k}={v:.6g}" for k, v in r.values.items())
             draw = f"  draw {r.draw}" if r.draw is not None else ""

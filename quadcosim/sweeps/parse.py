@@ -6,6 +6,8 @@ A sweep is data, like a scenario. It names a base scenario and what varies aroun
     name = "monte_carlo"                # results/sweeps/<name>/ (default: the file's stem)
     description = "..."
     base = "../paper.toml"              # relative to this file, else to the project, else the working folder
+    fmus = "native-fmi2"                # optional: which FMUs (python | native-fmi2 | native-fmi3), overriding the
+                                        # base scenario's fmus key; --fmus on the command line overrides this
     controllers = ["AdaptiveUSDEController", "ESOController"]   # replace the base controller, at defaults
     stop = 80.0                         # s; optional override of the base scenario's stop time
     seed = 2024                         # required with [random]
@@ -59,6 +61,7 @@ SWEEP_KEYS: dict[str, type] = {
     "seed": int,
     "draws": int,
     "timeout": float,
+    "fmus": str,
 }
 SUMMARY_KEYS: dict[str, type] = {"metrics": list, "divergence": dict, "heatmap": list}
 DISTRIBUTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {  # name -> (required, optional)
@@ -71,6 +74,8 @@ METRIC_PARTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {  # section 
     "effort": (("tau_x", "tau_y", "tau_z", "total"), ("effort", "peak", "tv")),
     "estimation": (("theta_rmse", "G1_rmse", "theta_hat_end", "theta_true_end"), M.VEC),
 }
+# The most runs one sweep may plan (checked from the sizes, before any run is built).
+MAX_RUNS = 100_000
 DEFAULT_METRICS = [f"tracking.{w}.{ax}.rmse_deg" for w in ("2-40", "42-80") for ax in M.AXES]
 
 
@@ -121,6 +126,16 @@ def _metric(source: Path, key: str, path: Any, windows: dict[str, tuple[float, f
             f"{', '.join(METRIC_PARTS)} (e.g. 'tracking.2-40.roll.rmse_deg')",
         )
     section, window, middle, leaf = parts
+    whole = M.WINDOWS.get(window)
+    if window in windows and whole is not None and window != "all" and tuple(windows[window]) != tuple(whole):
+        a, b = windows["all"]
+        inside = [w for w in windows if w == "all" or tuple(windows[w]) == tuple(M.WINDOWS[w])]
+        raise ScenarioError(
+            source,
+            key,
+            f"{path!r}: window {window!r} ({whole[0]:g}-{whole[1]:g} s) reaches beyond this run of {a:g}-{b:g} s; "
+            f"windows inside the run: {', '.join(inside)} (or a longer sweep.stop)",
+        )
     if window not in windows:
         a, b = windows["all"]
         raise ScenarioError(
@@ -163,22 +178,22 @@ def _distribution(source: Path, key: str, raw: Any) -> Distribution:
     return Distribution(kind, args)
 
 
-def load(path: str | Path, fmu_dir: Path | None = None) -> SweepDef:
+def load(path: str | Path, fmu_dir: Path | None = None, fmus: str | None = None) -> SweepDef:
     """Read and validate a sweep file (and its base scenario); every mistake is one ScenarioError."""
     source = Path(path)
-    return parse(read_toml(source), source, fmu_dir)
+    return parse(read_toml(source), source, fmu_dir, fmus)
 
 
 # ---------------------------------------------------------------------------------------------- sections
 
 
-def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None) -> SweepDef:
+def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None, fmus: str | None = None) -> SweepDef:
     """Validate a parsed sweep file, section by section in file order, and return the SweepDef (its plan checked)."""
     S._unknown(source, "", data, TOP_KEYS)
     for table in TOP_KEYS:
         if table in data and not isinstance(data[table], dict):
             raise ScenarioError(source, table, f"expected a table [{table}], got {data[table]!r}")
-    vals, base_path, base = _sweep_table(data, source, fmu_dir)
+    vals, base_path, base = _sweep_table(data, source, fmu_dir, fmus)
     ctrl_dir = fmu_dir or base.controller.fmu.parent
     controllers, keep_base_controller = _controllers(vals.get("controllers"), source, base, ctrl_dir)
     stop = _stop(vals, source, base)
@@ -192,8 +207,20 @@ def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None) -> Sw
     seed, draws = _seed_and_draws(vals, source, random)
     metrics_, divergence, heatmap = _summary(data.get("summary", {}), source, M.windows_for(base.start, stop), grid)
     name = vals.get("name") or source.stem
-    if not name or any(ch in name for ch in "/\\") or name in (".", ".."):
-        raise ScenarioError(source, "sweep.name", f"{name!r}: must be a plain folder name")
+    if not S.NAME_RE.fullmatch(name):
+        raise ScenarioError(
+            source,
+            "sweep.name",
+            f"{name!r}: a name is used as a folder name: 1 to 128 of A-Z a-z 0-9 . _ -, not starting with '.'",
+        )
+    n_runs = len(controllers) * math.prod(len(v) for v in grid.values()) * (draws or 1)
+    if n_runs > MAX_RUNS:
+        raise ScenarioError(
+            source,
+            "grid" if grid else "sweep.draws",
+            f"{len(controllers)} controller(s) x {math.prod(len(v) for v in grid.values())} grid point(s) x {draws or 1} "
+            f"draw(s) = {n_runs:,} runs; at most {MAX_RUNS:,} runs in one sweep",
+        )
     sweep = SweepDef(
         name=name,
         description=vals.get("description", ""),
@@ -219,7 +246,9 @@ def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None) -> Sw
     return sweep
 
 
-def _sweep_table(data: dict[str, Any], source: Path, fmu_dir: Path | None) -> tuple[dict[str, Any], Path, Scenario]:
+def _sweep_table(
+    data: dict[str, Any], source: Path, fmu_dir: Path | None, fmus: str | None = None
+) -> tuple[dict[str, Any], Path, Scenario]:
     """The [sweep] table's values, and the base scenario it names (loaded: it must have a controller and a plant)."""
     sw = data.get("sweep")
     if sw is None:
@@ -232,7 +261,9 @@ def _sweep_table(data: dict[str, Any], source: Path, fmu_dir: Path | None) -> tu
     if "base" not in vals:
         raise ScenarioError(source, "sweep.base", 'missing; give the base scenario file, e.g. base = "../paper.toml"')
     base_path = _base_path(source, vals["base"])
-    base = S.load(base_path, fmu_dir)
+    if "fmus" in vals:
+        S.check_kind(source, "sweep.fmus", vals["fmus"])
+    base = S.load(base_path, fmu_dir, fmus or vals.get("fmus"))
     if base.controller is None:
         raise ScenarioError(source, "sweep.base", f"{base_path} has no controller component to sweep")
     if base.role("plant") is None:
@@ -368,7 +399,11 @@ def _summary(
 ) -> tuple[list[str], dict[str, float], list[str]]:
     """[summary]: (the metrics summarised, the divergence bounds, the two heat-map keys)."""
     S._unknown(source, "summary.", summary, SUMMARY_KEYS)
-    mlist = summary.get("metrics", DEFAULT_METRICS)
+    if "metrics" in summary:
+        mlist = summary["metrics"]
+    else:  # the default metrics on the windows this run covers whole (the whole run for a short one)
+        inside = [w for w in ("2-40", "42-80") if w in windows and tuple(windows[w]) == tuple(M.WINDOWS[w])]
+        mlist = [f"tracking.{w}.{ax}.rmse_deg" for w in (inside or ["all"]) for ax in M.AXES]
     if not isinstance(mlist, list) or not mlist:
         raise ScenarioError(source, "summary.metrics", f"expected a non-empty list of metric paths, got {mlist!r}")
     metrics_ = [_metric(source, f"summary.metrics[{i}]", m, windows) for i, m in enumerate(mlist)]

@@ -15,6 +15,7 @@ import itertools
 import json
 import math
 import statistics
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -173,8 +174,19 @@ def _start_value(sc: Scenario, comp: ComponentDef, pname: str) -> float:
 
 
 def _plan(sweep: SweepDef) -> list[RunSpec]:
+    runs = list(iter_plan(sweep))
+    ids = [r.id for r in runs]
+    if len(set(ids)) != len(ids):
+        dup = next(i for i in ids if ids.count(i) > 1)
+        raise ScenarioError(
+            sweep.source, "", f"two runs have the same parameters (id {dup}): a grid or random variable has no effect"
+        )
+    return runs
+
+
+def iter_plan(sweep: SweepDef) -> Iterator[RunSpec]:
+    """The runs of `sweep` one by one, in plan order (a dry run lists the first ones without building them all)."""
     plant = sweep.base.role("plant").name
-    runs: list[RunSpec] = []
     grid_points = list(itertools.product(*sweep.grid.values())) if sweep.grid else [()]
     draws = range(sweep.draws) if sweep.random else [None]
     drawn: dict[tuple[str, int], float] = {}
@@ -215,14 +227,7 @@ def _plan(sweep: SweepDef) -> list[RunSpec]:
                             js[f"{plant}.J_{a}{phase}"] = s * _start_value(sc, pc, f"J_{a}{phase}")
                     where = "grid" if all(k in sweep.grid for k in scales) else "random"
                     sc = _apply(sweep, sc, js, f"{where} (inertia scales {scales})", model)
-                runs.append(RunSpec(run_id(sc), model, i, values, sc))
-    ids = [r.id for r in runs]
-    if len(set(ids)) != len(ids):
-        dup = next(i for i in ids if ids.count(i) > 1)
-        raise ScenarioError(
-            sweep.source, "", f"two runs have the same parameters (id {dup}): a grid or random variable has no effect"
-        )
-    return runs
+                yield RunSpec(run_id(sc), model, i, values, sc)
 
 
 def find(sweep: SweepDef, run_id_: str) -> RunSpec:

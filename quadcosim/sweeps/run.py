@@ -33,9 +33,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..cosim.results import atomic_write_json
+from ..cosim.results import FolderLock, atomic_write_json
 from ..cosim.scenario import Scenario
-from ..errors import SweepSetupError
+from ..errors import RecordError, SweepSetupError
 from .child import CHILD_IN, CHILD_OUT
 from .plan import RunSpec, SweepDef
 from .record import RunRecord, columns_for
@@ -272,6 +272,29 @@ def _fmu_guids(files: list[Path]) -> dict[str, str]:
     return {str(p): read_model_description(str(p)).guid for p in files}
 
 
+def definition_hash(plan: list, metrics: list[str]) -> str:
+    """A hash of the normalised sweep definition: the ids of its runs (each the hash of a complete resolved run)
+    and the metrics it records; the same for two files that define the same runs."""
+    text = json.dumps({"runs": sorted(r.id for r in plan), "metrics": list(metrics)})
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _check_same_sweep(meta_path: Path, sweep: SweepDef, definition: str, resume: bool) -> None:
+    """--resume continues only the sweep recorded in the folder: refuse another definition, naming both files."""
+    if not (resume and meta_path.is_file()):
+        return
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise RecordError(f"{meta_path}: cannot be read ({exc}); choose another --out") from None
+    old = meta.get("definition")
+    if old is not None and old != definition:
+        raise RecordError(
+            f"--resume: {meta_path.parent} records the sweep of {meta.get('source')} (definition {old}), not the one "
+            f"of {sweep.source} (definition {definition}): its runs differ; choose another --out or the same sweep file"
+        )
+
+
 def run_sweep(
     sweep: SweepDef,
     out_dir: Path,
@@ -289,7 +312,18 @@ def run_sweep(
     t0 = time.perf_counter()
     plan = sweep.plan()
     columns = columns_for(sweep.varied, sweep.recorded_metrics)
-    record = RunRecord(out_dir / "runs.csv", columns, resume=resume)
+    definition = definition_hash(plan, sweep.recorded_metrics)
+    _check_same_sweep(out_dir / "sweep.json", sweep, definition, resume)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise RecordError(f"--out {out_dir}: exists and is not a folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    lock = FolderLock(out_dir)  # two sweeps on one folder: the second is refused naming the first's pid
+    lock.acquire()
+    try:
+        record = RunRecord(out_dir / "runs.csv", columns, resume=resume)
+    except BaseException:
+        lock.release()
+        raise
     try:
         planned = {r.id for r in plan}
         stale = sum(1 for i in record.rows if i not in planned)
@@ -317,6 +351,7 @@ def run_sweep(
                 "varied": sweep.varied,
                 "metrics": sweep.recorded_metrics,
                 "fmus": guids,
+                "definition": definition,
             },
         )
         note = f"; {stale} recorded run(s) are not in this sweep file and are left out of the summary" if stale else ""
@@ -325,15 +360,17 @@ def run_sweep(
         echo(f"{sweep.name}: {len(plan)} runs; {before} already recorded, {len(todo)} to run{note}")
         if todo:
             _execute(sweep, todo, record, out_dir, scheduler, workers, upload, progress, echo)
+        counts = {s: 0 for s in ("ok", "failed", "error")}
+        for r in plan:
+            row = record.rows.get(r.id)
+            if row is not None:
+                counts[row["status"]] = counts.get(row["status"], 0) + 1
+        complete = all(r.id in record for r in plan)
+        record.close()
+        write_summary(sweep, out_dir, record.rows)
     finally:
         record.close()
-    counts = {s: 0 for s in ("ok", "failed", "error")}
-    for r in plan:
-        row = record.rows.get(r.id)
-        if row is not None:
-            counts[row["status"]] = counts.get(row["status"], 0) + 1
-    complete = all(r.id in record for r in plan)
-    write_summary(sweep, out_dir, record.rows)
+        lock.release()
     return SweepOutcome(len(plan), before, len(todo), counts, stale, time.perf_counter() - t0, complete)
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import io
 import math
+import os
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -360,18 +361,53 @@ def _markdown(summary: dict[str, Any], sweep: SweepDef, figures: dict[str, str])
     return "\n".join(parts)
 
 
+def _summary_files(folder: Path) -> list[Path]:
+    """The files of one summary in `folder`: the figures, summary.json, summary.md (in the order they are moved in)."""
+    figs = sorted([*folder.glob("box_*.png"), *folder.glob("heat_*.png")])
+    return [*figs, *(folder / n for n in ("summary.json", "summary.md") if (folder / n).exists())]
+
+
+def clean_incomplete_summary(out_dir: Path) -> None:
+    """Staging folders of dead processes go; a summary without summary.md (a kill while it was moved in) goes too."""
+    from ..cosim.results import _rmtree, pid_alive
+
+    for stage in out_dir.glob(".summary-tmp-*"):
+        pid = stage.name.split("-")[2] if stage.name.count("-") >= 3 else ""
+        if not (pid.isdigit() and pid_alive(int(pid))):
+            _rmtree(stage)
+    if out_dir.is_dir() and not (out_dir / "summary.md").is_file():
+        for f in _summary_files(out_dir):
+            f.unlink(missing_ok=True)
+
+
 def write_summary(sweep: SweepDef, out_dir: Path, rows: dict[str, dict[str, str]]) -> dict[str, Any]:
-    """Write summary.json, summary.md and the figures into out_dir; return the summary."""
-    summary = summarise(sweep, rows)
-    figures: dict[str, str] = {}
-    if summary["runs"]["recorded"]:
-        for m in sweep.metrics:
-            name = f"box_{_slug(m)}.png"
-            atomic_write_bytes(out_dir / name, _box_plot(summary, sweep, rows, m))
-            figures[m] = name
-        for h in summary["heatmaps"]:
-            atomic_write_bytes(out_dir / h["figure"], _heat_map(h, sweep))
-    summary["figures"] = sorted([*figures.values(), *(h["figure"] for h in summary["heatmaps"] if figures)])
-    atomic_write_json(out_dir / "summary.json", summary)
-    atomic_write_bytes(out_dir / "summary.md", _markdown(summary, sweep, figures).encode())
+    """Write summary.json, summary.md and the figures into out_dir as one set (never the figures of one summary beside
+    the page of another): written into a staging folder, the old set removed (summary.md first), the new one moved
+    in (summary.md last); return the summary."""
+    import secrets
+
+    from ..cosim.results import _rmtree
+
+    clean_incomplete_summary(out_dir)
+    stage = out_dir / f".summary-tmp-{os.getpid()}-{secrets.token_hex(6)}"
+    stage.mkdir(parents=True)
+    try:
+        summary = summarise(sweep, rows)
+        figures: dict[str, str] = {}
+        if summary["runs"]["recorded"]:
+            for m in sweep.metrics:
+                name = f"box_{_slug(m)}.png"
+                atomic_write_bytes(stage / name, _box_plot(summary, sweep, rows, m))
+                figures[m] = name
+            for h in summary["heatmaps"]:
+                atomic_write_bytes(stage / h["figure"], _heat_map(h, sweep))
+        summary["figures"] = sorted([*figures.values(), *(h["figure"] for h in summary["heatmaps"] if figures)])
+        atomic_write_json(stage / "summary.json", summary)
+        atomic_write_bytes(stage / "summary.md", _markdown(summary, sweep, figures).encode())
+        for f in reversed(_summary_files(out_dir)):  # summary.md first
+            f.unlink(missing_ok=True)
+        for f in _summary_files(stage):  # summary.md last
+            os.replace(f, out_dir / f.name)
+    finally:
+        _rmtree(stage)
     return summary
