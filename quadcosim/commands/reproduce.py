@@ -21,6 +21,9 @@ def add_parser(sub) -> None:
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"results folder (default: {DEFAULT_OUT})")
     p.add_argument("--jobs", type=int, help="worker processes (default: the cores this process may use)")
     p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
+    from .build import add_fmus_option
+
+    add_fmus_option(p)
     p.add_argument("--scenario-dir", type=Path, help="folder of the study's scenario files (default: scenarios/)")
     p.add_argument(
         "--sweeps",
@@ -56,6 +59,10 @@ def handle(args) -> int:
         raise UsageError(
             f"--fmu-dir {args.fmu_dir}: not a folder; build the FMUs first: python build_fmu.py --out {args.fmu_dir}"
         )
+    if args.fmus is not None and args.fmu_dir is None:  # the study's scenarios load their models from this folder
+        from ..cosim.scenario import fmu_dir_default
+
+        args.fmu_dir = fmu_dir_default(args.fmus)
     if args.scenario_dir is not None and not args.scenario_dir.is_dir():
         raise UsageError(f"--scenario-dir {args.scenario_dir}: not a folder")
     if args.out.exists() and not args.out.is_dir():

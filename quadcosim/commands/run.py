@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ..cosim import scenario as S
+from .build import add_fmus_option
 
 
 def add_parser(sub) -> None:
@@ -13,20 +14,38 @@ def add_parser(sub) -> None:
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("--out", help="results folder (default: results/<scenario name>)")
     p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
+    add_fmus_option(p)
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    add_format_option(p)
     p.add_argument(
         "--stream-only", action="store_true", help="do not keep the time series in memory (long runs; implies --no-plots)"
     )
     p.set_defaults(handler=handle)
 
 
+def add_format_option(p) -> None:
+    """--format: the time-series format (cosim.sink.FORMATS; docs/results.md, "Time-series formats")."""
+    from ..cosim.sink import DEFAULT_FORMAT, FORMATS
+
+    p.add_argument(
+        "--format",
+        dest="timeseries",
+        choices=list(FORMATS),
+        default=DEFAULT_FORMAT,
+        help="time-series file: "
+        + "; ".join(f"{k}: {f.file}, {f.description}" for k, f in FORMATS.items())
+        + f" (default: {DEFAULT_FORMAT})",
+    )
+
+
 def handle(args) -> int:
     from ..cosim.runner import run
 
-    sc = S.load(args.scenario, args.fmu_dir)
+    sc = S.load(args.scenario, args.fmu_dir, args.fmus)
     out = Path(args.out) if args.out else Path("results") / sc.name
-    summary = run(sc, out, plots=not (args.no_plots or args.stream_only), keep=not args.stream_only)
+    summary = run(sc, out, plots=not (args.no_plots or args.stream_only), keep=not args.stream_only, timeseries=args.timeseries)
     tr = summary.metrics.get("tracking", {})
+    series = summary.metrics.get("timeseries", {}).get("file", "time series")
     lines = [
         f"{sc.name}: {sc.controller.model if sc.controller else ''}, {sc.algorithm}, {summary.result.rows} steps "
         f"in {summary.wall:.2f} s ({(summary.result.rows * sc.step) / max(summary.wall, 1e-9):.1f}x real time)"
@@ -36,9 +55,7 @@ def handle(args) -> int:
             lines.append(
                 f"  RMSE {w} s [deg]: " + ", ".join(f"{ax} {tr[w][ax]['rmse_deg']:.3g}" for ax in ("roll", "pitch", "yaw"))
             )
-    lines.append(
-        f"  results in {out}/ (timeseries.csv, metrics.json{', figures' if not (args.no_plots or args.stream_only) else ''})"
-    )
+    lines.append(f"  results in {out}/ ({series}, metrics.json{', figures' if not (args.no_plots or args.stream_only) else ''})")
     print("\n".join(lines))
     if summary.result.error is not None:
         print(f"quadcosim run: simulation stopped: {summary.result.error}", file=sys.stderr)
