@@ -3,7 +3,10 @@ and every number of tables.json recomputed from the time series with a plain num
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import re
 import shutil
 
 import numpy as np
@@ -11,7 +14,7 @@ import pytest
 
 from fmu_src.control.controllers import CONTROLLERS, DW, G1
 from quadcosim.cli import main
-from quadcosim.cosim.results import read_csv
+from quadcosim.cosim.sink import read_timeseries
 from quadcosim.study import format as report_format
 from quadcosim.study import render
 from quadcosim.study.reproduce import scenario_dir_default
@@ -50,15 +53,18 @@ def study(fmu_dir, tmp_path_factory):
     sweep.mkdir(parents=True)
     (sweep / "summary.md").write_text("# Demo sweep\n\n| k | worst RMSE [deg] |\n|---|---|\n| 0.01 | 0.0042 |\n")
     out = tmp / "out"
-    code = main(["reproduce", "--out", str(out), "--fmu-dir", str(fmu_dir), "--sweeps", str(sweep)])
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        # npz-exact: every bit of every run, so that the report's numbers can be recomputed exactly
+        code = main(["reproduce", "--out", str(out), "--fmu-dir", str(fmu_dir), "--sweeps", str(sweep), "--format", "npz-exact"])
     tables = json.loads((out / "tables.json").read_text())
-    return {"code": code, "out": out, "tables": tables, "csv": {}}
+    return {"code": code, "out": out, "tables": tables, "csv": {}, "stdout": stdout.getvalue(), "stderr": stderr.getvalue()}
 
 
 def series(study, name: str) -> dict[str, np.ndarray]:
     """The run's time series by column name (read once per session)."""
     if name not in study["csv"]:
-        names, _units, data = read_csv(study["out"] / "runs" / name / "timeseries.csv")
+        names, _units, data = read_timeseries(study["out"] / "runs" / name / "timeseries.npz")
         study["csv"][name] = {n: data[:, i] for i, n in enumerate(names)}
     return study["csv"][name]
 
@@ -79,8 +85,8 @@ def rmse_deg(study, name: str, w: str) -> np.ndarray:
 
 
 def test_reproduce_completes_and_writes_every_promised_file(study):
-    """The command exits 0 and writes report.md, report.html (figures inline), tables.json, the study figures and, per
-    scenario, timeseries.csv and metrics.json, leaving no temporary file behind."""
+    """The command exits 0 and writes report.md, report.html (figures inline), tables.json, the study figures (PNG and
+    SVG) and, per scenario, timeseries.npz and metrics.json, leaving no temporary file behind."""
     out = study["out"]
     assert study["code"] == 0
     for f in ("report.md", "report.html", "tables.json"):
@@ -89,18 +95,22 @@ def test_reproduce_completes_and_writes_every_promised_file(study):
     assert set(FIGURES) <= set(figs)
     for f in figs.values():
         assert (out / f["file"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert b"<svg" in (out / f["vector"]).read_bytes()[:2000]
     for e in STUDY:
-        assert (out / "runs" / e.scenario / "timeseries.csv").is_file()
+        assert (out / "runs" / e.scenario / "timeseries.npz").is_file()
         assert (out / "runs" / e.scenario / "metrics.json").is_file()
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == len(figs)
     assert not [p for p in out.rglob("*") if ".tmp" in p.name]
 
 
-def test_report_states_the_reference_assumption_before_any_result(study):
-    """The report opens with the assumptions: the reference trajectory comes before the main table and the findings."""
+def test_report_states_the_assumptions_after_the_summary_and_before_the_details(study):
+    """The summary comes first, then a short Assumptions section (the reference trajectory first, pointing to
+    docs/design.md), then the main table and the findings."""
     md = (study["out"] / "report.md").read_text()
-    assert md.index("0.2 sin(0.5 t) rad") < md.index("## Main table") < md.index("## Findings")
+    assert md.index("## Summary") < md.index("## Assumptions") < md.index("0.2 sin(0.5 t) rad") < md.index("## Main table")
+    assert md.index("## Main table") < md.index("## Findings")
+    assert "docs/design.md" in md[md.index("## Assumptions") : md.index("## Main table")]
     for needle in (
         "phi^T e_Omega",
         "(R - I) tau",
@@ -111,7 +121,7 @@ def test_report_states_the_reference_assumption_before_any_result(study):
         "sigma_w",
         "Jacobi",
     ):
-        assert needle in md[: md.index("## Main table")], needle
+        assert needle in md[md.index("## Assumptions") : md.index("## Main table")], needle
 
 
 def test_all_five_controllers_stay_finite_on_the_paper_scenario(study):
@@ -265,7 +275,7 @@ def test_main_table_prints_the_recomputed_sigma_e_beside_the_paper(study):
         cells = rows[row["paper_table"]]
         s = series(study, row["scenario"])
         sig = np.std(np.abs(errors(s)), axis=0)
-        assert cells[:3] == [report_format.fmt(row["paper"][a]) for a in AXES]
+        assert cells[:3] == [report_format.printed(row["paper"][a]) for a in AXES]
         assert cells[3:6] == [report_format.fmt(float(np.degrees(x))) for x in sig]
         assert cells[6:9] == [report_format.fmt(float(x)) for x in sig]
 
@@ -311,3 +321,148 @@ def test_bad_scenario_file_is_named_with_key_and_value_before_any_run(fmu_dir, t
     assert code == 2
     assert "paper_eso.toml" in err and "omega0" in err and "-3.0" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def _section(md: str, title: str) -> str:
+    """The text of one `## title` section of the report."""
+    start = md.index(f"## {title}")
+    nxt = md.find("\n## ", start + 3)
+    return md[start : nxt if nxt > 0 else len(md)]
+
+
+def test_summary_ranks_the_steady_windows_from_the_time_series_with_the_best_marked(study):
+    """The summary's table gives, per comparison controller, the worst-axis RMSE over 2-40 s and 42-80 s recomputed
+    from its time series, its rank in each window, and the best value of each window in bold."""
+    md = (study["out"] / "report.md").read_text()
+    summary = _section(md, "Summary")
+    rows = {
+        c[1]: c
+        for c in ([x.strip() for x in line.split("|")[1:-1]] for line in summary.splitlines() if line.startswith("| "))
+        if c[0].isdigit()
+    }
+    comp = study["tables"]["comparison"]
+    worst = {w: {r["scenario"]: float(rmse_deg(study, r["scenario"], w).max()) for r in comp} for w in ("2-40", "42-80")}
+    assert len(rows) == len(comp)
+    for w, col, rank_col in (("2-40", 2, 0), ("42-80", 3, 4)):
+        order = sorted(worst[w], key=worst[w].get)
+        for k, name in enumerate(order):
+            cells = rows[study["tables"]["runs"][name]["label"]]
+            value = report_format.fmt(worst[w][name])
+            assert cells[col] == (f"**{value}**" if k == 0 else value), (w, name)
+            assert cells[rank_col] == str(k + 1), (w, name)
+
+
+def test_summary_headlines_carry_numbers_recomputed_from_the_runs(study):
+    """The headlines name the best steady-window controller with its worst-axis RMSE and the adaptive-only ratio, each
+    number recomputed from the time series."""
+    md = (study["out"] / "report.md").read_text()
+    summary = _section(md, "Summary")
+    comp = [r["scenario"] for r in study["tables"]["comparison"]]
+    worst = {n: float(rmse_deg(study, n, "2-40").max()) for n in comp}
+    best = min(worst, key=worst.get)
+    assert f"{study['tables']['runs'][best]['label']} tracks best ({report_format.fmt(worst[best])} deg over 2-40 s" in summary
+    ratio = worst["paper_adaptive"] / worst["paper"]
+    assert f"the steady RMSE is {report_format.fmt(ratio)} times (2-40 s)" in summary
+
+
+def test_report_has_contents_provenance_and_no_leaked_template_or_design_citation(study):
+    """The report links every section from its contents, gives date, commit and every FMU's GUID (as the FMU files
+    hold them), and never cites DESIGN.md nor leaks a template phrase."""
+    md = (study["out"] / "report.md").read_text()
+    html = (study["out"] / "report.html").read_text()
+    for title in render.SECTIONS:
+        assert f"## {title}" in md and f"](#{render.slug(title)})" in md, title
+        assert f'id="{render.slug(title)}"' in html and f'href="#{render.slug(title)}"' in html, title
+    prov = study["tables"]["provenance"]
+    assert prov["date_utc"] in md and prov["command_line"] in md
+    import zipfile
+
+    for model, ident in prov["fmus"].items():
+        with zipfile.ZipFile(ident["file"]) as z:
+            guid = re.search(r'guid="([^"]+)"', z.read("modelDescription.xml").decode()).group(1)
+        assert ident["guid"] == guid and f"`{guid}`" in _section(md, "Provenance"), model
+    assert "DESIGN" not in md and "if present" not in md
+    for e in STUDY:
+        mets = json.loads((study["out"] / "runs" / e.scenario / "metrics.json").read_text())
+        assert mets["provenance"]["git"].keys() == {"commit", "dirty"} and mets["provenance"]["fmus"], e.scenario
+        assert mets["timeseries"]["format"] == "npz-exact"
+
+
+def test_html_is_compact_tables_collapsible_and_figures_in_a_grid(study):
+    """The HTML folds the per-window tables into <details>, puts the figures side by side with their captions, and
+    embeds a screen preview of each figure linked to the print file."""
+    html = (study["out"] / "report.html").read_text()
+    figs = study["tables"]["figures"]
+    assert html.count("<details>") >= 5 and html.count("<details>") == html.count("</details>")
+    assert '<div class="grid">' in html and html.count("<figcaption>") == len(figs)
+    for f in figs.values():
+        assert f'<a href="{f["file"]}"><img' in html
+
+
+def test_console_and_report_give_one_wall_time_and_the_counter_counts_the_runs(study):
+    """The wall time printed at the end is the one in the report and tables.json; the progress lines count the runs
+    ([k/N], N the number of runs) and the delay check carries no number."""
+    t = study["tables"]
+    wall = report_format.fmt(t["wall_time_s"])
+    assert f"wall time {wall} s" in study["stdout"]
+    assert f"wall time of the runs and checks {wall} s" in (study["out"] / "report.md").read_text()
+    n = len(STUDY)
+    counted = re.findall(r"^\[(\d+)/(\d+)\]", study["stderr"], flags=re.M)
+    assert [int(k) for k, _ in counted] == list(range(1, n + 1)) and {int(m) for _, m in counted} == {n}
+    assert re.search(r"^\s+delay check", study["stderr"], flags=re.M)
+
+
+def test_near_singular_run_is_reported_with_the_precision_it_has(study):
+    """The paper-literal run that stops after theta_hat passes -1 is reported as stopping 'at about' one significant
+    digit of its stop time, never with the stop time's three digits, in the findings and the summary."""
+    run = study["tables"]["runs"]["paper_literal"]
+    assert report_format.near_singular(run)
+    md = (study["out"] / "report.md").read_text()
+    text = _section(md, "Findings") + _section(md, "Summary")
+    assert f"about {report_format.about(run['stop_time_s'])} s" in text
+    assert f"{report_format.fmt(run['stop_time_s'])} s" not in text
+
+
+def test_stated_bounds_hold_for_every_controller_and_axis(study):
+    """The chattering finding's TV bound covers every controller's 2-40 s TV, and the Jacobi finding's per-axis bound
+    covers every axis and steady window, each recomputed from the time series."""
+    md = (study["out"] / "report.md").read_text()
+    comp = [r["scenario"] for r in study["tables"]["comparison"]]
+    tv = {}
+    for n in comp:
+        s = series(study, n)
+        m = window(s["time"], "2-40")
+        tv[n] = sum(float(np.sum(np.abs(np.diff(s[f"controller.tau_{v}"][m])))) for v in VEC)
+    spread = (max(tv.values()) - min(tv.values())) / min(tv.values())
+    if spread < 0.05:
+        stated = re.search(r"TV of every controller is within ([0-9.e+-]+) %", md)
+        assert stated and float(stated.group(1)) >= 100 * spread
+    rel = []
+    for e in STUDY:
+        if e.group != "jacobi" or not study["tables"]["runs"][e.scenario]["completed"]:
+            continue
+        gs = next(
+            r["scenario"]
+            for r in study["tables"]["comparison"]
+            if study["tables"]["runs"][r["scenario"]]["controller"] == study["tables"]["runs"][e.scenario]["controller"]
+        )
+        for w in ("2-40", "42-80"):
+            rel += list(np.abs(rmse_deg(study, e.scenario, w) / rmse_deg(study, gs, w) - 1.0))
+    stated = re.search(r"axis by axis within ([0-9.e+-]+) %", md)
+    assert stated and float(stated.group(1)) >= 100 * max(rel)
+
+
+def test_theta_hat_convergence_statement_follows_the_time_series(study):
+    """The findings say theta_hat does not converge exactly when its relative error at 40 s or 80 s (the ends of the
+    steady windows, Gamma = 5, 15, 25), recomputed from the time series, exceeds 20 %, and the summary gives the largest."""
+    conv = []
+    for name in study["tables"]["gamma_runs"]:
+        s = series(study, name)
+        for w in ("2-40", "42-80"):
+            m = window(s["time"], w)
+            for v in VEC:
+                th, tt = s[f"controller.theta_hat_{v}"][m][-1], s[f"plant.theta_true_{v}"][m][-1]
+                conv.append(abs(th - tt) / abs(tt))
+    md = (study["out"] / "report.md").read_text()
+    assert ("It does not:" in _section(md, "Findings")) == (max(conv) > 0.2)
+    assert f"up to {report_format.pct(max(conv))} for Gamma" in _section(md, "Summary")

@@ -211,7 +211,7 @@ def _fig05_07_theta_hat(plt, paper: dict):
 
 def _fig08_10_g1_hat(plt, paper: dict):
     t = paper["t"]
-    fig, axs = plt.subplots(3, 2, figsize=(7.2, 6.6), sharex=True)
+    fig, axs = plt.subplots(3, 2, figsize=(7.2, 7.4), sharex=True)
     unit = r"[rad/s$^2$]"
     for i, v in enumerate(VEC):
         a, b = axs[i, 0], axs[i, 1]
@@ -249,14 +249,14 @@ def _fig08_10_g1_hat(plt, paper: dict):
                 label=r"$|\hat G_1 - (G_1 + R\,\mathrm{diag}(\theta - \hat\theta)\,\tau)|$",
             )
         b.set_ylabel(r"$|\Delta|$ " + unit)
-    axs[0, 0].legend(loc="upper right", fontsize=9)
-    axs[0, 1].legend(loc="upper right", fontsize=9)
+    handles = [h for a in axs[0] for h in a.get_legend_handles_labels()[0]]
+    fig.legend(handles, [h.get_label() for h in handles], loc="lower center", ncol=2, fontsize=9)
     _switch_all(axs, _at(paper))
     axs[0, 0].set_title(r"$\hat G_1$ and two truths (y clipped to t $\geq$ 1 s)")
-    axs[0, 1].set_title("distance of G1_hat from each (block maxima)")
+    axs[0, 1].set_title("|difference| (block maxima)")
     axs[-1, 0].set_xlabel("time t [s]")
     axs[-1, 1].set_xlabel("time t [s]")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     return fig
 
 
@@ -425,7 +425,9 @@ def head_panel(plt, save: Save, runs: dict, traces: Traces, names: list[str], ke
         lab = r["label"] + ("" if r.get("completed") else f" ({outcome(r)})")
         ls, marker = LINES[k % len(LINES)]
         ht = tr["head_t"]
-        style = {"ls": ls, "lw": 1.4 if k == 0 else 1.0, "marker": marker, "markevery": 0.1 + 0.02 * k, "ms": 4, "label": lab}
+        style = {"ls": ls, "lw": 1.0, "marker": marker, "markevery": 0.1 + 0.02 * k, "ms": 4, "label": lab}
+        if k == 0:  # the first run as a wide light band: a curve drawn on it stays visible, and so does the band
+            style.update(lw=3.5, alpha=0.45, marker=None)
         for i in range(2):
             if "head_theta_hat" in tr:
                 axs[i].plot(ht, tr["head_theta_hat"][:, i], **style)

@@ -405,7 +405,7 @@ def _convergence(runs: Runs, gam: list[str]) -> str:
     worst = max(conv)
     least = lower(100 * min(conv))
     if worst > 0.2:
-        f"It does not: the relative error of theta_hat at those instants reaches {pct(worst)} (smallest {least} %). "
+        return f"It does not: the relative error of theta_hat at those instants reaches {pct(worst)} (smallest {least} %). "
     return f"It does: every end value is within {pct_upper(worst)} of the truth. "
 
 

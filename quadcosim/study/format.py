@@ -26,6 +26,8 @@ def fmt(x: Any) -> str:
         return "0"
     if abs(x) >= 1e5 or abs(x) < 1e-3:
         return f"{x:.{DIGITS - 1}e}"
+    if abs(x) >= 10**DIGITS:  # 1520, not 1.52e+03
+        return f"{round(x, DIGITS - 1 - math.floor(math.log10(abs(x)))):.0f}"
     return f"{x:.{DIGITS}g}"
 
 
