@@ -8,12 +8,14 @@ from pathlib import Path
 
 from ..cosim import scenario as S
 from ..errors import UsageError
+from .build import add_fmus_option
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("bench", help="speed benchmark: our master vs a naive FMPy loop, the in-process floor and libcosim")
     p.add_argument("scenario", nargs="?", help="scenario TOML file (default: scenarios/paper.toml)")
     p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
+    add_fmus_option(p)
     p.add_argument("--stop", type=float, help="simulate only up to this time (s), for a quick look")
     p.add_argument("--repeat", type=int, default=3, help="interleaved rounds; medians are reported (default 3)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
@@ -33,7 +35,7 @@ def handle(args) -> int:
     if args.repeat < 1:
         raise UsageError(f"--repeat {args.repeat}: must be >= 1")
     path = Path(args.scenario) if args.scenario else B.PAPER
-    sc = S.load(path, args.fmu_dir)
+    sc = S.load(path, args.fmu_dir, args.fmus)
     plant = sc.role("plant")
     fmu_dir = args.fmu_dir or (plant.fmu.parent if plant is not None else None)
     with tempfile.TemporaryDirectory(prefix="qc_bench_sc_") as tmp:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ..cosim import scenario as S
 from ..errors import UsageError
+from .build import add_fmus_option
 
 
 def add_parser(sub) -> None:
@@ -13,13 +14,18 @@ def add_parser(sub) -> None:
     p.add_argument("scenario", help="scenario TOML file")
     p.add_argument("-o", "--output", type=Path, help="the .ssp file to write (default: <scenario name>.ssp)")
     p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
+    add_fmus_option(p)
     p.set_defaults(handler=handle)
 
 
 def handle(args) -> int:
     from ..interop.ssp import export_ssp
 
-    sc = S.load(args.scenario, args.fmu_dir)
+    if args.fmus == "native-fmi3":
+        raise UsageError(
+            "--fmus native-fmi3: SSP 1.0 (and OSP libcosim) take FMI 2.0 FMUs; export with --fmus native-fmi2 or python"
+        )
+    sc = S.load(args.scenario, args.fmu_dir, args.fmus)
     out = args.output if args.output is not None else Path(f"{sc.name}.ssp")
     if out.suffix != ".ssp":
         # libcosim (and other SSP importers) recognise an archive by its extension.

@@ -12,9 +12,15 @@ The SystemStructure.ssd holds
 - `ssd:DefaultExperiment` (start, stop) with the OSP annotation that OSP libcosim's SSP loader reads
   for its fixed-step master: `ssc:Annotation type="com.opensimulationplatform"` /
   `osp:Algorithm` / `osp:FixedStepAlgorithm baseStepSize="<step>"` (libcosim's ssp_parser.cpp);
-- a root annotation `type="org.quadcosim"` recording the scenario's master algorithm (gauss-seidel or
-  jacobi) and its Gauss-Seidel order. SSP has no standard element for it; libcosim always runs its
-  fixed-step (Jacobi) algorithm.
+- beside it in DefaultExperiment, an annotation `type="org.quadcosim"` recording the scenario's master
+  algorithm (gauss-seidel or jacobi) and its Gauss-Seidel order. SSP has no standard element for it;
+  libcosim always runs its fixed-step (Jacobi) algorithm. (Not at the root of the SystemStructureDescription:
+  OMSimulator accepts only System, Units and DefaultExperiment there, "wrong xml schema detected".)
+- as the last child of the ssd:System, OMSimulator's fixed-step master annotation (`type="org.openmodelica"`,
+  `oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster stepSize="<step>"`), without which
+  OMSimulator does not know the system is a co-simulation (weakly coupled) one.
+
+Only FMI 2.0 FMUs go into SSP 1.0 (and libcosim): an FMI 3.0 FMU is refused with a message naming it.
 
 The archive is deterministic (fixed zip timestamps and order, no generation date) and written
 atomically. The SSD validates against the SSP 1.0 schemas that FMPy ships (fmpy/ssp/schema).
@@ -30,14 +36,16 @@ from xml.etree import ElementTree as ET
 from ..cosim.master import ROLE_ORDER
 from ..cosim.results import atomic_write_bytes
 from ..cosim.scenario import Scenario
+from ..errors import UsageError
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 QC = "urn:quadcosim:ssp-annotations"
-# libcosim's parser matches the literal prefixes "ssd:", "ssc:", "ssv:", "osp:": keep exactly these.
-PREFIXES = {"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP, "qc": QC}
+OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+# libcosim's parser matches the literal prefixes "ssd:", "ssc:", "ssv:", "osp:" (OMSimulator's "oms:"): keep these.
+PREFIXES = {"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP, "qc": QC, "oms": OMS}
 FMU_MIME = "application/x-fmu-sharedlibrary"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 KINDS = ("input", "output", "parameter")
@@ -88,6 +96,11 @@ def system_structure(sc: Scenario) -> bytes:
     units: dict[str, dict[str, str]] = {}
     for comp in sc.components.values():
         md = _fmu_xml(comp.fmu)
+        if md.get("fmiVersion") != "2.0":
+            raise UsageError(
+                f"{comp.name}: {comp.fmu} is an FMI {md.get('fmiVersion')} FMU; SSP 1.0 (and OSP libcosim) take FMI 2.0 "
+                "FMUs: export the Python FMUs or the native FMI 2 ones (--fmus python or native-fmi2)"
+            )
         for u in md.iter("Unit"):
             bu = u.find("BaseUnit")
             units.setdefault(
@@ -143,15 +156,20 @@ def system_structure(sc: Scenario) -> bytes:
         ET.SubElement(
             conns, _q("ssd", "Connection"), {"startElement": se, "startConnector": sc_, "endElement": ee, "endConnector": ec}
         )
+    oms = ET.SubElement(ET.SubElement(system, _q("ssd", "Annotations")), _q("ssc", "Annotation"), {"type": "org.openmodelica"})
+    ET.SubElement(
+        ET.SubElement(ET.SubElement(oms, _q("oms", "Annotations")), _q("oms", "SimulationInformation")),
+        _q("oms", "FixedStepMaster"),
+        {"description": "oms-ma", "stepSize": _fmt(sc.step)},
+    )
 
     ue = ET.SubElement(root, _q("ssd", "Units"))
     for name in sorted(units):
         u = ET.SubElement(ue, _q("ssc", "Unit"), {"name": name})
         ET.SubElement(u, _q("ssc", "BaseUnit"), units[name])
     de = ET.SubElement(root, _q("ssd", "DefaultExperiment"), {"startTime": _fmt(sc.start), "stopTime": _fmt(sc.stop)})
-    ann = ET.SubElement(
-        ET.SubElement(de, _q("ssd", "Annotations")), _q("ssc", "Annotation"), {"type": "com.opensimulationplatform"}
-    )
+    de_annotations = ET.SubElement(de, _q("ssd", "Annotations"))
+    ann = ET.SubElement(de_annotations, _q("ssc", "Annotation"), {"type": "com.opensimulationplatform"})
     # numWorkerThreads = 0: libcosim steps the FMUs one after the other in the calling thread. Python
     # FMUs cannot run in parallel (one interpreter lock), and libcosim's worker threads wait in a
     # yield loop: with them 2 s of the paper loop took 0.82 s instead of 0.24 s on our 2-core machine.
@@ -161,7 +179,7 @@ def system_structure(sc: Scenario) -> bytes:
         {"baseStepSize": _fmt(sc.step), "numWorkerThreads": "0"},
     )
     order = sorted(sc.components.values(), key=lambda c: ROLE_ORDER.get(c.role, 1))
-    qa = ET.SubElement(ET.SubElement(root, _q("ssd", "Annotations")), _q("ssc", "Annotation"), {"type": "org.quadcosim"})
+    qa = ET.SubElement(de_annotations, _q("ssc", "Annotation"), {"type": "org.quadcosim"})
     ET.SubElement(
         qa,
         _q("qc", "Master"),
