@@ -166,7 +166,7 @@ def transient_dominates(
         txt += f"{span(min(v.values()), max(v.values()), 'deg')} ({w} s){'; ' if w == '2-40' else '. '}"
     best = ranking({r["scenario"]: r["sigma_e_deg"]["roll"] for r in comparison})[0]
     s02 = {r["scenario"]: sig(runs[r["scenario"]], "0-2", "roll") for r in comparison}
-    if s02[best] == min(s02.values()):
+    if len(s02) > 1 and s02[best] == min(s02.values()):
         txt += (
             f"The smallest whole-run roll sigma_e ({labels[best]}) goes with the smallest over 0-2 s "
             f"({fmt(s02[best])} deg against {fmt(min(v for k, v in s02.items() if k != best))} deg for the "
