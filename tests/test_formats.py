@@ -152,3 +152,16 @@ def test_an_80_s_run_writes_at_most_20_mb_and_the_values_of_the_record(fmu_dir: 
     for name, comp in sc.components.items():
         with zipfile.ZipFile(comp.fmu) as fmu:
             assert f'guid="{prov["fmus"][name]["guid"]}"' in fmu.read("modelDescription.xml").decode()
+
+
+@pytest.mark.parametrize("expected", [40000, 39999, 40001])
+def test_compressing_while_the_rows_arrive_gives_the_same_archive(tmp_path: Path, expected: int) -> None:
+    """With the run's step count given, the columns are compressed while the rows arrive; the archive has the same
+    bytes as one compressed at commit, and a record shorter or longer than announced is written correctly too."""
+    t, data = _record(40000)
+    _write(NpzSink(tmp_path / "late" / "timeseries.npz"), t, data, chunk=1000)
+    early = NpzSink(tmp_path / "early" / "timeseries.npz", expected_rows=expected)
+    _write(early, t, data, chunk=1000)
+    assert (tmp_path / "early" / "timeseries.npz").read_bytes() == (tmp_path / "late" / "timeseries.npz").read_bytes()
+    z = np.load(tmp_path / "early" / "timeseries.npz")
+    assert np.array_equal(z["plant.p"], data[:, 1].astype(np.float32)) and np.array_equal(z["time"], t)

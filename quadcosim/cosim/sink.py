@@ -17,6 +17,7 @@ line. Either way the file holds the same bytes.
 from __future__ import annotations
 
 import importlib
+import io
 import json
 import os
 import pickle
@@ -127,37 +128,98 @@ def _savetxt_bytes(block: np.ndarray, fmt: str) -> bytes:
     return ("\n".join(map(",".join, zip(*columns, strict=True))) + "\n").encode("ascii")
 
 
-class NpzSink:
-    """The record as a numpy .npz archive (zip, deflate): one array per column, named like the CSV column without
-    its unit ("time", "plant.roll"), so `dict(np.load(path))` is the table; the units are JSON in the archive's
-    comment ({"units": {name: unit}}, `npz_units`). Time is always float64 (exact); the other columns are `dtype`
-    (float32: 7 significant digits, the default, compressed with LZMA; float64: every bit,
-    deflate, faster). The rows are kept in memory until `commit()`
-    writes the archive; the temporary file exists from `set_columns` on. The bytes depend on the data only."""
+def _npy_header(dtype: np.dtype, rows: int) -> bytes:
+    """The .npy header (format 1.0) of a 1-D array of `rows` values of `dtype`, as np.save writes it."""
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buf, {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False, "shape": (rows,)}
+    )
+    return buf.getvalue()
 
-    def __init__(self, path: Path, dtype: type = np.float32, compression: int = zipfile.ZIP_LZMA) -> None:
+
+class _Precompressed:
+    """Stands in for zipfile's compressor of one member whose compressed bytes are already made (`payload`)."""
+
+    def __init__(self, payload: bytes) -> None:
+        self.payload = payload
+
+    def compress(self, data: bytes) -> bytes:
+        return b""
+
+    def flush(self) -> bytes:
+        return self.payload
+
+
+class NpzSink:
+    """The record as a numpy .npz archive: one array per column, named like the CSV column without its unit
+    ("time", "plant.roll"), so `dict(np.load(path))` is the table; the units are JSON in the archive's comment
+    ({"units": {name: unit}}, `npz_units`). Time is always float64 (exact); the other columns are `dtype` (float32:
+    7 significant digits; float64: every bit), compressed with `compression` (LZMA or deflate).
+
+    With `expected_rows` (the run's step count) each column is compressed chunk by chunk while the rows arrive
+    (in the writer's helper process, beside the co-simulation), so that `commit()` only writes the archive; a
+    record of another length is compressed at `commit()`. The rows are also kept in memory until then (float32:
+    4 bytes a value). The temporary file exists from `set_columns` on. The bytes depend on the data only."""
+
+    def __init__(self, path: Path, dtype: type = np.float32, compression: int = zipfile.ZIP_LZMA, expected_rows: int = 0) -> None:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         self.tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
         self.dtype = np.dtype(dtype)
         self.compression = compression
+        self.expected = expected_rows
         self.rows = 0
         self.names: list[str] | None = None
         self.units: list[str] = []
         self.chunks: list[tuple[np.ndarray, np.ndarray]] = []
+        self.streams: list[tuple[Any, list[bytes]]] = []  # per column: (compressor, compressed pieces)
+        self.fed = 0  # rows compressed so far
+
+    BLOCK = 16384  # rows compressed at a time while the rows arrive
+
+    def _dtypes(self) -> list[np.dtype]:
+        return [np.dtype(np.float64)] + [self.dtype] * (len(self.names) - 1)
 
     def set_columns(self, columns: list[Column]) -> None:
         if self.names is None:
             self.names = ["time"] + [c.name for c in columns]
             self.units = ["s"] + [c.unit or "1" for c in columns]
             self.tmp.touch()
+            if self.expected and self.compression == zipfile.ZIP_LZMA:
+                for dt in self._dtypes():
+                    comp = zipfile.LZMACompressor()
+                    self.streams.append((comp, [comp.compress(_npy_header(dt, self.expected))]))
 
     def write(self, time: np.ndarray, data: np.ndarray) -> None:
-        self.chunks.append((np.array(time, dtype=np.float64), np.array(data, dtype=self.dtype)))
+        chunk = (np.array(time, dtype=np.float64), np.array(data, dtype=self.dtype))
+        self.chunks.append(chunk)
         self.rows += len(time)
+        if self.streams and self.rows <= self.expected and self.rows - self.fed >= self.BLOCK:
+            self._feed()
+
+    def _feed(self) -> None:
+        """Compress the rows not yet compressed (blocks of at least BLOCK rows: smaller ones cost more CPU)."""
+        first = len(self.chunks) - sum(1 for _ in self._unfed())
+        time = np.concatenate([c[0] for c in self.chunks[first:]])
+        data = np.concatenate([c[1] for c in self.chunks[first:]])
+        for j, (comp, pieces) in enumerate(self.streams):
+            pieces.append(comp.compress((time if j == 0 else np.ascontiguousarray(data[:, j - 1])).tobytes()))
+        self.fed = self.rows
+
+    def _unfed(self):
+        """The kept chunks not yet compressed, last first."""
+        rows = self.rows
+        for c in reversed(self.chunks):
+            if rows <= self.fed:
+                return
+            rows -= len(c[0])
+            yield c
 
     def commit(self) -> None:
         n = len(self.names) - 1
+        ready = bool(self.streams) and self.rows == self.expected
+        if ready and self.fed < self.rows:
+            self._feed()
         time = np.concatenate([c[0] for c in self.chunks]) if self.chunks else np.empty(0)
         data = np.concatenate([c[1] for c in self.chunks]) if self.chunks else np.empty((0, n), dtype=self.dtype)
         self.chunks = []
@@ -168,14 +230,23 @@ class NpzSink:
                     info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
                     info.compress_type = self.compression
                     info.external_attr = 0o644 << 16
+                    column = np.ascontiguousarray(time if j == 0 else data[:, j - 1])
                     with z.open(info, "w", force_zip64=True) as member:
-                        np.lib.format.write_array(member, np.ascontiguousarray(time if j == 0 else data[:, j - 1]))
+                        if ready:  # compressed while the rows arrived: only the CRC and sizes are computed here
+                            comp, pieces = self.streams[j]
+                            member._compressor = _Precompressed(b"".join(pieces) + comp.flush())
+                            member.write(_npy_header(column.dtype, len(column)))
+                            member.write(column.tobytes())
+                        else:
+                            np.lib.format.write_array(member, column)
             f.flush()
             os.fsync(f.fileno())
+        self.streams = []
         os.replace(self.tmp, self.path)
 
     def abort(self) -> None:
         self.chunks = []
+        self.streams = []
         self.tmp.unlink(missing_ok=True)
 
 
@@ -187,10 +258,11 @@ class TimeseriesFormat:
     file: str
     description: str
 
-    def sink(self, out_dir: Path) -> FileSink:
+    def sink(self, out_dir: Path, expected_rows: int = 0) -> FileSink:
+        """The file sink of this format in `out_dir`; `expected_rows`: the run's step count, if known."""
         path = out_dir / self.file
         if self.key == "npz":
-            return NpzSink(path, np.float32, zipfile.ZIP_LZMA)
+            return NpzSink(path, np.float32, zipfile.ZIP_LZMA, expected_rows)
         if self.key == "npz-exact":
             return NpzSink(path, np.float64, zipfile.ZIP_DEFLATED)
         return CsvSink(path)
