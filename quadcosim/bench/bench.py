@@ -13,6 +13,13 @@ medians keep the ratios fair). Every run records every output of every FMU at ev
 - libcosim: OSP libcosim through libcosimpy (`quadcosim.interop.libcosim.run_scenario_libcosim`). libcosim
   always runs the Jacobi ordering, so it is compared with our master in Jacobi ordering too.
 
+- native: our master over the native (C) FMI 2 FMUs of the same models (build/fmus-native/fmi2), whose
+  trajectory equals the Python FMUs' bit for bit; native_vs_python = native / master (wall time).
+- native_compiled: a compiled loop over the same native FMUs (quadcosim/bench/loop.c, built with gcc on
+  first use): the master's Gauss-Seidel ordering and recording in C, no interpreter. Its time is the
+  stepping loop as the C program measures it (native_compiled_rtf); the whole process (start, dlopen,
+  instantiation, writing the record) is native_compiled_process_s.
+
 Ratios: vs_naive = naive / master, vs_libcosim = libcosim / master(jacobi) (how many times faster our
 master is), vs_floor = master / floor (what the FMI costs on top of the model). Also measured: the
 cost of each FMU call per step, each controller's compute per step (quadcosim.bench.costs), the whole
@@ -253,6 +260,108 @@ def _floor_names(plant: str, ref: str, ctrl: str) -> list[str]:
     )
 
 
+LOOP_SOURCE = Path(__file__).with_name("loop.c")
+_LOOP: dict[str, Path] = {}
+_LOOP_TIMES: list[tuple[float, float]] = []  # (loop s, process wall s) of each compiled run
+
+
+def compiled_loop() -> Path:
+    """loop.c compiled once per process (gcc, FMPy's FMI 2 headers) into a temporary folder."""
+    if "exe" not in _LOOP:
+        import fmpy
+
+        gcc = shutil.which("gcc")
+        if gcc is None:
+            raise RuntimeError("gcc not found: the compiled loop needs a C compiler")
+        d = tempfile.mkdtemp(prefix="qc_bench_loop_")
+        atexit.register(shutil.rmtree, d, True)
+        exe = Path(d) / "loop"
+        headers = Path(fmpy.__file__).parent / "c-code"
+        cmd = [gcc, "-std=c99", "-O2", "-Wall", "-Wextra", f"-I{headers}", str(LOOP_SOURCE), "-o", str(exe), "-ldl"]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            raise RuntimeError(f"compiling {LOOP_SOURCE} failed: {res.stderr.strip()[-500:]}")
+        _LOOP["exe"] = exe
+    return _LOOP["exe"]
+
+
+def _loop_plan(sc: Scenario) -> tuple[str, list[str]]:
+    """The plan file of loop.c for `sc` (Gauss-Seidel, FMI 2 native FMUs, Real parameters) and its column names."""
+    from fmpy import read_model_description
+
+    if sc.algorithm != "gauss-seidel":
+        raise ValueError("the compiled loop runs the Gauss-Seidel ordering only")
+    comps = sorted(sc.components.values(), key=lambda c: ROLE_ORDER.get(c.role, 1))
+    mds = {c.name: read_model_description(str(c.fmu)) for c in sc.components.values()}
+    columns: list[str] = []
+    first: dict[str, int] = {}
+    for c in sc.components.values():  # the master's column order: instance by instance, in scenario order
+        first[c.name] = len(columns)
+        columns += [f"{c.name}.{v.name}" for v in mds[c.name].modelVariables if v.causality == "output" and v.type == "Real"]
+    index = {n: j for j, n in enumerate(columns)}
+    steps = int(round((sc.stop - sc.start) / sc.step))
+    lines = [f"steps {steps} step {sc.step!r} start {sc.start!r} outputs {len(columns)} fmus {len(comps)}"]
+    for c in comps:
+        md = mds[c.name]
+        if md.fmiVersion != "2.0":
+            raise ValueError(f"{c.name}: the compiled loop takes FMI 2.0 FMUs")
+        d = Path(_unzipped(c.fmu))
+        lib = d / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+        if "_Py_" in lib.read_bytes().decode("latin-1"):
+            raise ValueError(f"{c.fmu} is a Python FMU: the compiled loop runs native FMUs (no interpreter)")
+        byname = {v.name: v for v in md.modelVariables}
+        outs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+        conns = [k for k in sc.connections if k.dst.split(".", 1)[0] == c.name]
+        params = []
+        for name, value in c.parameters.items():
+            if byname[name].type != "Real":
+                raise ValueError(f"{c.name}.{name}: the compiled loop sets Real parameters only")
+            params.append(f"{byname[name].valueReference} {float(value)!r}")
+        lines.append(
+            f"fmu {lib} {md.guid} {(d / 'resources').as_uri()} {c.name} {first[c.name]} {len(outs)} {int(c.role == 'plant')}"
+        )
+        lines.append("outvr " + " ".join(str(v.valueReference) for v in outs))
+        lines.append(
+            f"inputs {len(conns)} " + " ".join(f"{byname[k.dst.split('.', 1)[1]].valueReference} {index[k.src]}" for k in conns)
+        )
+        lines.append(f"params {len(params)} " + " ".join(params))
+    return "\n".join(lines) + "\n", columns
+
+
+def run_compiled(sc: Scenario) -> Trajectory:
+    """The compiled loop (loop.c) over the native FMI 2 FMUs of `sc`; its times go to _LOOP_TIMES."""
+    plan, columns = _loop_plan(sc)
+    exe = compiled_loop()
+    with tempfile.TemporaryDirectory(prefix="qc_bench_loop_run_") as tmp:
+        (Path(tmp) / "plan.txt").write_text(plan, encoding="utf-8")
+        t0 = time.perf_counter()
+        res = subprocess.run([str(exe), str(Path(tmp) / "plan.txt"), str(Path(tmp) / "out.bin")], capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        if res.returncode != 0:
+            raise RuntimeError(f"the compiled loop failed: {res.stderr.strip()[-500:]}")
+        data = np.fromfile(Path(tmp) / "out.bin", dtype=np.float64).reshape(-1, len(columns))
+    words = res.stdout.split()
+    _LOOP_TIMES.append((float(words[1]), wall))
+    steps = data.shape[0]
+    return sc.start + np.arange(steps) * sc.step, data, columns
+
+
+def native_scenario(sc: Scenario) -> Scenario | None:
+    """`sc` with every component's FMU replaced by the native FMI 2 FMU of its model (None if one is not built)."""
+    import copy
+
+    from ..cosim.scenario import fmu_dir_default
+
+    folder = fmu_dir_default("native-fmi2")
+    new = copy.deepcopy(sc)
+    for c in new.components.values():
+        c.fmu = folder / f"{c.model}.fmu"
+        if not c.fmu.is_file():
+            return None
+    new.fmus = "native-fmi2"
+    return new
+
+
 def run_libcosim(sc: Scenario) -> Trajectory:
     from ..interop.libcosim import run_scenario_libcosim
 
@@ -315,7 +424,7 @@ def fmu_call_costs(sc: Scenario, n_steps: int = 5000) -> dict[str, dict[str, flo
                 for args in w.direct:
                     w.get(*args)
                 c2 = clock()
-                w.do(w.comp, tc, hc, 1)
+                w.do(w.comp, tc, hc, *w.step_tail)
                 c3 = clock()
                 for args in w.post:
                     w.get(*args)
@@ -419,6 +528,7 @@ def benchmark(
     scenario_path: Path = PAPER,
     fmu_dir: Path | None = None,
     costs_steps: int = 5000,
+    native: bool = True,
 ) -> dict:
     """Run every engine `repeat` times, interleaved; medians, ratios and the side measurements."""
     from .costs import estimator_costs, estimator_only_costs
@@ -429,6 +539,12 @@ def benchmark(
         "master": lambda: run_master(sc),
         "floor": lambda: run_floor(sc),
     }
+    nat = native_scenario(sc) if native else None
+    if nat is not None:
+        engines["native"] = lambda: run_master(nat)
+        if nat.algorithm == "gauss-seidel" and shutil.which("gcc"):
+            engines["native_compiled"] = lambda: run_compiled(nat)
+    _LOOP_TIMES.clear()
     if libcosim:
         engines["master_jacobi"] = lambda: run_master(jac)
         engines["libcosim"] = lambda: run_libcosim(jac)
@@ -473,6 +589,17 @@ def benchmark(
             last["master_jacobi"],
             (last["libcosim"][0], last["libcosim"][1], [c if "G1_true" not in c else "-" for c in last["libcosim"][2]]),
         )
+    if nat is not None:
+        out["native_rtf"] = sim / med["native"]
+        out["native_vs_python"] = med["native"] / med["master"]
+        out["cpu_native_vs_python"] = cpu["native"] / cpu["master"]
+        out["native_fmu_dir"] = str(next(iter(nat.components.values())).fmu.parent)
+    if _LOOP_TIMES:
+        loop_s = statistics.median(t for t, _ in _LOOP_TIMES)
+        out["native_compiled_loop_s"] = loop_s
+        out["native_compiled_rtf"] = sim / loop_s
+        out["native_compiled_process_s"] = statistics.median(w for _, w in _LOOP_TIMES)
+        out["native_compiled_process_rtf"] = sim / out["native_compiled_process_s"]
     del last
     out["fmu_call_us_per_step"] = fmu_call_costs(sc, costs_steps)
     out["controller_step_us"] = estimator_costs(costs_steps)
@@ -507,6 +634,18 @@ def report(r: dict) -> str:
         lines.append(
             f"  master (jacobi) vs OSP libcosim: {r['vs_libcosim']:.2f}x faster (CPU time: {r['cpu_vs_libcosim']:.2f}x; "
             "target > 1)"
+        )
+    if r.get("native_rtf") is not None:
+        lines.append(
+            f"  master over the native FMI 2 FMUs: {r['native_rtf']:.1f}x real time (target >= 200); "
+            f"native / Python wall time {r['native_vs_python']:.3f} = {1 / r['native_vs_python']:.2f}x faster "
+            f"(CPU time: {1 / r['cpu_native_vs_python']:.2f}x)"
+        )
+    if r.get("native_compiled_rtf") is not None:
+        lines.append(
+            f"  compiled loop (quadcosim/bench/loop.c) over the native FMUs: {r['native_compiled_rtf']:.0f}x real time "
+            f"(target >= 1000; the loop {r['native_compiled_loop_s']:.3f} s; the whole process "
+            f"{r['native_compiled_process_s']:.3f} s = {r['native_compiled_process_rtf']:.0f}x)"
         )
     lines.append(
         "  same trajectory: max |difference| vs master: "
