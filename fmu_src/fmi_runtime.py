@@ -146,21 +146,29 @@ class QuadSlave(Fmi2Slave):
         """`self.name` is slot `pos` of the list `self.<store>` (a property on the slave class)."""
         cls = type(self)
         if name not in cls.__dict__:
-            setattr(cls, name, property(lambda obj: getattr(obj, store)[pos],
-                                        lambda obj, value: getattr(obj, store).__setitem__(pos, value)))
+            setattr(
+                cls,
+                name,
+                property(lambda obj: getattr(obj, store)[pos], lambda obj, value: getattr(obj, store).__setitem__(pos, value)),
+            )
 
     def add_input(self, name: str, unit: str, description: str, start: float = 0.0) -> None:
         """An input, slot len(_u) of `self._u` (inputs in declaration order)."""
         pos = len(self._u)
         self._slot(name, "_u", pos)
         self._u.append(start)
-        vr = self._register(name, Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                                       description=description), unit, description)
+        vr = self._register(
+            name,
+            Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous, description=description),
+            unit,
+            description,
+        )
         self._input_names[vr] = name
         self._in_pos[vr] = pos
 
-    def add_output(self, name: str, unit: str, description: str, depends: tuple[str, ...] = (),
-                   getter: Any = None, lazy: bool = False) -> int:
+    def add_output(
+        self, name: str, unit: str, description: str, depends: tuple[str, ...] = (), getter: Any = None, lazy: bool = False
+    ) -> int:
         """An output, slot len(_y) of `self._y` (returned; outputs in declaration order), unless `getter`
         serves it. `depends` names the inputs it depends on directly (FMI ModelStructure). A `lazy` output
         is computed on demand: reading it calls `refresh_outputs()` first when an input was set or
@@ -171,9 +179,20 @@ class QuadSlave(Fmi2Slave):
             self._y.append(0.0)
             if lazy:
                 getter = self._lazy_getter(name)
-        vr = self._register(name, Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                       initial=Fmi2Initial.exact, description=description, getter=getter),
-                            unit, description, depends=tuple(depends))
+        vr = self._register(
+            name,
+            Real(
+                name,
+                causality=Fmi2Causality.output,
+                variability=Fmi2Variability.continuous,
+                initial=Fmi2Initial.exact,
+                description=description,
+                getter=getter,
+            ),
+            unit,
+            description,
+            depends=tuple(depends),
+        )
         if len(self._y) > pos:
             self._out_pos[vr] = pos
             if lazy:
@@ -193,9 +212,14 @@ class QuadSlave(Fmi2Slave):
             setattr(self, p.name, p.default)
             variability = Fmi2Variability.tunable if p.tunable else Fmi2Variability.fixed
             cls = Integer if p.integer else Real
-            vr = self._register(p.name, cls(p.name, causality=Fmi2Causality.parameter, variability=variability,
-                                            description=p.description),
-                                p.unit, p.description, min=p.min, max=p.max)
+            vr = self._register(
+                p.name,
+                cls(p.name, causality=Fmi2Causality.parameter, variability=variability, description=p.description),
+                p.unit,
+                p.description,
+                min=p.min,
+                max=p.max,
+            )
             self._param_names[vr] = p.name
             if p.tunable:
                 self._tunable.add(vr)
@@ -302,8 +326,9 @@ class QuadSlave(Fmi2Slave):
                 article = "an" if have[0] in "AEIOU" else "a"
                 self._refuse(f"{fname}: value reference {vr} is {var.name}, {article} {have} variable, not {_TYPES[kind]}")
             if setting and var.causality not in (Fmi2Causality.input, Fmi2Causality.parameter):
-                self._refuse(f"{fname}: value reference {vr} is the {var.causality.name} {var.name}: "
-                             f"only inputs and parameters can be set")
+                self._refuse(
+                    f"{fname}: value reference {vr} is the {var.causality.name} {var.name}: only inputs and parameters can be set"
+                )
 
     # The importer calls these once per FMI call; pythonfmu's defaults run one Python lambda per variable.
     # Plans: (vrs, kind, a, b, lazy). get: kind 1 = outputs a..b-1 in order (a slice of _y), 2 = other
@@ -318,7 +343,7 @@ class QuadSlave(Fmi2Slave):
             if plan[4] and self._lazy_stale:
                 self.refresh_outputs()
             if kind == 1:
-                return self._y[plan[2]:plan[3]]
+                return self._y[plan[2] : plan[3]]
             if kind == 2:
                 return list(plan[2](self._y))
             if kind == 3:
@@ -393,8 +418,10 @@ class QuadSlave(Fmi2Slave):
 
     def _refuse_fixed(self, name: str, value: Any) -> None:
         """A fixed parameter set after initialization: refused, logged, and the next step fails (FMI error)."""
-        msg = (f"{self.instance_name}: t = {self.time:.6g} s: parameter {name} is fixed (variability 'fixed'): "
-               f"it cannot change after initialization; value {value!r} refused")
+        msg = (
+            f"{self.instance_name}: t = {self.time:.6g} s: parameter {name} is fixed (variability 'fixed'): "
+            f"it cannot change after initialization; value {value!r} refused"
+        )
         self.log(msg, Fmi2Status.error)
         self._fail(msg)
 
@@ -492,8 +519,10 @@ class QuadSlave(Fmi2Slave):
         elif not 0.0 < h <= 1.7976931348623157e308:
             msg = f"{inst}: fmi2DoStep at t = {t:.6g} s: step size h = {h!r} s must be finite and > 0; step refused"
         else:
-            msg = (f"{inst}: fmi2DoStep: communication point t = {t!r} s is not the current time {self.time!r} s "
-                   f"of the instance; step refused")
+            msg = (
+                f"{inst}: fmi2DoStep: communication point t = {t!r} s is not the current time {self.time!r} s "
+                f"of the instance; step refused"
+            )
         self.log(msg, Fmi2Status.error)
         return False
 
@@ -505,8 +534,10 @@ class QuadSlave(Fmi2Slave):
         else:
             largest = max(self._input_names.items(), key=lambda kv: abs(self._u[self._in_pos[kv[0]]]), default=None)
             where = f"; largest input |{largest[1]}| = {abs(self._u[self._in_pos[largest[0]]]):.6g}" if largest else ""
-            msg = (f"{self.instance_name}: t = {t:.6g} s: the step of h = {h!r} s failed: {type(exc).__name__}: {text} "
-                   f"(an intermediate result became non-finite{where})")
+            msg = (
+                f"{self.instance_name}: t = {t:.6g} s: the step of h = {h!r} s failed: {type(exc).__name__}: {text} "
+                f"(an intermediate result became non-finite{where})"
+            )
         self.log(msg, Fmi2Status.error)
         self._fail(msg)
         return False

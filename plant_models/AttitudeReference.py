@@ -19,26 +19,34 @@ def bounded(p: ReferenceParams) -> ReferenceParams:
     for a in AXES:
         off, amp = getattr(p, f"offset_{a}"), getattr(p, f"amp_{a}")
         if not abs(off) + abs(amp) < LIMIT:
-            raise ValueError(f"offset_{a} = {off!r} rad, amp_{a} = {amp!r} rad: the reference angle |offset| + |amp| "
-                             f"must stay below {LIMIT:.3g} rad")
+            raise ValueError(
+                f"offset_{a} = {off!r} rad, amp_{a} = {amp!r} rad: the reference angle |offset| + |amp| "
+                f"must stay below {LIMIT:.3g} rad"
+            )
         if p.mode == 0:
             w = getattr(p, f"omega_{a}")
             if not (2.0 * abs(amp) * w < LIMIT and 2.0 * abs(amp) * w * w < LIMIT):
-                raise ValueError(f"amp_{a} = {amp!r} rad, omega_{a} = {w!r} rad/s: the reference rate |amp| omega and "
-                                 f"acceleration |amp| omega^2 must stay below {LIMIT:.3g}")
+                raise ValueError(
+                    f"amp_{a} = {amp!r} rad, omega_{a} = {w!r} rad/s: the reference rate |amp| omega and "
+                    f"acceleration |amp| omega^2 must stay below {LIMIT:.3g}"
+                )
         elif p.mode == 2:
             tr, tr2 = p.t_rise, p.t_rise * p.t_rise
             rate = 1.875 / tr * abs(amp)
             acc = 5.774 / tr2 * abs(amp) if tr2 > 0.0 else math.inf
             if not (rate < LIMIT and acc < LIMIT):
-                raise ValueError(f"amp_{a} = {amp!r} rad, t_rise = {tr!r} s: the smoothed step's rate 1.875 |amp| / t_rise "
-                                 f"and acceleration 5.774 |amp| / t_rise^2 must stay below {LIMIT:.3g} (and t_rise^2 > 0)")
+                raise ValueError(
+                    f"amp_{a} = {amp!r} rad, t_rise = {tr!r} s: the smoothed step's rate 1.875 |amp| / t_rise "
+                    f"and acceleration 5.774 |amp| / t_rise^2 must stay below {LIMIT:.3g} (and t_rise^2 > 0)"
+                )
     return p
 
 
 class AttitudeReference(_rt.QuadSlave):
-    description = ("Attitude reference: sine (default, 0.2 sin(0.5 t) rad on every axis, the paper scenario's "
-                   "assumption), constant or quintic smoothed step; angle, rate and acceleration")
+    description = (
+        "Attitude reference: sine (default, 0.2 sin(0.5 t) rad on every axis, the paper scenario's "
+        "assumption), constant or quintic smoothed step; angle, rate and acceleration"
+    )
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

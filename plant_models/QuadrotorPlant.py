@@ -10,8 +10,10 @@ TORQUES = ("tau_x", "tau_y", "tau_z")
 
 
 class QuadrotorPlant(_rt.QuadSlave):
-    description = ("Quadrotor rigid-body attitude dynamics (paper eqs. (1)-(2)) with an inertia switch at t_switch "
-                   "(eq. (40)) and external disturbance torques D(t); RK4 with the torque held over a step")
+    description = (
+        "Quadrotor rigid-body attitude dynamics (paper eqs. (1)-(2)) with an inertia switch at t_switch "
+        "(eq. (40)) and external disturbance torques D(t); RK4 with the torque held over a step"
+    )
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -28,9 +30,13 @@ class QuadrotorPlant(_rt.QuadSlave):
         for a in "xyz":
             self.add_output(f"D_{a}", "N.m", f"disturbance torque D_{a}(t) (truth)")
         for a in "xyz":
-            self.add_output(f"G1_true_{a}", "rad/s2",
-                            f"true lumped term G1_{a} = [dR/dt Omega + R J^-1(-Omega x J Omega + D) + (R - I) tau]_{a} (truth)",
-                            depends=TORQUES, lazy=True)
+            self.add_output(
+                f"G1_true_{a}",
+                "rad/s2",
+                f"true lumped term G1_{a} = [dR/dt Omega + R J^-1(-Omega x J Omega + D) + (R - I) tau]_{a} (truth)",
+                depends=TORQUES,
+                lazy=True,
+            )
         self.add_parameters(fmu_parameters(PlantParams))
 
     def refresh_outputs(self):
@@ -47,9 +53,11 @@ class QuadrotorPlant(_rt.QuadSlave):
     def _g1_overflow(self, g):
         """G1_true overflowed (a huge torque input): keep the last finite value, log it, fail the next step."""
         u = self._u
-        msg = (f"{self.instance_name}: t = {self.time:.6g} s: G1_true = ({g[0]!r}, {g[1]!r}, {g[2]!r}) is not finite "
-               f"for the torque (tau_x, tau_y, tau_z) = ({u[0]:.6g}, {u[1]:.6g}, {u[2]:.6g}) N.m; "
-               f"G1_true keeps its last finite value")
+        msg = (
+            f"{self.instance_name}: t = {self.time:.6g} s: G1_true = ({g[0]!r}, {g[1]!r}, {g[2]!r}) is not finite "
+            f"for the torque (tau_x, tau_y, tau_z) = ({u[0]:.6g}, {u[1]:.6g}, {u[2]:.6g}) N.m; "
+            f"G1_true keeps its last finite value"
+        )
         self.log(msg, _rt.Fmi2Status.error)
         self._fail(msg)
 
