@@ -27,6 +27,7 @@ fmi3DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint, &eventHandlingNeeded, &ter
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import gc
@@ -36,7 +37,8 @@ import shutil
 import signal
 import tempfile
 import threading
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -149,6 +151,21 @@ class _Extracted:
 import atexit  # noqa: E402
 
 atexit.register(_Extracted.cleanup)
+
+_DEADLINE = threading.local()
+
+
+@contextlib.contextmanager
+def deadline(seconds: float | None) -> Iterator[None]:
+    """Runs started by this thread inside the block stop after `seconds` of wall time: the loop checks the clock
+    between chunks of steps (a few times a second) and ends with a SimulationError naming the limit. For runs
+    in process (sweeps over native FMUs), where no child process can be killed at a timeout."""
+    before = getattr(_DEADLINE, "at", None)
+    _DEADLINE.at = None if seconds is None else (time.monotonic() + seconds, seconds)
+    try:
+        yield
+    finally:
+        _DEADLINE.at = before
 
 
 class Instance:
@@ -612,6 +629,7 @@ class Master:
         cur, buf_t, buf, chunk = wiring.cur, record.time, record.data, record.chunk
         n, h, t0 = self.n_steps, self.step, self.start
         interrupted = self._interrupted
+        limit = getattr(_DEADLINE, "at", None)
         error: SimulationError | None = None
         # No cyclic garbage collection in the loop: a step allocates only acyclic objects (lists, floats),
         # which reference counting frees, while the collector's periodic full passes over every object of
@@ -639,6 +657,11 @@ class Master:
                         raise KeyboardInterrupt
                 record.flush(k1 - k0, k1)
                 k0 = k1
+                if limit is not None and time.monotonic() > limit[0] and k0 < n:
+                    k = k0  # every row so far is recorded
+                    raise SimulationError(
+                        f"the run exceeded the sweep's timeout of {limit[1]:g} s and was stopped", t0 + k0 * h, None
+                    )
             k = n
         except SimulationError as exc:
             error = exc

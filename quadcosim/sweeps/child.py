@@ -29,28 +29,33 @@ def _watch_parent() -> None:
     threading.Thread(target=watch, daemon=True, name="watch-parent").start()
 
 
-def main(workdir: str) -> int:
-    _watch_parent()
+def run_one(sc) -> dict:
+    """One run of a sweep: {status, error, fail_time_s, metrics} (in this child, or in process in the worker for
+    native FMUs: quadcosim.sweeps.run)."""
     from ..cosim.runner import run
     from ..errors import SimulationError
+
+    try:
+        summary = run(sc, None, plots=False, progress=False, keep=False)
+    except SimulationError as exc:  # refused before the first step (e.g. a parameter the FMU rejects at initialization)
+        return {"status": "failed", "error": str(exc), "fail_time_s": exc.time, "metrics": None}
+    err = summary.result.error
+    return {
+        "status": "ok" if err is None else "failed",
+        "error": str(err) if err is not None else None,
+        "fail_time_s": err.time if err is not None else None,
+        "metrics": summary.metrics,
+    }
+
+
+def main(workdir: str) -> int:
+    _watch_parent()
 
     d = Path(workdir)
     with open(d / CHILD_IN, "rb") as f:
         sc = pickle.load(f)
-    try:
-        summary = run(sc, None, plots=False, progress=False, keep=False)
-    except SimulationError as exc:  # refused before the first step (e.g. a parameter the FMU rejects at initialization)
-        res = {"status": "failed", "error": str(exc), "fail_time_s": exc.time, "metrics": None}
-    else:
-        err = summary.result.error
-        res = {
-            "status": "ok" if err is None else "failed",
-            "error": str(err) if err is not None else None,
-            "fail_time_s": err.time if err is not None else None,
-            "metrics": summary.metrics,
-        }
     tmp = d / (CHILD_OUT + ".tmp")
-    tmp.write_text(json.dumps(res, allow_nan=True), encoding="utf-8")
+    tmp.write_text(json.dumps(run_one(sc), allow_nan=True), encoding="utf-8")
     os.replace(tmp, d / CHILD_OUT)
     return 0
 

@@ -7,6 +7,11 @@ namespace at each instantiation, NTNU-IHB/PythonFMU issue 228, which made a seco
 before the FMU runtime worked around it). It costs about 0.3 s of Python start-up per run (measured:
 `time python -c "import quadcosim.cosim.runner"`, then `quadcosim.runner`).
 
+Except for native FMUs: a run whose FMUs are all this project's native (C) FMUs runs in process in the
+worker (docs/sweeps.md, "Native FMUs"): they hold no interpreter state between runs and need no child to
+be killed at a timeout (the master stops the run itself, cosim.master.deadline). QUADCOSIM_SWEEP_CHILD=1
+runs them in a child like the others.
+
 FMUs travel as files. Every task carries the paths the client resolved; the workers must be able to
 read them (a shared filesystem, same path), or `upload=True` ships the .fmu files once per worker
 through a WorkerPlugin into the worker's local directory and the tasks use those copies.
@@ -36,7 +41,7 @@ from typing import Any
 from ..cosim.results import FolderLock, atomic_write_json
 from ..cosim.scenario import Scenario
 from ..errors import RecordError, SweepSetupError
-from .child import CHILD_IN, CHILD_OUT
+from .child import CHILD_IN, CHILD_OUT, run_one
 from .plan import RunSpec, SweepDef
 from .record import RunRecord, columns_for
 
@@ -78,6 +83,40 @@ def _tail(text: str, n: int = 600) -> str:
     return text if len(text) <= n else "..." + text[-n:]
 
 
+NATIVE_TOOL = "quadcosim native build"  # generationTool of the native FMUs (quadcosim.fmus.native)
+_NATIVE: dict[tuple[str, float], bool] = {}
+
+
+def native_only(sc: Scenario) -> bool:
+    """Every FMU of `sc` is one of this project's native (C) FMUs (its modelDescription's generationTool)."""
+    import zipfile
+    from xml.etree import ElementTree as ET
+
+    for c in sc.components.values():
+        key = (str(c.fmu), c.fmu.stat().st_mtime)
+        if key not in _NATIVE:
+            try:
+                with zipfile.ZipFile(c.fmu) as zf:
+                    tool = ET.fromstring(zf.read("modelDescription.xml")).get("generationTool") or ""
+            except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
+                tool = ""
+            _NATIVE[key] = tool.startswith(NATIVE_TOOL)
+        if not _NATIVE[key]:
+            return False
+    return True
+
+
+def _in_process(sc: Scenario, timeout: float | None) -> dict[str, Any]:
+    """A native run in this worker, stopped by the master itself at the timeout; the child's result, JSON-clean."""
+    from ..cosim.master import deadline
+
+    with deadline(timeout):
+        res = run_one(sc)
+    if res["error"] and res["error"].startswith("the run exceeded the sweep's timeout"):
+        res.update(status="error", fail_time_s=None, metrics=None)
+    return json.loads(json.dumps(res, allow_nan=True))
+
+
 def run_task(run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: float | None) -> dict[str, Any]:
     """One run, in a child process; returns {status, error, fail_time_s, wall_s, worker, metrics} and never raises."""
     t0 = time.perf_counter()
@@ -99,6 +138,9 @@ def run_task(run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: 
                 f"worker {out['worker']} cannot read {', '.join(missing)}: give the workers a shared --fmu-dir "
                 "or use --upload-fmus"
             )
+            return out
+        if os.environ.get("QUADCOSIM_SWEEP_CHILD") != "1" and native_only(sc):
+            out.update(_in_process(sc, timeout))
             return out
         with tempfile.TemporaryDirectory(prefix=f"qc_run_{run_id}_") as d:
             with open(Path(d) / CHILD_IN, "wb") as f:
