@@ -316,9 +316,9 @@ def test_sigterm_is_a_clean_stop(fmu_dir, tmp_path):
     out = tmp_path / "out"
     proc = _start_run(path, fmu_dir, out)
     deadline = time.time() + 60
-    while time.time() < deadline and not list(tmp_path.glob("out.tmp-*/time*")):
+    while time.time() < deadline and not list(tmp_path.glob("out.tmp-*")):
         time.sleep(0.05)
-    time.sleep(0.3)
+    time.sleep(1.0)  # the loop is running
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
@@ -345,3 +345,124 @@ def test_second_run_on_the_same_folder_is_refused(fmu_dir, tmp_path):
     finally:
         proc.kill()
         proc.wait(30)
+
+
+# -- sweeps: limits before anything is built -------------------------------------------------------------------
+
+
+def _sweep(tmp_path: Path, body: str, name: str = "sw.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(f'[sweep]\nbase = "{ROOT / "scenarios" / "paper.toml"}"\ncontrollers = ["AdaptiveUSDEController"]\n' + body)
+    return path
+
+
+@pytest.mark.integration
+def test_sweep_size_limit_is_checked_from_the_sizes(fmu_dir, tmp_path, capsys):
+    """draws = 1000000 or a 1000 x 1000 grid: exit 2 at once naming the count and the limit."""
+    grid = ", ".join(str(1 + i * 0.01) for i in range(1000))
+    for body in (
+        'stop = 2.0\nseed = 1\ndraws = 1000000\n[random]\n"controller.Gamma" = { dist = "uniform", low = 5, high = 25 }\n',
+        f'stop = 2.0\n[grid]\n"controller.Gamma" = [{grid}]\n"controller.k" = [{grid}]\n',
+    ):
+        t0 = time.perf_counter()
+        code, err = cli(capsys, "sweep", str(_sweep(tmp_path, body)), "--fmu-dir", str(fmu_dir), "--dry-run")
+        assert code == 2 and time.perf_counter() - t0 < 20
+        one_message(err, "100,000 runs")
+
+
+@pytest.mark.integration
+def test_large_dry_run_lists_the_first_runs_lazily(fmu_dir, tmp_path, capsys):
+    """A 20 000-run grid: the dry run prints the count and the first 1000 runs, quickly."""
+    grid = ", ".join(str(5 + i * 0.01) for i in range(200))
+    ks = ", ".join(str(1 + i * 0.1) for i in range(100))
+    path = _sweep(tmp_path, f'stop = 2.0\n[grid]\n"controller.Gamma" = [{grid}]\n"controller.k" = [{ks}]\n')
+    t0 = time.perf_counter()
+    assert main(["sweep", str(path), "--fmu-dir", str(fmu_dir), "--dry-run"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert time.perf_counter() - t0 < 30
+    assert "20000 runs" in lines[0] and "first 1000" in lines[0] and len(lines) == 1001
+
+
+@pytest.mark.integration
+def test_metric_window_beyond_the_stop_is_refused(fmu_dir, tmp_path, capsys):
+    """tracking.2-40 on a 5 s sweep: exit 2 naming the window and the windows that fit; the defaults fit."""
+    path = _sweep(
+        tmp_path, 'stop = 5.0\n[grid]\n"controller.Gamma" = [5, 25]\n[summary]\nmetrics = ["tracking.2-40.roll.rmse_deg"]\n'
+    )
+    code, err = cli(capsys, "sweep", str(path), "--fmu-dir", str(fmu_dir), "--dry-run")
+    assert code == 2
+    one_message(err, "summary.metrics[0]", "2-40", "beyond", "all")
+    from quadcosim.sweeps import parse as SW
+
+    sweep = SW.load(_sweep(tmp_path, 'stop = 5.0\n[grid]\n"controller.Gamma" = [5, 25]\n', "ok.toml"), fmu_dir)
+    assert sweep.metrics == [f"tracking.all.{a}.rmse_deg" for a in ("roll", "pitch", "yaw")]
+
+
+@pytest.mark.integration
+def test_resume_with_another_sweep_definition_is_refused(fmu_dir, tmp_path):
+    """--resume of a folder recorded by another definition (same columns, other values): RecordError naming both."""
+    from quadcosim.errors import RecordError
+    from quadcosim.sweeps import parse as SW
+    from quadcosim.sweeps.run import _check_same_sweep, definition_hash
+
+    a = SW.load(_sweep(tmp_path, 'stop = 1.0\n[grid]\n"controller.Gamma" = [5, 25]\n', "a.toml"), fmu_dir)
+    b = SW.load(_sweep(tmp_path, 'stop = 1.0\n[grid]\n"controller.Gamma" = [6, 25]\n', "b.toml"), fmu_dir)
+    meta = tmp_path / "out" / "sweep.json"
+    meta.parent.mkdir()
+    meta.write_text(json.dumps({"source": str(a.source), "definition": definition_hash(a.plan(), a.recorded_metrics)}))
+    _check_same_sweep(meta, a, definition_hash(a.plan(), a.recorded_metrics), True)  # the same sweep: fine
+    with pytest.raises(RecordError) as exc:
+        _check_same_sweep(meta, b, definition_hash(b.plan(), b.recorded_metrics), True)
+    assert "a.toml" in str(exc.value) and "b.toml" in str(exc.value)
+
+
+# -- reproduce: interrupts and --resume --------------------------------------------------------------------------
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_reproduce_stops_within_a_second_on_a_signal_to_the_main_process(fmu_dir, tmp_path, signum):
+    """SIGINT or SIGTERM to the main process only: every worker stops, exit 130 within a few seconds, one line
+    saying what is complete, no temporary folder under runs/, no worker left."""
+    out = tmp_path / "rep"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "quadcosim.cli", "reproduce", "--out", str(out), "--jobs", "2", "--fmu-dir", str(fmu_dir)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    deadline = time.time() + 90
+    while time.time() < deadline and not list((out / "runs").glob("*.tmp-*")):
+        time.sleep(0.1)  # until the workers are running
+    time.sleep(0.5)
+    t0 = time.time()
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    took = time.time() - t0
+    assert proc.returncode == 130, err
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("[")]
+    assert len(lines) == 1 and "runs complete" in lines[0] and "--resume" in lines[0] and "Traceback" not in err, err
+    assert took < 5
+    assert not list((out / "runs").glob("*.tmp-*")) and not (out / "report.md").exists()
+    ps = subprocess.run(["ps", "-o", "pid=", "--ppid", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    assert ps == []
+
+
+@pytest.mark.integration
+def test_resume_recognises_complete_matching_runs(fmu_dir, tmp_path):
+    """completed_runs: a complete folder of the same scenario counts; another parameter or a torn folder does not."""
+    from quadcosim.cosim import scenario as S
+    from quadcosim.cosim.runner import run
+    from quadcosim.study.reproduce import completed_runs
+
+    sc = S.load(scenario(tmp_path, stop=0.2), fmu_dir)
+    out = tmp_path / "study"
+    run(sc, out / "runs" / sc.name, plots=False, progress=False)
+    paths = {"s": (sc.source, sc)}
+    assert completed_runs(out, paths) == {"s"}
+    other = sc.with_parameters({"controller.Gamma": 7.0})
+    assert completed_runs(out, {"s": (sc.source, other)}) == set()
+    metrics = out / "runs" / sc.name / "metrics.json"
+    metrics.write_text(metrics.read_text()[:-10])  # torn
+    assert completed_runs(out, paths) == set()

@@ -73,6 +73,7 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
 
     t0 = time.perf_counter()
     name = Path(path).stem
+    _IN_RUN.append(True)
     try:
         sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
         name = sc.name
@@ -101,6 +102,7 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
     except KeyboardInterrupt:  # SIGTERM from the main process (see _worker_init): the run's folder is cleaned up
         from ..cosim.master import _Extracted
 
+        _IN_RUN.clear()
         _Extracted.cleanup()
         os._exit(130)  # at once: the pool sees a broken worker and starts no other run
     except Exception as exc:  # a crash (not a simulation stop): reported, the study goes on
@@ -113,6 +115,7 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
     finally:
         from ..cosim.master import _Extracted
 
+        _IN_RUN.clear()
         _Extracted.cleanup()  # a pool worker ends with os._exit: no atexit handler removes the unpacked FMUs
 
 
@@ -163,16 +166,30 @@ def completed_runs(out: Path, paths: dict[str, tuple[Path, S.Scenario]]) -> set[
     return done
 
 
+_IN_RUN: list[bool] = []  # set while a worker runs run_one: SIGTERM then unwinds it (its temporary folder removed)
+
+
+def _worker_term(signum: int, frame: object) -> None:
+    """SIGTERM in a worker: inside a run, unwind it (KeyboardInterrupt: cleaned up, then os._exit in run_one);
+    otherwise (idle, starting, exiting) leave at once, removing the unpacked FMUs."""
+    if _IN_RUN:
+        raise KeyboardInterrupt
+    from ..cosim.master import _Extracted
+
+    _Extracted.cleanup()
+    os._exit(130)
+
+
 def _worker_init() -> None:
     """Worker processes: Ctrl-C at the terminal reaches the whole group, but the main process decides (it
     terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed)."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _worker_term)
 
 
-def _stop_pool(pool: ProcessPoolExecutor, grace: float = 0.8, limit: float = 3.0) -> None:
+def _stop_pool(pool: ProcessPoolExecutor, run_dirs: list[Path], grace: float = 0.8, limit: float = 3.0) -> None:
     """SIGTERM every worker (each stops its run between two steps and leaves at once), SIGKILL those still alive
     after `grace` seconds; again for any worker the pool starts meanwhile, until the pool's manager has stopped."""
     import multiprocessing
@@ -191,6 +208,10 @@ def _stop_pool(pool: ProcessPoolExecutor, grace: float = 0.8, limit: float = 3.0
     from ..cosim.master import clean_stale_extractions
 
     clean_stale_extractions()  # the FMUs unpacked by workers killed before they could remove them
+    from ..cosim.results import clean_leftovers
+
+    for d in run_dirs:  # and the temporary run folders of workers killed before they could remove them
+        clean_leftovers(d)
 
 
 def _interrupted_message(out: Path, study: tuple[StudyRun, ...], paths: dict, finished: set[str]) -> str:
@@ -361,7 +382,7 @@ def _run_study(
         pool.shutdown(wait=True)
     except KeyboardInterrupt:
         close()
-        _stop_pool(pool)
+        _stop_pool(pool, [out / "runs" / sc.name for _, sc in paths.values()])
         raise Interrupted(_interrupted_message(out, study, paths, finished)) from None
     finally:
         close()

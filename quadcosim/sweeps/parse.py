@@ -76,6 +76,8 @@ METRIC_PARTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {  # section 
 }
 # The most runs one sweep may plan (checked from the sizes, before any run is built).
 MAX_RUNS = 100_000
+# Up to this many runs, loading a sweep builds and checks every run; beyond, each value on its own.
+FULL_CHECK_RUNS = 5_000
 DEFAULT_METRICS = [f"tracking.{w}.{ax}.rmse_deg" for w in ("2-40", "42-80") for ax in M.AXES]
 
 
@@ -242,8 +244,39 @@ def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None, fmus:
         heatmap=heatmap,
         keep_base_controller=keep_base_controller,
     )
-    sweep.plan()  # validates every run's parameters now, so that a bad value is reported before anything runs
+    if n_runs <= FULL_CHECK_RUNS:
+        sweep.plan()  # validates every run's parameters now, so that a bad value is reported before anything runs
+    else:  # a large sweep: every value on its own now (seconds); every run when it is planned (run_sweep)
+        _check_values(sweep)
     return sweep
+
+
+def _check_values(sweep: SweepDef) -> None:
+    """Each grid value and each draw applied alone to the base of every controller: a bad value is named now,
+    without building every combination (the run plan checks the combinations before any run starts)."""
+    import itertools
+
+    from .plan import SCALES, _base_for, draw, iter_plan
+
+    next(iter(iter_plan(sweep)), None)  # the first run: the base, parameters and controller parameters
+    for model in sweep.controllers:
+        base = _base_for(sweep, model)
+        for key, values in sweep.grid.items():
+            if key not in SCALES:
+                for i, v in enumerate(values):
+                    try:
+                        base.with_parameters({key: v}, where=str(sweep.source))
+                    except ScenarioError as exc:
+                        raise ScenarioError(sweep.source, f"grid.{quoted(key)}[{i}]", f"{exc.detail} (for {model})") from None
+        for key, dist in sweep.random.items():
+            if key in SCALES:
+                continue
+            for i in itertools.islice(range(sweep.draws or 0), 100_000):
+                value = draw(sweep.seed, key, i, dist)
+                try:
+                    base.with_parameters({key: value}, where=str(sweep.source))
+                except ScenarioError as exc:
+                    raise ScenarioError(sweep.source, f"random.{quoted(key)}", f"draw {i} = {value!r}: {exc.detail}") from None
 
 
 def _sweep_table(
