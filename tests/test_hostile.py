@@ -466,3 +466,40 @@ def test_resume_recognises_complete_matching_runs(fmu_dir, tmp_path):
     metrics = out / "runs" / sc.name / "metrics.json"
     metrics.write_text(metrics.read_text()[:-10])  # torn
     assert completed_runs(out, paths) == set()
+
+
+def _tmpfs(where: Path, options: str) -> Path:
+    """A small tmpfs mounted at `where` (root only); the test is skipped where mounting is not allowed."""
+    where.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(where)]).returncode:
+        pytest.skip("cannot mount a tmpfs here (not root or no permission)")
+    return where
+
+
+@pytest.mark.integration
+def test_read_only_file_system_and_a_real_full_disk(fmu_dir, tmp_path, capsys):
+    """--out on a read-only file system: exit 2 naming --out; a full tmpfs: exit 1, one line, the previous run kept."""
+    path = scenario(tmp_path, stop=0.3)
+    ro = _tmpfs(tmp_path / "ro", "ro,size=1m")
+    full = _tmpfs(tmp_path / "full", "size=1m")
+    try:
+        code, err = cli(capsys, "run", str(path), "--fmu-dir", str(fmu_dir), "--no-plots", "--out", str(ro / "x"))
+        assert code == 2
+        one_message(err, "--out", "read-only")
+        out = full / "x"
+        assert cli(capsys, "run", str(path), "--fmu-dir", str(fmu_dir), "--no-plots", "--out", str(out))[0] == 0
+        before = R.read_manifest(out)
+        with open(full / "filler", "wb") as f:  # fill the disk
+            try:
+                while True:
+                    f.write(b"\0" * 65536)
+            except OSError:
+                pass
+        code, err = cli(capsys, "run", str(path), "--fmu-dir", str(fmu_dir), "--no-plots", "--out", str(out))
+        assert code == 1
+        one_message(err, "No space left on device", str(out))
+        assert R.read_manifest(out) == before
+        assert sorted(p.name for p in full.iterdir()) == ["filler", "x"]
+    finally:
+        subprocess.run(["umount", "-l", str(ro)])
+        subprocess.run(["umount", "-l", str(full)])

@@ -3,6 +3,7 @@ half-written file), JSON, and reading back a time-series CSV (the time series it
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 from pathlib import Path
@@ -105,7 +106,7 @@ def check_out_dir(target: Path, option: str = "--out") -> None:
             if not p.is_dir():
                 raise UsageError(f"{option} {target}: {p} is a file, not a folder")
             if not os.access(p, os.W_OK | os.X_OK):
-                raise UsageError(f"{option} {target}: cannot create files in {p} (no write permission)")
+                raise UsageError(f"{option} {target}: cannot create files in {p} (read-only or no write permission)")
             break
     if target.is_dir():
         if not os.access(target, os.W_OK | os.X_OK) or not os.access(parent, os.W_OK | os.X_OK):
@@ -169,9 +170,12 @@ class FolderLock:
             if not same:  # the previous holder removed the file between our open and our flock: again
                 os.close(fd)
                 continue
-            os.ftruncate(fd, 0)
-            os.write(fd, f"{os.getpid()}\n".encode())
             self.fd = fd
+            try:
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()}\n".encode())
+            except OSError:  # a full disk: the lock holds all the same (the pid is only for the message)
+                pass
             return
         raise FolderBusy(f"{self.target}: cannot take the lock {self.path}")  # pragma: no cover
 
@@ -241,6 +245,12 @@ class ResultFolder:
             self.target.parent.mkdir(parents=True, exist_ok=True)
             self.lock.acquire()
         except OSError as exc:
+            if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+                from ..errors import ResultWriteError
+
+                raise ResultWriteError(
+                    f"cannot write the results into {self.target}: {exc.strerror}; {self.target} is left as it was"
+                ) from None
             raise UsageError(f"{self.option} {self.target}: {exc.strerror} ({exc.filename})") from None
         try:
             clean_leftovers(self.target)
@@ -249,8 +259,12 @@ class ResultFolder:
             try:
                 self.path.mkdir()
             except OSError as exc:
-                from ..errors import UsageError
+                if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+                    from ..errors import ResultWriteError
 
+                    raise ResultWriteError(
+                        f"cannot write the results into {self.target}: {exc.strerror}; {self.target} is left as it was"
+                    ) from None
                 raise UsageError(
                     f"{self.option} {self.target}: cannot create {self.path.name} beside it: {exc.strerror}"
                 ) from None
