@@ -73,6 +73,9 @@ def test_finding_states_the_ranges_and_where_the_scaling_holds(sens: dict) -> No
         assert f"{v['label']}: {s['min']:.2f} to {s['max']:.2f}" in text
     holds = [0.67 < s["min"] and s["max"] < 1.5 for s in sens["scaling"].values()]
     assert ("It holds (within 0.67 to 1.5) under every variant." in text) == all(holds)
+    failed = [v["label"] for v, ok in zip(sens["variants"], holds, strict=True) if not ok]
+    if failed:
+        assert "It holds (within 0.67 to 1.5) except with " + ", ".join(failed) + "." in text
 
 
 def test_a_scenario_filed_under_the_wrong_variant_is_refused(tmp_path: Path, fmu_dir: Path) -> None:

@@ -130,6 +130,9 @@ def test_a_tuned_value_at_an_end_of_its_grid_is_flagged() -> None:
         "controller.sigma_w": "smallest",
     }
     assert T.at_edge(grid, {"controller.Gamma_w": 50.0, "controller.sigma_w": 0.01}) == {}
+    one = {"controller.k": [0.0025, 0.005, 0.01]}
+    cands = [T.Candidate({"controller.k": v}, o, o is not None) for v, o in ((0.0025, None), (0.005, 1.0), (0.01, 2.0))]
+    assert T.at_edge(one, {"controller.k": 0.005}, cands) == {"controller.k": "smallest that ran"}
 
 
 def test_full_tables_are_read_back_only_when_full_ran(tmp_path: Path) -> None:

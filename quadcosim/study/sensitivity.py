@@ -236,10 +236,18 @@ def finding(sens: dict[str, Any] | None, labels: dict[str, str] | None = None) -
             f"{labels.get(usde, usde)}, per axis over 2-40 s): "
             + "; ".join(parts)
             + ". It holds (within 0.67 to 1.5) "
-            + (
-                "under every variant."
-                if all(o for _, o in holds)
-                else "only with " + (", ".join(lab for lab, o in holds if o) or "none") + "."
-            )
+            + ("under every variant." if all(o for _, o in holds) else _except(holds))
         )
     return [txt]
+
+
+def _except(holds: list[tuple[str, bool]]) -> str:
+    """Where the 1 + theta_hat scaling fails, and whether the 10 kHz runs (the continuous-time limit) all keep it."""
+    failed = [lab for lab, ok in holds if not ok]
+    txt = "except with " + ", ".join(failed) + "."
+    fast = [ok for lab, ok in holds if "10 kHz" in lab]
+    if fast and all(fast):
+        txt += (
+            " At 10 kHz it holds under both discretisations: where it fails it is a property of the sampling, not of the method."
+        )
+    return txt

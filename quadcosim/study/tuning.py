@@ -109,14 +109,23 @@ def select_best(sweep: SweepDef, rows: dict[str, dict[str, str]], model: str) ->
     return best
 
 
-def at_edge(grid: dict[str, list[float]], values: dict[str, float]) -> dict[str, str]:
-    """The tuned keys at an end of their grid: "largest" or "smallest" (an optimum there is a bound of the sweep)."""
+def at_edge(grid: dict[str, list[float]], values: dict[str, float], cands: list[Candidate] | None = None) -> dict[str, str]:
+    """The tuned keys at an end of their grid ("largest", "smallest"), or next to grid values that stopped or diverged
+    ("largest that ran", "smallest that ran"): an optimum there is a bound of the sweep."""
+    ran = {k: {c.values[k] for c in cands or [] if c.eligible} for k in grid}
     out = {}
     for k, v in values.items():
-        if len(grid[k]) > 1 and v == max(grid[k]):
+        g = grid[k]
+        if len(g) < 2:
+            continue
+        if v == max(g):
             out[k] = "largest"
-        elif len(grid[k]) > 1 and v == min(grid[k]):
+        elif v == min(g):
             out[k] = "smallest"
+        elif cands is not None and v == max(ran[k]):
+            out[k] = "largest that ran"
+        elif cands is not None and v == min(ran[k]):
+            out[k] = "smallest that ran"
     return out
 
 
@@ -204,7 +213,7 @@ def run_tuning(out: Path, sweep_dir: Path, fmu_dir: Path | None, run: Runner, dr
             "tuned": best.values if best else None,
             "tuned_objective_deg": best.objective if best else None,
             "candidates": [{"values": c.values, "objective_deg": c.objective, "eligible": c.eligible} for c in cands],
-            "at_edge": at_edge(sweep.grid, best.values) if best else {},
+            "at_edge": at_edge(sweep.grid, best.values, cands) if best else {},
         }
         if best is not None:
             tuned[model] = best.values
@@ -288,8 +297,8 @@ def finding(tuning: dict[str, Any] | None, labels: dict[str, str] | None = None)
         txt += (
             "\n\nAt an end of its grid: "
             + ", ".join(edges)
-            + ". There the objective still falls towards the end of the grid (or the next value stops), so such a "
-            "value is a bound of the sweep, not an optimum. The objective weighs the steady tracking error only: "
+            + ". The objective still falls towards that end (beyond a value 'that ran' the runs stop or diverge), "
+            "so such a value is a bound of the sweep, not an optimum. The objective weighs the steady tracking error only: "
             "the scenario has no measurement noise and the objective no control effort, which is what would stop "
             "a higher estimator bandwidth being better."
         )
