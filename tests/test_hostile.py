@@ -503,3 +503,20 @@ def test_read_only_file_system_and_a_real_full_disk(fmu_dir, tmp_path, capsys):
     finally:
         subprocess.run(["umount", "-l", str(ro)])
         subprocess.run(["umount", "-l", str(full)])
+
+
+@pytest.mark.integration
+def test_resumed_run_is_read_back_like_a_fresh_one(fmu_dir, tmp_path):
+    """load_one (reproduce --resume) gives the metrics, stop time and events run_one gave for the same folder."""
+    from quadcosim.study.reproduce import load_one, run_one
+
+    path = scenario(tmp_path, stop=0.5)
+    out = tmp_path / "runs" / "paper"
+    fresh = run_one(str(path), str(fmu_dir), str(out))
+    again = load_one(str(path), str(fmu_dir), str(out))
+    assert "crash" not in fresh and again.get("resumed") is True
+    assert again["metrics"] == json.loads((out / "metrics.json").read_text())
+    assert again["metrics"]["tracking"] == fresh["metrics"]["tracking"] and again["stop_time"] == fresh["stop_time"]
+    assert set(again["events"]) == set(fresh["events"])
+    for key, value in fresh["events"].get("tau_peak", {}).items():
+        assert again["events"]["tau_peak"][key] == pytest.approx(value, rel=1e-6)
