@@ -55,7 +55,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name}: interrupted: {_one_line(exc)}", file=sys.stderr)
         return 130
     except KeyboardInterrupt:
-        print(f"{name}: interrupted; the result folder holds the previous complete run or nothing", file=sys.stderr)
+        left = {"run": "; the result folder holds the previous complete run or nothing (docs/results.md)"}
+        print(f"{name}: interrupted{left.get(args.command, '')}", file=sys.stderr)
         return 130
     except MemoryError:
         print(f"{name}: error: out of memory", file=sys.stderr)
