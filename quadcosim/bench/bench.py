@@ -262,7 +262,7 @@ def _floor_names(plant: str, ref: str, ctrl: str) -> list[str]:
 
 LOOP_SOURCE = Path(__file__).with_name("loop.c")
 _LOOP: dict[str, Path] = {}
-_LOOP_TIMES: list[tuple[float, float]] = []  # (loop s, process wall s) of each compiled run
+_LOOP_TIMES: list[tuple[float, float, float]] = []  # (loop s, process wall s, loop CPU s) of each compiled run
 
 
 def compiled_loop() -> Path:
@@ -341,7 +341,7 @@ def run_compiled(sc: Scenario) -> Trajectory:
             raise RuntimeError(f"the compiled loop failed: {res.stderr.strip()[-500:]}")
         data = np.fromfile(Path(tmp) / "out.bin", dtype=np.float64).reshape(-1, len(columns))
     words = res.stdout.split()
-    _LOOP_TIMES.append((float(words[1]), wall))
+    _LOOP_TIMES.append((float(words[1]), wall, float(words[5])))
     steps = data.shape[0]
     return sc.start + np.arange(steps) * sc.step, data, columns
 
@@ -595,10 +595,12 @@ def benchmark(
         out["cpu_native_vs_python"] = cpu["native"] / cpu["master"]
         out["native_fmu_dir"] = str(next(iter(nat.components.values())).fmu.parent)
     if _LOOP_TIMES:
-        loop_s = statistics.median(t for t, _ in _LOOP_TIMES)
+        loop_s = statistics.median(t[0] for t in _LOOP_TIMES)
         out["native_compiled_loop_s"] = loop_s
         out["native_compiled_rtf"] = sim / loop_s
-        out["native_compiled_process_s"] = statistics.median(w for _, w in _LOOP_TIMES)
+        out["native_compiled_process_s"] = statistics.median(t[1] for t in _LOOP_TIMES)
+        out["native_compiled_cpu_s"] = statistics.median(t[2] for t in _LOOP_TIMES)
+        out["cpu_native_compiled_rtf"] = sim / out["native_compiled_cpu_s"]
         out["native_compiled_process_rtf"] = sim / out["native_compiled_process_s"]
     del last
     out["fmu_call_us_per_step"] = fmu_call_costs(sc, costs_steps)
@@ -637,14 +639,16 @@ def report(r: dict) -> str:
         )
     if r.get("native_rtf") is not None:
         lines.append(
-            f"  master over the native FMI 2 FMUs: {r['native_rtf']:.1f}x real time (target >= 200); "
+            f"  master over the native FMI 2 FMUs: {r['native_rtf']:.1f}x real time (target >= 200; by CPU time "
+            f"{r['simulated_s'] / r['cpu_s']['native']:.0f}x); "
             f"native / Python wall time {r['native_vs_python']:.3f} = {1 / r['native_vs_python']:.2f}x faster "
             f"(CPU time: {1 / r['cpu_native_vs_python']:.2f}x)"
         )
     if r.get("native_compiled_rtf") is not None:
         lines.append(
             f"  compiled loop (quadcosim/bench/loop.c) over the native FMUs: {r['native_compiled_rtf']:.0f}x real time "
-            f"(target >= 1000; the loop {r['native_compiled_loop_s']:.3f} s; the whole process "
+            f"(target >= 1000; by the loop's CPU time {r['cpu_native_compiled_rtf']:.0f}x; "
+            f"the loop {r['native_compiled_loop_s']:.3f} s; the whole process "
             f"{r['native_compiled_process_s']:.3f} s = {r['native_compiled_process_rtf']:.0f}x)"
         )
     lines.append(

@@ -14,7 +14,8 @@
  *   inputs K  (then K pairs: VR SOURCE_INDEX into cur)
  *   params P  (then P pairs: VR VALUE, Real parameters set in initialization mode)
  * OUT.bin: N rows of M doubles (row k taken as in the master: after the plant's inputs are set and its
- * direct-feedthrough outputs re-read, before it steps). stdout: "loop_s SECONDS total_s SECONDS".
+ * direct-feedthrough outputs re-read, before it steps). stdout: "loop_s SECONDS total_s SECONDS loop_cpu_s SECONDS"
+ * (the loop's wall time, the program's, and the CPU time of the loop: steadier on a shared machine).
  *
  * Build: gcc -std=c99 -O2 -I<fmpy>/c-code loop.c -o loop -ldl
  */
@@ -76,6 +77,13 @@ static double now(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
@@ -154,7 +162,7 @@ int main(int argc, char **argv)
     }
     for (int i = 0; i < nf; i++) ok(&fmus[i], fmus[i].get_real(fmus[i].comp, fmus[i].out_vr, (size_t)fmus[i].n_out, cur + fmus[i].first), "fmi2GetReal", t0);
 
-    const double t_loop = now();
+    const double t_loop = now(), c_loop = cpu_now();
     for (long k = 0; k < n; k++) {
         const double t = t0 + (double)k * h;
         for (int s = 0; s < nf; s++) {
@@ -171,7 +179,7 @@ int main(int argc, char **argv)
             ok(f, f->get_real(f->comp, f->out_vr, (size_t)f->n_out, cur + f->first), "fmi2GetReal", t);
         }
     }
-    const double loop_s = now() - t_loop;
+    const double loop_s = now() - t_loop, loop_cpu_s = cpu_now() - c_loop;
     for (int i = 0; i < nf; i++) {
         ((fmi2TerminateTYPE *)sym(&fmus[i], "fmi2Terminate"))(fmus[i].comp);
         ((fmi2FreeInstanceTYPE *)sym(&fmus[i], "fmi2FreeInstance"))(fmus[i].comp);
@@ -179,6 +187,6 @@ int main(int argc, char **argv)
     FILE *out = fopen(argv[2], "wb");
     if (!out || fwrite(rec, sizeof(double), (size_t)n * (size_t)m, out) != (size_t)n * (size_t)m || fclose(out) != 0)
         die("cannot write %s", argv[2]);
-    printf("loop_s %.9f total_s %.9f\n", loop_s, now() - t_begin);
+    printf("loop_s %.9f total_s %.9f loop_cpu_s %.9f\n", loop_s, now() - t_begin, loop_cpu_s);
     return 0;
 }
