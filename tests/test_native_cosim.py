@@ -328,3 +328,26 @@ def test_native_sweep_runs_go_in_process_and_keep_their_timeout(fmu_dir, native_
     assert stopped["status"] == "error" and "timeout of 0 s" in stopped["error"] and stopped["metrics"] is None
     done = run_task("r", nat.with_settings(stop=1.0), None, 60.0)
     assert done["status"] == "ok" and done["metrics"]["rows"] == 1000
+
+
+@pytest.mark.parametrize("model", ["QuadrotorPlant", "AttitudeReference", *CONTROLLERS])
+def test_initial_unknowns_declare_their_real_dependencies(fmu_dir, native_dir, model):
+    """Every InitialUnknown of the Python FMU (and the native FMI 2 one) names its dependencies: only inputs and
+    parameters (FMI 2.0: the knowns at initialization), the torques for G1_true and no input for any other output."""
+    for fmu in (fmu_dir / f"{model}.fmu", native_dir / "fmi2" / f"{model}.fmu"):
+        with zipfile.ZipFile(fmu) as zf:
+            root = ET.fromstring(zf.read("modelDescription.xml"))
+        svs = root.find("ModelVariables").findall("ScalarVariable")
+        causality = {i: sv.get("causality") for i, sv in enumerate(svs, start=1)}
+        inputs = {i for i, c in causality.items() if c == "input"}
+        params = {i for i, c in causality.items() if c == "parameter"}
+        unknowns = root.find("ModelStructure/InitialUnknowns").findall("Unknown")
+        assert unknowns
+        for u in unknowns:
+            name = svs[int(u.get("index")) - 1].get("name")
+            assert u.get("dependencies") is not None, (fmu, name)
+            deps = {int(d) for d in u.get("dependencies").split()}
+            assert deps <= inputs | params, (fmu, name)
+            direct = {i for i in deps if i in inputs}
+            want = {i for i in inputs if svs[i - 1].get("name").startswith("tau_")} if name.startswith("G1_true") else set()
+            assert direct == want, (fmu, name)
