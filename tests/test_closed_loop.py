@@ -108,7 +108,7 @@ def test_run_writes_results_atomically(fmu_dir, tmp_path):
     """`run` with an output folder writes timeseries.csv with units, metrics.json and figures, and no temp file."""
     sc = S.load(ROOT / "scenarios" / "paper.toml", fmu_dir).with_settings(stop=3.0)
     out = tmp_path / "res"
-    summary = run(sc, out, plots=True, progress=False)
+    summary = run(sc, out, plots=True, progress=False, timeseries="csv-exact")
     assert summary.ok
     header = (out / "timeseries.csv").read_text().splitlines()[0]
     assert header.startswith("time [s],") and "plant.roll [rad]" in header and "controller.tau_x [N.m]" in header
@@ -131,7 +131,7 @@ def test_failed_run_keeps_complete_rows_and_reports(fmu_dir, tmp_path, capsys):
     path = tmp_path / "literal.toml"
     path.write_text(text)
     out = tmp_path / "out"
-    assert main(["run", str(path), "--fmu-dir", str(fmu_dir), "--out", str(out), "--no-plots"]) == 1
+    assert main(["run", str(path), "--fmu-dir", str(fmu_dir), "--out", str(out), "--no-plots", "--format", "csv-exact"]) == 1
     assert "simulation stopped" in capsys.readouterr().err
     mets = json.loads((out / "metrics.json").read_text())
     assert mets["completed"] is False and "pitch" in mets["error"]
@@ -158,11 +158,11 @@ def test_interrupted_run_leaves_no_partial_file(fmu_dir, tmp_path):
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.time() + 60
-    while time.time() < deadline and not (out.exists() and any(out.iterdir())):
-        time.sleep(0.05)  # wait until the streamed CSV has started
+    while time.time() < deadline and not list(tmp_path.glob("out.tmp-*")):
+        time.sleep(0.05)  # wait until the run's temporary folder exists (the folder is replaced as a whole at the end)
     time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
-    assert list(out.iterdir()) == []
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]

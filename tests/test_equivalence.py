@@ -169,11 +169,12 @@ def test_forked_writer_writes_the_same_files_as_the_in_line_one(fmu_dir: Path, t
     if not can_fork():
         pytest.skip("forking a writer is not possible here")
     sc = case_scenario("adaptive_usde_gs_80s", fmu_dir).with_settings(stop=0.5)
-    run(sc, tmp_path / "forked", progress=False)
+    run(sc, tmp_path / "forked", progress=False, timeseries="csv-exact")
     monkeypatch.setenv("QUADCOSIM_NO_WRITER", "1")
-    run(sc, tmp_path / "inline", progress=False)
-    files = sorted(p.name for p in (tmp_path / "inline").iterdir() if p.name != "metrics.json")
-    assert sorted(p.name for p in (tmp_path / "forked").iterdir() if p.name != "metrics.json") == files
+    run(sc, tmp_path / "inline", progress=False, timeseries="csv-exact")
+    own = {"metrics.json", "manifest.json"}  # wall time, run id: each run's own
+    files = sorted(p.name for p in (tmp_path / "inline").iterdir() if p.name not in own)
+    assert sorted(p.name for p in (tmp_path / "forked").iterdir() if p.name not in own) == files
     assert "timeseries.csv" in files and "tracking.png" in files
     for name in files:
         assert (tmp_path / "forked" / name).read_bytes() == (tmp_path / "inline" / name).read_bytes(), name

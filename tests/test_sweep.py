@@ -47,7 +47,7 @@ stop = 3.0
 "plant.dist_amp" = 0.3
 
 [summary]
-metrics = ["tracking.0-2.roll.rmse_deg", "tracking.2-40.pitch.sigma_e_deg", "effort.all.total.tv"]
+metrics = ["tracking.0-2.roll.rmse_deg", "tracking.all.pitch.sigma_e_deg", "effort.all.total.tv"]
 """
 
 FORTY_RUNS = f"""
@@ -350,7 +350,7 @@ def test_two_run_sweep_matches_quadcosim_run(fmu_dir, two):
         recorded = json.loads((out / "runs" / f"{r.id}.json").read_text())["metrics"]
         _same_metrics(recorded, direct)
         assert float(row["tracking.0-2.roll.rmse_deg"]) == direct["tracking"]["0-2"]["roll"]["rmse_deg"]
-        assert float(row["tracking.2-40.pitch.sigma_e_deg"]) == direct["tracking"]["2-40"]["pitch"]["sigma_e_deg"]
+        assert float(row["tracking.all.pitch.sigma_e_deg"]) == direct["tracking"]["all"]["pitch"]["sigma_e_deg"]
         assert float(row["effort.all.total.tv"]) == direct["effort"]["all"]["total"]["tv"]
 
 
