@@ -9,6 +9,7 @@ import signal
 import sys
 import threading
 
+from . import __version__
 from .errors import RUN_ERRORS, USER_ERRORS, Interrupted
 
 # Subcommand name -> module that defines `add_parser(subparsers)`; each module's handler returns an exit code.
@@ -37,6 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="quadcosim", description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench"
     )
+    ap.add_argument("--version", action="version", version=f"quadcosim {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in COMMANDS.values():
         importlib.import_module(module).add_parser(sub)

@@ -1,4 +1,4 @@
-"""The README's example: one controller FMU in the user's own loop, with the Python and the native FMU."""
+"""What the README shows a newcomer: one controller FMU in their own loop (Python and native FMU), `quadcosim --version`."""
 
 from __future__ import annotations
 
@@ -24,3 +24,13 @@ def test_own_plant_loop_tracks_with_either_fmu(fmu_dir: Path, tmp_path: Path) ->
     err_native = run(str(native_fmu), seconds=10.0)
     assert all(abs(math.degrees(e)) < 0.1 for e in err_python), err_python
     assert err_native == err_python
+
+
+def test_version_option_prints_the_package_version(capsys) -> None:
+    """`quadcosim --version` prints the installed package's version and exits 0."""
+    from quadcosim import __version__
+    from quadcosim.cli import main
+
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.strip() == f"quadcosim {__version__}"
