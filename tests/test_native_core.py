@@ -496,7 +496,7 @@ def test_plant_slave_refusals(shim) -> None:
 
 
 def test_reference_slave_refusals(shim) -> None:
-    """AttitudeReference.py refuses parameters whose outputs would overflow (at initialization), and a math error, in its words."""
+    """AttitudeReference.py refuses parameters whose outputs would overflow, and a math error at initialization, in its words."""
     from plant_models.AttitudeReference import AttitudeReference
 
     defaults = {p.name: p.default for p in REF_SPECS}

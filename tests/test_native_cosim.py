@@ -21,20 +21,11 @@ from quadcosim.cosim.master import ALGORITHMS, RunResult
 from quadcosim.cosim.scenario import ComponentDef
 from quadcosim.errors import ScenarioError
 from quadcosim.fmus.catalog import FMU_KINDS, NATIVE_DIR
-from quadcosim.fmus.native import build_all_native
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "scenarios" / "paper.toml"
 QUADCOSIM = [str(Path(sys.executable).with_name("quadcosim"))]
 pytestmark = pytest.mark.integration
-
-
-@pytest.fixture(scope="module")
-def native_dir(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Every native FMU, FMI 2 and 3, built (host binaries only) from the session's freshly built Python FMUs."""
-    out = tmp_path_factory.mktemp("fmus-native-cosim")
-    build_all_native(out, fmu_dir, cross=False)
-    return out
 
 
 def paper(fmu_dir: Path, controller: str, algorithm: str, stop: float = 80.0) -> S.Scenario:

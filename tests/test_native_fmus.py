@@ -30,7 +30,6 @@ from quadcosim.fmus.native import (
     CFLAGS,
     CROSS_TARGETS,
     NativeBuildError,
-    build_all_native,
     build_native,
     check_elf,
     expected_exports,
@@ -48,14 +47,6 @@ MODELS = native_models()
 CONTROLLERS = [m for m in MODELS if m.endswith("Controller")]
 VERSIONS = (2, 3)
 H = 1e-3
-
-
-@pytest.fixture(scope="session")
-def native_dir(fmu_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Every native FMU, FMI 2 and 3, built from the session's freshly built Python FMUs."""
-    out = tmp_path_factory.mktemp("fmus-native")
-    build_all_native(out, fmu_dir, cross=False)  # the cross-built binaries: test_cross_built_binaries
-    return out
 
 
 def native(native_dir: Path, version: int, model: str) -> Path:
