@@ -36,13 +36,15 @@ class ControllerSlave(QuadSlave):
         for a in ANGLES:
             self.add_input(f"{a}_ref_ddot", "rad/s2", f"reference {a} acceleration")
         for a in "xyz":
-            self.add_output(f"tau_{a}", "N.m",
-                            f"control torque about body {a}, computed from the inputs at the start of the step")
+            self.add_output(
+                f"tau_{a}", "N.m", f"control torque about body {a}, computed from the inputs at the start of the step"
+            )
         for a in ANGLES:
             self.add_output(f"e_{a}", "rad", f"attitude tracking error e_Theta = {a} - {a}_ref at the start of the step")
         for a in "xyz":
-            self.add_output(f"theta_hat_{a}", "1",
-                            f"estimate of theta_{a} = 1/J_{a} - 1 used for the torque (0 if not estimated)")
+            self.add_output(
+                f"theta_hat_{a}", "1", f"estimate of theta_{a} = 1/J_{a} - 1 used for the torque (0 if not estimated)"
+            )
         for a in "xyz":
             self.add_output(f"G1_hat_{a}", "rad/s2", f"lumped estimate subtracted by the control law: {kind.lumped_meaning}")
         self.add_parameters(kind.parameters())
