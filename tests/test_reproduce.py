@@ -367,7 +367,7 @@ def test_summary_headlines_carry_numbers_recomputed_from_the_runs(study):
 
 def test_report_has_contents_provenance_and_no_leaked_template_or_design_citation(study):
     """The report links every section from its contents, gives date, commit and every FMU's GUID (as the FMU files
-    hold them), and never cites DESIGN.md nor leaks a template phrase."""
+    hold them), and never cites the developers' design notes nor leaks a template phrase."""
     md = (study["out"] / "report.md").read_text()
     html = (study["out"] / "report.html").read_text()
     for title in render.SECTIONS:

@@ -27,7 +27,7 @@ from .record import parse_float
 
 REFERENCE_NOTE = (
     "The attitude reference is the base scenario's; the paper does not state its reference, the project "
-    "assumes Theta_d(t) = 0.2 sin(0.5 t) [1, 1, 1] rad (DESIGN section 4)."
+    "assumes Theta_d(t) = 0.2 sin(0.5 t) [1, 1, 1] rad (docs/design.md section 4)."
 )
 
 
