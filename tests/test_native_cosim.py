@@ -107,8 +107,11 @@ def test_fmus_key_chooses_the_folder(tmp_path, kind):
         assert version == ("3.0" if kind == "native-fmi3" else "2.0")
 
 
-def test_command_line_fmus_overrides_the_file_and_fmu_dir_overrides_both(tmp_path, fmu_dir):
+def test_command_line_fmus_overrides_the_file_and_fmu_dir_overrides_both(tmp_path, fmu_dir, native_dir, monkeypatch):
     """--fmus (load(fmus=)) wins over the file's fmus and fmu_dir; --fmu-dir (load(fmu_dir=)) wins over everything."""
+    monkeypatch.chdir(tmp_path)  # the kind's folder is looked up under the working folder first: the session's build
+    (tmp_path / "build").mkdir()
+    (tmp_path / "build" / "fmus-native").symlink_to(native_dir)
     path = _scenario_file(tmp_path, f'fmus = "native-fmi3"\nfmu_dir = "{fmu_dir}"')
     assert S.load(path).components["plant"].fmu.parent == fmu_dir
     assert S.load(path, fmus="native-fmi2").components["plant"].fmu.parent.name == "fmi2"
