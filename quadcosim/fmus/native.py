@@ -30,6 +30,7 @@ from types import ModuleType
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
+from .archive import zip_write
 from .catalog import FMU_DIR, NATIVE_DIR, ROOT
 
 NATIVE = ROOT / "native"
@@ -53,7 +54,6 @@ LOG_CATEGORIES = (
     ("logAll", "Everything, including instantiation, reset and FMU state restores."),
 )
 GENERATION_TOOL = "quadcosim native build (C99, gcc)"
-ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 TOKEN_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 
 
@@ -475,13 +475,6 @@ fmi{fmi_version}Reset or the restore of an FMU state saved before; FMU states of
 # -- archive ------------------------------------------------------------------------------------------
 
 
-def _zip_write(zf: zipfile.ZipFile, arcname: str, data: bytes, executable: bool = False) -> None:
-    info = zipfile.ZipInfo(arcname, date_time=ZIP_DATE)
-    info.compress_type = zipfile.ZIP_DEFLATED
-    info.external_attr = (0o755 if executable else 0o644) << 16
-    zf.writestr(info, data)
-
-
 def validate_fmu(path: Path) -> list[str]:
     from fmpy.validation import validate_fmu as fmpy_validate
 
@@ -667,7 +660,7 @@ def build_native(
         with zipfile.ZipFile(tmp_dest, "w") as zf:
             for arc in sorted(files):
                 data, exe = files[arc]
-                _zip_write(zf, arc, data, exe)
+                zip_write(zf, arc, data, exe)
     tmp_dest.replace(dest)
     if validate:
         problems = validate_fmu(dest)

@@ -28,6 +28,7 @@ import pythonfmu
 from pythonfmu.builder import FMI2_MODEL_OPTIONS  # noqa: F401  (documents the option names we set)
 
 from ..errors import BuildError
+from .archive import zip_write
 from .catalog import FMU_DIR, MODELS, PLANT, REFERENCE, ROOT
 
 # Core sources every FMU bundles besides its own slave script (plain Python, standard library only at run
@@ -56,7 +57,6 @@ UNITS: dict[str, dict[str, str]] = {
 }
 
 DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "80.0", "stepSize": "0.001"}
-ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 
 @dataclass(frozen=True)
@@ -268,13 +268,6 @@ no direct feedthrough); the plant's outputs are states, except G1_true, which de
     return page.encode()
 
 
-def _zip_write(zf: zipfile.ZipFile, arcname: str, data: bytes, executable: bool = False) -> None:
-    info = zipfile.ZipInfo(arcname, date_time=ZIP_DATE)
-    info.compress_type = zipfile.ZIP_DEFLATED
-    info.external_attr = (0o755 if executable else 0o644) << 16
-    zf.writestr(info, data)
-
-
 def build_one(model: str, out_dir: Path = FMU_DIR, validate: bool = True, source_root: Path | None = None) -> BuiltFMU:
     """Build `model` into `out_dir`/<model>.fmu from the sources under `source_root` (default: this repository)."""
     if model not in MODELS:
@@ -313,7 +306,7 @@ def build_one(model: str, out_dir: Path = FMU_DIR, validate: bool = True, source
         with zipfile.ZipFile(tmp_dest, "w") as zf:
             for arc in sorted(files):
                 data, exe = files[arc]
-                _zip_write(zf, arc, data, exe)
+                zip_write(zf, arc, data, exe)
     tmp_dest.replace(dest)
     guid = ET.fromstring(md).get("guid")
     if validate:
