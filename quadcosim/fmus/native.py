@@ -30,7 +30,7 @@ from types import ModuleType
 from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
-from .archive import zip_write
+from .archive import write_fmu
 from .catalog import FMU_DIR, NATIVE_DIR, ROOT
 
 NATIVE = ROOT / "native"
@@ -656,12 +656,7 @@ def build_native(
             files["sources/buildDescription.xml"] = (build_description(model, shipped), False)
         files["documentation/index.html"] = (documentation(model, fmi_version, py_root, sources, platforms), False)
         dest = out_dir / f"{model}.fmu"
-        tmp_dest = dest.with_suffix(".fmu.tmp")
-        with zipfile.ZipFile(tmp_dest, "w") as zf:
-            for arc in sorted(files):
-                data, exe = files[arc]
-                zip_write(zf, arc, data, exe)
-    tmp_dest.replace(dest)
+        write_fmu(dest, files)
     if validate:
         problems = validate_fmu(dest)
         if problems:

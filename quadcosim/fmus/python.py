@@ -18,7 +18,6 @@ import re
 import sys
 import tempfile
 import uuid
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from xml.dom import minidom
@@ -28,7 +27,7 @@ import pythonfmu
 from pythonfmu.builder import FMI2_MODEL_OPTIONS  # noqa: F401  (documents the option names we set)
 
 from ..errors import BuildError
-from .archive import zip_write
+from .archive import write_fmu
 from .catalog import FMU_DIR, MODELS, PLANT, REFERENCE, ROOT
 
 # Core sources every FMU bundles besides its own slave script (plain Python, standard library only at run
@@ -302,12 +301,7 @@ def build_one(model: str, out_dir: Path = FMU_DIR, validate: bool = True, source
                 ext = src.suffix
                 files[f"binaries/{plat}/{model}{ext}"] = (src.read_bytes(), True)
         dest = out_dir / f"{model}.fmu"
-        tmp_dest = dest.with_suffix(".fmu.tmp")
-        with zipfile.ZipFile(tmp_dest, "w") as zf:
-            for arc in sorted(files):
-                data, exe = files[arc]
-                zip_write(zf, arc, data, exe)
-    tmp_dest.replace(dest)
+        write_fmu(dest, files)
     guid = ET.fromstring(md).get("guid")
     if validate:
         problems = validate_fmu(dest)
