@@ -26,7 +26,11 @@ other call gives fmi2OK, or fmi2Fatal when the Python method raises. There is no
 - Tunable parameters set between steps are validated and take effect at the next step; a fixed one
   set after initialization is refused and fails the next step.
 - fmi2GetFMUstate captures the full internal state (core filters, estimates, integrator state) and
-  the model name; fmi2SetFMUstate refuses a state of another model.
+  the model name. fmi2SerializeFMUstate seals it (fmu_state.py: format version, model tag, FMU version,
+  checksum); fmi2DeSerializeFMUstate refuses anything else (a flipped byte, a truncated blob, a state of
+  another model or version) and fmi2SetFMUstate refuses a state whose content this model cannot restore
+  (a missing entry, a wrong type or count, a non-finite variable or time, a parameter out of range): an
+  error log naming what is wrong, fmi2Fatal, and the instance as it was.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ import ctypes
 import json
 import math
 import sys
+import weakref
 from collections.abc import Callable
 from operator import attrgetter, itemgetter
 from typing import Any, NoReturn, TypeVar
@@ -43,6 +48,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from fmu_src.control.paramspec import ParamInfo
+from fmu_src.fmu_state import StateRefused, check_text, check_tree, cut, is_number, seal, short, unseal
 
 FMU_VERSION = "1.0.0"
 
@@ -97,14 +103,18 @@ class QuadSlave(Fmi2Slave):
     license = "MIT"
     version = FMU_VERSION
 
+    _live: weakref.WeakSet[QuadSlave] = weakref.WeakSet()  # the instances of a slave class not yet freed
+
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
+        cls._live = weakref.WeakSet()
         module = sys.modules.get(cls.__module__)
         if module is not None:
             _NAMESPACE_PINS.append(vars(module))
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        type(self)._live.add(self)  # see _refuse_for_class
         self.fmi_meta: dict[str, dict[str, Any]] = {}
         self._input_names: dict[int, str] = {}
         self._param_names: dict[int, str] = {}
@@ -276,12 +286,9 @@ class QuadSlave(Fmi2Slave):
         if self._failed is not None:  # a non-finite parameter or start value was refused by set_real
             self._refuse(self._failed, prefixed=True)
         values = self.param_values()
-        for p in self._params:
-            v = values[p.name]
-            if not (isinstance(v, (int, float)) and math.isfinite(v)):
-                self._refuse(f"parameter {p.name} = {v!r}: must be a finite number")
-            if (p.min is not None and v < p.min) or (p.max is not None and v > p.max):
-                self._refuse(f"parameter {p.name} = {v!r} {p.unit}: outside [{p.min}, {p.max}]")
+        problem = self._parameter_problem(values)
+        if problem:
+            self._refuse(problem)
         try:
             core = self.make_core(values)
         except ValueError as exc:
@@ -295,6 +302,16 @@ class QuadSlave(Fmi2Slave):
         self._initialized = True
         self._stepping = True
         self._dirty = False
+
+    def _parameter_problem(self, values: dict[str, Any]) -> str | None:
+        """What is wrong with these parameter values (not finite, outside the range), or None."""
+        for p in self._params:
+            v = values[p.name]
+            if not (isinstance(v, (int, float)) and _finite(v)):
+                return f"parameter {p.name} = {short(v)}: must be a finite number"
+            if (p.min is not None and v < p.min) or (p.max is not None and v > p.max):
+                return f"parameter {p.name} = {short(v)} {p.unit}: outside [{p.min}, {p.max}]"
+        return None
 
     @fmi_call("fmi2Terminate")
     def terminate(self) -> None:
@@ -557,57 +574,129 @@ class QuadSlave(Fmi2Slave):
         }
 
     @fmi_call("fmi2SetFMUstate")
-    def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        self._check_state(state)
+    def _set_fmu_state(self, state: Any) -> None:
+        try:
+            core = self._restorable(state)
+        except StateRefused as exc:
+            self._refuse(f"fmi2SetFMUstate: {exc}")
+        # Everything is checked and the core is built: nothing below can fail half-way.
         for name, value in state["vars"].items():
             setattr(self, name, value)
-        self.time = state["time"]
+        self.time = float(state["time"])
         self._failed = state["failed"]
         self._initialized = state["initialized"]
-        self._terminated = bool(state.get("terminated", False))
+        self._terminated = state["terminated"]
         self._stepping = self._initialized and not self._terminated and self._failed is None
-        if state["core"] is not None:
-            # A fresh core from the restored parameters (the plant has no retune), then its saved state.
-            # The outputs are the restored variables (not published again: a pending tunable change
-            # must not show before the next step).
-            self.core = self.make_core(self.param_values())
-            self.set_core_state(state["core"])
+        if core is not None:
+            # The outputs are the restored variables (not published again: a pending tunable change must not
+            # show before the next step).
+            self.core = core
         # Inputs and core state were replaced: outputs computed on demand (the plant's G1_true) are recomputed.
         self.mark_outputs_stale()
-        self._dirty = bool(state.get("dirty", False))
+        self._dirty = state["dirty"]
 
-    def _check_state(self, state: Any) -> None:
-        """Refuse, before anything changes, a state that is not one this model saved."""
+    def _restorable(self, state: Any) -> Any:
+        """Check a state before anything changes and return the core it restores (None before initialization):
+        this model's tag, every entry present with its type, every variable finite, the parameters in their ranges,
+        the core state of the shape a fresh core has (finite unless the instance had stopped). StateRefused."""
         model = self.modelName
         if not isinstance(state, dict):
-            self._refuse(f"fmi2SetFMUstate: the state is not a {model} state (a {type(state).__name__})")
-        if "unreadable" in state:
-            self._refuse(f"fmi2SetFMUstate: the serialized state could not be read ({state['unreadable']})")
+            raise StateRefused(f"the state is not a {model} state (a {type(state).__name__})")
         other = state.get("model")
-        if other is None:
-            self._refuse(f"fmi2SetFMUstate: the state names no model: it was not saved by a {model} instance")
         if other != model:
-            self._refuse(f"fmi2SetFMUstate: the state was saved by a {other} instance, not {model}")
-        missing = sorted({"vars", "core", "time", "failed", "initialized"} - state.keys())
-        unknown = sorted(set(state.get("vars", {})) - {v.name for v in self.vars.values()})
-        if missing or unknown:
-            self._refuse(f"fmi2SetFMUstate: the {model} state lacks {missing} or has unknown variables {unknown}")
-
-    # pythonfmu calls these two on the class, with no instance to keep valid after an exception: they never raise.
-    @staticmethod
-    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+            if other is None:
+                raise StateRefused(f"the state names no model: it was not saved by a {model} instance")
+            raise StateRefused(f"the state was saved by a {cut(str(other), 60)} instance, not {model}")
+        if state.keys() != set(_STATE_KEYS):
+            missing, extra = sorted(set(_STATE_KEYS) - state.keys()), sorted(state.keys() - set(_STATE_KEYS))
+            raise StateRefused(f"the {model} state lacks {missing} or has unknown entries {short(extra, 60)}")
+        time = state["time"]
+        if not (is_number(time) and _finite(time)):
+            raise StateRefused(f"time = {short(time, 40)} s is not a finite number")
+        for key in ("initialized", "terminated", "dirty"):
+            if not isinstance(state[key], bool):
+                raise StateRefused(f"{key} = {short(state[key], 40)} is not a boolean")
+        check_text("failed", state["failed"])
+        self._check_state_vars(state["vars"])
+        saved = state["core"]
+        if (saved is None) == state["initialized"]:
+            raise StateRefused(f"initialized = {state['initialized']} but the core state is {short(saved, 40)}")
+        if saved is None:
+            return None
+        values = {p.name: state["vars"][p.name] for p in self._params}
+        problem = self._parameter_problem(values)
+        if problem:
+            raise StateRefused(problem)
         try:
-            return json.dumps(state).encode("utf-8")
-        except (TypeError, ValueError) as exc:
-            return json.dumps({"unreadable": f"the state could not be serialized: {exc}"}).encode("utf-8")
-
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes) -> dict[str, Any]:
+            core = self.make_core(values)
+        except (ValueError, ArithmeticError) as exc:
+            raise StateRefused(f"parameter out of range: {cut(str(exc), 200)}") from None
+        check_tree("core", saved, core.get_state(), finite=state["failed"] is None)
         try:
-            value = json.loads(state.decode("utf-8"))
-        except (UnicodeDecodeError, ValueError) as exc:
-            return {"unreadable": f"{type(exc).__name__}: {exc}"}
-        return value if isinstance(value, dict) else {"unreadable": f"a JSON {type(value).__name__}, not an object"}
+            core.set_state(saved)
+        except (ValueError, ArithmeticError, TypeError, KeyError, IndexError) as exc:
+            raise StateRefused(f"the core state cannot be restored: {type(exc).__name__}: {cut(str(exc), 120)}") from None
+        return core
+
+    def _check_state_vars(self, saved: Any) -> None:
+        """Every settable variable present, of its type, a Real finite; nothing else."""
+        settable = {v.name: v for v in self.vars.values() if v.setter is not None}
+        if not isinstance(saved, dict):
+            raise StateRefused(f"vars is {short(saved, 40)}, not an object")
+        if saved.keys() != settable.keys():
+            missing, extra = sorted(settable.keys() - saved.keys()), sorted(saved.keys() - settable.keys())
+            raise StateRefused(f"the state lacks the variables {short(missing, 80)} or has unknown ones {short(extra, 80)}")
+        for name, var in settable.items():
+            value = saved[name]
+            if isinstance(var, Real):
+                ok = is_number(value) and _finite(value)
+            elif isinstance(var, Integer):
+                ok = isinstance(value, int) and not isinstance(value, bool) and -(2**31) <= value < 2**31
+            elif isinstance(var, Boolean):
+                ok = isinstance(value, bool)
+            else:
+                ok = isinstance(value, str) and len(value) <= 4096
+            if not ok:
+                raise StateRefused(f"variable {name} = {short(value, 40)} is not a finite {_TYPES[type(var)]} value")
+
+    # pythonfmu calls these two on the slave class, shared by every instance of the FMU in the process, with no
+    # instance to say which one the call is for.
+    @classmethod
+    def _fmu_state_to_bytes(cls, state: dict[str, Any]) -> bytes:
+        try:
+            return seal(cls.__name__, FMU_VERSION, state)
+        except (TypeError, ValueError, RecursionError) as exc:
+            cls._refuse_for_class("fmi2SerializeFMUstate", f"the state cannot be serialized: {cut(str(exc), 120)}")
+
+    @classmethod
+    def _fmu_state_from_bytes(cls, blob: bytes) -> dict[str, Any]:
+        try:
+            return unseal(cls.__name__, FMU_VERSION, bytes(blob))
+        except StateRefused as exc:
+            cls._refuse_for_class("fmi2DeSerializeFMUstate", str(exc))
+
+    @classmethod
+    def _refuse_for_class(cls, fname: str, reason: str) -> NoReturn:
+        """Refuse a call pythonfmu makes on the class: fmi2Fatal, and pythonfmu logs the exception's text through the
+        calling instance's logger. On that fmi2Fatal pythonfmu releases one reference to the calling instance, its log
+        queue and the class (see `_escaping`); the calling instance is unknown here, so every live instance of the
+        class takes one: the caller stays valid, the others are never freed (a few kilobytes each)."""
+        _py_incref(cls)
+        for obj in list(cls._live):
+            _py_incref(obj)
+            _py_incref(obj.log_queue)
+        raise FmiCallRefused(f"{fname}: {reason}")
+
+
+_STATE_KEYS = ("model", "vars", "core", "time", "failed", "initialized", "terminated", "dirty")
+
+
+def _finite(value: float) -> bool:
+    """A finite double (an integer beyond the doubles is not)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def _tuple_getter(getter: Any, keys: list) -> Any:

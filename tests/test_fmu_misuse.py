@@ -319,17 +319,17 @@ def test_state_of_another_model_is_refused(fmu_dir):
 @pytest.mark.parametrize(
     "blob,reason",
     [
-        (b"\xff not json", "UnicodeDecodeError: 'utf-8' codec can't decode byte 0xff in position 0: invalid start byte"),
-        (b"[1, 2]", "a JSON list, not an object"),
+        (b"\xff not json", "10 bytes that are not a serialized FMU state of QuadrotorPlant (no state header)"),
+        (b'{"model": "QuadrotorPlant"}', "27 bytes of plain JSON: a state of an earlier version of the FMU"),
     ],
 )
 def test_unreadable_serialized_state_is_refused(fmu_dir, blob, reason):
-    """Bytes that are no serialized state deserialize to a marker that fmi2SetFMUstate refuses; the instance runs on."""
+    """Bytes that are no serialized state of ours are refused by fmi2DeSerializeFMUstate (fmi2Fatal, the reason in the
+    log); the instance runs on unchanged."""
     d, twin = _warm("QuadrotorPlant", fmu_dir, "inst"), _warm("QuadrotorPlant", fmu_dir, "twin")
     try:
-        state = d.slave.deSerializeFMUstate(blob)
-        _refused(lambda: d.slave.setFMUstate(state), FATAL)
-        assert _errors(d) == [f"inst: fmi2SetFMUstate: the serialized state could not be read ({reason})"]
+        _refused(lambda: d.slave.deSerializeFMUstate(blob), FATAL)
+        assert f"fmi2DeSerializeFMUstate: {reason}" in d.messages[-1] and d.messages[-1].startswith("4:")
         _same_run_on(d, twin)
     finally:
         d.free()

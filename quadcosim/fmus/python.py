@@ -33,7 +33,7 @@ from .catalog import FMU_DIR, MODELS, PLANT, REFERENCE, ROOT
 # Core sources every FMU bundles besides its own slave script (plain Python, standard library only at run
 # time): the FMI runtime, the shared controller slave, every module of fmu_src/control, the plant and
 # reference cores.
-RUNTIME = ["fmu_src/__init__.py", "fmu_src/fmi_runtime.py", "fmu_src/controller_slave.py"]
+RUNTIME = ["fmu_src/__init__.py", "fmu_src/fmi_runtime.py", "fmu_src/fmu_state.py", "fmu_src/controller_slave.py"]
 PLANT_CORES = ["plant_models/__init__.py", "plant_models/quadrotor.py", "plant_models/reference.py"]
 
 
