@@ -17,7 +17,7 @@ import pytest
 
 from quadcosim.cli import main
 from quadcosim.cosim import results as R
-from quadcosim.fmus.catalog import ROOT
+from quadcosim.fmus.catalog import MODELS, ROOT
 
 PAPER = (ROOT / "scenarios" / "paper.toml").read_text()
 
@@ -520,3 +520,118 @@ def test_resumed_run_is_read_back_like_a_fresh_one(fmu_dir, tmp_path):
     assert set(again["events"]) == set(fresh["events"])
     for key, value in fresh["events"].get("tau_peak", {}).items():
         assert again["events"]["tau_peak"][key] == pytest.approx(value, rel=1e-6)
+
+
+# -- Python FMU states (issue 16): sealed, checked, refused with a message, never a crash or a NaN --------------
+
+
+def _sealed_variant(blob: bytes, change) -> bytes:
+    """The serialized state `blob` with its JSON content changed by `change(payload)` and sealed again (a valid
+    checksum: what a host that knows the format could hand over)."""
+    from fmu_src import fmu_state
+    from fmu_src.fmi_runtime import FMU_VERSION
+
+    payload = json.loads(blob[blob.index(b"{") : -32])
+    change(payload)
+    return fmu_state.seal(payload["model"], FMU_VERSION, payload)
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize(
+    "model,change,reason",
+    [
+        ("QuadrotorPlant", lambda p: p.update(time=float("nan")), "time = nan s is not a finite number"),
+        ("AdaptiveUSDEController", lambda p: p["vars"].update(tau_x=float("nan")), "variable tau_x = nan is not a finite"),
+        ("RBFNNController", lambda p: p["core"]["estimator"]["w"][1].pop(), "core.estimator.w[1] has 8 entries"),
+        ("RBFNNController", lambda p: p["vars"].update(Gamma_w=-1.0), "parameter Gamma_w = -1.0"),
+        ("ESOController", lambda p: p["core"]["estimator"].update(dw_hat=[0.0, 10**400, 0.0]), "a double can hold"),
+        ("USDEController", lambda p: p.pop("dirty"), "lacks ['dirty']"),
+        ("AttitudeReference", lambda p: p["vars"].update(mode=True), "variable mode = True is not a finite Integer"),
+    ],
+)
+def test_a_state_with_bad_content_is_refused_at_set(fmu_dir, model, change, reason):
+    """A sealed state whose content this model cannot restore (NaN time, NaN output, a list of another length, a
+    parameter out of range, a 400-digit number, a missing entry, a wrong type): fmi2SetFMUstate is fmi2Fatal with an
+    error log naming the entry, and the instance runs on exactly as before."""
+    from fmpy.fmi1 import FMICallException
+
+    from .fmi_helpers import Driven
+
+    d, twin = Driven(fmu_dir / f"{model}.fmu", "inst"), Driven(fmu_dir / f"{model}.fmu", "twin")
+    try:
+        for x in (d, twin):
+            x.step(1e-3)
+        bad = _sealed_variant(bytes(d.slave.serializeFMUstate(d.slave.getFMUstate())), change)
+        state = d.slave.deSerializeFMUstate(bad)
+        with pytest.raises(FMICallException) as exc:
+            d.slave.setFMUstate(state)
+        assert exc.value.status == 4
+        errors = [m for m in d.messages if m.startswith("3:")]
+        assert len(errors) == 1 and errors[0].startswith("3:inst: fmi2SetFMUstate: ") and reason in errors[0], errors
+        names = [v.name for v in d.md.modelVariables if v.causality == "output"]
+        for x in (d, twin):
+            x.step(1e-3)
+        assert d.get(*names) == twin.get(*names)
+    finally:
+        d.free()
+        twin.free()
+
+
+@pytest.mark.integration
+def test_a_damaged_or_foreign_serialized_state_is_refused_at_deserialize(fmu_dir):
+    """A flipped bit, a truncated or extended blob, another format version, another FMU version: fmi2DeSerializeFMUstate
+    is fmi2Fatal and the log says which (checksum, length, version)."""
+    from fmpy.fmi1 import FMICallException
+
+    from fmu_src import fmu_state
+
+    from .fmi_helpers import Driven
+    from .state_fuzz import sealed_raw
+
+    d = Driven(fmu_dir / "QuadrotorPlant.fmu", "inst")
+    try:
+        good = bytes(d.slave.serializeFMUstate(d.slave.getFMUstate()))
+        body = good[good.index(b"{") : -32]
+        flipped = bytearray(good)
+        flipped[len(good) // 2] ^= 4
+        cases = [
+            (bytes(flipped), "its checksum does not match"),
+            (good[:-1], f"{len(good) - 1} bytes, its header announces {len(good)}"),
+            (good + b"\0", "bytes appended or a length altered"),
+            (sealed_raw(fmu_state.FORMAT_VERSION + 1, "QuadrotorPlant", "1.0.0", body), "format version 2"),
+            (sealed_raw(fmu_state.FORMAT_VERSION, "QuadrotorPlant", "0.9.0", body), "version 0.9.0 of QuadrotorPlant"),
+            (sealed_raw(fmu_state.FORMAT_VERSION, "ESOController", "1.0.0", body), "saved by a ESOController instance"),
+        ]
+        for blob, reason in cases:
+            with pytest.raises(FMICallException) as exc:
+                d.slave.deSerializeFMUstate(blob)
+            assert exc.value.status == 4 and reason in d.messages[-1], (reason, d.messages[-1])
+        d.slave.setFMUstate(d.slave.deSerializeFMUstate(good))  # the instance still takes its own state
+        d.step(1e-3)
+    finally:
+        d.free()
+
+
+@pytest.mark.integration
+def test_state_fuzzer_never_crashes_hangs_or_yields_nan(fmu_dir):
+    """Seeded fuzzing of serialized states (bit flips, truncation, appended bytes, other models, other versions, content
+    re-sealed with NaN, Inf, huge numbers, wrong types and lengths) on all seven Python FMUs, bounded in time: the
+    host process never dies or hangs, a refused state leaves the instance as it was, no output is ever non-finite,
+    and every damaged envelope is refused."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "tests.state_fuzz", str(fmu_dir), "16", "60", "40"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-3000:])
+    report = json.loads(proc.stdout.splitlines()[-1])["models"]
+    assert sorted(report) == sorted(MODELS)
+    for model, r in report.items():
+        assert r["violations"] == [], (model, r["violations"])
+        assert r["cases"] >= 20, (model, r)
+        accepted = [k for k in r["counts"] if k.endswith("accepted")]
+        assert all(k.startswith("content") for k in accepted), (model, r["counts"])
+    kinds = {k.split()[0] for r in report.values() for k in r["counts"]}
+    assert kinds == {"flip", "truncate", "append", "other_model", "other_version", "content"}
