@@ -36,7 +36,6 @@ other call gives fmi2OK, or fmi2Fatal when the Python method raises. There is no
 from __future__ import annotations
 
 import ctypes
-import json
 import math
 import sys
 import weakref
