@@ -10,7 +10,7 @@ import sys
 import threading
 
 from . import __version__
-from .errors import RUN_ERRORS, USER_ERRORS, Interrupted
+from .errors import RUN_ERRORS, USER_ERRORS, Interrupted, abbreviate
 
 # Subcommand name -> module that defines `add_parser(subparsers)`; each module's handler returns an exit code.
 COMMANDS = {
@@ -30,8 +30,9 @@ def _sigterm_as_interrupt() -> None:
 
 
 def _one_line(exc: BaseException) -> str:
+    """The exception's text on one line, long values abbreviated (errors.abbreviate)."""
     lines = [ln for ln in str(exc).splitlines() if ln.strip()]
-    return " ".join(ln.strip() for ln in lines) if lines else type(exc).__name__
+    return abbreviate(" ".join(ln.strip() for ln in lines)) if lines else type(exc).__name__
 
 
 def main(argv: list[str] | None = None) -> int:

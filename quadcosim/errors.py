@@ -8,6 +8,35 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def abbreviate(text: str, limit: int = 2000, word: int = 200) -> str:
+    """`text` with every run of more than `word` characters without a space cut to its start and its length, and the
+    whole cut to `limit` characters: a one-line message never echoes a 10 MB value or a 400-digit number whole."""
+    out, pos = [], 0
+    for piece in text.split(" "):
+        if len(piece) > word:
+            piece = f"{piece[: word // 4]}...({len(piece):,} characters)"
+        out.append(piece)
+        pos += len(piece) + 1
+        if pos > limit:
+            break
+    line = " ".join(out)
+    return line if len(line) <= limit else f"{line[: limit - 40]}... ({len(text):,} characters in all)"
+
+
+def shown(value: object, limit: int = 80) -> str:
+    """repr(value) for a message, abbreviated: an integer of many digits as its first digits and their count, a long
+    text as its start and its length."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        try:
+            text = str(value)
+        except ValueError:  # more digits than Python converts
+            return "an integer of more than 4300 digits"
+        digits = len(text.lstrip("-"))
+        return text if len(text) <= limit else f"{text[:12]}... (an integer of {digits} digits)"
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[: max(limit - 30, 10)]}... ({len(text):,} characters)"
+
+
 class UsageError(Exception):
     """A user mistake on the command line or in an input file (exit status 2)."""
 
@@ -16,9 +45,9 @@ class ScenarioError(ValueError):
     """A scenario or sweep file is wrong; str() is the one message for the user (exit status 2)."""
 
     def __init__(self, source: str | Path, key: str, message: str) -> None:
-        self.source, self.key, self.detail = str(source), key, message
+        self.source, self.key, self.detail = str(source), key, abbreviate(message)
         where = f"{self.source}: {key}: " if key else f"{self.source}: "
-        super().__init__(where + message)
+        super().__init__(where + self.detail)
 
 
 class SimulationError(RuntimeError):
@@ -49,6 +78,11 @@ class RecordError(Exception):
 
 class SweepSetupError(Exception):
     """The cluster cannot run this sweep: no dask, unreachable scheduler, FMUs the workers cannot read (exit status 2)."""
+
+
+class FmuError(UsageError):
+    """An FMU file that cannot run here (no binary for this platform, another model's binary, missing FMI functions):
+    the message names the file and what is wrong (exit status 2)."""
 
 
 class FolderBusy(UsageError):

@@ -92,7 +92,8 @@ def test_second_writer_is_refused_naming_folder_and_process(tmp_path):
 
 
 def test_stale_lock_and_leftovers_of_dead_processes_are_taken_over(tmp_path):
-    """A lock file of a dead pid does not block; temporaries of dead pids go; an .old- folder comes back."""
+    """A lock file of a dead pid does not block; staging folders of dead pids go; an .old- folder comes back; a user's
+    folder that only looks like a temporary by its name stays."""
     out = tmp_path / "out"
     with R.ResultFolder(out) as rf:
         (rf.path / "metrics.json").write_text("{}")
@@ -101,11 +102,15 @@ def test_stale_lock_and_leftovers_of_dead_processes_are_taken_over(tmp_path):
     dead.wait()
     (tmp_path / "out.lock").write_text(f"{dead.pid}\n")
     (tmp_path / f"out.tmp-{dead.pid}-abc").mkdir()
+    R.write_folder_manifest(tmp_path / f"out.tmp-{dead.pid}-abc", "stage", pid=dead.pid)
+    (tmp_path / f"out.tmp-{dead.pid}-mine").mkdir()
+    (tmp_path / f"out.tmp-{dead.pid}-mine" / "notes.md").write_text("keep")
     os.replace(out, tmp_path / f"out.old-{dead.pid}-abc")  # a kill between the two renames of a commit
     with R.ResultFolder(out) as rf:
         assert not (tmp_path / f"out.tmp-{dead.pid}-abc").exists()
         assert R.read_manifest(out) is not None  # the previous run moved back
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", f"out.tmp-{dead.pid}-mine"]
+    assert (tmp_path / f"out.tmp-{dead.pid}-mine" / "notes.md").read_text() == "keep"
 
 
 @pytest.mark.parametrize("kind", ["file", "under_file", "foreign"])
@@ -120,6 +125,93 @@ def test_bad_out_folders_are_refused(tmp_path, kind):
     with pytest.raises(UsageError, match="--out"):
         R.check_out_dir(target)
     assert (tmp_path / "mine" / "thesis.tex").read_text() == "precious"
+
+
+@pytest.mark.parametrize(
+    "layout,listed",
+    [
+        ({"metrics.json": "{}", "notes.md": "mine", "data.csv": "1,2"}, ["data.csv", "metrics.json", "notes.md"]),
+        ({"manifest.json": '{"files": {}}', "thesis.tex": "x"}, ["manifest.json", "thesis.tex"]),
+        ({"manifest.json": '{"quadcosim": "run", "format": 99, "files": {}}'}, ["manifest.json"]),
+        ({"manifest.json": '{"quadcosim": "sweep", "format": 1, "files": []}', "a.txt": "x"}, ["a.txt", "manifest.json"]),
+    ],
+)
+def test_a_folder_is_ours_only_by_its_marked_manifest(tmp_path, layout, listed):
+    """Result files by name, a manifest without the quadcosim marker, of an unknown format or of another kind: the
+    folder is not a run's result folder; check_out_dir refuses it naming every entry, and nothing is touched."""
+    from quadcosim.errors import UsageError
+
+    out = tmp_path / "out"
+    out.mkdir()
+    for name, text in layout.items():
+        (out / name).write_text(text)
+    with pytest.raises(UsageError) as exc:
+        R.check_out_dir(out, "--out", "run")
+    for name in listed:
+        assert repr(name) in str(exc.value), (name, str(exc.value))
+    assert {p.name: p.read_text() for p in out.iterdir()} == layout
+
+
+def test_a_result_folder_with_a_users_file_added_is_refused(tmp_path):
+    """A complete run folder into which the user put notes.md (and a symlink to their data) is refused, naming only
+    those; the run's own files are ours. Removed again, the folder is replaced as before."""
+    from quadcosim.errors import UsageError
+
+    out = tmp_path / "out"
+    with R.ResultFolder(out) as rf:
+        (rf.path / "metrics.json").write_text("{}")
+        (rf.path / "figures").mkdir()
+        (rf.path / "figures" / "a.png").write_bytes(b"png")
+        rf.commit()
+    (out / "notes.md").write_text("mine")
+    (tmp_path / "data").mkdir()
+    (out / "figures" / "link").symlink_to(tmp_path / "data")
+    with pytest.raises(UsageError) as exc:
+        R.ResultFolder(out).__enter__()
+    msg = str(exc.value)
+    assert "'notes.md'" in msg and "'figures/link'" in msg and "metrics.json" not in msg and "a.png" not in msg
+    (out / "notes.md").unlink()
+    (out / "figures" / "link").unlink()
+    with R.ResultFolder(out) as rf:
+        rf.commit()
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json"] and (tmp_path / "data").is_dir()
+
+
+def test_a_lock_file_that_is_not_ours_is_left_alone(tmp_path):
+    """`out.lock` holding someone's text is not taken for a lock: UsageError naming it, and its content kept."""
+    from quadcosim.errors import UsageError
+
+    (tmp_path / "out.lock").write_text("my shopping list\n")
+    with pytest.raises(UsageError, match="not a lock file of quadcosim"):
+        R.ResultFolder(tmp_path / "out").__enter__()
+    assert (tmp_path / "out.lock").read_text() == "my shopping list\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.lock"]
+
+
+def test_a_forked_child_does_not_hold_the_lock(tmp_path):
+    """The lock belongs to the process that took it: when that process dies without releasing it (SIGKILL) while a
+    forked child of it (the writer helper) lives on, the folder can be locked again at once."""
+    script = (
+        "import os, sys, time\n"
+        "from pathlib import Path\n"
+        "from quadcosim.cosim.results import FolderLock\n"
+        f"FolderLock(Path({str(tmp_path / 'out')!r})).acquire()\n"
+        "pid = os.fork()\n"
+        "if pid == 0:\n"
+        "    time.sleep(30)\n"
+        "    os._exit(0)\n"
+        "print(pid, flush=True)\n"
+        "os._exit(0)\n"  # dies holding the lock, as after a SIGKILL
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, cwd=ROOT)
+    child = int(proc.stdout.split()[0])
+    try:
+        assert R.pid_alive(child)
+        lock = R.FolderLock(tmp_path / "out")
+        lock.acquire()  # not FolderBusy: the child does not hold it
+        lock.release()
+    finally:
+        os.kill(child, signal.SIGKILL)
 
 
 # -- command line: one message, exit 2 -------------------------------------------------------------------------
@@ -326,6 +418,29 @@ def test_sigterm_is_a_clean_stop(fmu_dir, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
     tmp = Path(os.environ.get("TMPDIR", "/tmp"))
     assert not [n for n in os.listdir(tmp) if n.startswith(f"{EXTRACT_PREFIX}{proc.pid}-")]
+
+
+@pytest.mark.integration
+def test_after_a_sigkill_the_next_run_is_not_refused(fmu_dir, tmp_path):
+    """SIGKILL of `quadcosim run` while its forked writer helper runs: a run started at once on the same folder is not
+    refused (the lock died with the run, not with the helper) and completes."""
+    path = scenario(tmp_path, stop=500.0)
+    short_run = scenario(tmp_path, "short.toml", stop=0.2)
+    out = tmp_path / "out"
+    proc = _start_run(path, fmu_dir, out)
+    deadline = time.time() + 60
+    helpers: list[str] = []
+    while time.time() < deadline and not helpers:
+        helpers = subprocess.run(["ps", "-o", "pid=", "--ppid", str(proc.pid)], capture_output=True, text=True).stdout.split()
+        time.sleep(0.05)
+    assert helpers, "the run forked no writer helper"
+    time.sleep(0.5)
+    proc.kill()
+    proc.wait(30)
+    second = _start_run(short_run, fmu_dir, out)
+    _, err = second.communicate(timeout=120)
+    assert second.returncode == 0, err
+    assert R.read_manifest(out) is not None
 
 
 @pytest.mark.integration
@@ -635,3 +750,62 @@ def test_state_fuzzer_never_crashes_hangs_or_yields_nan(fmu_dir):
         assert all(k.startswith("content") for k in accepted), (model, r["counts"])
     kinds = {k.split()[0] for r in report.values() for k in r["counts"]}
     assert kinds == {"flip", "truncate", "append", "other_model", "other_version", "content"}
+
+
+# -- FMU files that cannot run here (issue 16): named before anything is loaded -----------------------------------
+
+
+def _rezip(src: Path, dst: Path, drop: tuple[str, ...] = (), put: dict[str, bytes] | None = None) -> Path:
+    """A copy of the FMU `src` without the members starting with `drop`, with the members `put` replaced or added."""
+    put = put or {}
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            if info.filename.startswith(drop) or info.filename in put:
+                continue
+            zout.writestr(info, zin.read(info))
+        for name, data in put.items():
+            zout.writestr(name, data)
+    return dst
+
+
+def _hostile_fmus(fmu_dir: Path, native_dir: Path, tmp: Path) -> dict[str, tuple[Path, str]]:
+    """name -> (a broken QuadrotorPlant FMU, the words its refusal must contain)."""
+    import _ctypes
+
+    nat = native_dir / "fmi2"
+    so = "binaries/linux64/QuadrotorPlant.so"
+    eso = zipfile.ZipFile(nat / "ESOController.fmu").read("binaries/linux64/ESOController.so")
+    script = zipfile.ZipFile(fmu_dir / "ESOController.fmu").read("resources/slavemodule.txt")
+    return {
+        "no_binary": (_rezip(nat / "QuadrotorPlant.fmu", tmp / "nobin.fmu", drop=("binaries/linux64/",)), "no binary for linux64"),
+        "foreign_binary": (
+            _rezip(nat / "QuadrotorPlant.fmu", tmp / "foreign.fmu", put={so: eso}),
+            "binary of model ESOController in an FMU of model QuadrotorPlant",
+        ),
+        "foreign_script": (
+            _rezip(fmu_dir / "QuadrotorPlant.fmu", tmp / "script.fmu", put={"resources/slavemodule.txt": script}),
+            "slave script of model ESOController in an FMU of model QuadrotorPlant",
+        ),
+        "no_symbols": (
+            _rezip(nat / "QuadrotorPlant.fmu", tmp / "nosym.fmu", put={so: Path(_ctypes.__file__).read_bytes()}),
+            "lacks 34 of the 34 FMI 2 functions",
+        ),
+        "not_elf": (_rezip(nat / "QuadrotorPlant.fmu", tmp / "notelf.fmu", put={so: b"MZ" + b"\0" * 200}), "not a shared library"),
+    }
+
+
+@pytest.mark.integration
+def test_fmus_that_cannot_run_here_are_named_before_loading(fmu_dir, native_dir, tmp_path, capsys):
+    """An FMU without a binary for this platform, with another model's binary or slave script, with a binary lacking
+    the FMI functions or one that is no shared library: `quadcosim run` exits 2 with one message naming the file and
+    what is wrong; the master refuses the same FMU (FmuError) when it is handed one directly."""
+    from quadcosim.cosim.master import ComponentSpec, Instance
+    from quadcosim.errors import FmuError
+
+    for name, (fmu, words) in _hostile_fmus(fmu_dir, native_dir, tmp_path).items():
+        path = scenario(tmp_path, f"{name}.toml", **{'fmu = "QuadrotorPlant"': f'fmu = "{fmu}"\nrole = "plant"'})
+        code, err = cli(capsys, "run", str(path), "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / f"out_{name}"))
+        assert code == 2, (name, err)
+        one_message(err, fmu.name, words)
+        with pytest.raises(FmuError, match=words):
+            Instance(ComponentSpec("plant", fmu, "plant"), [])

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from quadcosim import cli
+from quadcosim.cosim.results import write_folder_manifest
 from quadcosim.errors import ScenarioError
 from quadcosim.sweeps import parse as SW
 from quadcosim.sweeps.plan import run_id
@@ -296,6 +297,7 @@ def test_existing_record_without_resume_exits_2(fmu_dir, tmp_path, capsys):
     sweep = SW.load(path, fmu_dir)
     out = tmp_path / "out"
     RunRecord(out / "runs.csv", columns_for(sweep.varied, sweep.recorded_metrics), resume=False).close()
+    write_folder_manifest(out, "sweep", folders=["runs"], files=["sweep.json", "runs.csv"], summary=[])
     before = (out / "runs.csv").read_bytes()
     rc = cli.main(["sweep", str(path), "--fmu-dir", str(fmu_dir), "--out", str(out), "--no-progress"])
     assert rc == 2 and "--resume" in capsys.readouterr().err

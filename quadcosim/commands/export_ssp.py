@@ -30,9 +30,7 @@ def handle(args) -> int:
     if out.suffix != ".ssp":
         # libcosim (and other SSP importers) recognise an archive by its extension.
         raise UsageError(f"-o {out}: the file name must end in .ssp")
-    if out.is_dir():
-        raise UsageError(f"-o {out}: is a folder; give a file name ending in .ssp")
-    export_ssp(sc, out)
+    export_ssp(sc, out)  # refuses a folder, or a file there that is not an SSP archive it wrote
     print(
         f"wrote {out}  ({len(sc.components)} components, {len(sc.connections)} connections, "
         f"{sc.start:g}-{sc.stop:g} s, step {sc.step:g} s)"

@@ -6,7 +6,7 @@ import os
 import sys
 from pathlib import Path
 
-from ..errors import UsageError
+from ..errors import UsageError, shown
 from .build import add_fmus_option
 
 
@@ -56,7 +56,7 @@ def _check_scheduler(url: str) -> None:
         parts = urlsplit(url)
         port = parts.port
     except ValueError as exc:
-        raise UsageError(f"--scheduler {url!r}: not an address ({exc}); expected e.g. tcp://host:8786") from None
+        raise UsageError(f"--scheduler {shown(url)}: not an address ({exc}); expected e.g. tcp://host:8786") from None
     if (
         any(ord(ch) < 33 for ch in url)
         or parts.scheme not in schemes
@@ -64,7 +64,7 @@ def _check_scheduler(url: str) -> None:
         or (port is None and parts.scheme != "inproc")
     ):
         raise UsageError(
-            f"--scheduler {url!r}: expected SCHEME://HOST:PORT with SCHEME one of {', '.join(schemes)} (e.g. tcp://host:8786)"
+            f"--scheduler {shown(url)}: expected SCHEME://HOST:PORT with SCHEME one of {', '.join(schemes)} (e.g. tcp://host:8786)"
         )
 
 

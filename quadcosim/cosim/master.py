@@ -55,6 +55,7 @@ from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
 from ..errors import InitializationError, SimulationError
+from ..fmus.inspect import check_fmu
 from .sink import Column, Sink
 
 ROLE_ORDER = {"controller": 0, "plant": 1, "reference": 2}
@@ -178,9 +179,8 @@ class Instance:
         self.md = read_model_description(str(spec.fmu))
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.log = log
+        check_fmu(spec.fmu, self.md)  # FmuError naming the file before FMPy loads any of it
         unzip = _Extracted.get(spec.fmu)
-        if self.md.coSimulation is None:
-            raise SimulationError(f"{spec.name}: {spec.fmu} is not a Co-Simulation FMU", instance=spec.name)
         self.api = FMI3_API if self.md.fmiVersion.startswith("3") else FMI2_API
         slave_class = FMU3Slave if self.api.version == 3 else FMU2Slave
         self.slave = slave_class(

@@ -36,9 +36,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ..errors import ScenarioError
+from ..errors import FmuError, ScenarioError, abbreviate, shown
 from ..fmus.catalog import DEFAULT_KIND, FMU_DIR, FMU_KINDS, MODELS, kind_dir
 from ..fmus.catalog import ROLES as KNOWN_ROLES
+from ..fmus.inspect import check_fmu
 from .master import ALGORITHMS, ComponentSpec, Connection, Master
 
 ROLES = ("plant", "controller", "reference")
@@ -132,7 +133,7 @@ def fmu_dir_default(kind: str = DEFAULT_KIND) -> Path:
 def check_kind(source, key: str, kind: Any) -> str:
     """`kind` is one of FMU_KINDS (else a ScenarioError naming `key`)."""
     if not isinstance(kind, str) or kind not in FMU_KINDS:
-        raise ScenarioError(source, key, f"{kind!r}: must be one of {', '.join(FMU_KINDS)}")
+        raise ScenarioError(source, key, f"{shown(kind)}: must be one of {', '.join(FMU_KINDS)}")
     return kind
 
 
@@ -151,12 +152,16 @@ def _type_name(t: type) -> str:
 def _expect(source, key, value, typ):
     if typ is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(source, key, f"expected a number, got {value!r}")
-        if not math.isfinite(value):
-            raise ScenarioError(source, key, f"expected a finite number, got {value!r}")
-        return float(value)
+            raise ScenarioError(source, key, f"expected a number, got {shown(value)}")
+        try:
+            number = float(value)
+        except OverflowError:  # an integer beyond the doubles
+            raise ScenarioError(source, key, f"expected a finite number, got {shown(value)}") from None
+        if not math.isfinite(number):
+            raise ScenarioError(source, key, f"expected a finite number, got {shown(value)}")
+        return number
     if not isinstance(value, typ):
-        raise ScenarioError(source, key, f"expected {_type_name(typ)}, got {value!r}")
+        raise ScenarioError(source, key, f"expected {_type_name(typ)}, got {shown(value)}")
     return value
 
 
@@ -191,10 +196,10 @@ def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]
         v = variables.get(pname)
         if v is None or v.causality != "parameter":
             names = sorted(n for n, x in variables.items() if x.causality == "parameter")
-            raise ScenarioError(source, key, f"{comp.model} has no parameter {pname!r}; its parameters: {', '.join(names)}")
+            raise ScenarioError(source, key, f"{comp.model} has no parameter {shown(pname)}; its parameters: {', '.join(names)}")
         if v.type in ("Integer", "Int32"):  # FMI 2 and FMI 3 names
             if isinstance(value, bool) or not (isinstance(value, int) or (isinstance(value, float) and value.is_integer())):
-                raise ScenarioError(source, key, f"expected an integer, got {value!r}")
+                raise ScenarioError(source, key, f"expected an integer, got {shown(value)}")
             value = int(value)
         elif v.type in ("Real", "Float64"):
             value = _expect(source, key, value, float)
@@ -202,7 +207,7 @@ def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]
         hi = float(v.max) if v.max is not None else None
         if (lo is not None and value < lo) or (hi is not None and value > hi):
             raise ScenarioError(
-                source, key, f"{value!r} is outside the allowed range [{v.min}, {v.max}] ({v.unit or ''}; {v.description})"
+                source, key, f"{shown(value)} is outside the allowed range [{v.min}, {v.max}] ({v.unit or ''}; {v.description})"
             )
         params[pname] = value
     merged = {n: (float(x.start) if x.start is not None else None) for n, x in variables.items() if x.causality == "parameter"}
@@ -249,7 +254,7 @@ def _check_constraints(source, comp: ComponentDef, merged: dict[str, Any], param
             )
     for name in POSITIVE:
         if name in params and not params[name] > 0:
-            raise ScenarioError(source, f"components.{comp.name}.parameters.{name}", f"{params[name]!r}: must be > 0")
+            raise ScenarioError(source, f"components.{comp.name}.parameters.{name}", f"{shown(params[name])}: must be > 0")
 
 
 def parse(
@@ -270,7 +275,7 @@ def parse(
     if not NAME_RE.fullmatch(name):
         key = "scenario.name" if vals.get("name") else "scenario.name (default: the file name)"
         raise ScenarioError(
-            source, key, f"{name!r}: a name is used as a folder name: 1 to 128 of A-Z a-z 0-9 . _ -, not starting with '.'"
+            source, key, f"{shown(name)}: a name is used as a folder name: 1 to 128 of A-Z a-z 0-9 . _ -, not starting with '.'"
         )
     return Scenario(
         name=name,
@@ -303,9 +308,9 @@ def _settings(
     stop = vals.get("stop", 80.0)
     step = vals.get("step", 0.001)
     if step <= 0:
-        raise ScenarioError(source, "scenario.step", f"{step!r}: must be > 0")
+        raise ScenarioError(source, "scenario.step", f"{shown(step)}: must be > 0")
     if stop <= start:
-        raise ScenarioError(source, "scenario.stop", f"{stop!r}: must be greater than start = {start!r}")
+        raise ScenarioError(source, "scenario.stop", f"{shown(stop)}: must be greater than start = {shown(start)}")
     if (stop - start) / step > MAX_STEPS:
         raise ScenarioError(
             source,
@@ -320,7 +325,7 @@ def _settings(
         )
     algorithm = vals.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
-        raise ScenarioError(source, "scenario.algorithm", f"{algorithm!r}: must be one of {', '.join(ALGORITHMS)}")
+        raise ScenarioError(source, "scenario.algorithm", f"{shown(algorithm)}: must be one of {', '.join(ALGORITHMS)}")
     if fmus is not None:
         vals["fmus"] = check_kind(source, "--fmus", fmus)
     kind = vals["fmus"] = check_kind(source, "scenario.fmus", vals.get("fmus", DEFAULT_KIND))
@@ -339,7 +344,7 @@ def _components(comps_raw: Any, source, fmu_dir: Path, base_dir: Path | None) ->
     for cname in comps_raw:
         if not INSTANCE_RE.fullmatch(cname):
             raise ScenarioError(
-                source, f"components.{cname!r}", "an instance name: a letter or _, then up to 63 of A-Z a-z 0-9 _"
+                source, f"components.{shown(cname)}", "an instance name: a letter or _, then up to 63 of A-Z a-z 0-9 _"
             )
     return {cname: _component(cname, craw, source, fmu_dir, base_dir) for cname, craw in comps_raw.items()}
 
@@ -360,7 +365,7 @@ def _component(cname: str, craw: Any, source, fmu_dir: Path, base_dir: Path | No
     else:
         if fmu_ref not in MODELS:
             raise ScenarioError(
-                source, prefix + ".fmu", f"unknown model {fmu_ref!r}; known: {', '.join(MODELS)} (or a path to a .fmu file)"
+                source, prefix + ".fmu", f"unknown model {shown(fmu_ref)}; known: {', '.join(MODELS)} (or a path to a .fmu file)"
             )
         model, path = fmu_ref, fmu_dir / f"{fmu_ref}.fmu"
     if not path.is_file():
@@ -369,12 +374,16 @@ def _component(cname: str, craw: Any, source, fmu_dir: Path, base_dir: Path | No
         _variables(path)
     except Exception as exc:  # a corrupt zip, no modelDescription.xml, bad XML: FMPy's many exception types
         raise ScenarioError(source, prefix + ".fmu", f"{path}: not a valid FMU ({_fmu_problem(exc)})") from None
+    try:
+        check_fmu(path)  # a binary for this platform, of this model, with the FMI functions
+    except FmuError as exc:
+        raise ScenarioError(source, prefix + ".fmu", str(exc)) from None
     role = craw.get("role", KNOWN_ROLES.get(model))
     if role is None:
         raise ScenarioError(source, prefix + ".role", f"missing for FMU {model}; one of {', '.join(ROLES)}")
     role = _expect(source, prefix + ".role", role, str)
     if role not in ROLES:
-        raise ScenarioError(source, prefix + ".role", f"{role!r}: must be one of {', '.join(ROLES)}")
+        raise ScenarioError(source, prefix + ".role", f"{shown(role)}: must be one of {', '.join(ROLES)}")
     comp = ComponentDef(cname, model, path, role, {})
     params = dict(_expect(source, prefix + ".parameters", craw.get("parameters", {}), dict))
     _check_parameters(source, prefix + ".parameters", comp, params)
@@ -396,7 +405,7 @@ def _connections(conns_raw: Any, source, components: dict[str, ComponentDef]) ->
             )
         return standard_connections(roles["controller"][0], roles["plant"][0], roles["reference"][0])
     if not isinstance(conns_raw, list):
-        raise ScenarioError(source, "connections", f'expected "standard" or a list of tables, got {conns_raw!r}')
+        raise ScenarioError(source, "connections", f'expected "standard" or a list of tables, got {shown(conns_raw)}')
     connections = []
     for i, c in enumerate(conns_raw):
         key = f"connections[{i}]"
@@ -418,17 +427,18 @@ def _check_connections(connections: list[Connection], source, components: dict[s
             inst, _, var = ref.partition(".")
             key = f"connections[{i}].{side}"
             if inst not in components:
-                raise ScenarioError(source, key, f"{ref!r}: no component {inst!r}; components: {', '.join(components)}")
+                raise ScenarioError(source, key, f"{shown(ref)}: no component {shown(inst)}; components: {', '.join(components)}")
             v = _variables(components[inst].fmu).get(var)
             if v is None or v.causality != causality:
                 names = sorted(n for n, x in _variables(components[inst].fmu).items() if x.causality == causality)
                 raise ScenarioError(
                     source,
                     key,
-                    f"{ref!r}: {components[inst].model} has no {causality} {var!r}; its {causality}s: {', '.join(names)}",
+                    f"{shown(ref)}: {components[inst].model} has no {causality} {shown(var)}; "
+                    f"its {causality}s: {', '.join(names)}",
                 )
         if c.dst in seen_dst:
-            raise ScenarioError(source, f"connections[{i}].to", f"{c.dst!r} is connected twice")
+            raise ScenarioError(source, f"connections[{i}].to", f"{shown(c.dst)} is connected twice")
         seen_dst.add(c.dst)
 
 
@@ -467,13 +477,13 @@ def _check_wiring(
     for i, ref in enumerate(unconnected):
         key = f"scenario.unconnected[{i}]"
         if not isinstance(ref, str):
-            raise ScenarioError(source, key, f"expected a string 'instance.input', got {ref!r}")
+            raise ScenarioError(source, key, f"expected a string 'instance.input', got {shown(ref)}")
         inst, _, var = ref.partition(".")
         comp = components.get(inst)
         if comp is None or getattr(_variables(comp.fmu).get(var), "causality", None) != "input":
-            raise ScenarioError(source, key, f"{ref!r} is not an input of a component")
+            raise ScenarioError(source, key, f"{shown(ref)} is not an input of a component")
         if ref in connected:
-            raise ScenarioError(source, key, f"{ref!r} is connected; list only inputs left at their start value")
+            raise ScenarioError(source, key, f"{shown(ref)} is connected; list only inputs left at their start value")
         left.append(ref)
     for comp in components.values():
         if comp.role not in ROLES:
@@ -525,16 +535,51 @@ def _check_loops(connections: list[Connection], source, components: dict[str, Co
             visit(node)
 
 
+# Limits on what an input file may hold (a mistake or a hostile file is one message, never a traceback or a hang).
+MAX_FILE_BYTES = 64 << 20
+MAX_DEPTH = 32  # levels of tables and arrays (the deepest a scenario or sweep file needs is 4)
+INT_RANGE = (-(2**63), 2**63 - 1)  # TOML integers are 64-bit (tomllib reads any size)
+
+
 def read_toml(path: Path) -> dict[str, Any]:
-    """The parsed TOML document at `path`; a missing file or bad TOML is one ScenarioError."""
+    """The parsed TOML document at `path`; a missing, huge or unreadable file, bad TOML, nesting deeper than
+    MAX_DEPTH levels or an integer beyond 64 bits is one ScenarioError."""
     if not path.is_file():
         raise ScenarioError(path, "", "file not found")
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ScenarioError(path, "", f"{size:,} bytes; an input file may have at most {MAX_FILE_BYTES:,}")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(path, "", f"not valid TOML: {exc}") from None
     except UnicodeDecodeError as exc:
         raise ScenarioError(path, "", f"not UTF-8 text: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(path, "", f"arrays or inline tables nested too deeply (at most {MAX_DEPTH} levels)") from None
+    except ValueError as exc:  # an integer of more digits than Python converts
+        raise ScenarioError(path, "", f"not readable: {exc}") from None
+    check_limits(path, data)
+    return data
+
+
+def check_limits(source: str | Path, data: Any) -> None:
+    """Refuse (ScenarioError naming the key) nesting deeper than MAX_DEPTH and integers beyond 64 bits; iterative,
+    so that no depth of input can exhaust the stack."""
+    todo: list[tuple[Any, str, int]] = [(data, "", 0)]
+    while todo:
+        value, key, depth = todo.pop()
+        if isinstance(value, dict):
+            items = [(f"{key}.{k}" if key else str(k), v) for k, v in value.items()]
+        elif isinstance(value, list):
+            items = [(f"{key}[{j}]", v) for j, v in enumerate(value)]
+        else:
+            if isinstance(value, int) and not isinstance(value, bool) and not INT_RANGE[0] <= value <= INT_RANGE[1]:
+                raise ScenarioError(source, abbreviate(key, 120), f"{shown(value)}: TOML integers are 64-bit")
+            continue
+        if depth >= MAX_DEPTH:
+            raise ScenarioError(source, abbreviate(key, 120), f"nested more than {MAX_DEPTH} levels deep")
+        todo.extend((v, k, depth + 1) for k, v in items)
 
 
 def load(path: str | Path, fmu_dir: Path | None = None, fmus: str | None = None) -> Scenario:

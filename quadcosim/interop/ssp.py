@@ -34,7 +34,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from ..cosim.master import ROLE_ORDER
-from ..cosim.results import atomic_write_bytes
+from ..cosim.results import atomic_write_bytes, check_out_file
 from ..cosim.scenario import Scenario
 from ..errors import UsageError
 
@@ -43,6 +43,7 @@ SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 QC = "urn:quadcosim:ssp-annotations"
+GENERATION_TOOL = "quadcosim export-ssp"  # the SSD attribute that marks an archive as ours (it may be replaced)
 OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 # libcosim's parser matches the literal prefixes "ssd:", "ssc:", "ssv:", "osp:" (OMSimulator's "oms:"): keep these.
 PREFIXES = {"ssd": SSD, "ssc": SSC, "ssv": SSV, "osp": OSP, "qc": QC, "oms": OMS}
@@ -88,7 +89,7 @@ def system_structure(sc: Scenario) -> bytes:
         ET.register_namespace(prefix, uri)
     sources = _resource_names(sc)
     root = ET.Element(
-        _q("ssd", "SystemStructureDescription"), {"name": sc.name, "version": "1.0", "generationTool": "quadcosim export-ssp"}
+        _q("ssd", "SystemStructureDescription"), {"name": sc.name, "version": "1.0", "generationTool": GENERATION_TOOL}
     )
     sys_attrs = {"name": sc.name, **({"description": sc.description} if sc.description else {})}
     system = ET.SubElement(root, _q("ssd", "System"), sys_attrs)
@@ -204,8 +205,23 @@ def ssp_bytes(sc: Scenario) -> bytes:
     return buf.getvalue()
 
 
-def export_ssp(sc: Scenario, path: str | Path) -> Path:
-    """Write the SSP archive of `sc` to `path` (atomically: a complete file or none) and return the path."""
+def export_ssp(sc: Scenario, path: str | Path, option: str = "-o") -> Path:
+    """Write the SSP archive of `sc` to `path` (atomically: a complete file or none) and return the path. An existing
+    file is replaced only when it is an SSP archive this command wrote (UsageError otherwise)."""
     path = Path(path)
+    check_out_file(path, option, written_by_us, "an SSP archive")
     atomic_write_bytes(path, ssp_bytes(sc))
     return path
+
+
+def written_by_us(path: Path) -> bool:
+    """Whether `path` is an SSP archive written by `quadcosim export-ssp` (its SystemStructure.ssd says so)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            info = z.getinfo("SystemStructure.ssd")
+            if info.file_size > 1 << 24:
+                return False
+            root = ET.fromstring(z.read(info))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError, ValueError, RuntimeError):
+        return False
+    return root.get("generationTool") == GENERATION_TOOL

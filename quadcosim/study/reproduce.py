@@ -29,7 +29,17 @@ from pathlib import Path
 from ..cosim import scenario as S
 from ..cosim.metrics import AXES, WINDOWS
 from ..cosim.provenance import provenance
-from ..cosim.results import atomic_write_json
+from ..cosim.results import (
+    FolderLock,
+    atomic_write_json,
+    check_out_dir,
+    clean_leftovers,
+    folder_manifest,
+    remove_tree,
+    stage_folder,
+    update_folder_manifest,
+    write_folder_manifest,
+)
 from ..cosim.sink import DEFAULT_FORMAT
 from ..errors import Interrupted, ScenarioError, UsageError
 from ..fmus.catalog import ROOT
@@ -208,8 +218,6 @@ def _stop_pool(pool: ProcessPoolExecutor, run_dirs: list[Path], grace: float = 0
     from ..cosim.master import clean_stale_extractions
 
     clean_stale_extractions()  # the FMUs unpacked by workers killed before they could remove them
-    from ..cosim.results import clean_leftovers
-
     for d in run_dirs:  # and the temporary run folders of workers killed before they could remove them
         clean_leftovers(d)
 
@@ -300,8 +308,6 @@ def run_study(
     tables.json, the figures and the report into `out`. With `resume`, a run whose folder is complete and
     matches (manifest identity: scenario and FMU files) is read back instead of run again. Ctrl-C, SIGINT or
     SIGTERM stop every worker at once and raise `Interrupted` (its message says what is left)."""
-    from ..cosim.results import FolderLock, check_out_dir
-
     t_start = time.perf_counter()
     scenario_dir = scenario_dir or scenario_dir_default()
     paths = {}
@@ -309,11 +315,7 @@ def run_study(
         p = scenario_dir / f"{entry.scenario}.toml"
         sc = S.load(p, fmu_dir)
         paths[entry.scenario] = (p, sc)
-    if not out.is_dir():
-        check_out_dir(out, "--out")  # a file, under a file, read-only: one message
-    out.mkdir(parents=True, exist_ok=True)
-    lock = FolderLock(out)
-    lock.acquire()
+    lock = open_study_folder(out)
     try:
         clean_incomplete_report(out)
         return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries)
@@ -398,39 +400,69 @@ def _run_study(
 
 # What the report is made of in the study folder; tables.json is moved in last (a report without it is incomplete).
 REPORT_FILES = ("figures", "report.html", "report.md", "tables.json")
+# The study folder's own subfolders: the runs (each a run's result folder with its manifest) and `--full`'s.
+STUDY_FOLDERS = ("runs", "full")
+
+
+def open_study_folder(out: Path) -> FolderLock:
+    """Check `out` (new, empty, or a study folder of quadcosim's holding only what its manifest lists: UsageError
+    naming what else is there), create and mark it, and return its lock, taken."""
+    check_out_dir(out, "--out", "study")
+    out.mkdir(parents=True, exist_ok=True)
+    lock = FolderLock(out)
+    lock.acquire()
+    try:
+        if folder_manifest(out) is None:
+            write_folder_manifest(out, "study", folders=list(STUDY_FOLDERS), files=[])
+    except BaseException:
+        lock.release()
+        raise
+    return lock
+
+
+def _report_set(folder: Path) -> list[str]:
+    """The files of the report set in `folder` (relative paths), as the manifest lists them."""
+    found = []
+    for name in REPORT_FILES:
+        p = folder / name
+        if p.is_dir() and not p.is_symlink():
+            found += sorted(q.relative_to(folder).as_posix() for q in p.rglob("*") if q.is_file())
+        elif p.is_file():
+            found.append(name)
+    return found
 
 
 def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: float) -> None:
-    """The figures, report.md, report.html and tables.json written into a sibling `<out>.tmp-<pid>-<random>/` (same
-    folder depth: the report's relative links hold), then moved into `out`: the old set removed first (tables.json
-    first of all), the new one moved in with tables.json last. A kill in between leaves a set without tables.json,
-    which the next start removes; never files of two reports."""
-    import secrets
-
-    from ..cosim.results import _rmtree
-
-    stage = out.with_name(f"{out.name}.tmp-{os.getpid()}-{secrets.token_hex(8)}")
-    stage.mkdir()
+    """The figures, report.md, report.html and tables.json written into a sibling staging folder (same folder depth:
+    the report's relative links hold), then moved into `out`: the old set removed first (tables.json first of all),
+    the new one moved in with tables.json last. A kill in between leaves a set without tables.json, which the next
+    start removes; never files of two reports. The study's manifest lists the old and the new set while they change
+    places, then the new one."""
+    stage = stage_folder(out)
     try:
         write(stage, tables, traces)
         atomic_write_json(stage / "tables.json", tables)
+        new = _report_set(stage)
+        update_folder_manifest(out, files=sorted(set(new) | set(_report_set(out))))
         for name in reversed(REPORT_FILES):  # tables.json first
-            _rmtree(out / name)
+            remove_tree(out / name)
         for name in REPORT_FILES:  # tables.json last
             if (stage / name).exists():
                 os.replace(stage / name, out / name)
+        update_folder_manifest(out, files=new)
     finally:
-        _rmtree(stage)
+        remove_tree(stage)
 
 
 def clean_incomplete_report(out: Path) -> None:
-    """A report set without tables.json (a kill while the report was moved in): removed."""
-    from ..cosim.results import _rmtree, clean_leftovers
-
+    """A report set without tables.json (a kill while the report was moved in): removed; so are the staging
+    folders of dead processes beside `out`."""
     clean_leftovers(out)
     if out.is_dir() and not (out / "tables.json").is_file():
         for name in REPORT_FILES:
-            _rmtree(out / name)
+            remove_tree(out / name)
+        if folder_manifest(out) is not None:
+            update_folder_manifest(out, files=[])
 
 
 def _fmu_errors(log: list[str]) -> list[str]:

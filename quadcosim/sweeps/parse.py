@@ -48,7 +48,7 @@ from fmu_src.control.controllers import CONTROLLERS
 from ..cosim import metrics as M
 from ..cosim import scenario as S
 from ..cosim.scenario import Scenario, read_toml
-from ..errors import ScenarioError
+from ..errors import ScenarioError, shown
 from .plan import SCALES, Distribution, SweepDef, quoted
 
 TOP_KEYS = ("sweep", "parameters", "controller_parameters", "grid", "random", "summary")
@@ -90,7 +90,7 @@ def _number(source: Path, key: str, value: Any) -> float:
 
 def _integer(source: Path, key: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise ScenarioError(source, key, f"expected an integer, got {value!r}")
+        raise ScenarioError(source, key, f"expected an integer, got {shown(value)}")
     return value
 
 
@@ -113,18 +113,20 @@ def _base_path(source: Path, base: str) -> Path:
         if c.is_file():
             return c
     looked = ", ".join(str(c) for c in candidates)
-    raise ScenarioError(source, "sweep.base", f"{base!r}: no such scenario file (looked for {looked})")
+    raise ScenarioError(source, "sweep.base", f"{shown(base)}: no such scenario file (looked for {looked})")
 
 
 def _metric(source: Path, key: str, path: Any, windows: dict[str, tuple[float, float]]) -> str:
     if not isinstance(path, str):
-        raise ScenarioError(source, key, f"expected a metric path string such as 'tracking.2-40.roll.rmse_deg', got {path!r}")
+        raise ScenarioError(
+            source, key, f"expected a metric path string such as 'tracking.2-40.roll.rmse_deg', got {shown(path)}"
+        )
     parts = path.split(".")
     if len(parts) != 4 or parts[0] not in METRIC_PARTS:
         raise ScenarioError(
             source,
             key,
-            f"{path!r}: expected SECTION.WINDOW.NAME.QUANTITY with SECTION one of "
+            f"{shown(path)}: expected SECTION.WINDOW.NAME.QUANTITY with SECTION one of "
             f"{', '.join(METRIC_PARTS)} (e.g. 'tracking.2-40.roll.rmse_deg')",
         )
     section, window, middle, leaf = parts
@@ -135,28 +137,32 @@ def _metric(source: Path, key: str, path: Any, windows: dict[str, tuple[float, f
         raise ScenarioError(
             source,
             key,
-            f"{path!r}: window {window!r} ({whole[0]:g}-{whole[1]:g} s) reaches beyond this run of {a:g}-{b:g} s; "
+            f"{shown(path)}: window {shown(window)} ({whole[0]:g}-{whole[1]:g} s) reaches beyond this run of {a:g}-{b:g} s; "
             f"windows inside the run: {', '.join(inside)} (or a longer sweep.stop)",
         )
     if window not in windows:
         a, b = windows["all"]
         raise ScenarioError(
-            source, key, f"{path!r}: window {window!r} is not in this run of {a:g}-{b:g} s; windows: {', '.join(windows)}"
+            source,
+            key,
+            f"{shown(path)}: window {shown(window)} is not in this run of {a:g}-{b:g} s; windows: {', '.join(windows)}",
         )
     middles, leaves = METRIC_PARTS[section]
     if middle not in middles:
-        raise ScenarioError(source, key, f"{path!r}: {middle!r} is not one of {', '.join(middles)}")
+        raise ScenarioError(source, key, f"{shown(path)}: {shown(middle)} is not one of {', '.join(middles)}")
     if leaf not in leaves:
-        raise ScenarioError(source, key, f"{path!r}: {leaf!r} is not one of {', '.join(leaves)}")
+        raise ScenarioError(source, key, f"{shown(path)}: {shown(leaf)} is not one of {', '.join(leaves)}")
     return path
 
 
 def _distribution(source: Path, key: str, raw: Any) -> Distribution:
     if not isinstance(raw, dict):
-        raise ScenarioError(source, key, f'expected a table such as {{ dist = "uniform", low = 0.7, high = 1.3 }}, got {raw!r}')
+        raise ScenarioError(
+            source, key, f'expected a table such as {{ dist = "uniform", low = 0.7, high = 1.3 }}, got {shown(raw)}'
+        )
     kind = raw.get("dist")
     if kind not in DISTRIBUTIONS:
-        raise ScenarioError(source, f"{key}.dist", f"{kind!r}: must be one of {', '.join(DISTRIBUTIONS)}")
+        raise ScenarioError(source, f"{key}.dist", f"{shown(kind)}: must be one of {', '.join(DISTRIBUTIONS)}")
     required, optional = DISTRIBUTIONS[kind]
     S._unknown(source, f"{key}.", raw, {"dist", *required, *optional})
     args: dict[str, float] = {}
@@ -167,13 +173,13 @@ def _distribution(source: Path, key: str, raw: Any) -> Distribution:
         if name in raw:
             args[name] = _number(source, f"{key}.{name}", raw[name])
     if kind == "uniform" and not args["low"] < args["high"]:
-        raise ScenarioError(source, f"{key}.high", f"{args['high']!r}: must be greater than low = {args['low']!r}")
+        raise ScenarioError(source, f"{key}.high", f"{shown(args['high'])}: must be greater than low = {shown(args['low'])}")
     if kind == "normal":
         if not args["std"] > 0:
-            raise ScenarioError(source, f"{key}.std", f"{args['std']!r}: must be > 0")
+            raise ScenarioError(source, f"{key}.std", f"{shown(args['std'])}: must be > 0")
         lo, hi = args.get("low", -math.inf), args.get("high", math.inf)
         if not lo < hi:
-            raise ScenarioError(source, f"{key}.high", f"{hi!r}: must be greater than low = {lo!r}")
+            raise ScenarioError(source, f"{key}.high", f"{shown(hi)}: must be greater than low = {shown(lo)}")
         nd = statistics.NormalDist(args["mean"], args["std"])
         if nd.cdf(hi) - nd.cdf(lo) < 1e-3:
             raise ScenarioError(source, f"{key}.low", f"[{lo}, {hi}] holds less than 0.1 % of the normal distribution: widen it")
@@ -194,7 +200,7 @@ def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None, fmus:
     S._unknown(source, "", data, TOP_KEYS)
     for table in TOP_KEYS:
         if table in data and not isinstance(data[table], dict):
-            raise ScenarioError(source, table, f"expected a table [{table}], got {data[table]!r}")
+            raise ScenarioError(source, table, f"expected a table [{table}], got {shown(data[table])}")
     vals, base_path, base = _sweep_table(data, source, fmu_dir, fmus)
     ctrl_dir = fmu_dir or base.controller.fmu.parent
     controllers, keep_base_controller = _controllers(vals.get("controllers"), source, base, ctrl_dir)
@@ -205,7 +211,7 @@ def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None, fmus:
     random = _random(data.get("random", {}), source, base, grid)
     for key in [*grid, *random]:
         if key in parameters:
-            raise ScenarioError(source, f"parameters.{quoted(key)}", f"{key!r} is varied in [grid] or [random] too")
+            raise ScenarioError(source, f"parameters.{quoted(key)}", f"{shown(key)} is varied in [grid] or [random] too")
     seed, draws = _seed_and_draws(vals, source, random)
     metrics_, divergence, heatmap = _summary(data.get("summary", {}), source, M.windows_for(base.start, stop), grid)
     name = vals.get("name") or source.stem
@@ -213,7 +219,7 @@ def parse(data: dict[str, Any], source: Path, fmu_dir: Path | None = None, fmus:
         raise ScenarioError(
             source,
             "sweep.name",
-            f"{name!r}: a name is used as a folder name: 1 to 128 of A-Z a-z 0-9 . _ -, not starting with '.'",
+            f"{shown(name)}: a name is used as a folder name: 1 to 128 of A-Z a-z 0-9 . _ -, not starting with '.'",
         )
     n_runs = len(controllers) * math.prod(len(v) for v in grid.values()) * (draws or 1)
     if n_runs > MAX_RUNS:
@@ -276,7 +282,9 @@ def _check_values(sweep: SweepDef) -> None:
                 try:
                     base.with_parameters({key: value}, where=str(sweep.source))
                 except ScenarioError as exc:
-                    raise ScenarioError(sweep.source, f"random.{quoted(key)}", f"draw {i} = {value!r}: {exc.detail}") from None
+                    raise ScenarioError(
+                        sweep.source, f"random.{quoted(key)}", f"draw {i} = {shown(value)}: {exc.detail}"
+                    ) from None
 
 
 def _sweep_table(
@@ -313,9 +321,9 @@ def _controllers(controllers: list | None, source: Path, base: Scenario, ctrl_di
         raise ScenarioError(source, "sweep.controllers", "empty; list at least one of " + ", ".join(CONTROLLERS))
     for i, m in enumerate(controllers):
         if m not in CONTROLLERS:
-            raise ScenarioError(source, f"sweep.controllers[{i}]", f"{m!r}: must be one of {', '.join(CONTROLLERS)}")
+            raise ScenarioError(source, f"sweep.controllers[{i}]", f"{shown(m)}: must be one of {', '.join(CONTROLLERS)}")
         if controllers.index(m) != i:
-            raise ScenarioError(source, f"sweep.controllers[{i}]", f"{m!r} is listed twice")
+            raise ScenarioError(source, f"sweep.controllers[{i}]", f"{shown(m)} is listed twice")
         if not (ctrl_dir / f"{m}.fmu").is_file():
             raise ScenarioError(
                 source,
@@ -332,9 +340,9 @@ def _stop(vals: dict[str, Any], source: Path, base: Scenario) -> float:
         raise ScenarioError(source, "sweep.stop", f"{stop!r}: must be greater than the base scenario's start = {base.start!r}")
     n = round((stop - base.start) / base.step)
     if not math.isclose(n * base.step, stop - base.start, rel_tol=1e-9, abs_tol=1e-12):
-        raise ScenarioError(source, "sweep.stop", f"{stop!r}: stop - start is not a whole number of steps of {base.step} s")
+        raise ScenarioError(source, "sweep.stop", f"{shown(stop)}: stop - start is not a whole number of steps of {base.step} s")
     if "timeout" in vals and not vals["timeout"] > 0:
-        raise ScenarioError(source, "sweep.timeout", f"{vals['timeout']!r}: must be > 0 (seconds per run)")
+        raise ScenarioError(source, "sweep.timeout", f"{shown(vals['timeout'])}: must be > 0 (seconds per run)")
     return stop
 
 
@@ -347,7 +355,7 @@ def _check_key(source: Path, base: Scenario, key: str, where: str) -> None:
         raise ScenarioError(
             source,
             where,
-            f'{key!r}: expected "instance.parameter" with instance one of '
+            f'{shown(key)}: expected "instance.parameter" with instance one of '
             f"{', '.join(base.components)}, or one of {', '.join(SCALES)}",
         )
 
@@ -370,9 +378,9 @@ def _controller_parameters(tables: dict[str, Any], source: Path, controllers: li
     for model, table in tables.items():
         where = f"controller_parameters.{model}"
         if model not in controllers:
-            raise ScenarioError(source, where, f"{model!r} is not among this sweep's controllers ({', '.join(controllers)})")
+            raise ScenarioError(source, where, f"{shown(model)} is not among this sweep's controllers ({', '.join(controllers)})")
         if not isinstance(table, dict):
-            raise ScenarioError(source, where, f"expected a table of {model} parameters, got {table!r}")
+            raise ScenarioError(source, where, f"expected a table of {model} parameters, got {shown(table)}")
         cparams[model] = dict(table)
     return cparams
 
@@ -384,14 +392,14 @@ def _grid(table: dict[str, Any], source: Path, base: Scenario) -> dict[str, list
         where = f"grid.{quoted(key)}"
         _check_key(source, base, key, where)
         if not isinstance(values, list) or not values:
-            raise ScenarioError(source, where, f"expected a non-empty list of values, got {values!r}")
+            raise ScenarioError(source, where, f"expected a non-empty list of values, got {shown(values)}")
         for i, v in enumerate(values):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ScenarioError(source, f"{where}[{i}]", f"expected a finite number, got {v!r}")
+                raise ScenarioError(source, f"{where}[{i}]", f"expected a finite number, got {shown(v)}")
         if len(set(values)) != len(values):
-            raise ScenarioError(source, where, f"{values!r} lists a value twice")
+            raise ScenarioError(source, where, f"{shown(values)} lists a value twice")
         if key in SCALES and any(v <= 0 for v in values):
-            raise ScenarioError(source, where, f"{values!r}: a scale must be > 0")
+            raise ScenarioError(source, where, f"{shown(values)}: a scale must be > 0")
         grid[key] = list(values)
     return grid
 
@@ -403,7 +411,7 @@ def _random(table: dict[str, Any], source: Path, base: Scenario, grid: dict[str,
         where = f"random.{quoted(key)}"
         _check_key(source, base, key, where)
         if key in grid:
-            raise ScenarioError(source, where, f"{key!r} is in [grid] too; vary it one way")
+            raise ScenarioError(source, where, f"{shown(key)} is in [grid] too; vary it one way")
         random[key] = _distribution(source, where, raw)
     return random
 
@@ -423,7 +431,7 @@ def _seed_and_draws(vals: dict[str, Any], source: Path, random: dict[str, Distri
             "given without a [random] table; remove it or add random variables",
         )
     if draws is not None and not 1 <= draws <= 1_000_000:
-        raise ScenarioError(source, "sweep.draws", f"{draws!r}: must be between 1 and 1000000")
+        raise ScenarioError(source, "sweep.draws", f"{shown(draws)}: must be between 1 and 1000000")
     return seed, draws
 
 
@@ -438,13 +446,13 @@ def _summary(
         inside = [w for w in ("2-40", "42-80") if w in windows and tuple(windows[w]) == tuple(M.WINDOWS[w])]
         mlist = [f"tracking.{w}.{ax}.rmse_deg" for w in (inside or ["all"]) for ax in M.AXES]
     if not isinstance(mlist, list) or not mlist:
-        raise ScenarioError(source, "summary.metrics", f"expected a non-empty list of metric paths, got {mlist!r}")
+        raise ScenarioError(source, "summary.metrics", f"expected a non-empty list of metric paths, got {shown(mlist)}")
     metrics_ = [_metric(source, f"summary.metrics[{i}]", m, windows) for i, m in enumerate(mlist)]
     if len(set(metrics_)) != len(metrics_):
         raise ScenarioError(source, "summary.metrics", "lists a metric twice")
     div_raw = summary.get("divergence", {})
     if not isinstance(div_raw, dict):
-        raise ScenarioError(source, "summary.divergence", f'expected a table {{ "METRIC" = bound }}, got {div_raw!r}')
+        raise ScenarioError(source, "summary.divergence", f'expected a table {{ "METRIC" = bound }}, got {shown(div_raw)}')
     divergence = {}
     for m, bound in div_raw.items():
         key = f"summary.divergence.{quoted(m)}"
@@ -453,9 +461,9 @@ def _summary(
     if heat is None:
         return metrics_, divergence, (list(grid)[:2] if len(grid) >= 2 else [])
     if not isinstance(heat, list) or len(heat) != 2 or heat[0] == heat[1]:
-        raise ScenarioError(source, "summary.heatmap", f"expected two different [grid] keys, got {heat!r}")
+        raise ScenarioError(source, "summary.heatmap", f"expected two different [grid] keys, got {shown(heat)}")
     for i, k in enumerate(heat):
         if k not in grid:
             keys = ", ".join(grid) or "no grid"
-            raise ScenarioError(source, f"summary.heatmap[{i}]", f"{k!r} is not a [grid] key ({keys})")
+            raise ScenarioError(source, f"summary.heatmap[{i}]", f"{shown(k)} is not a [grid] key ({keys})")
     return metrics_, divergence, list(heat)

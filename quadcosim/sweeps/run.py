@@ -38,7 +38,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..cosim.results import FolderLock, atomic_write_json
+from ..cosim.results import FolderLock, atomic_write_json, check_out_dir, folder_manifest, write_folder_manifest
 from ..cosim.scenario import Scenario
 from ..errors import RecordError, SweepSetupError
 from .child import CHILD_IN, CHILD_OUT, run_one
@@ -355,13 +355,14 @@ def run_sweep(
     plan = sweep.plan()
     columns = columns_for(sweep.varied, sweep.recorded_metrics)
     definition = definition_hash(plan, sweep.recorded_metrics)
+    check_out_dir(out_dir, "--out", "sweep")  # new, empty, or a sweep's folder with nothing else in it
     _check_same_sweep(out_dir / "sweep.json", sweep, definition, resume)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise RecordError(f"--out {out_dir}: exists and is not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     lock = FolderLock(out_dir)  # two sweeps on one folder: the second is refused naming the first's pid
     lock.acquire()
     try:
+        if folder_manifest(out_dir) is None:
+            write_folder_manifest(out_dir, "sweep", folders=["runs"], files=["sweep.json", "runs.csv"], summary=[])
         record = RunRecord(out_dir / "runs.csv", columns, resume=resume)
     except BaseException:
         lock.release()

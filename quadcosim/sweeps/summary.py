@@ -361,36 +361,44 @@ def _markdown(summary: dict[str, Any], sweep: SweepDef, figures: dict[str, str])
     return "\n".join(parts)
 
 
-def _summary_files(folder: Path) -> list[Path]:
-    """The files of one summary in `folder`: the figures, summary.json, summary.md (in the order they are moved in)."""
-    figs = sorted([*folder.glob("box_*.png"), *folder.glob("heat_*.png")])
-    return [*figs, *(folder / n for n in ("summary.json", "summary.md") if (folder / n).exists())]
+def _listed_summary(out_dir: Path) -> list[Path]:
+    """The files of the summary in `out_dir` as its manifest lists them (the figures, summary.json, summary.md)."""
+    from ..cosim.results import folder_manifest
+
+    man = folder_manifest(out_dir) or {}
+    return [out_dir / n for n in man.get("summary", []) if isinstance(n, str) and "/" not in n]
+
+
+def _in_order(files: list[Path]) -> list[Path]:
+    """The figures first, summary.json, summary.md last (the order a set is moved in)."""
+    last = {"summary.json": 1, "summary.md": 2}
+    return sorted(files, key=lambda p: (last.get(p.name, 0), p.name))
 
 
 def clean_incomplete_summary(out_dir: Path) -> None:
     """Staging folders of dead processes go; a summary without summary.md (a kill while it was moved in) goes too."""
-    from ..cosim.results import _rmtree, pid_alive
+    from ..cosim.results import clean_leftovers, folder_manifest, update_folder_manifest
 
-    for stage in out_dir.glob(".summary-tmp-*"):
-        pid = stage.name.split("-")[2] if stage.name.count("-") >= 3 else ""
-        if not (pid.isdigit() and pid_alive(int(pid))):
-            _rmtree(stage)
+    clean_leftovers(out_dir / ".summary")
     if out_dir.is_dir() and not (out_dir / "summary.md").is_file():
-        for f in _summary_files(out_dir):
+        listed = _listed_summary(out_dir)
+        for f in listed:
             f.unlink(missing_ok=True)
+        if listed:
+            gone = {f.name for f in listed}
+            files = [n for n in folder_manifest(out_dir).get("files", []) if n not in gone]
+            update_folder_manifest(out_dir, summary=[], files=files)
 
 
 def write_summary(sweep: SweepDef, out_dir: Path, rows: dict[str, dict[str, str]]) -> dict[str, Any]:
     """Write summary.json, summary.md and the figures into out_dir as one set (never the figures of one summary beside
     the page of another): written into a staging folder, the old set removed (summary.md first), the new one moved
-    in (summary.md last); return the summary."""
-    import secrets
-
-    from ..cosim.results import _rmtree
+    in (summary.md last); the folder's manifest lists the old and the new set while they change places, then the new
+    one. Returns the summary."""
+    from ..cosim.results import folder_manifest, remove_tree, stage_folder, update_folder_manifest
 
     clean_incomplete_summary(out_dir)
-    stage = out_dir / f".summary-tmp-{os.getpid()}-{secrets.token_hex(6)}"
-    stage.mkdir(parents=True)
+    stage = stage_folder(out_dir / ".summary")
     try:
         summary = summarise(sweep, rows)
         figures: dict[str, str] = {}
@@ -404,10 +412,17 @@ def write_summary(sweep: SweepDef, out_dir: Path, rows: dict[str, dict[str, str]
         summary["figures"] = sorted([*figures.values(), *(h["figure"] for h in summary["heatmaps"] if figures)])
         atomic_write_json(stage / "summary.json", summary)
         atomic_write_bytes(stage / "summary.md", _markdown(summary, sweep, figures).encode())
-        for f in reversed(_summary_files(out_dir)):  # summary.md first
+        new = _in_order([stage / n for n in (*summary["figures"], "summary.json", "summary.md")])
+        old = _in_order(_listed_summary(out_dir))
+        names = [f.name for f in new]
+        base = [n for n in (folder_manifest(out_dir) or {}).get("files", []) if n not in {f.name for f in old}]
+        both = sorted({*names, *(f.name for f in old)})
+        update_folder_manifest(out_dir, summary=both, files=sorted({*base, *both}))
+        for f in reversed(old):  # summary.md first
             f.unlink(missing_ok=True)
-        for f in _summary_files(stage):  # summary.md last
+        for f in new:  # summary.md last
             os.replace(f, out_dir / f.name)
+        update_folder_manifest(out_dir, summary=names, files=sorted({*base, *names}))
     finally:
-        _rmtree(stage)
+        remove_tree(stage)
     return summary
