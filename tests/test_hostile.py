@@ -777,7 +777,10 @@ def _hostile_fmus(fmu_dir: Path, native_dir: Path, tmp: Path) -> dict[str, tuple
     eso = zipfile.ZipFile(nat / "ESOController.fmu").read("binaries/linux64/ESOController.so")
     script = zipfile.ZipFile(fmu_dir / "ESOController.fmu").read("resources/slavemodule.txt")
     return {
-        "no_binary": (_rezip(nat / "QuadrotorPlant.fmu", tmp / "nobin.fmu", drop=("binaries/linux64/",)), "no binary for linux64"),
+        "no_binary": (
+            _rezip(nat / "QuadrotorPlant.fmu", tmp / "nobin.fmu", drop=("binaries/linux64/",)),
+            "no binary for linux64",
+        ),
         "foreign_binary": (
             _rezip(nat / "QuadrotorPlant.fmu", tmp / "foreign.fmu", put={so: eso}),
             "binary of model ESOController in an FMU of model QuadrotorPlant",
@@ -790,7 +793,10 @@ def _hostile_fmus(fmu_dir: Path, native_dir: Path, tmp: Path) -> dict[str, tuple
             _rezip(nat / "QuadrotorPlant.fmu", tmp / "nosym.fmu", put={so: Path(_ctypes.__file__).read_bytes()}),
             "lacks 34 of the 34 FMI 2 functions",
         ),
-        "not_elf": (_rezip(nat / "QuadrotorPlant.fmu", tmp / "notelf.fmu", put={so: b"MZ" + b"\0" * 200}), "not a shared library"),
+        "not_elf": (
+            _rezip(nat / "QuadrotorPlant.fmu", tmp / "notelf.fmu", put={so: b"MZ" + b"\0" * 200}),
+            "not a shared library",
+        ),
     }
 
 
@@ -809,3 +815,74 @@ def test_fmus_that_cannot_run_here_are_named_before_loading(fmu_dir, native_dir,
         one_message(err, fmu.name, words)
         with pytest.raises(FmuError, match=words):
             Instance(ComponentSpec("plant", fmu, "plant"), [])
+
+
+@pytest.mark.integration
+def test_every_writing_command_refuses_a_folder_of_someone_elses(fmu_dir, tmp_path, capsys):
+    """run, reproduce and sweep at a folder holding metrics.json, summary.md or report.md beside a user's notes, and
+    export-ssp at a file that is not an SSP of ours: exit 2 naming what is there; nothing is changed. An SSP archive
+    export-ssp wrote is replaced."""
+    user = tmp_path / "mine"
+    user.mkdir()
+    files = {"metrics.json": "{}", "summary.md": "# mine", "report.md": "# mine", "notes.md": "keep", "data.csv": "1"}
+    for name, text in files.items():
+        (user / name).write_text(text)
+    path = scenario(tmp_path)
+    sweep = _sweep(tmp_path, 'stop = 0.2\n[grid]\n"controller.Gamma" = [5, 25]\n')
+    for argv in (
+        ["run", str(path), "--fmu-dir", str(fmu_dir), "--out", str(user)],
+        ["reproduce", "--fmu-dir", str(fmu_dir), "--out", str(user)],
+        ["sweep", str(sweep), "--fmu-dir", str(fmu_dir), "--out", str(user)],
+    ):
+        code, err = cli(capsys, *argv)
+        assert code == 2, (argv[0], err)
+        one_message(err, "--out", "'notes.md'", "'data.csv'", "'metrics.json'")
+    assert {p.name: p.read_text() for p in user.iterdir()} == files
+    ssp = tmp_path / "thesis.ssp"
+    ssp.write_bytes(b"my own archive")
+    code, err = cli(capsys, "export-ssp", str(path), "--fmu-dir", str(fmu_dir), "-o", str(ssp))
+    assert code == 2
+    one_message(err, "-o", "not an SSP archive written by quadcosim")
+    assert ssp.read_bytes() == b"my own archive"
+    ours = tmp_path / "ours.ssp"
+    for _ in range(2):  # written, then replaced
+        assert cli(capsys, "export-ssp", str(path), "--fmu-dir", str(fmu_dir), "-o", str(ours))[0] == 0
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize(
+    "kind,text,needles",
+    [
+        ("deep", "x = " + "[" * 2000 + "]" * 2000 + "\n", ["nested too deeply"]),
+        ("deep_table", "x = " + "{ a = " * 2000 + "1" + " }" * 2000 + "\n", ["nested too deeply"]),
+        ("big_int", "", ["scenario.stop", "an integer of 400 digits", "64-bit"]),
+        ("huge_int", "", ["more than 4300 digits"]),
+        ("long_name", "", ["scenario.name", "10,000,002 characters"]),
+    ],
+)
+def test_hostile_values_in_a_scenario_or_sweep_file(fmu_dir, tmp_path, capsys, kind, text, needles):
+    """A scenario and a sweep file nested 2000 levels deep, a 400-digit integer where a float is expected, more digits
+    than Python converts, a 10 MB name: exit 2, one message under 1000 characters naming what is wrong, no traceback."""
+    replace = {
+        "big_int": {"stop = 80.0": "stop = " + "9" * 400},
+        "huge_int": {"stop = 80.0": "stop = " + "9" * 5000},
+        "long_name": {'name = "paper"': 'name = "' + "x" * 10_000_000 + '"'},
+    }.get(kind, {})
+    path = tmp_path / "s.toml"
+    body = PAPER
+    for a, b in replace.items():
+        body = body.replace(a, b)
+    path.write_text(text + body)
+    code, err = cli(capsys, "run", str(path), "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / "out"))
+    assert code == 2
+    one_message(err, *needles)
+    assert len(err) < 1000, len(err)
+    grid = "9" * 400 if kind == "big_int" else "5"
+    sweep = tmp_path / "sw.toml"
+    sweep.write_text(
+        text + f'[sweep]\nbase = "{path if kind != "deep" else ROOT / "scenarios" / "paper.toml"}"\n'
+        f'controllers = ["AdaptiveUSDEController"]\nstop = 0.2\n[grid]\n"controller.Gamma" = [{grid}, 25]\n'
+    )
+    code, err = cli(capsys, "sweep", str(sweep), "--fmu-dir", str(fmu_dir), "--dry-run")
+    assert code == 2, err
+    assert "Traceback" not in err and len(err) < 1000 and len(err.strip().splitlines()) == 1, err[:2000]

@@ -557,8 +557,9 @@ def read_toml(path: Path) -> dict[str, Any]:
         raise ScenarioError(path, "", f"not UTF-8 text: {exc}") from None
     except RecursionError:
         raise ScenarioError(path, "", f"arrays or inline tables nested too deeply (at most {MAX_DEPTH} levels)") from None
-    except ValueError as exc:  # an integer of more digits than Python converts
-        raise ScenarioError(path, "", f"not readable: {exc}") from None
+    except ValueError as exc:  # tomllib: an integer of more digits than Python converts
+        why = "an integer of more than 4300 digits (TOML integers are 64-bit)" if "digits" in str(exc) else str(exc)
+        raise ScenarioError(path, "", f"not readable: {why}") from None
     check_limits(path, data)
     return data
 
