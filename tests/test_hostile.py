@@ -621,8 +621,11 @@ def test_read_only_file_system_and_a_real_full_disk(fmu_dir, tmp_path, capsys):
 
 
 @pytest.mark.integration
-def test_resumed_run_is_read_back_like_a_fresh_one(fmu_dir, tmp_path):
-    """load_one (reproduce --resume) gives the metrics, stop time and events run_one gave for the same folder."""
+def test_resumed_run_is_read_back_exactly_as_it_ran(fmu_dir, tmp_path):
+    """load_one (reproduce --resume) gives the metrics, stop time, events, log and figure traces run_one gave for the
+    same folder, every number bit for bit (the analysis is kept in full precision, not recomputed from float32)."""
+    import numpy as np
+
     from quadcosim.study.reproduce import load_one, run_one
 
     path = scenario(tmp_path, stop=0.5)
@@ -630,11 +633,49 @@ def test_resumed_run_is_read_back_like_a_fresh_one(fmu_dir, tmp_path):
     fresh = run_one(str(path), str(fmu_dir), str(out))
     again = load_one(str(path), str(fmu_dir), str(out))
     assert "crash" not in fresh and again.get("resumed") is True
-    assert again["metrics"] == json.loads((out / "metrics.json").read_text())
-    assert again["metrics"]["tracking"] == fresh["metrics"]["tracking"] and again["stop_time"] == fresh["stop_time"]
-    assert set(again["events"]) == set(fresh["events"])
-    for key, value in fresh["events"].get("tau_peak", {}).items():
-        assert again["events"]["tau_peak"][key] == pytest.approx(value, rel=1e-6)
+    assert again["metrics"] == json.loads(json.dumps(fresh["metrics"]))
+    assert again["events"] == json.loads(json.dumps(fresh["events"])) and again["events"]["tau_peak"]
+    assert again["log"] == fresh["log"] and again["stop_time"] == fresh["stop_time"]
+    assert sorted(again["traces"]) == sorted(fresh["traces"])
+    for key, value in fresh["traces"].items():
+        assert np.array_equal(again["traces"][key], np.asarray(value)), key
+
+
+def _stable(tables: dict) -> dict:
+    """tables.json without what differs between two runs of the same study: wall times, provenance, compute costs."""
+    out = json.loads(json.dumps(tables))
+    for key in ("provenance", "costs", "wall_time_s"):
+        out.pop(key)
+    for run in out["runs"].values():
+        run.pop("wall_time_s")
+    return out
+
+
+@pytest.mark.integration
+def test_an_interrupted_and_resumed_study_equals_the_uninterrupted_one(fmu_dir, tmp_path):
+    """A reduced study (the paper's method and USDE only, 0.5 s) run through; then one run's folder and the report
+    removed (as a kill leaves it) and `--resume`: the kept run is read back, the other run again, and tables.json
+    equals the uninterrupted study's in every number but the wall times and the measured compute costs."""
+    from quadcosim.study.reproduce import run_study
+    from quadcosim.study.runs import STUDY
+
+    scenarios = tmp_path / "scenarios"
+    scenarios.mkdir()
+    study = tuple(e for e in STUDY if e.scenario in ("paper", "paper_usde"))
+    for e in study:
+        text = (ROOT / "scenarios" / f"{e.scenario}.toml").read_text()
+        (scenarios / f"{e.scenario}.toml").write_text(text.replace("stop = 80.0", "stop = 0.5"))
+    out = tmp_path / "study"
+    run_study(out, jobs=2, fmu_dir=fmu_dir, scenario_dir=scenarios, study=study, progress=False)
+    whole = json.loads((out / "tables.json").read_text())
+    kept = R.read_manifest(out / "runs" / "paper")["run_id"]
+    R.remove_tree(out / "runs" / "paper_usde")
+    (out / "tables.json").unlink()
+    resumed = run_study(out, jobs=2, fmu_dir=fmu_dir, scenario_dir=scenarios, study=study, progress=False, resume=True)
+    again = json.loads((out / "tables.json").read_text())
+    assert resumed.crashed == [] and again["runs"]["paper"]["events"]["tau_peak"]
+    assert R.read_manifest(out / "runs" / "paper")["run_id"] == kept  # read back, not run again
+    assert _stable(again) == _stable(whole)
 
 
 # -- Python FMU states (issue 16): sealed, checked, refused with a message, never a crash or a NaN --------------

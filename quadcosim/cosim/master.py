@@ -122,7 +122,7 @@ def clean_stale_extractions(tmp: str | None = None) -> list[str]:
     return gone
 
 
-class _Extracted:
+class ExtractedFmus:
     """Unzip each FMU once per process (shared by its instances), under EXTRACT_PREFIX and this pid; removed at exit
     (and after SIGTERM, which the master and the command line turn into a clean stop). The first extraction of a
     process removes those of dead processes."""
@@ -151,7 +151,7 @@ class _Extracted:
 
 import atexit  # noqa: E402
 
-atexit.register(_Extracted.cleanup)
+atexit.register(ExtractedFmus.cleanup)
 
 _DEADLINE = threading.local()
 
@@ -180,7 +180,7 @@ class Instance:
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.log = log
         check_fmu(spec.fmu, self.md)  # FmuError naming the file before FMPy loads any of it
-        unzip = _Extracted.get(spec.fmu)
+        unzip = ExtractedFmus.get(spec.fmu)
         self.api = FMI3_API if self.md.fmiVersion.startswith("3") else FMI2_API
         slave_class = FMU3Slave if self.api.version == 3 else FMU2Slave
         self.slave = slave_class(

@@ -151,10 +151,12 @@ def run(
     progress: bool | None = None,
     keep: bool = True,
     timeseries: str = DEFAULT_FORMAT,
+    extra: Callable[[Path, RunResult], None] | None = None,
 ) -> RunSummary:
     """Run `sc`; with `out_dir`, write the time series (format `timeseries`, one of sink.FORMATS), metrics.json
     (+ figures) into a fresh sibling folder that replaces `out_dir` as a whole at the end
-    (cosim.results.ResultFolder): never a mix of two runs."""
+    (cosim.results.ResultFolder): never a mix of two runs. `extra(folder, result)` may write more files into the
+    run's folder before it is committed (the study keeps its analysis of the run there)."""
     fmt = timeseries_format(timeseries, "timeseries")
     master = sc.master()
     if keep:
@@ -164,7 +166,7 @@ def run(
     out_dir = Path(out_dir)
     with ResultFolder(out_dir) as folder:
         try:
-            summary = _run(sc, master, folder, out_dir, plots, progress, keep, fmt.key)
+            summary = _run(sc, master, folder, out_dir, plots, progress, keep, fmt.key, extra)
         except OSError as exc:
             raise ResultWriteError(_write_failure(out_dir, exc)) from None
         except RuntimeError as exc:
@@ -209,6 +211,7 @@ def _run(
     progress: bool | None,
     keep: bool,
     fmt: str = DEFAULT_FORMAT,
+    extra: Callable[[Path, RunResult], None] | None = None,
 ) -> RunSummary:
     draw = plots and keep
     # The CSV writer (and, at the end, the figures) in a helper process on another core; forked first,
@@ -240,6 +243,8 @@ def _run(
         if file is not None and folder is not None:
             _write_files(sc, folder.path, file, result, draw, mets)
             file = None
+            if extra is not None:
+                extra(folder.path, result)
             folder.commit({"scenario": sc.name, "identity": run_identity(sc), "completed": result.error is None})
         return RunSummary(sc, result, mets, out_dir, wall)
     finally:

@@ -31,6 +31,7 @@ from ..cosim.metrics import AXES, WINDOWS
 from ..cosim.provenance import provenance
 from ..cosim.results import (
     FolderLock,
+    atomic_write_bytes,
     atomic_write_json,
     check_out_dir,
     clean_leftovers,
@@ -78,7 +79,8 @@ def find_sweeps(dirs: list[Path] | None) -> list[dict]:
 
 
 def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFAULT_FORMAT) -> dict:
-    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run; return its metrics, log and traces."""
+    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run; return its metrics, log and traces. The
+    run's folder keeps the analysis in full precision (ANALYSIS_FILES), so that --resume reads back exactly this."""
     from ..cosim.runner import run
 
     t0 = time.perf_counter()
@@ -88,32 +90,37 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
         sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
         name = sc.name
         out = Path(out_dir)
-        # the folder is replaced as a whole: no stale figure
-        summary = run(sc, out, plots=True, progress=False, timeseries=timeseries)
-        res = summary.result
         params = effective_parameters(sc)
-        events, traces = ({}, {"t": [], "head_t": []})
-        if res.time is not None and res.rows > 0:
-            events, traces = analyse(sc, res.time[: res.rows], res.data[: res.rows], res.columns, params)
-        err = res.error
+        analysed: dict = {}
+
+        def keep_analysis(folder: Path, res) -> None:
+            events, traces = ({}, {"t": [], "head_t": []})
+            if res.time is not None and res.rows > 0:
+                events, traces = analyse(sc, res.time[: res.rows], res.data[: res.rows], res.columns, params)
+            analysed.update(events=events, traces=traces)
+            save_analysis(folder, events, traces, list(res.log))
+
+        # the folder is replaced as a whole: no stale figure
+        summary = run(sc, out, plots=True, progress=False, timeseries=timeseries, extra=keep_analysis)
+        err = summary.result.error
         return {
             "name": name,
             "metrics": summary.metrics,
-            "log": list(res.log),
+            "log": list(summary.result.log),
             "params": params,
             "stop_time": (None if err is None else getattr(err, "time", None)),
             "failed_instance": (None if err is None else getattr(err, "instance", None)),
-            "events": events,
-            "traces": traces,
+            "events": analysed["events"],
+            "traces": analysed["traces"],
             "wall": time.perf_counter() - t0,
         }
     except ScenarioError:
         raise
     except KeyboardInterrupt:  # SIGTERM from the main process (see _worker_init): the run's folder is cleaned up
-        from ..cosim.master import _Extracted
+        from ..cosim.master import ExtractedFmus
 
         _IN_RUN.clear()
-        _Extracted.cleanup()
+        ExtractedFmus.cleanup()
         os._exit(130)  # at once: the pool sees a broken worker and starts no other run
     except Exception as exc:  # a crash (not a simulation stop): reported, the study goes on
         return {
@@ -123,37 +130,56 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
             "wall": time.perf_counter() - t0,
         }
     finally:
-        from ..cosim.master import _Extracted
+        from ..cosim.master import ExtractedFmus
 
         _IN_RUN.clear()
-        _Extracted.cleanup()  # a pool worker ends with os._exit: no atexit handler removes the unpacked FMUs
+        ExtractedFmus.cleanup()  # a pool worker ends with os._exit: no atexit handler removes the unpacked FMUs
+
+
+# What the study keeps of each run in its folder besides the runner's files: the events and the FMU log (JSON) and
+# the figure traces (float64 arrays), as run_one computed them.
+ANALYSIS_FILES = ("study_analysis.json", "study_analysis.npz")
+
+
+def save_analysis(folder: Path, events: dict, traces: dict, log: list[str]) -> None:
+    """Write a run's analysis into its (staging) folder, every number in full precision."""
+    import io
+
+    import numpy as np
+
+    atomic_write_bytes(folder / ANALYSIS_FILES[0], json.dumps({"events": events, "log": log}).encode("utf-8"))
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **{k: np.asarray(v, dtype=np.float64) for k, v in traces.items()})
+    atomic_write_bytes(folder / ANALYSIS_FILES[1], buf.getvalue())
+
+
+def load_analysis(folder: Path) -> tuple[dict, dict, list[str]]:
+    """(events, traces, log) as save_analysis wrote them; OSError or ValueError when they are missing or unreadable."""
+    import numpy as np
+
+    kept = json.loads((folder / ANALYSIS_FILES[0]).read_text(encoding="utf-8"))
+    with np.load(folder / ANALYSIS_FILES[1]) as z:
+        traces = {k: z[k] for k in z.files}
+    return kept["events"], traces, list(kept["log"])
 
 
 def load_one(path: str, fmu_dir: str | None, out_dir: str) -> dict:
-    """Worker, for --resume: the result of a complete run folder, read back (metrics.json, the time series) and
-    analysed as run_one would; {"missing": reason} when the folder cannot be read (the run is then done again)."""
-    from ..cosim import sink as _sink
-    from ..cosim.results import read_csv
-
+    """Worker, for --resume: the result of a complete run folder, read back (metrics.json and the analysis run_one
+    kept, every number as run_one had it); {"missing": reason} when the folder cannot be read (the run is then done
+    again)."""
     t0 = time.perf_counter()
     sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
     out = Path(out_dir)
     try:
         mets = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
-        reader = getattr(_sink, "read_timeseries", read_csv)
-        names, units, data = reader(out / mets.get("timeseries", {}).get("file", "timeseries.csv"))
-    except (OSError, ValueError, KeyError) as exc:
-        return {"name": sc.name, "missing": f"{out}: {exc}"}
-    columns = [_sink.Column(n, u, *n.split(".", 1)) for n, u in zip(names[1:], units[1:], strict=True)]
-    params = effective_parameters(sc)
-    events, traces = ({}, {"t": [], "head_t": []})
-    if len(data) > 0:
-        events, traces = analyse(sc, data[:, 0], data[:, 1:], columns, params)
+        events, traces, log = load_analysis(out)
+    except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
+        return {"name": sc.name, "missing": f"{out}: {type(exc).__name__}: {exc}"}
     return {
         "name": sc.name,
         "metrics": mets,
-        "log": list(mets.get("fmu_log", [])),
-        "params": params,
+        "log": log,
+        "params": effective_parameters(sc),
         "stop_time": mets.get("error_time"),
         "failed_instance": mets.get("error_instance"),
         "events": events,
@@ -184,9 +210,9 @@ def _worker_term(signum: int, frame: object) -> None:
     otherwise (idle, starting, exiting) leave at once, removing the unpacked FMUs."""
     if _IN_RUN:
         raise KeyboardInterrupt
-    from ..cosim.master import _Extracted
+    from ..cosim.master import ExtractedFmus
 
-    _Extracted.cleanup()
+    ExtractedFmus.cleanup()
     os._exit(130)
 
 
