@@ -111,6 +111,41 @@ def test_the_layer_check_catches_an_upward_or_sideways_import() -> None:
     assert {"cosim.master", "cosim.sink", "cosim.scenario"} <= package_imports(MODULES["cosim.runner"], top_level_only=True)
 
 
+def private_imports(me: str, source: str, is_package: bool = False) -> list[str]:
+    """The private names (`_x`, not dunders) the module `me` (its source) imports from another subpackage."""
+    package = me.split(".") if is_package else me.split(".")[:-1]
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.ImportFrom):
+            continue
+        if node.level:
+            base = package[: len(package) - node.level + 1]
+            target = ".".join([*base, node.module] if node.module else base)
+        elif node.module and node.module.startswith("quadcosim"):
+            target = node.module.removeprefix("quadcosim").lstrip(".")
+        else:
+            continue
+        for alias in node.names:
+            private = alias.name.startswith("_") and not alias.name.startswith("__")
+            if private and target.split(".")[0] != me.split(".")[0]:
+                out.append(f"{me} imports {alias.name} from {target}")
+    return out
+
+
+def test_no_module_imports_a_private_name_of_another_package() -> None:
+    """What one subpackage uses of another is public: no `from ..cosim.master import _Extracted` across packages."""
+    hits = [
+        h for m, p in sorted(MODULES.items()) for h in private_imports(m, p.read_text(encoding="utf-8"), p.name == "__init__.py")
+    ]
+    assert hits == []
+
+
+def test_the_private_import_check_catches_one() -> None:
+    """The checker flags a private name imported from another subpackage and accepts one of the module's own."""
+    source = "from ..cosim.master import _Extracted\nfrom .runs import _private\nfrom ..cosim import sink\n"
+    assert private_imports("study.reproduce", source) == ["study.reproduce imports _Extracted from cosim.master"]
+
+
 def test_no_import_cycles_between_modules() -> None:
     """The top-level imports between the package's modules form no cycle (e.g. plots <-> results)."""
     graph = {m: {t for t in package_imports(p, top_level_only=True) if t in MODULES and t != m} for m, p in MODULES.items()}
