@@ -203,8 +203,9 @@ def test_a_forked_child_does_not_hold_the_lock(tmp_path):
         "print(pid, flush=True)\n"
         "os._exit(0)\n"  # dies holding the lock, as after a SIGKILL
     )
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, cwd=ROOT)
-    child = int(proc.stdout.split()[0])
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    child = int(proc.stdout.readline())  # (the child keeps the pipe open: read the line, do not wait for the end)
+    assert proc.wait(60) == 0
     try:
         assert R.pid_alive(child)
         lock = R.FolderLock(tmp_path / "out")
@@ -423,7 +424,8 @@ def test_sigterm_is_a_clean_stop(fmu_dir, tmp_path):
 @pytest.mark.integration
 def test_after_a_sigkill_the_next_run_is_not_refused(fmu_dir, tmp_path):
     """SIGKILL of `quadcosim run` while its forked writer helper runs: a run started at once on the same folder is not
-    refused (the lock died with the run, not with the helper) and completes."""
+    refused and completes. (The helper may be gone before the second run takes the lock; the test above pins down
+    that a surviving child never holds it.)"""
     path = scenario(tmp_path, stop=500.0)
     short_run = scenario(tmp_path, "short.toml", stop=0.2)
     out = tmp_path / "out"
