@@ -47,7 +47,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from fmu_src.control.paramspec import ParamInfo
-from fmu_src.fmu_state import StateRefused, check_text, check_tree, cut, is_number, seal, short, unseal
+from fmu_src.fmu_state import StateRefused, check_keys, check_text, check_tree, cut, is_number, seal, short, unseal
 
 FMU_VERSION = "1.0.0"
 
@@ -606,9 +606,7 @@ class QuadSlave(Fmi2Slave):
             if other is None:
                 raise StateRefused(f"the state names no model: it was not saved by a {model} instance")
             raise StateRefused(f"the state was saved by a {cut(str(other), 60)} instance, not {model}")
-        if state.keys() != set(_STATE_KEYS):
-            missing, extra = sorted(set(_STATE_KEYS) - state.keys()), sorted(state.keys() - set(_STATE_KEYS))
-            raise StateRefused(f"the {model} state lacks {missing} or has unknown entries {short(extra, 60)}")
+        check_keys(f"the {model} state", state, _STATE_KEYS)
         time = state["time"]
         if not (is_number(time) and _finite(time)):
             raise StateRefused(f"time = {short(time, 40)} s is not a finite number")
@@ -640,11 +638,7 @@ class QuadSlave(Fmi2Slave):
     def _check_state_vars(self, saved: Any) -> None:
         """Every settable variable present, of its type, a Real finite; nothing else."""
         settable = {v.name: v for v in self.vars.values() if v.setter is not None}
-        if not isinstance(saved, dict):
-            raise StateRefused(f"vars is {short(saved, 40)}, not an object")
-        if saved.keys() != settable.keys():
-            missing, extra = sorted(settable.keys() - saved.keys()), sorted(saved.keys() - settable.keys())
-            raise StateRefused(f"the state lacks the variables {short(missing, 80)} or has unknown ones {short(extra, 80)}")
+        check_keys("vars", saved, settable.keys())
         for name, var in settable.items():
             value = saved[name]
             if isinstance(var, Real):

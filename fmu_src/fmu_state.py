@@ -72,21 +72,13 @@ def unseal(model: str, fmu_version: str, blob: bytes) -> dict:
         )
     if n < len(MAGIC) + 4 or blob[: len(MAGIC)] != MAGIC:
         raise StateRefused(f"{n} bytes that are not a serialized FMU state of {model} (no state header)")
-    pos = len(MAGIC)
-    version, name_len = struct.unpack_from("<HH", blob, pos)
-    pos += 4
+    (version,) = struct.unpack_from("<H", blob, len(MAGIC))
     if version != FORMAT_VERSION:
         raise StateRefused(f"the state has format version {version}; this FMU reads version {FORMAT_VERSION} only")
-    if name_len > _MAX_NAME or pos + name_len + 2 > n:
-        raise StateRefused(f"the state is truncated or damaged ({n} bytes; its model name field is cut off)")
-    name = blob[pos : pos + name_len]
-    pos += name_len
-    (ver_len,) = struct.unpack_from("<H", blob, pos)
-    pos += 2
-    if ver_len > _MAX_NAME or pos + ver_len + 8 > n:
-        raise StateRefused(f"the state is truncated or damaged ({n} bytes; its version field is cut off)")
-    saved_version = blob[pos : pos + ver_len]
-    pos += ver_len
+    name, pos = _field(blob, len(MAGIC) + 2, "model name")
+    saved_version, pos = _field(blob, pos, "version")
+    if pos + 8 > n:
+        raise StateRefused(f"the state is truncated or damaged ({n} bytes; its length field is cut off)")
     (body_len,) = struct.unpack_from("<Q", blob, pos)
     pos += 8
     if pos + body_len + _DIGEST != n:
@@ -115,6 +107,25 @@ def unseal(model: str, fmu_version: str, blob: bytes) -> dict:
     return payload
 
 
+def _field(blob: bytes, pos: int, what: str) -> tuple[bytes, int]:
+    """The length-prefixed (u16) field at `pos` and the position after it; StateRefused when it is cut off."""
+    if pos + 2 > len(blob):
+        raise StateRefused(f"the state is truncated or damaged ({len(blob)} bytes; its {what} field is cut off)")
+    (size,) = struct.unpack_from("<H", blob, pos)
+    if size > _MAX_NAME or pos + 2 + size > len(blob):
+        raise StateRefused(f"the state is truncated or damaged ({len(blob)} bytes; its {what} field is cut off)")
+    return blob[pos + 2 : pos + 2 + size], pos + 2 + size
+
+
+def check_keys(where: str, value: Any, keys: Any) -> None:
+    """Refuse `value` unless it is an object with exactly these keys, naming those missing and those unknown."""
+    if not isinstance(value, dict):
+        raise StateRefused(f"{where} is {short(value, 40)}, not an object")
+    if value.keys() != set(keys):
+        missing, extra = sorted(set(keys) - value.keys()), sorted(value.keys() - set(keys))
+        raise StateRefused(f"{where} lacks {short(missing, 80)} or has unknown entries {short(extra, 80)}")
+
+
 def is_number(value: Any) -> bool:
     """An int or a float, not a bool (JSON true is no number here)."""
     return isinstance(value, (int, float)) and not isinstance(value, bool)
@@ -129,11 +140,7 @@ def check_tree(where: str, value: Any, template: Any, finite: bool) -> None:
             return
         template = [0.0, 0.0, 0.0]
     if isinstance(template, dict):
-        if not isinstance(value, dict):
-            raise StateRefused(f"{where} is {short(value, 40)}, not an object")
-        if value.keys() != template.keys():
-            missing, extra = sorted(template.keys() - value.keys()), sorted(value.keys() - template.keys())
-            raise StateRefused(f"{where} lacks {short(missing, 60)} or has unknown entries {short(extra, 60)}")
+        check_keys(where, value, template.keys())
         for key, sub in template.items():
             check_tree(f"{where}.{key}", value[key], sub, finite)
         return

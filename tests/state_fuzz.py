@@ -27,7 +27,7 @@ from fmu_src.fmi_runtime import FMU_VERSION
 from quadcosim.fmus.catalog import MODELS
 
 from .fmi_helpers import Driven
-from .test_fmu_quality import controller_inputs
+from .test_fmu_state import set_inputs
 
 H = 1e-3
 WARM = 5
@@ -49,16 +49,6 @@ HOSTILE_VALUES: list[Any] = [
     [0.0] * 1000,
     [[[[[]]]]],
 ]
-
-
-def set_inputs(d: Driven, model: str, k: int) -> None:
-    """The input history of tests/test_fmu_state.py: a torque for the plant, a trajectory for a controller."""
-    if model == "QuadrotorPlant":
-        for j, a in enumerate("xyz"):
-            d.set(f"tau_{a}", 0.05 * math.sin(2.0 * k * H + j))
-    elif model.endswith("Controller"):
-        for name, value in controller_inputs(k).items():
-            d.set(name, value)
 
 
 def leaves(tree: Any, path: tuple = ()) -> list[tuple]:

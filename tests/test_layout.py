@@ -19,19 +19,19 @@ PACKAGE = ROOT / "quadcosim"
 # own part; `errors` (layer 0) is importable from anywhere. bench sits below study, which reports its costs.
 LAYERS: dict[str, int] = {
     "errors": 0,
-    "fmus": 1,  # the package; its builder is layer 2
+    "fmus": 1,  # the package; its checks of an FMU file are layer 2, its builder layer 3
     "fmus.catalog": 1,
     "fmus.archive": 1,
-    "fmus.inspect": 1,
-    "fmus.python": 2,
-    "fmus.native": 2,
-    "cosim": 2,
-    "interop": 3,
-    "sweeps": 3,
-    "bench": 4,
-    "study": 5,
-    "commands": 6,
-    "cli": 7,
+    "fmus.inspect": 2,  # reads the catalog's model names
+    "fmus.python": 3,
+    "fmus.native": 3,
+    "cosim": 3,
+    "interop": 4,
+    "sweeps": 4,
+    "bench": 5,
+    "study": 6,
+    "commands": 7,
+    "cli": 8,
 }
 # Modules other helpers own and the reorganisation leaves where they are (not yet part of a layer).
 UNLAYERED: set[str] = set()
@@ -58,18 +58,24 @@ def package_imports(path: Path, top_level_only: bool) -> set[str]:
     out: set[str] = set()
     for node in nodes:
         if isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package[: len(package) - node.level + 1]
-                target = ".".join([*base, node.module] if node.module else base)
-            elif node.module and node.module.startswith("quadcosim"):
-                target = node.module.removeprefix("quadcosim").lstrip(".")
-            else:
+            target = import_target(node, package)
+            if target is None:
                 continue
             names = [f"{target}.{a.name}" if target else a.name for a in node.names]
             out |= {n if _is_module(n) else target for n in names}
         elif isinstance(node, ast.Import):
             out |= {a.name.removeprefix("quadcosim").lstrip(".") for a in node.names if a.name.startswith("quadcosim.")}
     return {m for m in out if m}
+
+
+def import_target(node: ast.ImportFrom, package: list[str]) -> str | None:
+    """The package module a `from ... import` reads from (relative imports resolved), None outside the package."""
+    if node.level:
+        base = package[: len(package) - node.level + 1]
+        return ".".join([*base, node.module] if node.module else base)
+    if node.module and node.module.startswith("quadcosim"):
+        return node.module.removeprefix("quadcosim").lstrip(".")
+    return None
 
 
 def _is_module(name: str) -> bool:
@@ -116,14 +122,8 @@ def private_imports(me: str, source: str, is_package: bool = False) -> list[str]
     package = me.split(".") if is_package else me.split(".")[:-1]
     out = []
     for node in ast.walk(ast.parse(source)):
-        if not isinstance(node, ast.ImportFrom):
-            continue
-        if node.level:
-            base = package[: len(package) - node.level + 1]
-            target = ".".join([*base, node.module] if node.module else base)
-        elif node.module and node.module.startswith("quadcosim"):
-            target = node.module.removeprefix("quadcosim").lstrip(".")
-        else:
+        target = import_target(node, package) if isinstance(node, ast.ImportFrom) else None
+        if target is None:
             continue
         for alias in node.names:
             private = alias.name.startswith("_") and not alias.name.startswith("__")
