@@ -255,12 +255,6 @@ class QuadSlave(Fmi2Slave):
     def compute(self, t: float, h: float) -> None:
         raise NotImplementedError
 
-    def core_state(self) -> dict:
-        return self.core.get_state()
-
-    def set_core_state(self, state: dict) -> None:
-        self.core.set_state(state)
-
     # -- FMI ----------------------------------------------------------------------------------------------
     def param_values(self) -> dict[str, float]:
         return {p.name: getattr(self, p.name) for p in self._params}
@@ -564,7 +558,7 @@ class QuadSlave(Fmi2Slave):
         return {
             "model": self.modelName,
             "vars": {v.name: v.getter() for v in self.vars.values() if v.setter is not None},
-            "core": None if self.core is None else self.core_state(),
+            "core": None if self.core is None else self.core.get_state(),
             "time": self.time,
             "failed": self._failed,
             "initialized": self._initialized,
