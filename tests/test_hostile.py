@@ -196,12 +196,11 @@ def test_a_forked_child_does_not_hold_the_lock(tmp_path):
         "from pathlib import Path\n"
         "from quadcosim.cosim.results import FolderLock\n"
         f"FolderLock(Path({str(tmp_path / 'out')!r})).acquire()\n"
-        "pid = os.fork()\n"
-        "if pid == 0:\n"
+        "if os.fork() == 0:\n"
+        "    print(os.getpid(), flush=True)\n"  # the child runs (past fork's hooks)
         "    time.sleep(30)\n"
         "    os._exit(0)\n"
-        "print(pid, flush=True)\n"
-        "os._exit(0)\n"  # dies holding the lock, as after a SIGKILL
+        "os._exit(0)\n"  # the parent dies holding the lock, as after a SIGKILL
     )
     proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=ROOT)
     child = int(proc.stdout.readline())  # (the child keeps the pipe open: read the line, do not wait for the end)
