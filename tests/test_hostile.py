@@ -17,7 +17,7 @@ import pytest
 
 from quadcosim.cli import main
 from quadcosim.cosim import results as R
-from quadcosim.fmus.catalog import ROOT
+from quadcosim.fmus.catalog import MODELS, ROOT
 
 PAPER = (ROOT / "scenarios" / "paper.toml").read_text()
 
@@ -92,7 +92,8 @@ def test_second_writer_is_refused_naming_folder_and_process(tmp_path):
 
 
 def test_stale_lock_and_leftovers_of_dead_processes_are_taken_over(tmp_path):
-    """A lock file of a dead pid does not block; temporaries of dead pids go; an .old- folder comes back."""
+    """A lock file of a dead pid does not block; staging folders of dead pids go; an .old- folder comes back; a user's
+    folder that only looks like a temporary by its name stays."""
     out = tmp_path / "out"
     with R.ResultFolder(out) as rf:
         (rf.path / "metrics.json").write_text("{}")
@@ -101,11 +102,15 @@ def test_stale_lock_and_leftovers_of_dead_processes_are_taken_over(tmp_path):
     dead.wait()
     (tmp_path / "out.lock").write_text(f"{dead.pid}\n")
     (tmp_path / f"out.tmp-{dead.pid}-abc").mkdir()
+    R.write_folder_manifest(tmp_path / f"out.tmp-{dead.pid}-abc", "stage", pid=dead.pid)
+    (tmp_path / f"out.tmp-{dead.pid}-mine").mkdir()
+    (tmp_path / f"out.tmp-{dead.pid}-mine" / "notes.md").write_text("keep")
     os.replace(out, tmp_path / f"out.old-{dead.pid}-abc")  # a kill between the two renames of a commit
     with R.ResultFolder(out) as rf:
         assert not (tmp_path / f"out.tmp-{dead.pid}-abc").exists()
         assert R.read_manifest(out) is not None  # the previous run moved back
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", f"out.tmp-{dead.pid}-mine"]
+    assert (tmp_path / f"out.tmp-{dead.pid}-mine" / "notes.md").read_text() == "keep"
 
 
 @pytest.mark.parametrize("kind", ["file", "under_file", "foreign"])
@@ -120,6 +125,93 @@ def test_bad_out_folders_are_refused(tmp_path, kind):
     with pytest.raises(UsageError, match="--out"):
         R.check_out_dir(target)
     assert (tmp_path / "mine" / "thesis.tex").read_text() == "precious"
+
+
+@pytest.mark.parametrize(
+    "layout,listed",
+    [
+        ({"metrics.json": "{}", "notes.md": "mine", "data.csv": "1,2"}, ["data.csv", "metrics.json", "notes.md"]),
+        ({"manifest.json": '{"files": {}}', "thesis.tex": "x"}, ["manifest.json", "thesis.tex"]),
+        ({"manifest.json": '{"quadcosim": "run", "format": 99, "files": {}}'}, ["manifest.json"]),
+        ({"manifest.json": '{"quadcosim": "sweep", "format": 1, "files": []}', "a.txt": "x"}, ["a.txt", "manifest.json"]),
+    ],
+)
+def test_a_folder_is_ours_only_by_its_marked_manifest(tmp_path, layout, listed):
+    """Result files by name, a manifest without the quadcosim marker, of an unknown format or of another kind: the
+    folder is not a run's result folder; check_out_dir refuses it naming every entry, and nothing is touched."""
+    from quadcosim.errors import UsageError
+
+    out = tmp_path / "out"
+    out.mkdir()
+    for name, text in layout.items():
+        (out / name).write_text(text)
+    with pytest.raises(UsageError) as exc:
+        R.check_out_dir(out, "--out", "run")
+    for name in listed:
+        assert repr(name) in str(exc.value), (name, str(exc.value))
+    assert {p.name: p.read_text() for p in out.iterdir()} == layout
+
+
+def test_a_result_folder_with_a_users_file_added_is_refused(tmp_path):
+    """A complete run folder into which the user put notes.md (and a symlink to their data) is refused, naming only
+    those; the run's own files are ours. Removed again, the folder is replaced as before."""
+    from quadcosim.errors import UsageError
+
+    out = tmp_path / "out"
+    with R.ResultFolder(out) as rf:
+        (rf.path / "metrics.json").write_text("{}")
+        (rf.path / "figures").mkdir()
+        (rf.path / "figures" / "a.png").write_bytes(b"png")
+        rf.commit()
+    (out / "notes.md").write_text("mine")
+    (tmp_path / "data").mkdir()
+    (out / "figures" / "link").symlink_to(tmp_path / "data")
+    with pytest.raises(UsageError) as exc:
+        R.ResultFolder(out).__enter__()
+    msg = str(exc.value)
+    assert "'notes.md'" in msg and "'figures/link'" in msg and "metrics.json" not in msg and "a.png" not in msg
+    (out / "notes.md").unlink()
+    (out / "figures" / "link").unlink()
+    with R.ResultFolder(out) as rf:
+        rf.commit()
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json"] and (tmp_path / "data").is_dir()
+
+
+def test_a_lock_file_that_is_not_ours_is_left_alone(tmp_path):
+    """`out.lock` holding someone's text is not taken for a lock: UsageError naming it, and its content kept."""
+    from quadcosim.errors import UsageError
+
+    (tmp_path / "out.lock").write_text("my shopping list\n")
+    with pytest.raises(UsageError, match="not a lock file of quadcosim"):
+        R.ResultFolder(tmp_path / "out").__enter__()
+    assert (tmp_path / "out.lock").read_text() == "my shopping list\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.lock"]
+
+
+def test_a_forked_child_does_not_hold_the_lock(tmp_path):
+    """The lock belongs to the process that took it: when that process dies without releasing it (SIGKILL) while a
+    forked child of it (the writer helper) lives on, the folder can be locked again at once."""
+    script = (
+        "import os, sys, time\n"
+        "from pathlib import Path\n"
+        "from quadcosim.cosim.results import FolderLock\n"
+        f"FolderLock(Path({str(tmp_path / 'out')!r})).acquire()\n"
+        "if os.fork() == 0:\n"
+        "    print(os.getpid(), flush=True)\n"  # the child runs (past fork's hooks)
+        "    time.sleep(30)\n"
+        "    os._exit(0)\n"
+        "os._exit(0)\n"  # the parent dies holding the lock, as after a SIGKILL
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    child = int(proc.stdout.readline())  # (the child keeps the pipe open: read the line, do not wait for the end)
+    assert proc.wait(60) == 0
+    try:
+        assert R.pid_alive(child)
+        lock = R.FolderLock(tmp_path / "out")
+        lock.acquire()  # not FolderBusy: the child does not hold it
+        lock.release()
+    finally:
+        os.kill(child, signal.SIGKILL)
 
 
 # -- command line: one message, exit 2 -------------------------------------------------------------------------
@@ -329,6 +421,30 @@ def test_sigterm_is_a_clean_stop(fmu_dir, tmp_path):
 
 
 @pytest.mark.integration
+def test_after_a_sigkill_the_next_run_is_not_refused(fmu_dir, tmp_path):
+    """SIGKILL of `quadcosim run` while its forked writer helper runs: a run started at once on the same folder is not
+    refused and completes. (The helper may be gone before the second run takes the lock; the test above pins down
+    that a surviving child never holds it.)"""
+    path = scenario(tmp_path, stop=500.0)
+    short_run = scenario(tmp_path, "short.toml", stop=0.2)
+    out = tmp_path / "out"
+    proc = _start_run(path, fmu_dir, out)
+    deadline = time.time() + 60
+    helpers: list[str] = []
+    while time.time() < deadline and not helpers:
+        helpers = subprocess.run(["ps", "-o", "pid=", "--ppid", str(proc.pid)], capture_output=True, text=True).stdout.split()
+        time.sleep(0.05)
+    assert helpers, "the run forked no writer helper"
+    time.sleep(0.5)
+    proc.kill()
+    proc.wait(30)
+    second = _start_run(short_run, fmu_dir, out)
+    _, err = second.communicate(timeout=120)
+    assert second.returncode == 0, err
+    assert R.read_manifest(out) is not None
+
+
+@pytest.mark.integration
 def test_second_run_on_the_same_folder_is_refused(fmu_dir, tmp_path):
     """While one `quadcosim run` writes a folder, a second on it exits 2 naming the folder and the first pid."""
     path = scenario(tmp_path, stop=500.0)
@@ -506,8 +622,11 @@ def test_read_only_file_system_and_a_real_full_disk(fmu_dir, tmp_path, capsys):
 
 
 @pytest.mark.integration
-def test_resumed_run_is_read_back_like_a_fresh_one(fmu_dir, tmp_path):
-    """load_one (reproduce --resume) gives the metrics, stop time and events run_one gave for the same folder."""
+def test_resumed_run_is_read_back_exactly_as_it_ran(fmu_dir, tmp_path):
+    """load_one (reproduce --resume) gives the metrics, stop time, events, log and figure traces run_one gave for the
+    same folder, every number bit for bit (the analysis is kept in full precision, not recomputed from float32)."""
+    import numpy as np
+
     from quadcosim.study.reproduce import load_one, run_one
 
     path = scenario(tmp_path, stop=0.5)
@@ -515,8 +634,297 @@ def test_resumed_run_is_read_back_like_a_fresh_one(fmu_dir, tmp_path):
     fresh = run_one(str(path), str(fmu_dir), str(out))
     again = load_one(str(path), str(fmu_dir), str(out))
     assert "crash" not in fresh and again.get("resumed") is True
-    assert again["metrics"] == json.loads((out / "metrics.json").read_text())
-    assert again["metrics"]["tracking"] == fresh["metrics"]["tracking"] and again["stop_time"] == fresh["stop_time"]
-    assert set(again["events"]) == set(fresh["events"])
-    for key, value in fresh["events"].get("tau_peak", {}).items():
-        assert again["events"]["tau_peak"][key] == pytest.approx(value, rel=1e-6)
+    assert again["metrics"] == json.loads(json.dumps(fresh["metrics"]))
+    assert again["events"] == json.loads(json.dumps(fresh["events"])) and again["events"]["tau_peak"]
+    assert again["log"] == fresh["log"] and again["stop_time"] == fresh["stop_time"]
+    assert sorted(again["traces"]) == sorted(fresh["traces"])
+    for key, value in fresh["traces"].items():
+        assert np.array_equal(again["traces"][key], np.asarray(value)), key
+
+
+def _stable(tables: dict) -> dict:
+    """tables.json without what differs between two runs of the same study: wall times, provenance, compute costs."""
+    out = json.loads(json.dumps(tables))
+    for key in ("provenance", "costs", "wall_time_s"):
+        out.pop(key)
+    for run in out["runs"].values():
+        run.pop("wall_time_s")
+    return out
+
+
+@pytest.mark.integration
+def test_an_interrupted_and_resumed_study_equals_the_uninterrupted_one(fmu_dir, tmp_path):
+    """A reduced study (the paper's method and USDE only, 0.5 s) run through; then one run's folder and the report
+    removed (as a kill leaves it) and `--resume`: the kept run is read back, the other run again, and tables.json
+    equals the uninterrupted study's in every number but the wall times and the measured compute costs."""
+    from quadcosim.study.reproduce import run_study
+    from quadcosim.study.runs import STUDY
+
+    scenarios = tmp_path / "scenarios"
+    scenarios.mkdir()
+    study = tuple(e for e in STUDY if e.scenario in ("paper", "paper_usde"))
+    for e in study:
+        text = (ROOT / "scenarios" / f"{e.scenario}.toml").read_text()
+        (scenarios / f"{e.scenario}.toml").write_text(text.replace("stop = 80.0", "stop = 0.5"))
+    out = tmp_path / "study"
+    run_study(out, jobs=2, fmu_dir=fmu_dir, scenario_dir=scenarios, study=study, progress=False)
+    whole = json.loads((out / "tables.json").read_text())
+    kept = R.read_manifest(out / "runs" / "paper")["run_id"]
+    R.remove_tree(out / "runs" / "paper_usde")
+    (out / "tables.json").unlink()
+    resumed = run_study(out, jobs=2, fmu_dir=fmu_dir, scenario_dir=scenarios, study=study, progress=False, resume=True)
+    again = json.loads((out / "tables.json").read_text())
+    assert resumed.crashed == [] and again["runs"]["paper"]["events"]["tau_peak"]
+    assert R.read_manifest(out / "runs" / "paper")["run_id"] == kept  # read back, not run again
+    assert _stable(again) == _stable(whole)
+
+
+# -- Python FMU states (issue 16): sealed, checked, refused with a message, never a crash or a NaN --------------
+
+
+def _sealed_variant(blob: bytes, change) -> bytes:
+    """The serialized state `blob` with its JSON content changed by `change(payload)` and sealed again (a valid
+    checksum: what a host that knows the format could hand over)."""
+    from fmu_src import fmu_state
+    from fmu_src.fmi_runtime import FMU_VERSION
+
+    payload = json.loads(blob[blob.index(b"{") : -32])
+    change(payload)
+    return fmu_state.seal(payload["model"], FMU_VERSION, payload)
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize(
+    "model,change,reason",
+    [
+        ("QuadrotorPlant", lambda p: p.update(time=float("nan")), "time = nan s is not a finite number"),
+        ("AdaptiveUSDEController", lambda p: p["vars"].update(tau_x=float("nan")), "variable tau_x = nan is not a finite"),
+        ("RBFNNController", lambda p: p["core"]["estimator"]["w"][1].pop(), "core.estimator.w[1] has 8 entries"),
+        ("RBFNNController", lambda p: p["vars"].update(Gamma_w=-1.0), "parameter Gamma_w = -1.0"),
+        ("ESOController", lambda p: p["core"]["estimator"].update(dw_hat=[0.0, 10**400, 0.0]), "a double can hold"),
+        ("USDEController", lambda p: p.pop("dirty"), "lacks ['dirty']"),
+        ("AttitudeReference", lambda p: p["vars"].update(mode=True), "variable mode = True is not a finite Integer"),
+    ],
+)
+def test_a_state_with_bad_content_is_refused_at_set(fmu_dir, model, change, reason):
+    """A sealed state whose content this model cannot restore (NaN time, NaN output, a list of another length, a
+    parameter out of range, a 400-digit number, a missing entry, a wrong type): fmi2SetFMUstate is fmi2Fatal with an
+    error log naming the entry, and the instance runs on exactly as before."""
+    from fmpy.fmi1 import FMICallException
+
+    from .fmi_helpers import Driven
+
+    d, twin = Driven(fmu_dir / f"{model}.fmu", "inst"), Driven(fmu_dir / f"{model}.fmu", "twin")
+    try:
+        for x in (d, twin):
+            x.step(1e-3)
+        bad = _sealed_variant(bytes(d.slave.serializeFMUstate(d.slave.getFMUstate())), change)
+        state = d.slave.deSerializeFMUstate(bad)
+        with pytest.raises(FMICallException) as exc:
+            d.slave.setFMUstate(state)
+        assert exc.value.status == 4
+        errors = [m for m in d.messages if m.startswith("3:")]
+        assert len(errors) == 1 and errors[0].startswith("3:inst: fmi2SetFMUstate: ") and reason in errors[0], errors
+        names = [v.name for v in d.md.modelVariables if v.causality == "output"]
+        for x in (d, twin):
+            x.step(1e-3)
+        assert d.get(*names) == twin.get(*names)
+    finally:
+        d.free()
+        twin.free()
+
+
+@pytest.mark.integration
+def test_a_damaged_or_foreign_serialized_state_is_refused_at_deserialize(fmu_dir):
+    """A flipped bit, a truncated or extended blob, another format version, another FMU version: fmi2DeSerializeFMUstate
+    is fmi2Fatal and the log says which (checksum, length, version)."""
+    from fmpy.fmi1 import FMICallException
+
+    from fmu_src import fmu_state
+
+    from .fmi_helpers import Driven
+    from .state_fuzz import sealed_raw
+
+    d = Driven(fmu_dir / "QuadrotorPlant.fmu", "inst")
+    try:
+        good = bytes(d.slave.serializeFMUstate(d.slave.getFMUstate()))
+        body = good[good.index(b"{") : -32]
+        flipped = bytearray(good)
+        flipped[len(good) // 2] ^= 4
+        cases = [
+            (bytes(flipped), "its checksum does not match"),
+            (good[:-1], f"{len(good) - 1} bytes, its header announces {len(good)}"),
+            (good + b"\0", "bytes appended or a length altered"),
+            (sealed_raw(fmu_state.FORMAT_VERSION + 1, "QuadrotorPlant", "1.0.0", body), "format version 2"),
+            (sealed_raw(fmu_state.FORMAT_VERSION, "QuadrotorPlant", "0.9.0", body), "version 0.9.0 of QuadrotorPlant"),
+            (sealed_raw(fmu_state.FORMAT_VERSION, "ESOController", "1.0.0", body), "saved by a ESOController instance"),
+        ]
+        for blob, reason in cases:
+            with pytest.raises(FMICallException) as exc:
+                d.slave.deSerializeFMUstate(blob)
+            assert exc.value.status == 4 and reason in d.messages[-1], (reason, d.messages[-1])
+        d.slave.setFMUstate(d.slave.deSerializeFMUstate(good))  # the instance still takes its own state
+        d.step(1e-3)
+    finally:
+        d.free()
+
+
+@pytest.mark.integration
+def test_state_fuzzer_never_crashes_hangs_or_yields_nan(fmu_dir):
+    """Seeded fuzzing of serialized states (bit flips, truncation, appended bytes, other models, other versions, content
+    re-sealed with NaN, Inf, huge numbers, wrong types and lengths) on all seven Python FMUs, bounded in time: the
+    host process never dies or hangs, a refused state leaves the instance as it was, no output is ever non-finite,
+    and every damaged envelope is refused."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "tests.state_fuzz", str(fmu_dir), "16", "60", "40"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-3000:])
+    report = json.loads(proc.stdout.splitlines()[-1])["models"]
+    assert sorted(report) == sorted(MODELS)
+    for model, r in report.items():
+        assert r["violations"] == [], (model, r["violations"])
+        assert r["cases"] >= 20, (model, r)
+        accepted = [k for k in r["counts"] if k.endswith("accepted")]
+        assert all(k.startswith("content") for k in accepted), (model, r["counts"])
+    kinds = {k.split()[0] for r in report.values() for k in r["counts"]}
+    assert kinds == {"flip", "truncate", "append", "other_model", "other_version", "content"}
+
+
+# -- FMU files that cannot run here (issue 16): named before anything is loaded -----------------------------------
+
+
+def _rezip(src: Path, dst: Path, drop: tuple[str, ...] = (), put: dict[str, bytes] | None = None) -> Path:
+    """A copy of the FMU `src` without the members starting with `drop`, with the members `put` replaced or added."""
+    put = put or {}
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            if info.filename.startswith(drop) or info.filename in put:
+                continue
+            zout.writestr(info, zin.read(info))
+        for name, data in put.items():
+            zout.writestr(name, data)
+    return dst
+
+
+def _hostile_fmus(fmu_dir: Path, native_dir: Path, tmp: Path) -> dict[str, tuple[Path, str]]:
+    """name -> (a broken QuadrotorPlant FMU, the words its refusal must contain)."""
+    import _ctypes
+
+    nat = native_dir / "fmi2"
+    so = "binaries/linux64/QuadrotorPlant.so"
+    eso = zipfile.ZipFile(nat / "ESOController.fmu").read("binaries/linux64/ESOController.so")
+    script = zipfile.ZipFile(fmu_dir / "ESOController.fmu").read("resources/slavemodule.txt")
+    return {
+        "no_binary": (
+            _rezip(nat / "QuadrotorPlant.fmu", tmp / "nobin.fmu", drop=("binaries/linux64/",)),
+            "no binary for linux64",
+        ),
+        "foreign_binary": (
+            _rezip(nat / "QuadrotorPlant.fmu", tmp / "foreign.fmu", put={so: eso}),
+            "binary of model ESOController in an FMU of model QuadrotorPlant",
+        ),
+        "foreign_script": (
+            _rezip(fmu_dir / "QuadrotorPlant.fmu", tmp / "script.fmu", put={"resources/slavemodule.txt": script}),
+            "slave script of model ESOController in an FMU of model QuadrotorPlant",
+        ),
+        "no_symbols": (
+            _rezip(nat / "QuadrotorPlant.fmu", tmp / "nosym.fmu", put={so: Path(_ctypes.__file__).read_bytes()}),
+            "lacks 34 of the 34 FMI 2 functions",
+        ),
+        "not_elf": (
+            _rezip(nat / "QuadrotorPlant.fmu", tmp / "notelf.fmu", put={so: b"MZ" + b"\0" * 200}),
+            "not a shared library",
+        ),
+    }
+
+
+@pytest.mark.integration
+def test_fmus_that_cannot_run_here_are_named_before_loading(fmu_dir, native_dir, tmp_path, capsys):
+    """An FMU without a binary for this platform, with another model's binary or slave script, with a binary lacking
+    the FMI functions or one that is no shared library: `quadcosim run` exits 2 with one message naming the file and
+    what is wrong; the master refuses the same FMU (FmuError) when it is handed one directly."""
+    from quadcosim.cosim.master import ComponentSpec, Instance
+    from quadcosim.errors import FmuError
+
+    for name, (fmu, words) in _hostile_fmus(fmu_dir, native_dir, tmp_path).items():
+        path = scenario(tmp_path, f"{name}.toml", **{'fmu = "QuadrotorPlant"': f'fmu = "{fmu}"\nrole = "plant"'})
+        code, err = cli(capsys, "run", str(path), "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / f"out_{name}"))
+        assert code == 2, (name, err)
+        one_message(err, fmu.name, words)
+        with pytest.raises(FmuError, match=words):
+            Instance(ComponentSpec("plant", fmu, "plant"), [])
+
+
+@pytest.mark.integration
+def test_every_writing_command_refuses_a_folder_of_someone_elses(fmu_dir, tmp_path, capsys):
+    """run, reproduce and sweep at a folder holding metrics.json, summary.md or report.md beside a user's notes, and
+    export-ssp at a file that is not an SSP of ours: exit 2 naming what is there; nothing is changed. An SSP archive
+    export-ssp wrote is replaced."""
+    user = tmp_path / "mine"
+    user.mkdir()
+    files = {"metrics.json": "{}", "summary.md": "# mine", "report.md": "# mine", "notes.md": "keep", "data.csv": "1"}
+    for name, text in files.items():
+        (user / name).write_text(text)
+    path = scenario(tmp_path)
+    sweep = _sweep(tmp_path, 'stop = 0.2\n[grid]\n"controller.Gamma" = [5, 25]\n')
+    for argv in (
+        ["run", str(path), "--fmu-dir", str(fmu_dir), "--out", str(user)],
+        ["reproduce", "--fmu-dir", str(fmu_dir), "--out", str(user)],
+        ["sweep", str(sweep), "--fmu-dir", str(fmu_dir), "--out", str(user)],
+    ):
+        code, err = cli(capsys, *argv)
+        assert code == 2, (argv[0], err)
+        one_message(err, "--out", "'notes.md'", "'data.csv'", "'metrics.json'")
+    assert {p.name: p.read_text() for p in user.iterdir()} == files
+    ssp = tmp_path / "thesis.ssp"
+    ssp.write_bytes(b"my own archive")
+    code, err = cli(capsys, "export-ssp", str(path), "--fmu-dir", str(fmu_dir), "-o", str(ssp))
+    assert code == 2
+    one_message(err, "-o", "not an SSP archive written by quadcosim")
+    assert ssp.read_bytes() == b"my own archive"
+    ours = tmp_path / "ours.ssp"
+    for _ in range(2):  # written, then replaced
+        assert cli(capsys, "export-ssp", str(path), "--fmu-dir", str(fmu_dir), "-o", str(ours))[0] == 0
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize(
+    "kind,text,needles",
+    [
+        ("deep", "x = " + "[" * 2000 + "]" * 2000 + "\n", ["nested too deeply"]),
+        ("deep_table", "x = " + "{ a = " * 2000 + "1" + " }" * 2000 + "\n", ["nested too deeply"]),
+        ("big_int", "", ["scenario.stop", "an integer of 400 digits", "64-bit"]),
+        ("huge_int", "", ["more than 4300 digits"]),
+        ("long_name", "", ["scenario.name", "10,000,002 characters"]),
+    ],
+)
+def test_hostile_values_in_a_scenario_or_sweep_file(fmu_dir, tmp_path, capsys, kind, text, needles):
+    """A scenario and a sweep file nested 2000 levels deep, a 400-digit integer where a float is expected, more digits
+    than Python converts, a 10 MB name: exit 2, one message under 1000 characters naming what is wrong, no traceback."""
+    replace = {
+        "big_int": {"stop = 80.0": "stop = " + "9" * 400},
+        "huge_int": {"stop = 80.0": "stop = " + "9" * 5000},
+        "long_name": {'name = "paper"': 'name = "' + "x" * 10_000_000 + '"'},
+    }.get(kind, {})
+    path = tmp_path / "s.toml"
+    body = PAPER
+    for a, b in replace.items():
+        body = body.replace(a, b)
+    path.write_text(text + body)
+    code, err = cli(capsys, "run", str(path), "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / "out"))
+    assert code == 2
+    one_message(err, *needles)
+    assert len(err) < 1000, len(err)
+    grid = "9" * 400 if kind == "big_int" else "5"
+    sweep = tmp_path / "sw.toml"
+    sweep.write_text(
+        text + f'[sweep]\nbase = "{path if kind != "deep" else ROOT / "scenarios" / "paper.toml"}"\n'
+        f'controllers = ["AdaptiveUSDEController"]\nstop = 0.2\n[grid]\n"controller.Gamma" = [{grid}, 25]\n'
+    )
+    code, err = cli(capsys, "sweep", str(sweep), "--fmu-dir", str(fmu_dir), "--dry-run")
+    assert code == 2, err
+    assert "Traceback" not in err and len(err) < 1000 and len(err.strip().splitlines()) == 1, err[:2000]
