@@ -3,8 +3,13 @@
 Sampled-data semantics: fmi2DoStep(t_k, h) reads the inputs set at t_k, computes tau_k, publishes it
 and advances the estimator to t_k + h. The outputs therefore do not depend directly on inputs set
 after the step (ModelStructure: no direct feedthrough); the plant holds tau_k over [t_k, t_k + h].
+
+The optional inputs tau_applied_x/y/z (declared after the parameters, so every older value reference stays)
+carry the torque an actuator applied over the last step; the estimator reads them only when the parameter
+tau_source is 1 (fmu_src/control/backstepping.py).
 """
 
+from fmu_src.control.backstepping import APPLIED_TORQUE_INPUTS
 from fmu_src.control.controllers import CONTROLLERS, ControllerKind
 from fmu_src.fmi_runtime import QuadSlave
 
@@ -48,11 +53,18 @@ class ControllerSlave(QuadSlave):
         for a in "xyz":
             self.add_output(f"G1_hat_{a}", "rad/s2", f"lumped estimate subtracted by the control law: {kind.lumped_meaning}")
         self.add_parameters(kind.parameters())
+        for name in APPLIED_TORQUE_INPUTS:
+            self.add_input(
+                name,
+                "N.m",
+                f"torque applied about body {name[-1]} over the last step (from an actuator); read only when tau_source = 1",
+            )
 
     def make_core(self, values):
         return self.kind.build(values)
 
     def retune_core(self, values):
+        self.core.catch_up(self._u[15:18])  # the update of the last step runs with the parameters of that step
         self.kind.retune(self.core, values)
 
     def publish(self):
@@ -64,9 +76,9 @@ class ControllerSlave(QuadSlave):
         y[9:12] = c.lumped_hat
 
     def compute(self, t, h):
-        u = self._u  # inputs in declaration order: angles, rates, reference, its rate and acceleration
+        u = self._u  # inputs in declaration order: angles, rates, reference, its rate and acceleration, applied torque
         c = self.core
-        c.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15])
+        c.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15], u[15:18])
         y = self._y  # publish(), inlined on the hot path
         y[0:3] = c.tau
         y[3:6] = c.e_theta

@@ -375,8 +375,9 @@ class QuadSlave(Fmi2Slave):
             return 3, _tuple_getter(attrgetter, names), None, False
         return 0, None, None, False
 
-    # set: kind 1 = every input in declaration order (the list is taken as it is), 2 = inputs (slots `a`),
-    # 0 = the checked path (parameters, repeated references).
+    # set: kind 1 = every input in declaration order (the list is taken as it is), 3 = the first `a` inputs in
+    # declaration order (a controller without its optional inputs), 2 = inputs (slots `a`), 0 = the checked path
+    # (parameters, repeated references).
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         try:
             self._lazy_stale = True
@@ -388,6 +389,8 @@ class QuadSlave(Fmi2Slave):
             if kind and math.isfinite(sum(values)):
                 if kind == 1:
                     self._u = values
+                elif kind == 3:
+                    self._u[: plan[2]] = values
                 else:
                     u = self._u
                     for pos, value in zip(plan[2], values, strict=True):
@@ -437,6 +440,8 @@ class QuadSlave(Fmi2Slave):
             return 0, None, None, False
         if pos == list(range(len(self._u))):
             return 1, None, None, False
+        if pos == list(range(len(pos))):
+            return 3, len(pos), None, False
         return 2, tuple(pos), None, False
 
     @fmi_call("fmi2SetInteger")

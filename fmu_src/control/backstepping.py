@@ -12,6 +12,12 @@ With x1 = Theta, x2 = R(Theta) Omega:
 
 Order within a communication step t_k -> t_k + h (docs/design.md section 3): tau_k from the estimator state
 at t_k, then the estimator advances to t_k + h with x2_k, tau_k and e_Omega_k.
+
+The torque the estimator is fed (`tau_source`): 0, the commanded tau_k (the paper's assumption, the default);
+1, the applied torque a_k-1 the plant held over [t_k-1, t_k] (input tau_applied_*, from an actuator). That
+one is known only at the next step, so with tau_source = 1 the update t_k-1 -> t_k runs at the start of
+step k, with x2_k-1, a_k-1 and e_Omega_k-1, before tau_k is computed; when a_k-1 = tau_k-1 (an actuator that
+passes the command through) the two give the same bits.
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ import math
 from dataclasses import dataclass
 
 from .estimator import ControllerError, Estimator
-from .linalg3 import SingularMatrixError, Vec3, euler_rate_matrix, solve_i_plus_r_diag
+from .linalg3 import Mat3, SingularMatrixError, Vec3, euler_rate_matrix, solve_i_plus_r_diag
 from .paramspec import par
 
 
@@ -41,13 +47,43 @@ class BacksteppingGains:
             raise ValueError(f"cond_max = {self.cond_max!r}: must be finite and >= 1")
 
 
+# The controller inputs that carry the applied torque (read only with tau_source = 1).
+APPLIED_TORQUE_INPUTS = ("tau_applied_x", "tau_applied_y", "tau_applied_z")
+COMMANDED, APPLIED = 0, 1
+
+
+@dataclass(frozen=True)
+class TorqueFeed:
+    """Which torque the estimator sees (module docstring)."""
+
+    tau_source: int = par(
+        COMMANDED,
+        "1",
+        "torque the estimator is fed: 0 the commanded tau (the paper's assumption), 1 the applied torque at the "
+        "inputs tau_applied_x/y/z (from an actuator, the torque the plant held over the previous step)",
+        COMMANDED,
+        APPLIED,
+        integer=True,
+    )
+
+    def validate(self) -> None:
+        if self.tau_source not in (COMMANDED, APPLIED):
+            raise ValueError(f"tau_source = {self.tau_source!r}: must be 0 (commanded torque) or 1 (applied torque)")
+
+
 class BacksteppingController:
     """The shared control law; all five controllers differ only in `estimator`."""
 
-    def __init__(self, gains: BacksteppingGains, estimator: Estimator) -> None:
+    def __init__(self, gains: BacksteppingGains, estimator: Estimator, feed: TorqueFeed | None = None) -> None:
         gains.validate()
+        feed = feed or TorqueFeed()
+        feed.validate()
         self.gains = gains
         self.estimator = estimator
+        self.applied = feed.tau_source == APPLIED
+        # tau_source = 1: the update of the last step, waiting for the torque that was applied over it
+        # (h, R, x2, e_Omega of that step).
+        self.pending: tuple[float, Mat3, Vec3, Vec3] | None = None
         self.tau: Vec3 = (0.0, 0.0, 0.0)
         self.e_theta: Vec3 = (0.0, 0.0, 0.0)
         self.lumped_hat: Vec3 = (0.0, 0.0, 0.0)
@@ -57,8 +93,25 @@ class BacksteppingController:
         gains.validate()
         self.gains = gains
 
-    def step(self, t: float, h: float, theta: Vec3, omega: Vec3, ref: Vec3, dref: Vec3, ddref: Vec3) -> Vec3:
-        """Compute tau_k from the measurements at t_k, then advance the estimator to t_k + h."""
+    def catch_up(self, applied: Vec3) -> None:
+        """Run the pending update of the last step (tau_source = 1) with the torque `applied` over it; else nothing.
+
+        Called before a retune, so that the update over the last step runs with the parameters it ran under."""
+        pending = self.pending
+        if pending is not None:
+            self.pending = None
+            h, r, x2, e_om = pending
+            self.estimator.advance(h, r, x2, (applied[0], applied[1], applied[2]), e_om)
+
+    def step(
+        self, t: float, h: float, theta: Vec3, omega: Vec3, ref: Vec3, dref: Vec3, ddref: Vec3, applied: Vec3 | None = None
+    ) -> Vec3:
+        """Compute tau_k from the measurements at t_k, then advance the estimator to t_k + h (tau_source = 0), or
+        first advance it to t_k with `applied`, the torque held over the last step (tau_source = 1)."""
+        if self.pending is not None:
+            if applied is None:
+                raise ValueError("tau_source = 1: the step needs the applied torque of the last step")
+            self.catch_up(applied)
         # Scalars unpacked once; every expression keeps the operation order of the formulas (bit-identical).
         g = self.gains
         kt, ko = g.k_Theta, g.k_Omega
@@ -105,7 +158,10 @@ class BacksteppingController:
         self.e_theta = e_th
         self.lumped_hat = lumped
         self.theta_used = th
-        est.advance(h, r, x2, tau, e_om)
+        if self.applied:
+            self.pending = (h, r, x2, e_om)
+        else:
+            est.advance(h, r, x2, tau, e_om)
         return tau
 
     def get_state(self) -> dict:
@@ -114,6 +170,9 @@ class BacksteppingController:
             "e_theta": list(self.e_theta),
             "lumped_hat": list(self.lumped_hat),
             "theta_used": list(self.theta_used),
+            "pending": None
+            if self.pending is None
+            else [self.pending[0], [list(row) for row in self.pending[1]], *map(list, self.pending[2:])],
             "estimator": self.estimator.get_state(),
         }
 
@@ -122,4 +181,14 @@ class BacksteppingController:
         self.e_theta = tuple(state["e_theta"])
         self.lumped_hat = tuple(state["lumped_hat"])
         self.theta_used = tuple(state["theta_used"])
+        pending = state.get("pending")
+        self.pending = None
+        if pending is not None:
+            h, r, x2, e_om = pending
+            self.pending = (float(h), tuple(_vec(row) for row in r), _vec(x2), _vec(e_om))
         self.estimator.set_state(state["estimator"])
+
+
+def _vec(values) -> Vec3:
+    a, b, c = values
+    return (float(a), float(b), float(c))

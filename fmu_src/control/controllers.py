@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .adaptive import AdaptiveOnlyEstimator, AdaptiveParams
-from .backstepping import BacksteppingController, BacksteppingGains
+from .backstepping import BacksteppingController, BacksteppingGains, TorqueFeed
 from .eso import ESOEstimator, ESOParams
 from .paramspec import ParamInfo, fmu_parameters, from_flat
 from .rbfnn import RBFNNEstimator, RBFParams
@@ -61,10 +61,12 @@ class ControllerKind:
         return f"{self.label} {self.reference}"
 
     def parameters(self) -> list[ParamInfo]:
+        """The FMU parameters: the gains, the estimator's groups, then which torque the estimator is fed (last, so
+        that adding it kept every other value reference)."""
         out = fmu_parameters(BacksteppingGains)
         for g in self.groups:
             out += fmu_parameters(g)
-        return out
+        return out + fmu_parameters(TorqueFeed)
 
     def split(self, values: dict[str, float]) -> tuple[BacksteppingGains, list[Any]]:
         return from_flat(BacksteppingGains, values), [from_flat(g, values) for g in self.groups]
@@ -74,7 +76,7 @@ class ControllerKind:
         gains, groups = self.split(values or {})
         for g in groups:
             g.validate()
-        return BacksteppingController(gains, self.make(*groups))
+        return BacksteppingController(gains, self.make(*groups), from_flat(TorqueFeed, values or {}))
 
     def retune(self, ctrl: BacksteppingController, values: dict[str, float]) -> None:
         gains, groups = self.split(values)

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from ..cosim.master import ROLE_ORDER, Instance
+from ..cosim.master import Instance, role_rank
 from ..cosim.scenario import Scenario
 from ..fmus.catalog import ROOT
 
@@ -100,7 +100,7 @@ class _NaiveLoop:
         for c in comps:
             self.read(c.name)
         self.columns = [name for c in comps for name in self.outs[c.name][1]]
-        self.order = sorted(comps, key=lambda c: ROLE_ORDER.get(c.role, 1))
+        self.order = sorted(comps, key=lambda c: role_rank(c.role))
 
     def set_inputs(self, name: str) -> None:
         vrs, sources = self.ins[name]
@@ -291,7 +291,7 @@ def _loop_plan(sc: Scenario) -> tuple[str, list[str]]:
 
     if sc.algorithm != "gauss-seidel":
         raise ValueError("the compiled loop runs the Gauss-Seidel ordering only")
-    comps = sorted(sc.components.values(), key=lambda c: ROLE_ORDER.get(c.role, 1))
+    comps = sorted(sc.components.values(), key=lambda c: role_rank(c.role))
     mds = {c.name: read_model_description(str(c.fmu)) for c in sc.components.values()}
     columns: list[str] = []
     first: dict[str, int] = {}

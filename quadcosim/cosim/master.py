@@ -2,12 +2,14 @@
 
 Orderings (docs/design.md section 4):
 
-- Gauss-Seidel: controller(s), then plant(s), then reference(s); each FMU steps on the newest outputs
-  of the others. The controller sees Theta_k and Theta_d(t_k) and publishes tau_k, which the plant
-  holds over [t_k, t_k + h]: no delay in the loop. (The reference steps last because its outputs after
-  fmi2DoStep(t_k, h) are Theta_d(t_k + h).)
+- Gauss-Seidel: sensor(s), controller(s), actuator(s), then plant(s), then reference(s); each FMU steps on
+  the newest outputs of the others. The controller sees Theta_k (through the sensor, which samples it at
+  t_k) and Theta_d(t_k) and publishes tau_k; the actuator turns it into the applied torque of t_k, which the
+  plant holds over [t_k, t_k + h]: no delay in the loop, and a sensor and an actuator at their defaults
+  change no bit. (The reference steps last because its outputs after fmi2DoStep(t_k, h) are Theta_d(t_k + h).)
 - Jacobi: every FMU steps on the outputs of the previous exchange, as in OSP libcosim: the plant
-  applies tau_{k-1} over [t_k, t_k + h], one step of delay in the loop.
+  applies tau_{k-1} over [t_k, t_k + h], one step of delay in the loop; a sensor adds one more (the
+  controller sees Theta_{k-1}) and an actuator one more (the plant applies tau_{k-2}).
 
 Row k of the record is taken after the inputs of step k are set and before the plant steps: plant
 states at t_k, the reference at t_k, the torque the plant holds over [t_k, t_k + h] and the plant's
@@ -57,7 +59,14 @@ from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 from ..errors import InitializationError, SimulationError
 from .sink import Column, Sink
 
-ROLE_ORDER = {"controller": 0, "plant": 1, "reference": 2}
+ROLE_ORDER = {"sensor": 0, "controller": 1, "actuator": 2, "plant": 3, "reference": 4}
+
+
+def role_rank(role: str) -> int:
+    """The place of a role in the Gauss-Seidel order (ROLE_ORDER); a role it does not name steps with the plants."""
+    return ROLE_ORDER.get(role, ROLE_ORDER["plant"])
+
+
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 REAL_TYPES = ("Real", "Float64")  # FMI 2 and FMI 3 names of the double-precision variables the master exchanges
 
@@ -441,7 +450,7 @@ class Wiring:
                 if w.get(*a) > 1:
                     raise self.failure((w.name, w.api.get_real, 3), 3, None)
             self.wired.append(w)
-        self.order = sorted(self.wired, key=lambda w: ROLE_ORDER.get(w.inst.role, 1))
+        self.order = sorted(self.wired, key=lambda w: role_rank(w.inst.role))
 
     def failure(self, fail: Failure, status: int, t: float | None) -> SimulationError:
         """The error of a refused call: `fail` names the instance and the call (and the status to report, if fixed)."""

@@ -11,7 +11,9 @@ With e = Theta - Theta_d (plant attitude minus reference, both at t_k) and h the
 
 The truth of G1_hat is the controller's registry entry's (fmu_src/control/controllers.py, `lumped_truth`): G1_true
 for the adaptive-USDE controller, Dw_true = G1_true + R diag(theta_true) tau (the lumped G1 + G2) for the lumped
-comparators (USDE, ESO, RBFNN); adaptive-only estimates no G1.
+comparators (USDE, ESO, RBFNN); adaptive-only estimates no G1. tau there is the torque the plant applies: the
+actuator's tau_applied when the run has an actuator, else the controller's tau. The torque metrics (effort, peak,
+TV) are the controller's commanded torque.
 Samples t_k belong to the window [a, b); the last window also holds t = stop.
 """
 
@@ -61,9 +63,12 @@ class SignalMap:
     theta_true: list[int] | None
     g1_hat: list[int] | None
     g1_true: list[int] | None
+    applied: list[int] | None = None  # the torque the plant applies, when an actuator is between (else `tau`)
 
     @classmethod
-    def from_columns(cls, names: list[str], plant: str, reference: str, controller: str | None) -> SignalMap:
+    def from_columns(
+        cls, names: list[str], plant: str, reference: str, controller: str | None, actuator: str | None = None
+    ) -> SignalMap:
         idx = {n: i for i, n in enumerate(names)}
 
         def cols(prefix: str, suffixes) -> list[int] | None:
@@ -85,6 +90,7 @@ class SignalMap:
             cols(f"{plant}.theta_true_", VEC),
             cols(f"{controller}.G1_hat_", VEC) if controller else None,
             cols(f"{plant}.G1_true_", VEC),
+            cols(f"{actuator}.tau_applied_", VEC) if actuator else None,
         )
 
 
@@ -99,7 +105,8 @@ def lumped_truth(data: np.ndarray, sm: SignalMap, controller_model: str) -> np.n
     if truth == G1 or sm.theta_true is None:
         return g1
     # Dw = G1 + G2 with G2 = R diag(theta_true) tau.
-    g2 = rate_matrix_apply(data[:, sm.angle[0]], data[:, sm.angle[1]], data[:, sm.theta_true] * data[:, sm.tau])
+    tau = data[:, sm.applied if sm.applied is not None else sm.tau]
+    g2 = rate_matrix_apply(data[:, sm.angle[0]], data[:, sm.angle[1]], data[:, sm.theta_true] * tau)
     return g1 + g2
 
 

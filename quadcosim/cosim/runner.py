@@ -36,9 +36,13 @@ class RunSummary:
 
 
 def signal_map(sc: Scenario, columns: list[Column]) -> M.SignalMap:
-    ctrl = sc.controller
+    ctrl, actuator = sc.controller, sc.role("actuator")
     return M.SignalMap.from_columns(
-        [c.name for c in columns], sc.role("plant").name, sc.role("reference").name, ctrl.name if ctrl else None
+        [c.name for c in columns],
+        sc.role("plant").name,
+        sc.role("reference").name,
+        ctrl.name if ctrl else None,
+        actuator.name if actuator else None,
     )
 
 

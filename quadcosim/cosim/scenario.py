@@ -19,10 +19,17 @@ and what is allowed; the command line turns it into exit status 2 without a trac
 
     [components.plant]             # instance name
     fmu = "QuadrotorPlant"         # a model name in fmu_dir, or a path to a .fmu file
-    role = "plant"                 # plant | controller | reference (inferred for this project's FMUs)
+    role = "plant"                 # plant | controller | reference | sensor | actuator (inferred for this
+                                   # project's FMUs)
     parameters = { J_x1 = 0.5 }
 
     connections = "standard"       # top level: the standard wiring, or a list of { from = "a.x", to = "b.u" }
+
+The standard wiring is plant -> controller <- reference, controller -> plant; with a sensor (SensorModel) the
+plant's attitude and rates reach the controller through it (plant.roll -> sensor.roll, sensor.roll_meas ->
+controller.roll), with an actuator (ActuatorModel) the torque reaches the plant through it (controller.tau_x ->
+actuator.tau_cmd_x, actuator.tau_applied_x -> plant.tau_x) and the applied torque also goes to the controller's
+optional inputs tau_applied_x/y/z, which it reads when its parameter tau_source is 1.
 """
 
 from __future__ import annotations
@@ -36,12 +43,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from fmu_src.control.backstepping import APPLIED, APPLIED_TORQUE_INPUTS
+
 from ..errors import ScenarioError
-from ..fmus.catalog import DEFAULT_KIND, FMU_DIR, FMU_KINDS, MODELS, kind_dir
+from ..fmus.catalog import DEFAULT_KIND, FMU_DIR, FMU_KINDS, MODELS, OPTIONAL_INPUTS, kind_dir
 from ..fmus.catalog import ROLES as KNOWN_ROLES
 from .master import ALGORITHMS, ComponentSpec, Connection, Master
 
-ROLES = ("plant", "controller", "reference")
+ROLES = ("plant", "controller", "reference", "sensor", "actuator")
+REQUIRED_ROLES = ("plant", "controller", "reference")  # the standard wiring: exactly one each (sensor, actuator: at most one)
 
 SCENARIO_KEYS = {
     "name": str,
@@ -136,11 +146,26 @@ def check_kind(source, key: str, kind: Any) -> str:
     return kind
 
 
-def standard_connections(ctrl: str, plant: str, ref: str) -> list[Connection]:
-    """The paper's wiring: plant -> controller (attitude, rates), reference -> controller, controller -> plant."""
-    conns = [Connection(f"{plant}.{v}", f"{ctrl}.{v}") for v in (*ANGLES, "p", "q", "r")]
+def standard_connections(
+    ctrl: str, plant: str, ref: str, sensor: str | None = None, actuator: str | None = None, applied: bool = False
+) -> list[Connection]:
+    """The paper's wiring: plant -> controller (attitude, rates), reference -> controller, controller -> plant;
+    through `sensor` and `actuator` when given, and (`applied`) the actuator's applied torque to the controller's
+    optional inputs tau_applied_x/y/z."""
+    sensed = (*ANGLES, "p", "q", "r")
+    if sensor is None:
+        conns = [Connection(f"{plant}.{v}", f"{ctrl}.{v}") for v in sensed]
+    else:
+        conns = [Connection(f"{plant}.{v}", f"{sensor}.{v}") for v in sensed]
+        conns += [Connection(f"{sensor}.{v}_meas", f"{ctrl}.{v}") for v in sensed]
     conns += [Connection(f"{ref}.{a}_ref{s}", f"{ctrl}.{a}_ref{s}") for s in ("", "_dot", "_ddot") for a in ANGLES]
-    conns += [Connection(f"{ctrl}.tau_{a}", f"{plant}.tau_{a}") for a in "xyz"]
+    if actuator is None:
+        conns += [Connection(f"{ctrl}.tau_{a}", f"{plant}.tau_{a}") for a in "xyz"]
+    else:
+        conns += [Connection(f"{ctrl}.tau_{a}", f"{actuator}.tau_cmd_{a}") for a in "xyz"]
+        conns += [Connection(f"{actuator}.tau_applied_{a}", f"{plant}.tau_{a}") for a in "xyz"]
+        if applied:
+            conns += [Connection(f"{actuator}.tau_applied_{a}", f"{ctrl}.tau_applied_{a}") for a in "xyz"]
     return conns
 
 
@@ -386,15 +411,18 @@ def _connections(conns_raw: Any, source, components: dict[str, ComponentDef]) ->
     """The top-level `connections`: "standard" (the paper's wiring) or a list of { from, to } tables."""
     if conns_raw == "standard":
         roles = {r: [c.name for c in components.values() if c.role == r] for r in ROLES}
-        missing = [r for r in ROLES if len(roles[r]) != 1]
-        if missing:
+        if any(len(roles[r]) != 1 for r in REQUIRED_ROLES) or any(len(roles[r]) > 1 for r in ROLES):
             raise ScenarioError(
                 source,
                 "connections",
-                "the standard wiring needs exactly one plant, one controller and "
-                f"one reference (found {', '.join(f'{len(roles[r])} {r}' for r in ROLES)}); list the connections",
+                "the standard wiring needs exactly one plant, one controller and one reference, and at most one "
+                f"sensor and one actuator (found {', '.join(f'{len(roles[r])} {r}' for r in ROLES)}); list the connections",
             )
-        return standard_connections(roles["controller"][0], roles["plant"][0], roles["reference"][0])
+        ctrl = components[roles["controller"][0]]
+        sensor, actuator = (roles[r][0] if roles[r] else None for r in ("sensor", "actuator"))
+        ctrl_inputs = {n for n, v in _variables(ctrl.fmu).items() if v.causality == "input"}
+        applied = actuator is not None and set(APPLIED_TORQUE_INPUTS) <= ctrl_inputs
+        return standard_connections(ctrl.name, roles["plant"][0], roles["reference"][0], sensor, actuator, applied)
     if not isinstance(conns_raw, list):
         raise ScenarioError(source, "connections", f'expected "standard" or a list of tables, got {conns_raw!r}')
     connections = []
@@ -478,17 +506,33 @@ def _check_wiring(
     for comp in components.values():
         if comp.role not in ROLES:
             continue
+        optional = OPTIONAL_INPUTS.get(comp.model, ())
         for var, v in _variables(comp.fmu).items():
             ref = f"{comp.name}.{var}"
-            if v.causality == "input" and ref not in connected and ref not in left:
+            if v.causality == "input" and ref not in connected and ref not in left and var not in optional:
                 raise ScenarioError(
                     source,
                     "connections",
                     f"input {ref} ({comp.model}, {comp.role}) is not connected; connect it, or list it in "
                     f'[scenario] unconnected = ["{ref}"] to leave it at its start value ({v.start})',
                 )
+        _check_torque_source(source, comp, connected)
     _check_loops(connections, source, components)
     return tuple(left)
+
+
+def _check_torque_source(source, comp: ComponentDef, connected: set[str]) -> None:
+    """A controller told to feed its estimator the applied torque (tau_source = 1) has that torque connected."""
+    if comp.parameters.get("tau_source") != APPLIED:
+        return
+    loose = [f"{comp.name}.{name}" for name in APPLIED_TORQUE_INPUTS if f"{comp.name}.{name}" not in connected]
+    if loose:
+        raise ScenarioError(
+            source,
+            f"components.{comp.name}.parameters.tau_source",
+            f"1 feeds the estimator the applied torque, but {', '.join(loose)} are not connected: add an ActuatorModel "
+            "component (the standard wiring then connects its tau_applied_x/y/z) or connect them",
+        )
 
 
 def _check_loops(connections: list[Connection], source, components: dict[str, ComponentDef]) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from fmu_src.control.backstepping import APPLIED_TORQUE_INPUTS
 from fmu_src.control.controllers import CONTROLLERS
 
 ROOT = Path(__file__).resolve().parent.parent.parent  # the repository (source checkout)
@@ -23,16 +24,37 @@ FMU_KINDS: dict[str, str] = {
 DEFAULT_KIND = "python"
 
 PLANT, REFERENCE = "QuadrotorPlant", "AttitudeReference"
+SENSOR, ACTUATOR = "SensorModel", "ActuatorModel"
 
 # Model name -> slave script (relative to the repository root).
 MODELS: dict[str, str] = {
     PLANT: "plant_models/QuadrotorPlant.py",
     REFERENCE: "plant_models/AttitudeReference.py",
     **{model: f"fmu_src/{model}.py" for model in CONTROLLERS},
+    SENSOR: "plant_models/SensorModel.py",
+    ACTUATOR: "plant_models/ActuatorModel.py",
 }
 
-# Model name -> its role in a scenario (plant, controller or reference).
-ROLES: dict[str, str] = {PLANT: "plant", REFERENCE: "reference", **{model: "controller" for model in CONTROLLERS}}
+# Model name -> its role in a scenario (plant, controller, reference, sensor or actuator).
+ROLES: dict[str, str] = {
+    PLANT: "plant",
+    REFERENCE: "reference",
+    **{model: "controller" for model in CONTROLLERS},
+    SENSOR: "sensor",
+    ACTUATOR: "actuator",
+}
+
+# Model name -> the core modules whose docstrings state its equations (a controller's come from its registry entry).
+CORE_MODULES: dict[str, tuple[str, ...]] = {
+    PLANT: ("plant_models.quadrotor",),
+    REFERENCE: ("plant_models.reference",),
+    SENSOR: ("plant_models.sensor", "plant_models.noise"),
+    ACTUATOR: ("plant_models.actuator",),
+}
+
+# Model name -> inputs a scenario may leave unconnected: a controller's applied torque, read only when its
+# parameter tau_source is 1 (fmu_src/control/backstepping.py).
+OPTIONAL_INPUTS: dict[str, tuple[str, ...]] = {model: APPLIED_TORQUE_INPUTS for model in CONTROLLERS}
 
 
 def kind_dir(kind: str, root: Path | None = None) -> Path:

@@ -28,13 +28,20 @@ from pythonfmu.builder import FMI2_MODEL_OPTIONS  # noqa: F401  (documents the o
 
 from ..errors import BuildError
 from .archive import write_fmu
-from .catalog import FMU_DIR, MODELS, PLANT, REFERENCE, ROOT
+from .catalog import CORE_MODULES, FMU_DIR, MODELS, ROOT
 
 # Core sources every FMU bundles besides its own slave script (plain Python, standard library only at run
 # time): the FMI runtime, the shared controller slave, every module of fmu_src/control, the plant and
 # reference cores.
 RUNTIME = ["fmu_src/__init__.py", "fmu_src/fmi_runtime.py", "fmu_src/controller_slave.py"]
-PLANT_CORES = ["plant_models/__init__.py", "plant_models/quadrotor.py", "plant_models/reference.py"]
+PLANT_CORES = [
+    "plant_models/__init__.py",
+    "plant_models/quadrotor.py",
+    "plant_models/reference.py",
+    "plant_models/noise.py",
+    "plant_models/sensor.py",
+    "plant_models/actuator.py",
+]
 
 
 def bundled(root: Path = ROOT) -> list[str]:
@@ -43,12 +50,16 @@ def bundled(root: Path = ROOT) -> list[str]:
     return [*RUNTIME, *control, *PLANT_CORES]
 
 
-# SI decomposition of every unit used (FMI 2.0 BaseUnit exponents).
+# SI decomposition of every unit used (FMI 2.0 BaseUnit exponents). The sensor's bias-walk densities, rad/s0.5
+# and rad/s1.5 (rad s^-1/2, rad s^-3/2), have no BaseUnit: FMI 2.0 exponents are integers.
 UNITS: dict[str, dict[str, str]] = {
     "rad": {"rad": "1"},
     "rad/s": {"rad": "1", "s": "-1"},
     "rad/s2": {"rad": "1", "s": "-2"},
+    "rad/s0.5": {},
+    "rad/s1.5": {},
     "N.m": {"kg": "1", "m": "2", "s": "-2"},
+    "N.m/s": {"kg": "1", "m": "2", "s": "-3"},
     "kg.m2": {"kg": "1", "m": "2"},
     "s": {"s": "1"},
     "1/s": {"s": "-1"},
@@ -203,9 +214,8 @@ def model_description(slave, digest: str) -> bytes:
 
 def _core_modules(slave, model: str) -> list[str]:
     """The core modules whose docstrings state this FMU's equations."""
-    fixed = {PLANT: ["plant_models.quadrotor"], REFERENCE: ["plant_models.reference"]}
-    if model in fixed:
-        return fixed[model]
+    if model in CORE_MODULES:
+        return list(CORE_MODULES[model])
     # The staged slave's own registry entry: the backstepping law, the estimator and its parameter groups,
     # each module named qc_<hash>.fmu_src.control.<name> in the stage: strip the package.
     kind = slave.kind
@@ -257,8 +267,9 @@ td,th{{border:1px solid #ccc;padding:2px 6px;font-size:90%}}pre{{background:#f6f
 <p>FMI 2.0 Co-Simulation, built with pythonfmu {pythonfmu.__version__}; build identity <code>{identity}</code>.
 The FMU runs Python code: the importing process needs a CPython 3 interpreter (on Linux a tool that is not
 itself Python must load <code>libpython3.x.so</code> with global symbols before loading the FMU).
-Controller outputs are computed in fmi2DoStep from the inputs set at the start of the step (sampled-data,
-no direct feedthrough); the plant's outputs are states, except G1_true, which depends on the torque input.</p>
+Controller, sensor and actuator outputs are computed in fmi2DoStep from the inputs set at the start of the step
+(sampled-data, no direct feedthrough); the plant's outputs are states, except G1_true, which depends on the torque
+input.</p>
 <h2>Equations</h2>{"".join(sections)}
 <h2>Variables</h2><table><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th><th>start</th>
 <th>range</th><th>direct dependencies</th><th>description</th></tr>{"".join(rows)}</table>

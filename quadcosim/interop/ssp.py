@@ -33,7 +33,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from ..cosim.master import ROLE_ORDER
+from ..cosim.master import role_rank
 from ..cosim.results import atomic_write_bytes
 from ..cosim.scenario import Scenario
 from ..errors import UsageError
@@ -178,7 +178,7 @@ def system_structure(sc: Scenario) -> bytes:
         _q("osp", "FixedStepAlgorithm"),
         {"baseStepSize": _fmt(sc.step), "numWorkerThreads": "0"},
     )
-    order = sorted(sc.components.values(), key=lambda c: ROLE_ORDER.get(c.role, 1))
+    order = sorted(sc.components.values(), key=lambda c: role_rank(c.role))
     qa = ET.SubElement(de_annotations, _q("ssc", "Annotation"), {"type": "org.quadcosim"})
     ET.SubElement(
         qa,
