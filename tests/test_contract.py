@@ -31,6 +31,7 @@ INPUTS = {
     **{f"{a}_ref": "rad" for a in ANGLES},
     **{f"{a}_ref_dot": "rad/s" for a in ANGLES},
     **{f"{a}_ref_ddot": "rad/s2" for a in ANGLES},
+    **{f"tau_applied_{v}": "N.m" for v in "xyz"},  # optional: read only with tau_source = 1
 }
 OUTPUTS = {
     **{f"tau_{v}": "N.m" for v in "xyz"},
@@ -112,18 +113,28 @@ def test_key_parameter_is_present_exactly_where_it_has_its_meaning(descriptions,
 
 @pytest.mark.integration
 def test_controllers_wire_to_plant_and_reference_with_matching_units(descriptions):
-    """Plant outputs feed the controllers' measurement inputs, the reference's outputs their reference inputs, and the
-    controllers' torques the plant's inputs, each pair with the same unit."""
+    """Plant outputs feed the controllers' measurement inputs (directly or through the sensor), the reference's outputs
+    their reference inputs, the controllers' torques the plant's inputs (directly or through the actuator) and the
+    actuator's applied torque their optional inputs, each pair with the same unit."""
     plant_out = _vars(descriptions["QuadrotorPlant"], "output")
     plant_in = _vars(descriptions["QuadrotorPlant"], "input")
     ref_out = _vars(descriptions["AttitudeReference"], "output")
+    sensor_in, sensor_out = _vars(descriptions["SensorModel"], "input"), _vars(descriptions["SensorModel"], "output")
+    act_in, act_out = _vars(descriptions["ActuatorModel"], "input"), _vars(descriptions["ActuatorModel"], "output")
     for model in CONTROLLER_MODELS:
         ins, outs = _vars(descriptions[model], "input"), _vars(descriptions[model], "output")
         for name, v in ins.items():
-            src = ref_out if "_ref" in name else plant_out
-            assert _unit(src[name]) == _unit(v), (model, name)
+            if name.startswith("tau_applied_"):
+                sources = [act_out[name]]
+            elif "_ref" in name:
+                sources = [ref_out[name]]
+            else:
+                sources = [plant_out[name], sensor_in[name], sensor_out[f"{name}_meas"]]
+            assert {_unit(src) for src in sources} == {_unit(v)}, (model, name)
         for name in plant_in:
-            assert _unit(outs[name]) == _unit(plant_in[name]), (model, name)
+            axis = name[-1]
+            units = {_unit(u) for u in (outs[name], act_in[f"tau_cmd_{axis}"], act_out[f"tau_applied_{axis}"], plant_in[name])}
+            assert units == {"N.m"}, (model, name)
 
 
 @pytest.mark.parametrize("model", CONTROLLER_MODELS)

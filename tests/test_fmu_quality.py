@@ -15,8 +15,10 @@ import pytest
 
 from fmu_src.control.controllers import CONTROLLERS
 from fmu_src.control.paramspec import fmu_parameters
+from plant_models.actuator import ActuatorParams
 from plant_models.quadrotor import PlantParams
 from plant_models.reference import ReferenceParams, evaluate
+from plant_models.sensor import SensorParams
 from quadcosim.fmus.catalog import MODELS
 from quadcosim.fmus.python import build
 
@@ -37,13 +39,16 @@ SI = {
     "s": {"s": 1},
     "1/s": {"s": -1},
     "1": {},
+    "N.m/s": {"kg": 1, "m": 2, "s": -3},
+    "rad/s0.5": {},  # rad s^-1/2 and rad s^-3/2 (the sensor's bias walk): FMI 2.0 exponents are integers, no BaseUnit
+    "rad/s1.5": {},
 }
 # The public interface (docs/design.md section 1): unit of each signal, by name pattern.
 SIGNAL_UNITS = [
-    (r"(roll|pitch|yaw)(_ref)?$|e_(roll|pitch|yaw)$", "rad"),
-    (r"[pqr]$|\w+_ref_dot$", "rad/s"),
+    (r"(roll|pitch|yaw)(_ref|_meas)?$|e_(roll|pitch|yaw)$", "rad"),
+    (r"[pqr](_meas)?$|\w+_ref_dot$", "rad/s"),
     (r"\w+_ref_ddot$|G1_(hat|true)_[xyz]$", "rad/s2"),
-    (r"(tau|D)_[xyz]$", "N.m"),
+    (r"(tau|tau_cmd|tau_applied|D)_[xyz]$", "N.m"),
     (r"J_[xyz]$", "kg.m2"),
     (r"theta_(hat|true)_[xyz]$", "1"),
 ]
@@ -59,10 +64,10 @@ def variables(root: ET.Element) -> list[ET.Element]:
 
 
 def param_infos(model: str):
-    if model == "QuadrotorPlant":
-        return fmu_parameters(PlantParams)
-    if model == "AttitudeReference":
-        return fmu_parameters(ReferenceParams)
+    groups = {"QuadrotorPlant": PlantParams, "AttitudeReference": ReferenceParams}
+    groups |= {"SensorModel": SensorParams, "ActuatorModel": ActuatorParams}
+    if model in groups:
+        return fmu_parameters(groups[model])
     return CONTROLLERS[model].parameters()
 
 
@@ -101,7 +106,7 @@ def test_signal_and_parameter_units_are_the_documented_ones(fmu_dir, model):
         want = next(unit for pattern, unit in SIGNAL_UNITS if re.match(pattern, name))
         assert sv[0].get("unit") == want, name
         checked += 1
-    assert checked >= 9
+    assert checked >= 6  # the actuator has the fewest signals: three torques in, three out
     assert set(infos) == {n for n, sv in by_name.items() if sv.get("causality") == "parameter"}
 
 
@@ -135,7 +140,7 @@ def test_model_structure_declares_the_true_direct_dependencies(fmu_dir, model):
     assert initial == sorted(outputs)
 
 
-@pytest.mark.parametrize("model", ["QuadrotorPlant", *CONTROLLER_MODELS])
+@pytest.mark.parametrize("model", ["QuadrotorPlant", *CONTROLLER_MODELS, "SensorModel", "ActuatorModel"])
 def test_declared_dependencies_match_behaviour(fmu_dir, model):
     """Changing the inputs after a step changes exactly the outputs the ModelStructure says depend on them."""
     root = md_root(fmu_dir / f"{model}.fmu")
@@ -284,10 +289,10 @@ def test_documentation_lists_equations_and_every_variable(fmu_dir, model):
     with zipfile.ZipFile(fmu_dir / f"{model}.fmu") as zf:
         page = zf.read("documentation/index.html").decode()
         root = ET.fromstring(zf.read("modelDescription.xml"))
-    core = {"QuadrotorPlant": "plant_models.quadrotor", "AttitudeReference": "plant_models.reference"}.get(
-        model, "fmu_src.control.backstepping"
-    )
-    assert html.escape(_docstring(core).strip()) in page
+    cores = {"QuadrotorPlant": ["plant_models.quadrotor"], "AttitudeReference": ["plant_models.reference"]}
+    cores |= {"SensorModel": ["plant_models.sensor", "plant_models.noise"], "ActuatorModel": ["plant_models.actuator"]}
+    for core in cores.get(model, ["fmu_src.control.backstepping"]):
+        assert html.escape(_docstring(core).strip()) in page, core
     rows = {}
     for row in re.findall(r"<tr>(.*?)</tr>", page, flags=re.S):
         cells = [html.unescape(c) for c in re.findall(r"<td>(.*?)</td>", row, flags=re.S)]

@@ -16,10 +16,21 @@ pytestmark = pytest.mark.integration
 H = 1e-3
 # A tunable parameter per FMU, changed right before the save: the change is pending (it takes effect at
 # the next step) and must still take effect after a restore. The plant has no tunable parameter.
-PENDING = {"AttitudeReference": ("amp_roll", 0.3), "QuadrotorPlant": None}
+# The sensor's is its noise: the draws after the restore must be the same draws.
+PENDING = {
+    "AttitudeReference": ("amp_roll", 0.3),
+    "QuadrotorPlant": None,
+    "SensorModel": ("noise_q", 0.01),
+    "ActuatorModel": ("tau_max_y", 0.02),
+}
 # A parameter that a fresh instance gets a different value for at initialization: the restore brings back
 # the saved one.
-OTHER_INIT = {"QuadrotorPlant": ("J_x0", 0.2), "AttitudeReference": ("omega_roll", 0.8)}
+OTHER_INIT = {
+    "QuadrotorPlant": ("J_x0", 0.2),
+    "AttitudeReference": ("omega_roll", 0.8),
+    "SensorModel": ("bias_roll", 0.1),
+    "ActuatorModel": ("lag_x", 0.01),
+}
 
 
 def set_inputs(d: Driven, model: str, k: int) -> None:
@@ -29,6 +40,12 @@ def set_inputs(d: Driven, model: str, k: int) -> None:
     elif model.endswith("Controller"):
         for name, value in controller_inputs(k).items():
             d.set(name, value)
+    elif model == "SensorModel":
+        for j, name in enumerate(("roll", "pitch", "yaw", "p", "q", "r")):
+            d.set(name, 0.3 * math.sin(1.1 * k * H + j))
+    elif model == "ActuatorModel":
+        for j, a in enumerate("xyz"):
+            d.set(f"tau_cmd_{a}", 0.05 * math.sin(2.0 * k * H + j))
 
 
 def outputs(d: Driven) -> list[str]:
