@@ -158,42 +158,40 @@ def test_noise_the_controller_sees_is_the_generators_draw(fmu_dir):
     assert not np.array_equal(other.data, r.data)
 
 
-def test_sensor_state_with_every_stage_replays_in_a_fresh_instance(fmu_dir):
-    """A sensor with noise, bias walk, quantisation, low-pass and delay, and an actuator with every stage, saved
-    mid-run through FMPy (serialized) and restored into fresh instances, continue bit for bit."""
-    cases = {
-        "SensorModel": (
-            {"noise_yaw": 0.01, "bias_walk_p": 0.02, "quantum_q": 1e-3, "lowpass_r": 0.005, "delay": 7, "seed": 3},
-            [("roll", "pitch", "yaw", "p", "q", "r")],
-        ),
-        "ActuatorModel": (
-            {"tau_max_x": 0.2, "lag_y": 0.01, "rate_max_z": 30.0, "delay": 4},
-            [("tau_cmd_x", "tau_cmd_y", "tau_cmd_z")],
-        ),
-    }
-    for model, (params, (inputs,)) in cases.items():
-        d = Driven(fmu_dir / f"{model}.fmu", "saved", params=params)
-        fresh = Driven(fmu_dir / f"{model}.fmu", "fresh", params=params)
-        outs = [v.name for v in d.md.modelVariables if v.causality == "output"]
+STAGED = {
+    "SensorModel": {"noise_yaw": 0.01, "bias_walk_p": 0.02, "quantum_q": 1e-3, "lowpass_r": 0.005, "delay": 7, "seed": 3},
+    "ActuatorModel": {"tau_max_x": 0.2, "lag_y": 0.01, "rate_max_z": 30.0, "delay": 4},
+}
 
-        def steps(inst: Driven, k0: int, n: int) -> list[list[float]]:
-            rows = []
-            for k in range(k0, k0 + n):
-                for j, name in enumerate(inputs):
-                    inst.set(name, 0.4 * math.sin(0.03 * k + j))
-                inst.slave.doStep(k * H, H)
-                rows.append(inst.get(*outs))
-            return rows
 
-        try:
-            steps(d, 0, 50)
-            blob = d.slave.serializeFMUstate(d.slave.getFMUstate())
-            first = steps(d, 50, 50)
-            fresh.slave.setFMUstate(fresh.slave.deSerializeFMUstate(blob))
-            assert steps(fresh, 50, 50) == first, model
-        finally:
-            d.free()
-            fresh.free()
+def _steps(inst: Driven, k0: int, n: int) -> list[list[float]]:
+    """Steps k0 .. k0 + n - 1 with a fixed input history on every input; every output after each step."""
+    inputs = [v.name for v in inst.md.modelVariables if v.causality == "input"]
+    outs = [v.name for v in inst.md.modelVariables if v.causality == "output"]
+    rows = []
+    for k in range(k0, k0 + n):
+        for j, name in enumerate(inputs):
+            inst.set(name, 0.4 * math.sin(0.03 * k + j))
+        inst.slave.doStep(k * H, H)
+        rows.append(inst.get(*outs))
+    return rows
+
+
+@pytest.mark.parametrize("model", list(STAGED))
+def test_state_with_every_stage_replays_in_a_fresh_instance(fmu_dir, model):
+    """A sensor with noise, bias walk, quantisation, low-pass and delay (an actuator with every stage), saved mid-run
+    through FMPy and serialized, then restored into a fresh instance, continues bit for bit."""
+    d = Driven(fmu_dir / f"{model}.fmu", "saved", params=STAGED[model])
+    fresh = Driven(fmu_dir / f"{model}.fmu", "fresh", params=STAGED[model])
+    try:
+        _steps(d, 0, 50)
+        blob = d.slave.serializeFMUstate(d.slave.getFMUstate())
+        first = _steps(d, 50, 50)
+        fresh.slave.setFMUstate(fresh.slave.deSerializeFMUstate(blob))
+        assert _steps(fresh, 50, 50) == first
+    finally:
+        d.free()
+        fresh.free()
 
 
 # -- misuse ----------------------------------------------------------------------------------------------------------
