@@ -26,6 +26,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 
+from fmu_src.control.backstepping import APPLIED_TORQUE_INPUTS
 from quadcosim.fmus.native import (
     CFLAGS,
     CROSS_TARGETS,
@@ -363,7 +364,8 @@ def test_simulate_fmu_alone_equals_the_python_fmu(fmu_dir, native_dir, model, ve
 
 
 def closed_loop(fmus: dict[str, Path], stop: float, names: dict[str, str] | None = None) -> np.ndarray:
-    """Gauss-Seidel controller -> plant -> reference, every input wired to the output of the same name; row k is
+    """Gauss-Seidel controller -> plant -> reference, every input but the optional applied torque wired to the output
+    of the same name; row k is
     taken after the plant's inputs are set at t_k (plant and reference at t_k, the torque it holds, G1_true for it)."""
     insts = {role: Instance(path, name=(names or {}).get(role, role)) for role, path in fmus.items()}
     try:
@@ -375,8 +377,9 @@ def closed_loop(fmus: dict[str, Path], stop: float, names: dict[str, str] | None
             t = k * H
             for role in ("controller", "plant", "reference"):
                 inst = insts[role]
-                if inst.inputs:
-                    assert inst.set_many(inst.inputs, [cur[n] for n in inst.inputs]) == 0, inst.errors()
+                wired = [n for n in inst.inputs if n not in APPLIED_TORQUE_INPUTS]  # optional: left at their start
+                if wired:
+                    assert inst.set_many(wired, [cur[n] for n in wired]) == 0, inst.errors()
                 if role == "plant":
                     cur.update(zip(inst.outputs, inst.get(*inst.outputs), strict=True))
                     rows.append([t, *cur.values()])

@@ -322,3 +322,11 @@ def test_example_scenario_runs(fmu_dir, name):
     sc = load(SENSING / f"{name}.toml", fmu_dir, 0.5)
     assert {c.role for c in sc.components.values()} & {"sensor", "actuator"}
     run(sc)
+
+
+def test_applied_torque_with_the_native_fmus_is_refused(fmu_dir, tmp_path):
+    """The native controllers do not read tau_applied yet: a native scenario with tau_source = 1 is a scenario error."""
+    data = S.read_toml(SENSING / "saturation.toml")
+    data["scenario"]["fmus"] = "native-fmi2"
+    with pytest.raises(ScenarioError, match=r"parameters\.tau_source.*not implemented in the native FMUs yet"):
+        S.parse(data, "native.toml", fmu_dir)

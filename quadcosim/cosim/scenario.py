@@ -291,6 +291,7 @@ def parse(
     connections = _connections(data.get("connections", "standard"), source, components)
     _check_connections(connections, source, components)
     unconnected = _check_wiring(connections, source, components, vals.get("unconnected", []))
+    _check_native_torque_source(source, components, vals["fmus"])
     name = vals.get("name") or (Path(source).stem if str(source) != "<scenario>" else "scenario")
     if not NAME_RE.fullmatch(name):
         key = "scenario.name" if vals.get("name") else "scenario.name (default: the file name)"
@@ -533,6 +534,21 @@ def _check_torque_source(source, comp: ComponentDef, connected: set[str]) -> Non
             f"1 feeds the estimator the applied torque, but {', '.join(loose)} are not connected: add an ActuatorModel "
             "component (the standard wiring then connects its tau_applied_x/y/z) or connect them",
         )
+
+
+def _check_native_torque_source(source, components: dict[str, ComponentDef], kind: str) -> None:
+    """The native controllers do not read the applied torque yet (their C core runs tau_source = 0): refuse, rather
+    than silently run, tau_source = 1 with them."""
+    if not kind.startswith("native"):
+        return
+    for comp in components.values():
+        if comp.parameters.get("tau_source") == APPLIED:
+            raise ScenarioError(
+                source,
+                f"components.{comp.name}.parameters.tau_source",
+                f"1 (the applied torque) is not implemented in the native FMUs yet ({kind}); run the Python FMUs "
+                '(fmus = "python")',
+            )
 
 
 def _check_loops(connections: list[Connection], source, components: dict[str, ComponentDef]) -> None:

@@ -10,7 +10,8 @@
  * belongs to) and PYTHONPATH (the site-packages that holds pythonfmu).
  *
  * Wiring: every input is connected to the output of the same name of another FMU (the project's
- * public interface: plant roll..r and reference *_ref* -> controller, controller tau_* -> plant).
+ * public interface: plant roll..r and reference *_ref* -> controller, controller tau_* -> plant); the
+ * controllers' optional inputs tau_applied_* (read only with tau_source = 1) stay at their start value.
  * Ordering: Gauss-Seidel controller -> plant -> reference at t_k = k * STEP, the same as quadcosim's
  * master: the controller reads Theta_k and Theta_d(t_k) and publishes tau_k, the plant holds tau_k
  * over [t_k, t_k + h]. Row k of OUT.csv is taken right before the plant steps (plant and reference
@@ -232,6 +233,7 @@ int main(int argc, char **argv)
                         src = fmus[o].out_offset + m;
                     }
             }
+            if (src < 0 && strncmp(f->vars[j].name, "tau_applied_", 12) == 0) continue; /* optional */
             if (src < 0) die("input %s.%s has no source", f->role, f->vars[j].name);
             f->in_vr[f->n_in] = f->vars[j].vr;
             f->in_src[f->n_in++] = src;
