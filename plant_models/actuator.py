@@ -84,6 +84,7 @@ class ActuatorCore:
         self._tau_max = params.per_axis("tau_max")
         self._rate_max = params.per_axis("rate_max")
         self._lag = params.per_axis("lag")
+        self._through = not any((*self._tau_max, *self._rate_max, *self._lag))  # no stage on any axis
         self._h = -1.0
         self._a: tuple[float, ...] = ()
 
@@ -99,6 +100,10 @@ class ActuatorCore:
                 self.line = [[0.0, 0.0, 0.0]] * n
             j = self.k % n
             c, self.line[j] = self.line[j], list(cmd)
+        self.k += 1
+        if self._through:
+            self.out = y = list(c)
+            return y
         prev = self.out
         y = [0.0, 0.0, 0.0]
         for i in range(3):
@@ -121,7 +126,6 @@ class ActuatorCore:
                 elif v < lo:
                     v = lo
             y[i] = v
-        self.k += 1
         self.out = y
         return y
 

@@ -126,6 +126,8 @@ class SensorCore:
         self._walk = params.per_channel("bias_walk")
         self._quantum = params.per_channel("quantum")
         self._lowpass = params.per_channel("lowpass")
+        # No stage on any channel: the measurement is the input (the loop below would compute the same).
+        self._through = not any((*self._noise, *self._bias, *self._walk, *self._quantum, *self._lowpass))
         self._h = -1.0  # the step the coefficients below are for
         self._a: tuple[float, ...] = ()
         self._sqrt_h = 0.0
@@ -139,7 +141,25 @@ class SensorCore:
         """Sample k of the true values `x` (six channels) at t_k = t; returns and publishes y_k."""
         if h != self._h:
             self._coefficients(h)
-        k, keys = self.k, self._keys
+        k = self.k
+        if self._through and not any(self.walk):
+            m = list(x)
+            self.filt = list(x)
+        else:
+            m = self._measure(t, k, x)
+        n = int(self.params.delay)
+        if n:
+            if k == 0:
+                self.line = [m] * n
+            j = k % n
+            m, self.line[j] = self.line[j], m
+        self.k = k + 1
+        self.out = m
+        return m
+
+    def _measure(self, t: float, k: int, x: list[float]) -> list[float]:
+        """Sample k before the delay: every stage of every channel."""
+        keys = self._keys
         noise, bias, walk, quantum, lowpass, a = self._noise, self._bias, self._walk, self._quantum, self._lowpass, self._a
         m = [0.0] * 6
         for i in range(6):
@@ -165,14 +185,6 @@ class SensorCore:
             m[i] = v
             if walk[i] != 0.0:
                 self.walk[i] = w + walk[i] * self._sqrt_h * normal(keys[6 + i], k)
-        n = int(self.params.delay)
-        if n:
-            if k == 0:
-                self.line = [m] * n
-            j = k % n
-            m, self.line[j] = self.line[j], m
-        self.k = k + 1
-        self.out = m
         return m
 
     def get_state(self) -> dict:
