@@ -330,3 +330,31 @@ def test_applied_torque_with_the_native_fmus_is_refused(fmu_dir, tmp_path):
     data["scenario"]["fmus"] = "native-fmi2"
     with pytest.raises(ScenarioError, match=r"parameters\.tau_source.*not implemented in the native FMUs yet"):
         S.parse(data, "native.toml", fmu_dir)
+
+
+def test_two_sensing_loops_in_one_master_equal_each_alone(fmu_dir):
+    """Two loops with a noisy sensor (other seeds) and a limiting actuator each, in one master, equal each loop run
+    alone, bit for bit: instances of one FMU share nothing (1 s)."""
+    from quadcosim.cosim.master import ComponentSpec, Master
+
+    def loop(suffix: str, seed: int) -> tuple[list, list]:
+        names = {r: f"{r}{suffix}" for r in ("controller", "plant", "reference", "sensor", "actuator")}
+        models = {"controller": "AdaptiveUSDEController", "plant": "QuadrotorPlant", "reference": "AttitudeReference"}
+        models |= {"sensor": "SensorModel", "actuator": "ActuatorModel"}
+        params = {"sensor": {"noise_p": 0.01, "seed": seed}, "actuator": {"tau_max_x": 1.0}, "controller": {"tau_source": 1}}
+        comps = [ComponentSpec(names[r], fmu_dir / f"{m}.fmu", r, params.get(r, {})) for r, m in models.items()]
+        conns = S.standard_connections(
+            names["controller"], names["plant"], names["reference"], names["sensor"], names["actuator"], applied=True
+        )
+        return comps, conns
+
+    alone = {s: Master(*loop(s, seed), step=H, stop=1.0).run() for s, seed in (("_a", 1), ("_b", 2))}
+    ca, na = loop("_a", 1)
+    cb, nb = loop("_b", 2)
+    both = Master(ca + cb, na + nb, step=H, stop=1.0).run()
+    cols = {c.name: both.data[:, i] for i, c in enumerate(both.columns)}
+    for res in alone.values():
+        assert res.error is None
+        for i, c in enumerate(res.columns):
+            assert np.array_equal(cols[c.name], res.data[:, i]), c.name
+    assert not np.array_equal(alone["_a"].data, alone["_b"].data)
