@@ -358,3 +358,11 @@ def test_two_sensing_loops_in_one_master_equal_each_alone(fmu_dir):
         for i, c in enumerate(res.columns):
             assert np.array_equal(cols[c.name], res.data[:, i]), c.name
     assert not np.array_equal(alone["_a"].data, alone["_b"].data)
+
+
+def test_applied_torque_set_by_an_override_is_checked_too(fmu_dir):
+    """A sweep's override tau_source = 1 on a scenario without an actuator is refused like the file's own value."""
+    sc = S.load(ROOT / "scenarios" / "paper.toml", fmu_dir)
+    with pytest.raises(ScenarioError, match="add an ActuatorModel component"):
+        sc.with_parameters({"controller.tau_source": 1}, where="sweep.toml")
+    assert S.load(SENSING / "passthrough.toml", fmu_dir).with_parameters({"controller.tau_source": 1}).controller

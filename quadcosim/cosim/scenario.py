@@ -123,6 +123,8 @@ class Scenario:
             comp = new.components[inst]
             comp.parameters[pname] = value
             _check_parameters(where, f"{key}", comp, {pname: value})
+            _check_torque_source(where, comp, {c.dst for c in new.connections})
+        _check_native_torque_source(where, new.components, new.fmus)
         return new
 
     def with_settings(self, **kw: Any) -> Scenario:
