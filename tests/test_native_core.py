@@ -577,11 +577,12 @@ def controller_values(model: str) -> st.SearchStrategy[dict]:
 
 
 INPUTS = ["roll", "pitch", "yaw", "p", "q", "r", "roll_ref", "pitch_ref", "yaw_ref", "roll_ref_dot", "pitch_ref_dot",
-          "yaw_ref_dot", "roll_ref_ddot", "pitch_ref_ddot", "yaw_ref_ddot"]  # fmt: skip
+          "yaw_ref_dot", "roll_ref_ddot", "pitch_ref_ddot", "yaw_ref_ddot", "tau_applied_x", "tau_applied_y",
+          "tau_applied_z"]  # fmt: skip
 measurement = st.tuples(
     st.floats(-1.5, 1.5), st.floats(-1.4, 1.4) | st.just(0.0), st.floats(-3.0, 3.0),
     *[st.floats(-5.0, 5.0) | st.just(0.0)] * 3, *[st.floats(-1.0, 1.0)] * 3, *[st.floats(-2.0, 2.0)] * 3,
-    *[st.floats(-5.0, 5.0)] * 3,
+    *[st.floats(-5.0, 5.0)] * 3, *[st.floats(-3.0, 3.0) | st.just(0.0)] * 3,
 )  # fmt: skip
 ctrl_steps = st.lists(st.tuples(st.sampled_from([1e-3, 1e-3, 0.01]) | st.floats(1e-4, 0.05), measurement),
                       min_size=1, max_size=6)  # fmt: skip
@@ -607,8 +608,11 @@ def run_controller(nat: Native, model: str, values: dict, steps, retune_at: int 
     assert bits(nat.out()) == bits(controller_outputs(ctrl))
     t = 0.0
     for k, (h, u) in enumerate(steps):
-        if k == retune_at and retuned is not None:
+        u = (*u, *(0.0,) * (len(INPUTS) - len(u)))  # a case without the applied torque: zeros there
+        nat.set(dict(zip(INPUTS, u, strict=True)))
+        if k == retune_at and retuned is not None:  # as the FMU does it: the inputs of the step set, then a retune
             nat.set(retuned)
+            ctrl.catch_up(u[15:18])  # the controller slave's retune_core: the last step's update first
             expected = python_error(lambda: kind.retune(ctrl, {**values, **retuned}))
             if expected is not None:
                 with pytest.raises(CoreError) as got:
@@ -616,9 +620,8 @@ def run_controller(nat: Native, model: str, values: dict, steps, retune_at: int 
                 assert str(got.value) == expected
                 return
             nat.retune()
-        nat.set(dict(zip(INPUTS, u, strict=True)))
         try:
-            ctrl.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15])
+            ctrl.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15], u[15:18])
         except (ArithmeticError, ValueError) as exc:
             with pytest.raises(CoreError) as got:
                 nat.step(t, h)
@@ -702,7 +705,12 @@ def test_every_parameter_of_every_model_is_drawn(model: str) -> None:
     from quadcosim.fmus.catalog import parameter_groups
 
     infos = [p for g in parameter_groups(model) for p in fmu_parameters(g)]
-    strategy = {"QuadrotorPlant": plant_values(), "AttitudeReference": ref_params()}.get(model) or controller_values(model)
+    if model == "QuadrotorPlant":
+        strategy = plant_values()
+    elif model == "AttitudeReference":
+        strategy = ref_params()
+    else:
+        strategy = controller_values(model)
     for p in infos:
         find(strategy, lambda d, p=p: d[p.name] != p.default, settings=settings(database=None, max_examples=2000))
 

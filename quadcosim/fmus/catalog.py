@@ -8,9 +8,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from fmu_src.control.backstepping import APPLIED_TORQUE_INPUTS
 from fmu_src.control.controllers import CONTROLLERS
+from plant_models.actuator import ActuatorParams
 from plant_models.quadrotor import PlantParams
 from plant_models.reference import ReferenceParams
+from plant_models.sensor import SensorParams
 
 ROOT = Path(__file__).resolve().parent.parent.parent  # the repository (source checkout)
 FMU_DIR = ROOT / "build" / "fmus"  # where `python build_fmu.py` puts them
@@ -25,16 +28,40 @@ FMU_KINDS: dict[str, str] = {
 DEFAULT_KIND = "python"
 
 PLANT, REFERENCE = "QuadrotorPlant", "AttitudeReference"
+SENSOR, ACTUATOR = "SensorModel", "ActuatorModel"
 
 # The hand-written slave scripts (relative to the repository root). A controller's is written from its registry
 # entry at build time (fmus/python.py: the shared fmu_src/controller_slave.py under the model's name).
-SLAVE_SCRIPTS: dict[str, str] = {PLANT: "plant_models/QuadrotorPlant.py", REFERENCE: "plant_models/AttitudeReference.py"}
+SLAVE_SCRIPTS: dict[str, str] = {
+    PLANT: "plant_models/QuadrotorPlant.py",
+    REFERENCE: "plant_models/AttitudeReference.py",
+    SENSOR: "plant_models/SensorModel.py",
+    ACTUATOR: "plant_models/ActuatorModel.py",
+}
 
-# Every model, in build order: the plant, the reference, the registered controllers.
-MODELS: tuple[str, ...] = (*SLAVE_SCRIPTS, *CONTROLLERS)
+# Every model, in build order: the plant, the reference, the registered controllers, the sensor, the actuator.
+MODELS: tuple[str, ...] = (PLANT, REFERENCE, *CONTROLLERS, SENSOR, ACTUATOR)
 
-# Model name -> its role in a scenario (plant, controller or reference).
-ROLES: dict[str, str] = {PLANT: "plant", REFERENCE: "reference", **{model: "controller" for model in CONTROLLERS}}
+# Model name -> its role in a scenario (plant, controller, reference, sensor or actuator).
+ROLES: dict[str, str] = {
+    PLANT: "plant",
+    REFERENCE: "reference",
+    **{model: "controller" for model in CONTROLLERS},
+    SENSOR: "sensor",
+    ACTUATOR: "actuator",
+}
+
+# Model name -> the core modules whose docstrings state its equations (a controller's come from its registry entry).
+CORE_MODULES: dict[str, tuple[str, ...]] = {
+    PLANT: ("plant_models.quadrotor",),
+    REFERENCE: ("plant_models.reference",),
+    SENSOR: ("plant_models.sensor", "plant_models.noise"),
+    ACTUATOR: ("plant_models.actuator",),
+}
+
+# Model name -> inputs a scenario may leave unconnected: a controller's applied torque, read only when its
+# parameter tau_source is 1 (fmu_src/control/backstepping.py).
+OPTIONAL_INPUTS: dict[str, tuple[str, ...]] = {model: APPLIED_TORQUE_INPUTS for model in CONTROLLERS}
 
 
 def kind_dir(kind: str, root: Path | None = None) -> Path:
@@ -53,4 +80,6 @@ def parameter_groups(model: str) -> tuple[type, ...]:
     """The parameter dataclasses of a model, in FMU order (a controller's: ControllerKind.parameter_groups)."""
     if model in CONTROLLERS:
         return CONTROLLERS[model].parameter_groups
-    return {PLANT: (PlantParams,), REFERENCE: (ReferenceParams,)}.get(model, ())
+    return {PLANT: (PlantParams,), REFERENCE: (ReferenceParams,), SENSOR: (SensorParams,), ACTUATOR: (ActuatorParams,)}.get(
+        model, ()
+    )
