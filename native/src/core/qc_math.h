@@ -1,0 +1,21 @@
+/* qc_math.h: sin, cos, exp and pow computing the same doubles on every platform (qc_math.c), the math the
+ * cores use instead of the C library's libm. sqrt, fabs and floor need no replacement: IEEE-754 defines
+ * their results exactly. */
+#ifndef QC_MATH_H
+#define QC_MATH_H
+
+/* sin(x), error < 1 ulp; +-0 and subnormals give themselves, +-Inf the quiet NaN, a NaN itself (quieted). */
+double qc_sin(double x);
+
+/* cos(x), error < 1 ulp; +-Inf gives the quiet NaN, a NaN itself (quieted). */
+double qc_cos(double x);
+
+/* e^x, error < 0.52 ulp; overflow gives +Inf (x > 709.78), underflow 0 (x < -745.13), subnormal results
+ * rounded once. */
+double qc_exp(double x);
+
+/* x^y, error < 0.55 ulp, with C99 Annex F's special values; a negative finite x to a non-integer y
+ * gives the quiet NaN; x^2 is x * x (rounded once). */
+double qc_pow(double x, double y);
+
+#endif

@@ -1,0 +1,347 @@
+"""The portable math (native/src/core/qc_math.c and fmu_src/control/portable_math.py): the C and the Python
+give the same bits for every argument, the special values are C99 Annex F's with one NaN, the C needs no
+libm, and the error against mpmath stays within the stated bounds."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import random
+import shutil
+import struct
+import subprocess
+from collections.abc import Callable
+from fractions import Fraction
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fmu_src.control import portable_math as pm
+from quadcosim.fmus.native import CFLAGS
+
+ROOT = Path(__file__).resolve().parent.parent
+CORE = ROOT / "native" / "src" / "core"
+SHIM = ROOT / "native" / "tests" / "qc_math_shim.c"
+STRICT = ["-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wconversion", "-Wsign-conversion"]
+FUNCTIONS: dict[str, tuple[int, Callable[..., float]]] = {"sin": (0, pm.sin), "cos": (1, pm.cos), "exp": (2, pm.exp)}
+QNAN = 0x7FF8000000000000
+
+
+def bits(x: float) -> int:
+    return struct.unpack("<Q", struct.pack("<d", x))[0]
+
+
+def double(i: int) -> float:
+    return struct.unpack("<d", struct.pack("<Q", i))[0]
+
+
+@pytest.fixture(scope="session")
+def cmath(tmp_path_factory) -> Callable[[str, list[float], list[float] | None], list[float]]:
+    """qc_math.c and the array shim, compiled with the builder's flags, as f(name, xs, ys) -> results."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("gcc is not on PATH: qc_math.c cannot be compiled")
+    lib = tmp_path_factory.mktemp("qc_math") / "qc_math.so"
+    cmd = [
+        gcc,
+        *CFLAGS,
+        "-fvisibility=default",
+        *STRICT,
+        f"-I{CORE}",
+        "-shared",
+        str(CORE / "qc_math.c"),
+        str(SHIM),
+        "-o",
+        str(lib),
+    ]
+    run = subprocess.run(cmd, capture_output=True, text=True)
+    assert run.returncode == 0 and not run.stderr, run.stderr
+    so = ctypes.CDLL(str(lib))
+    dp = ctypes.POINTER(ctypes.c_double)
+    so.qc_math_map.argtypes = [ctypes.c_int, dp, dp, dp, ctypes.c_size_t]
+    so.qc_math_map.restype = None
+
+    def call(name: str, xs: list[float], ys: list[float] | None = None) -> list[float]:
+        n = len(xs)
+        x = (ctypes.c_double * n)(*xs)
+        y = (ctypes.c_double * n)(*(ys if ys is not None else xs))
+        out = (ctypes.c_double * n)()
+        so.qc_math_map(3 if name == "pow" else FUNCTIONS[name][0], x, y, out, n)
+        return list(out)
+
+    return call
+
+
+def python(name: str, xs: list[float], ys: list[float] | None = None) -> list[float]:
+    if name == "pow":
+        return [pm.pow(x, y) for x, y in zip(xs, ys, strict=True)]
+    f = FUNCTIONS[name][1]
+    return [f(x) for x in xs]
+
+
+def assert_same_bits(cmath, name: str, xs: list[float], ys: list[float] | None = None) -> None:
+    got_c = cmath(name, xs, ys)
+    got_py = python(name, xs, ys)
+    for i, (c, p) in enumerate(zip(got_c, got_py, strict=True)):
+        if bits(c) != bits(p):
+            args = f"{xs[i]!r}" if ys is None else f"{xs[i]!r}, {ys[i]!r}"
+            raise AssertionError(f"{name}({args}): C {c!r} ({bits(c):#018x}), Python {p!r} ({bits(p):#018x})")
+
+
+# -- the arguments ------------------------------------------------------------------------------------------
+
+
+PI = Fraction(314159265358979323846264338327950288419716939937510582097494459230781640628620899, 10**80)
+
+
+def near_multiples_of_pio2(rng: random.Random, count: int) -> list[float]:
+    """The doubles nearest to k pi/2 (small, medium and huge k) and their neighbours up to 3 ulp away, both signs."""
+    out = []
+    ks = [1, 2, 3, 4, 5, 6, 7, 8, 100, 12345, 2**19, 2**20 - 1, 2**20, 2**20 + 1]
+    ks += [rng.randrange(1, 2**20) for _ in range(count)] + [rng.randrange(2**20, 2**60) for _ in range(count)]
+    for k in ks:
+        x = float(k * PI / 2)  # correctly rounded (pi to 80 digits)
+        for d in range(-3, 4):
+            y = x
+            for _ in range(abs(d)):
+                y = math.nextafter(y, math.inf if d > 0 else -math.inf)
+            out += [y, -y]
+    out += [6381956970095103.0 * 2.0**797, -6381956970095103.0 * 2.0**797]  # the hardest double to reduce
+    return out
+
+
+def specials() -> list[float]:
+    """Zeros, subnormals, the normal edges, Inf, NaNs with payloads and signs, the thresholds of each path."""
+    edges = [0.0, 5e-324, 2.225073858507201e-308, 2.2250738585072014e-308, 1.7976931348623157e308, math.inf]
+    edges += [2.0**-54, 2.0**-27, 2.0**-26, math.pi / 4, 0.7853981633974483, 9 * math.pi / 4, 2.0**20 * math.pi / 2]
+    edges += [512.0, 1024.0, 709.782712893384, 709.7827128933841, 745.1332191019411, 745.1332191019412, 708.39641853226]
+    out = []
+    for e in edges:
+        for v in (e, math.nextafter(e, 0.0), math.nextafter(e, math.inf)):
+            out += [v, -v]
+    out += [double(0x7FF8000000000000), double(0xFFF8000000000000), double(0x7FF0000000000001), double(0x7FF4000000000123)]
+    out += [double(0xFFFFFFFFFFFFFFFF), double(0x7FFFFFFFFFFFFFFF)]
+    return out
+
+
+def random_doubles(rng: random.Random, count: int) -> list[float]:
+    """Uniform bit patterns (every exponent equally likely) and uniform values where the cores work."""
+    out = [double(rng.getrandbits(64)) for _ in range(count)]
+    out += [rng.uniform(-4.0, 4.0) for _ in range(count)] + [rng.uniform(-1e6, 1e6) for _ in range(count)]
+    out += [rng.uniform(-750.0, 720.0) for _ in range(count)] + [
+        rng.uniform(-1.0, 1.0) * 2.0 ** rng.randint(-60, 10) for _ in range(count)
+    ]
+    return out
+
+
+# -- C and Python give the same bits ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", sorted(FUNCTIONS))
+def test_c_and_python_agree_on_a_large_vector(cmath, name: str) -> None:
+    """sin, cos and exp of 25 000 random doubles (bit patterns and the cores' ranges), the special values and the
+    neighbours of multiples of pi/2 are bit for bit the same in C and in Python."""
+    rng = random.Random(20260116)
+    assert_same_bits(cmath, name, random_doubles(rng, 5000) + specials() + near_multiples_of_pio2(rng, 150))
+
+
+def test_c_and_python_agree_on_pow(cmath) -> None:
+    """pow of 30 000 pairs (random bit patterns, integer and non-integer y, negative x, the special values
+    crossed with each other, huge and tiny y) is bit for bit the same in C and in Python."""
+    rng = random.Random(16)
+    xs, ys = [], []
+    sp = specials() + [1.0, -1.0, 2.0, -2.0, 0.5, -0.5, 3.0, -3.0, 1.5, -1.5, 2.0**63, 2.0**-65, 1.0 + 2.0**-52]
+    for x in sp:
+        for y in sp:
+            xs.append(x)
+            ys.append(y)
+    for _ in range(6000):
+        xs += [double(rng.getrandbits(64)), rng.uniform(-10.0, 10.0), rng.uniform(0.0, 3.0), -rng.uniform(0.0, 1e3)]
+        ys += [double(rng.getrandbits(64)), rng.uniform(-10.0, 10.0), rng.uniform(-2000.0, 2000.0), float(rng.randint(-60, 60))]
+    for _ in range(2000):  # results near overflow and in the subnormal range
+        xs.append(rng.uniform(1.0, 4.0))
+        ys.append(rng.choice([1.0, -1.0]) * rng.uniform(500.0, 1100.0) / math.log(xs[-1]))
+    assert_same_bits(cmath, "pow", xs, ys)
+
+
+@settings(max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(x=st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True))
+def test_c_and_python_agree_on_any_double(cmath, x: float) -> None:
+    """For any double hypothesis finds (NaNs of any payload included) sin, cos and exp agree bit for bit."""
+    for name in FUNCTIONS:
+        assert_same_bits(cmath, name, [x])
+
+
+@settings(max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    x=st.floats(allow_nan=True, allow_infinity=True),
+    y=st.floats(allow_nan=True, allow_infinity=True) | st.integers(-70, 70).map(float),
+)
+def test_c_and_python_agree_on_any_pow(cmath, x: float, y: float) -> None:
+    """For any pair of doubles pow agrees bit for bit."""
+    assert_same_bits(cmath, "pow", [x], [y])
+
+
+# -- the special values -------------------------------------------------------------------------------------------
+
+NAN = math.nan
+SPECIAL_CASES = [  # (function, arguments, expected): C99 Annex F, with the one quiet NaN for invalid operations
+    ("sin", (0.0,), 0.0),
+    ("sin", (-0.0,), -0.0),
+    ("sin", (5e-324,), 5e-324),
+    ("sin", (math.inf,), double(QNAN)),
+    ("sin", (-math.inf,), double(QNAN)),
+    ("cos", (-0.0,), 1.0),
+    ("cos", (math.inf,), double(QNAN)),
+    ("exp", (-0.0,), 1.0),
+    ("exp", (math.inf,), math.inf),
+    ("exp", (-math.inf,), 0.0),
+    ("exp", (709.782712893384,), 1.7976931348622732e308),
+    ("exp", (709.7827128933841,), math.inf),
+    ("exp", (-745.1332191019411,), 5e-324),
+    ("exp", (-745.1332191019412,), 0.0),
+    ("pow", (NAN, 0.0), 1.0),
+    ("pow", (NAN, -0.0), 1.0),
+    ("pow", (1.0, NAN), 1.0),
+    ("pow", (-1.0, math.inf), 1.0),
+    ("pow", (-1.0, -math.inf), 1.0),
+    ("pow", (0.5, math.inf), 0.0),
+    ("pow", (0.5, -math.inf), math.inf),
+    ("pow", (2.0, math.inf), math.inf),
+    ("pow", (-2.0, -math.inf), 0.0),
+    ("pow", (0.0, -3.0), math.inf),
+    ("pow", (-0.0, -3.0), -math.inf),
+    ("pow", (-0.0, -2.0), math.inf),
+    ("pow", (-0.0, -0.5), math.inf),
+    ("pow", (-0.0, 3.0), -0.0),
+    ("pow", (-0.0, 2.5), 0.0),
+    ("pow", (-math.inf, 3.0), -math.inf),
+    ("pow", (-math.inf, -3.0), -0.0),
+    ("pow", (-math.inf, 2.5), math.inf),
+    ("pow", (math.inf, -0.5), 0.0),
+    ("pow", (-2.0, 0.5), double(QNAN)),
+    ("pow", (-8.0, 1.0 / 3.0), double(QNAN)),
+    ("pow", (-2.0, 3.0), -8.0),
+    ("pow", (-2.0, 1024.0), math.inf),
+    ("pow", (-2.0, 1025.0), -math.inf),
+    ("pow", (-2.0, -1075.0), -0.0),
+    ("pow", (2.0, -1074.0), 5e-324),
+    ("pow", (2.0, 1023.0), 8.98846567431158e307),
+    ("pow", (10.0, 2.0**64), math.inf),
+    ("pow", (0.5, 2.0**64), 0.0),
+    ("pow", (3.0, 2.0**-70), 1.0),
+    ("pow", (1e-310, 2.0), 0.0),
+    ("pow", (1e300, 2.0), math.inf),
+    ("pow", (-3.0, 2.0), 9.0),
+]
+
+
+@pytest.mark.parametrize(("name", "args", "expected"), SPECIAL_CASES, ids=[f"{n}{a}" for n, a, _ in SPECIAL_CASES])
+def test_special_values(cmath, name: str, args: tuple[float, ...], expected: float) -> None:
+    """The special values are C99 Annex F's (signed zeros and infinities exact); an invalid operation gives the
+    quiet NaN 0x7ff8000000000000 on every platform, in C and in Python."""
+    got_c = cmath(name, [args[0]], [args[-1]])[0]
+    got_py = python(name, [args[0]], [args[-1]])[0]
+    assert bits(got_c) == bits(expected) == bits(got_py), f"{name}{args}: C {got_c!r}, Python {got_py!r}, want {expected!r}"
+
+
+@pytest.mark.parametrize("payload", [0x7FF8000000000000, 0xFFF8000000000ABC, 0x7FF0000000000001, 0xFFF4000000000000])
+def test_a_nan_argument_comes_back_quieted(cmath, payload: int) -> None:
+    """A NaN argument comes back as itself with the quiet bit set, sign and payload kept, whatever the FPU's NaN rules."""
+    nan = double(payload)
+    want = payload | 0x0008000000000000
+    for name in FUNCTIONS:
+        assert bits(cmath(name, [nan])[0]) == want == bits(python(name, [nan])[0])
+    for x, y in ((nan, 3.0), (3.0, nan), (nan, double(0x7FF8000000000007)), (nan, 2.0)):
+        assert bits(cmath("pow", [x], [y])[0]) == want == bits(pm.pow(x, y))
+
+
+def test_pow_two_is_the_product(cmath) -> None:
+    """pow(x, 2) is x * x rounded once for every x, where the general path would round it differently for about
+    1 in 1000 (glibc's pow, which the Python float ** 2 calls, does too)."""
+    rng = random.Random(2)
+    xs = [rng.uniform(-100.0, 100.0) for _ in range(20000)] + [7.9752073728446842, 1.5e154, -2e154, 1e-160, 3e-162]
+    got = cmath("pow", xs, [2.0] * len(xs))
+    assert [bits(g) for g in got] == [bits(x * x) for x in xs] == [bits(pm.pow(x, 2.0)) for x in xs]
+
+
+def test_no_libm_and_no_libc(tmp_path: Path) -> None:
+    """qc_math.c compiles free-standing (-ffreestanding) and links with -nostdlib: no symbol of libm or libc
+    is left undefined, so a bare-metal newlib or picolibc build needs nothing from their math library."""
+    gcc = shutil.which("gcc")
+    nm = shutil.which("nm")
+    if gcc is None or nm is None:
+        pytest.skip("gcc or nm is not on PATH")
+    so = tmp_path / "freestanding.so"
+    flags = [*CFLAGS, "-fvisibility=default", *STRICT, "-ffreestanding", "-nostdlib", "-shared"]
+    cmd = [gcc, *flags, str(CORE / "qc_math.c"), "-o", str(so)]
+    run = subprocess.run(cmd, capture_output=True, text=True)
+    assert run.returncode == 0 and not run.stderr, run.stderr
+    undefined = subprocess.run([nm, "-u", "-D", str(so)], capture_output=True, text=True, check=True).stdout.split()
+    assert undefined == []
+    exported = subprocess.run([nm, "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True).stdout
+    assert {line.split()[-1] for line in exported.splitlines()} >= {"qc_sin", "qc_cos", "qc_exp", "qc_pow"}
+
+
+def test_python_port_uses_no_libm_value() -> None:
+    """The Python port imports only struct and the exact helpers of math (frexp, ldexp, floor): no libm function
+    whose value could differ between platforms."""
+    import ast
+
+    tree = ast.parse(Path(pm.__file__).read_text(encoding="utf-8"))
+    imported = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            imported |= {f"{node.module}.{a.name}" for a in node.names}
+        elif isinstance(node, ast.Import):
+            imported |= {a.name for a in node.names}
+    assert imported == {"__future__.annotations", "struct", "math.floor", "math.frexp", "math.ldexp"}
+
+
+# -- accuracy against mpmath ----------------------------------------------------------------------------------------
+
+BOUNDS = {"sin": 1.0, "cos": 1.0, "exp": 0.52, "pow": 0.55}  # ulp, as qc_math.h states
+
+
+def ulp_error(got: float, exact) -> float:
+    """|got - exact| in units of the last place of exact (the spacing of the doubles at |exact|)."""
+    import mpmath
+
+    near = float(exact)
+    e = math.frexp(near)[1] if near != 0.0 else -1074
+    if abs(exact) < mpmath.ldexp(1, e - 1):  # exact lies below the power of two it rounds to
+        e -= 1
+    return float(abs(mpmath.mpf(got) - exact) / mpmath.ldexp(1, max(e - 53, -1074)))
+
+
+@pytest.mark.parametrize("name", ["sin", "cos", "exp", "pow"])
+def test_error_against_mpmath_within_the_bound(name: str) -> None:
+    """On 3000 random arguments (the cores' ranges, huge arguments of sin and cos, exp and pow into the subnormal
+    range) the Python port (bit-identical to the C) is within its stated ulp bound of mpmath's value at 160 bits."""
+    mpmath = pytest.importorskip("mpmath", reason="the test extra installs mpmath")
+    mpmath.mp.prec = 160
+    rng = random.Random(41)
+    worst = 0.0
+    for i in range(3000):
+        if name == "pow":
+            x = rng.uniform(1e-3, 4.0) if i % 2 else rng.uniform(0.5, 2.0) ** rng.randint(1, 40)
+            y = rng.uniform(-740.0, 700.0) / max(abs(math.log(x)), 1e-3) if i % 3 else rng.uniform(-20.0, 20.0)
+            want = mpmath.power(mpmath.mpf(x), mpmath.mpf(y))
+            got = pm.pow(x, y)
+            if not math.isfinite(got) or got == 0.0 or abs(want) < mpmath.mpf(2) ** -1074:
+                continue
+        else:
+            if name == "exp":
+                x = rng.uniform(-745.0, 709.0) if i % 2 else rng.uniform(-1.0, 1.0)
+            else:
+                x = rng.choice(
+                    [rng.uniform(-4.0, 4.0), rng.uniform(-100.0, 100.0), double(rng.getrandbits(63) & 0x7FEFFFFFFFFFFFFF)]
+                )
+            want = getattr(mpmath, name)(mpmath.mpf(x))
+            got = getattr(pm, name)(x)
+            if want == 0:
+                continue
+        worst = max(worst, ulp_error(got, want))
+    assert worst < BOUNDS[name], f"{name}: worst error {worst:.3f} ulp"
