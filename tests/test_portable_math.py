@@ -74,20 +74,40 @@ def cmath(tmp_path_factory) -> Callable[[str, list[float], list[float] | None], 
     return call
 
 
-def python(name: str, xs: list[float], ys: list[float] | None = None) -> list[float]:
-    if name == "pow":
-        return [pm.pow(x, y) for x, y in zip(xs, ys, strict=True)]
-    f = FUNCTIONS[name][1]
-    return [f(x) for x in xs]
+def python(name: str, xs: list[float], ys: list[float] | None = None) -> list[float | type[ArithmeticError]]:
+    """The Python port's results; where it raises (as the math module does), the exception's class."""
+    out: list[float | type[ArithmeticError]] = []
+    f = pm.pow if name == "pow" else FUNCTIONS[name][1]
+    for i, x in enumerate(xs):
+        try:
+            out.append(f(x, ys[i]) if name == "pow" else f(x))
+        except (ValueError, OverflowError) as exc:
+            out.append(type(exc))
+    return out
+
+
+def c_result_of_a_raise(name: str, x: float, y: float, c: float, raised: type) -> bool:
+    """Python raises exactly where C returns the value of an error: ValueError for the quiet NaN (and pow's
+    +-Inf from x = 0), OverflowError for +-Inf from finite arguments."""
+    finite = math.isfinite(x) and math.isfinite(y)
+    if raised is ValueError:
+        if name in ("sin", "cos"):
+            return math.isinf(x) and bits(c) == QNAN
+        return name == "pow" and finite and (bits(c) == QNAN or (math.isinf(c) and x == 0.0))
+    return raised is OverflowError and finite and math.isinf(c) and x != 0.0
 
 
 def assert_same_bits(cmath, name: str, xs: list[float], ys: list[float] | None = None) -> None:
+    """C and Python give the same bits, or Python raises where C returns the value of that error."""
     got_c = cmath(name, xs, ys)
     got_py = python(name, xs, ys)
     for i, (c, p) in enumerate(zip(got_c, got_py, strict=True)):
-        if bits(c) != bits(p):
-            args = f"{xs[i]!r}" if ys is None else f"{xs[i]!r}, {ys[i]!r}"
-            raise AssertionError(f"{name}({args}): C {c!r} ({bits(c):#018x}), Python {p!r} ({bits(p):#018x})")
+        y = xs[i] if ys is None else ys[i]
+        ok = c_result_of_a_raise(name, xs[i], y, c, p) if isinstance(p, type) else bits(c) == bits(p)
+        if not ok:
+            args = f"{xs[i]!r}" if ys is None else f"{xs[i]!r}, {y!r}"
+            shown = p.__name__ if isinstance(p, type) else f"{p!r} ({bits(p):#018x})"
+            raise AssertionError(f"{name}({args}): C {c!r} ({bits(c):#018x}), Python {shown}")
 
 
 # -- the arguments ------------------------------------------------------------------------------------------
@@ -187,64 +207,84 @@ def test_c_and_python_agree_on_any_pow(cmath, x: float, y: float) -> None:
 # -- the special values -------------------------------------------------------------------------------------------
 
 NAN = math.nan
-SPECIAL_CASES = [  # (function, arguments, expected): C99 Annex F, with the one quiet NaN for invalid operations
-    ("sin", (0.0,), 0.0),
-    ("sin", (-0.0,), -0.0),
-    ("sin", (5e-324,), 5e-324),
-    ("sin", (math.inf,), double(QNAN)),
-    ("sin", (-math.inf,), double(QNAN)),
-    ("cos", (-0.0,), 1.0),
-    ("cos", (math.inf,), double(QNAN)),
-    ("exp", (-0.0,), 1.0),
-    ("exp", (math.inf,), math.inf),
-    ("exp", (-math.inf,), 0.0),
-    ("exp", (709.782712893384,), 1.7976931348622732e308),
-    ("exp", (709.7827128933841,), math.inf),
-    ("exp", (-745.1332191019411,), 5e-324),
-    ("exp", (-745.1332191019412,), 0.0),
-    ("pow", (NAN, 0.0), 1.0),
-    ("pow", (NAN, -0.0), 1.0),
-    ("pow", (1.0, NAN), 1.0),
-    ("pow", (-1.0, math.inf), 1.0),
-    ("pow", (-1.0, -math.inf), 1.0),
-    ("pow", (0.5, math.inf), 0.0),
-    ("pow", (0.5, -math.inf), math.inf),
-    ("pow", (2.0, math.inf), math.inf),
-    ("pow", (-2.0, -math.inf), 0.0),
-    ("pow", (0.0, -3.0), math.inf),
-    ("pow", (-0.0, -3.0), -math.inf),
-    ("pow", (-0.0, -2.0), math.inf),
-    ("pow", (-0.0, -0.5), math.inf),
-    ("pow", (-0.0, 3.0), -0.0),
-    ("pow", (-0.0, 2.5), 0.0),
-    ("pow", (-math.inf, 3.0), -math.inf),
-    ("pow", (-math.inf, -3.0), -0.0),
-    ("pow", (-math.inf, 2.5), math.inf),
-    ("pow", (math.inf, -0.5), 0.0),
-    ("pow", (-2.0, 0.5), double(QNAN)),
-    ("pow", (-8.0, 1.0 / 3.0), double(QNAN)),
-    ("pow", (-2.0, 3.0), -8.0),
-    ("pow", (-2.0, 1024.0), math.inf),
-    ("pow", (-2.0, 1025.0), -math.inf),
-    ("pow", (-2.0, -1075.0), -0.0),
-    ("pow", (2.0, -1074.0), 5e-324),
-    ("pow", (2.0, 1023.0), 8.98846567431158e307),
-    ("pow", (10.0, 2.0**64), math.inf),
-    ("pow", (0.5, 2.0**64), 0.0),
-    ("pow", (3.0, 2.0**-70), 1.0),
-    ("pow", (1e-310, 2.0), 0.0),
-    ("pow", (1e300, 2.0), math.inf),
-    ("pow", (-3.0, 2.0), 9.0),
+# (function, arguments, C's value, what Python raises there or None): C99 Annex F with the one quiet NaN for an
+# invalid operation; Python raises where the math module raises
+SPECIAL_CASES = [
+    ("sin", (0.0,), 0.0, None),
+    ("sin", (-0.0,), -0.0, None),
+    ("sin", (5e-324,), 5e-324, None),
+    ("sin", (math.inf,), double(QNAN), ValueError),
+    ("sin", (-math.inf,), double(QNAN), ValueError),
+    ("cos", (-0.0,), 1.0, None),
+    ("cos", (math.inf,), double(QNAN), ValueError),
+    ("exp", (-0.0,), 1.0, None),
+    ("exp", (math.inf,), math.inf, None),
+    ("exp", (-math.inf,), 0.0, None),
+    ("exp", (709.782712893384,), 1.7976931348622732e308, None),
+    ("exp", (709.7827128933841,), math.inf, OverflowError),
+    ("exp", (-745.1332191019411,), 5e-324, None),
+    ("exp", (-745.1332191019412,), 0.0, None),
+    ("pow", (NAN, 0.0), 1.0, None),
+    ("pow", (NAN, -0.0), 1.0, None),
+    ("pow", (1.0, NAN), 1.0, None),
+    ("pow", (-1.0, math.inf), 1.0, None),
+    ("pow", (-1.0, -math.inf), 1.0, None),
+    ("pow", (0.5, math.inf), 0.0, None),
+    ("pow", (0.5, -math.inf), math.inf, None),
+    ("pow", (2.0, math.inf), math.inf, None),
+    ("pow", (-2.0, -math.inf), 0.0, None),
+    ("pow", (0.0, -3.0), math.inf, ValueError),
+    ("pow", (-0.0, -3.0), -math.inf, ValueError),
+    ("pow", (-0.0, -2.0), math.inf, ValueError),
+    ("pow", (-0.0, -0.5), math.inf, ValueError),
+    ("pow", (-0.0, 3.0), -0.0, None),
+    ("pow", (-0.0, 2.5), 0.0, None),
+    ("pow", (-math.inf, 3.0), -math.inf, None),
+    ("pow", (-math.inf, -3.0), -0.0, None),
+    ("pow", (-math.inf, 2.5), math.inf, None),
+    ("pow", (math.inf, -0.5), 0.0, None),
+    ("pow", (-2.0, 0.5), double(QNAN), ValueError),
+    ("pow", (-8.0, 1.0 / 3.0), double(QNAN), ValueError),
+    ("pow", (-2.0, 3.0), -8.0, None),
+    ("pow", (-2.0, 1024.0), math.inf, OverflowError),
+    ("pow", (-2.0, 1025.0), -math.inf, OverflowError),
+    ("pow", (-2.0, -1075.0), -0.0, None),
+    ("pow", (2.0, -1074.0), 5e-324, None),
+    ("pow", (2.0, 1023.0), 8.98846567431158e307, None),
+    ("pow", (10.0, 2.0**64), math.inf, OverflowError),
+    ("pow", (0.5, 2.0**64), 0.0, None),
+    ("pow", (3.0, 2.0**-70), 1.0, None),
+    ("pow", (1e-310, 2.0), 0.0, None),
+    ("pow", (1e300, 2.0), math.inf, OverflowError),
+    ("pow", (-3.0, 2.0), 9.0, None),
 ]
 
 
-@pytest.mark.parametrize(("name", "args", "expected"), SPECIAL_CASES, ids=[f"{n}{a}" for n, a, _ in SPECIAL_CASES])
-def test_special_values(cmath, name: str, args: tuple[float, ...], expected: float) -> None:
+@pytest.mark.parametrize(("name", "args", "expected", "raises"), SPECIAL_CASES, ids=[f"{c[0]}{c[1]}" for c in SPECIAL_CASES])
+def test_special_values(cmath, name: str, args: tuple[float, ...], expected: float, raises: type | None) -> None:
     """The special values are C99 Annex F's (signed zeros and infinities exact); an invalid operation gives the
-    quiet NaN 0x7ff8000000000000 on every platform, in C and in Python."""
+    quiet NaN 0x7ff8000000000000 on every platform; the Python port returns the same or raises as math does."""
     got_c = cmath(name, [args[0]], [args[-1]])[0]
-    got_py = python(name, [args[0]], [args[-1]])[0]
-    assert bits(got_c) == bits(expected) == bits(got_py), f"{name}{args}: C {got_c!r}, Python {got_py!r}, want {expected!r}"
+    assert bits(got_c) == bits(expected), f"{name}{args}: C {got_c!r}, want {expected!r}"
+    if raises is None:
+        assert bits(python(name, [args[0]], [args[-1]])[0]) == bits(expected)
+    else:
+        with pytest.raises(raises, match="math (domain|range) error"):
+            getattr(pm, name)(*args)
+
+
+@pytest.mark.parametrize(("name", "args", "expected", "raises"), SPECIAL_CASES, ids=[f"{c[0]}{c[1]}" for c in SPECIAL_CASES])
+def test_raises_where_math_raises(name: str, args: tuple[float, ...], expected: float, raises: type | None) -> None:
+    """The Python port is a drop-in replacement of the math module's function: the same exception and message
+    where math raises, the same special value (NaNs aside) where it returns one."""
+    try:
+        want = getattr(math, name)(*args)
+    except (ValueError, OverflowError) as exc:
+        with pytest.raises(type(exc), match=str(exc)):
+            getattr(pm, name)(*args)
+        return
+    got = getattr(pm, name)(*args)
+    assert (math.isnan(got) and math.isnan(want)) or bits(got) == bits(want)
 
 
 @pytest.mark.parametrize("payload", [0x7FF8000000000000, 0xFFF8000000000ABC, 0x7FF0000000000001, 0xFFF4000000000000])
@@ -264,7 +304,9 @@ def test_pow_two_is_the_product(cmath) -> None:
     rng = random.Random(2)
     xs = [rng.uniform(-100.0, 100.0) for _ in range(20000)] + [7.9752073728446842, 1.5e154, -2e154, 1e-160, 3e-162]
     got = cmath("pow", xs, [2.0] * len(xs))
-    assert [bits(g) for g in got] == [bits(x * x) for x in xs] == [bits(pm.pow(x, 2.0)) for x in xs]
+    assert [bits(g) for g in got] == [bits(x * x) for x in xs]
+    want_py = [OverflowError if math.isinf(x * x) else bits(x * x) for x in xs]  # 1.5e154 ** 2 overflows
+    assert [r if isinstance(r, type) else bits(r) for r in python("pow", xs, [2.0] * len(xs))] == want_py
 
 
 def test_no_libm_and_no_libc(tmp_path: Path) -> None:
@@ -329,8 +371,8 @@ def test_error_against_mpmath_within_the_bound(name: str) -> None:
             x = rng.uniform(1e-3, 4.0) if i % 2 else rng.uniform(0.5, 2.0) ** rng.randint(1, 40)
             y = rng.uniform(-740.0, 700.0) / max(abs(math.log(x)), 1e-3) if i % 3 else rng.uniform(-20.0, 20.0)
             want = mpmath.power(mpmath.mpf(x), mpmath.mpf(y))
-            got = pm.pow(x, y)
-            if not math.isfinite(got) or got == 0.0 or abs(want) < mpmath.mpf(2) ** -1074:
+            got = python("pow", [x], [y])[0]
+            if isinstance(got, type) or not math.isfinite(got) or got == 0.0 or abs(want) < mpmath.mpf(2) ** -1074:
                 continue
         else:
             if name == "exp":
@@ -340,8 +382,8 @@ def test_error_against_mpmath_within_the_bound(name: str) -> None:
                     [rng.uniform(-4.0, 4.0), rng.uniform(-100.0, 100.0), double(rng.getrandbits(63) & 0x7FEFFFFFFFFFFFFF)]
                 )
             want = getattr(mpmath, name)(mpmath.mpf(x))
-            got = getattr(pm, name)(x)
-            if want == 0:
+            got = python(name, [x])[0]
+            if want == 0 or isinstance(got, type):
                 continue
         worst = max(worst, ulp_error(got, want))
     assert worst < BOUNDS[name], f"{name}: worst error {worst:.3f} ulp"

@@ -31,6 +31,12 @@ without fused multiply-add.
     LIABILITY, WHETHER IN AN ACTION OF CONTRACT, TORT OR OTHERWISE, ARISING FROM, OUT OF OR IN
     CONNECTION WITH THE SOFTWARE OR THE USE OR OTHER DEALINGS IN THE SOFTWARE.
 
+The four functions are drop-in replacements of math.sin, math.cos, math.exp and math.pow: where the math
+module raises, they raise the same exception with the same message (ValueError "math domain error" for
+sin(inf), cos(inf), pow(-2, 0.5) and pow(0, -1); OverflowError "math range error" when exp or pow of finite
+arguments overflows), and elsewhere they return the double qc_math.c returns (which is the quiet NaN or
++-Inf in the cases the Python functions raise). A NaN argument gives itself, quieted.
+
 Where C tests the bits of a double (its high word against a constant), this module compares |x| with
 the double those bits start (exact: positive doubles order as their bit patterns), and where C builds a
 power of two in the exponent field it multiplies by the same power of two; the comments name the C test.
@@ -351,12 +357,14 @@ def _reduced(x: float, ax: float, quadrant: int) -> float:
 
 
 def _trig_special(x: float) -> float:
-    """sin or cos of Inf or NaN: a NaN quieted, Inf invalid."""
-    return _quieted(x) if x != x else _QNAN
+    """sin or cos of Inf or NaN: a NaN quieted; Inf raises as math.sin does (C: the quiet NaN)."""
+    if x != x:
+        return _quieted(x)
+    raise ValueError("math domain error")
 
 
 def sin(x: float) -> float:
-    """sin(x), the bits of qc_sin: error < 1 ulp; +-0 and subnormals give themselves, Inf the quiet NaN."""
+    """sin(x), the bits of qc_sin: error < 1 ulp; +-0 and subnormals give themselves; ValueError for +-Inf."""
     ax = abs(x)
     if ax < _B_PIO4:
         if ax < _B_SIN_TINY:  # sin(x) rounds to x
@@ -371,7 +379,7 @@ def sin(x: float) -> float:
 
 
 def cos(x: float) -> float:
-    """cos(x), the bits of qc_cos: error < 1 ulp; Inf gives the quiet NaN."""
+    """cos(x), the bits of qc_cos: error < 1 ulp; ValueError for +-Inf."""
     ax = abs(x)
     if ax < _B_PIO4:
         if ax < _B_COS_TINY:  # cos(x) rounds to 1
@@ -522,10 +530,13 @@ def _exp_core(x: float, xtail: float, negative: bool) -> float:
 
 
 def exp(x: float) -> float:
-    """e^x, the bits of qc_exp: error < 0.52 ulp; +Inf above 709.78, 0 below -745.13."""
+    """e^x, the bits of qc_exp: error < 0.52 ulp; 0 below -745.13; OverflowError above 709.78 (C: +Inf)."""
     if x != x:
         return _quieted(x)
-    return _exp_core(x, 0.0, False)
+    r = _exp_core(x, 0.0, False)
+    if r == _INF and x != _INF:
+        raise OverflowError("math range error")
+    return r
 
 
 _LN2HI = float.fromhex("0x1.62e42fefa3800p-1")
@@ -733,11 +744,23 @@ def _zeroinfnan(i: int) -> bool:
     return ((2 * i - 1) & _MASK64) >= _B_INF2 - 1
 
 
-def pow(x: float, y: float) -> float:  # noqa: A001 (the C name)
-    """x^y, the bits of qc_pow: error < 0.55 ulp, C99 Annex F special values, the quiet NaN for x < 0 and y
-    not an integer; x^2 is x * x (rounded once)."""
+def pow(x: float, y: float) -> float:  # noqa: A001 (math.pow's name)
+    """x^y, the bits of qc_pow: error < 0.55 ulp, C99 Annex F special values, x^2 is x * x (rounded once); for
+    finite x and y, ValueError where C gives the quiet NaN (x < 0, y not an integer) or +-Inf from x = 0,
+    OverflowError where C gives +-Inf otherwise, as math.pow raises."""
     if y == 2.0:  # x^2 rounded once (the general path can be 0.54 ulp off): the power the cores use
-        return _quieted(x) if x != x else x * x
+        r = x * x if x == x else _quieted(x)
+    else:
+        r = _pow(x, y)
+    if not -_INF < r < _INF and -_INF < x < _INF and -_INF < y < _INF:
+        if r != r or x == 0.0:
+            raise ValueError("math domain error")
+        raise OverflowError("math range error")
+    return r
+
+
+def _pow(x: float, y: float) -> float:
+    """qc_pow for y != 2."""
     ix = _bits(x)
     iy = _bits(y)
     topx = ix >> 52
