@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from fmu_src.control import portable_math as pmath
 from fmu_src.control.linalg3 import Vec3
 from fmu_src.control.paramspec import par
 
@@ -87,17 +88,17 @@ def inertia(p: PlantParams, t: float) -> Vec3:
 def disturbance(p: PlantParams, t: float) -> Vec3:
     """External disturbance torque D(t) in N.m (paper section IV, scaled by dist_amp and dist_freq)."""
     a, w = p.dist_amp, p.dist_freq
-    s1 = math.sin(w * t)
-    s05 = math.sin(0.5 * w * t)
-    return (a * (s1 + s05), a * (math.cos(0.5 * w * t) - math.cos(0.8 * w * t)), a * s1 * s05)
+    s1 = pmath.sin(w * t)
+    s05 = pmath.sin(0.5 * w * t)
+    return (a * (s1 + s05), a * (pmath.cos(0.5 * w * t) - pmath.cos(0.8 * w * t)), a * s1 * s05)
 
 
 def derivative(p: PlantParams, t: float, x: list[float], tau: Vec3, jj: Vec3) -> list[float]:
     """Right-hand side of eq. (1) for x = [roll, pitch, yaw, p, q, r] with inertia jj held."""
     roll, pitch, _, wp, wq, wr = x
-    sph, cph = math.sin(roll), math.cos(roll)
-    cth = math.cos(pitch)
-    tth = math.sin(pitch) / cth
+    sph, cph = pmath.sin(roll), pmath.cos(roll)
+    cth = pmath.cos(pitch)
+    tth = pmath.sin(pitch) / cth
     jx, jy, jz = jj
     d0, d1, d2 = disturbance(p, t)
     # J dOmega = -Omega x (J Omega) + tau + D, J diagonal.
@@ -129,9 +130,9 @@ def lumped_g1(p: PlantParams, t: float, x: list[float], tau: Vec3, d: Vec3 | Non
     them), sharing one sine and cosine of roll and pitch."""
     roll, pitch = x[0], x[1]
     w0, w1, w2 = x[3], x[4], x[5]
-    sph, cph = math.sin(roll), math.cos(roll)
-    cth = math.cos(pitch)
-    tth = math.sin(pitch) / cth
+    sph, cph = pmath.sin(roll), pmath.cos(roll)
+    cth = pmath.cos(pitch)
+    tth = pmath.sin(pitch) / cth
     sec = 1.0 / cth
     r00, r01, r02 = 1.0, sph * tth, cph * tth  # R (2)
     r10, r11, r12 = 0.0, cph, -sph
@@ -202,7 +203,7 @@ class QuadrotorCore:
 
     def _rk4(self, t: float, x: list[float], tau: Vec3, jj: Vec3, h: float) -> list[float]:
         """`_rk4(params, t, x, tau, jj, h)` with `derivative` inlined (same operations, same order)."""
-        sin, cos = math.sin, math.cos
+        sin, cos = pmath.sin, pmath.cos
         jx, jy, jz = jj
         cyz, czx, cxy = jy - jz, jz - jx, jx - jy
         u0, u1, u2 = tau

@@ -16,6 +16,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from fmu_src.control import portable_math as pmath
 from fmu_src.control.paramspec import par
 
 MODES = {0: "sine", 1: "constant", 2: "step"}
@@ -76,7 +77,7 @@ def _compile(p: ReferenceParams) -> Callable[[float], Outputs]:
     axis has the same frequency and phase; `_evaluate` for the other modes."""
     if p.mode != 0:
         return lambda t: _evaluate(p, t)
-    sin, cos = math.sin, math.cos
+    sin, cos = pmath.sin, pmath.cos
     axes = []
     for axis in AXES:
         off, amp = getattr(p, f"offset_{axis}"), getattr(p, f"amp_{axis}")
@@ -110,7 +111,7 @@ def _evaluate(p: ReferenceParams, t: float) -> Outputs:
         if p.mode == 0:
             w = getattr(p, f"omega_{axis}")
             arg = w * t + getattr(p, f"phase_{axis}")
-            s, c = math.sin(arg), math.cos(arg)
+            s, c = pmath.sin(arg), pmath.cos(arg)
             ang.append(off + amp * s)
             vel.append(amp * w * c)
             acc.append(-amp * w * w * s)

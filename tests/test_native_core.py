@@ -14,6 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fmu_src.control import portable_math as pmath
 from fmu_src.control.controllers import CONTROLLERS
 from fmu_src.control.estimator import ControllerError
 from fmu_src.control.paramspec import fmu_parameters, from_flat
@@ -229,25 +230,16 @@ def test_repr_value_integer(shim) -> None:
 
 @settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(x=st.floats(allow_nan=True, allow_infinity=True) | st.floats(-1e4, 1e4) | st.sampled_from([1.5e154, -2e154, 1e-160]))
-def test_square_is_python_pow(shim, x: float) -> None:
-    """qc_py_square(x) is Python's x ** 2 (libm pow, which differs from x * x in the last bit now and then), errors included."""
+def test_square_is_the_portable_pow(shim, x: float) -> None:
+    """qc_py_square(x) is the Python cores' portable_math.pow(x, 2.0) (x * x, rounded once), errors included."""
     err = ctypes.c_int(0)
     got = shim.shim_py_square(x, ctypes.byref(err))
     try:
-        want = x**2
+        want = pmath.pow(x, 2.0)
     except OverflowError:
-        assert err.value == 3  # QC_PY_ERANGE
+        assert err.value == 2  # QC_PY_RANGE
         return
-    assert err.value == 0 and bits([got]) == bits([want])
-
-
-def test_square_differs_from_product(shim) -> None:
-    """The case the compiler must not rewrite (-fno-builtin): glibc's pow(x, 2) is not x * x here, and Python's is pow."""
-    x = 7.9752073728446842
-    err = ctypes.c_int(0)
-    if x**2 == x * x:
-        pytest.skip("this platform's pow(x, 2) rounds like x * x for the sample")
-    assert bits([shim.shim_py_square(x, ctypes.byref(err))]) == bits([x**2])
+    assert err.value == 0 and bits([got]) == bits([want]) == bits([x * x])
 
 
 # -- the reference -------------------------------------------------------------------------------------

@@ -12,9 +12,9 @@ so the observer starts without the peaking a wrong initial state would cause.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from . import portable_math as pmath
 from .estimator import ZERO3, check_positive
 from .linalg3 import Mat3, Vec3
 from .paramspec import par
@@ -30,7 +30,7 @@ class ESOParams:
 
 def discretize(w0: float, h: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Return (Phi, Gam) flattened row-major: s_{k+1} = Phi s_k + Gam u_k."""
-    e = math.exp(-w0 * h)
+    e = pmath.exp(-w0 * h)
     n00, n01, n10, n11 = -w0, 1.0, -w0 * w0, w0
     phi = (e * (1.0 + n00 * h), e * n01 * h, e * n10 * h, e * (1.0 + n11 * h))
     i0 = (1.0 - e) / w0

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+from . import portable_math as pmath
+
 Vec3 = tuple[float, float, float]
 Mat3 = tuple[Vec3, Vec3, Vec3]
 
@@ -18,9 +20,9 @@ class SingularMatrixError(ArithmeticError):
 
 def euler_rate_matrix(roll: float, pitch: float) -> Mat3:
     """R(Theta) of eq. (2): maps body rates Omega to Euler-angle rates dTheta/dt."""
-    sph, cph = math.sin(roll), math.cos(roll)
-    cth = math.cos(pitch)
-    tth = math.sin(pitch) / cth
+    sph, cph = pmath.sin(roll), pmath.cos(roll)
+    cth = pmath.cos(pitch)
+    tth = pmath.sin(pitch) / cth
     sec = 1.0 / cth
     return (
         (1.0, sph * tth, cph * tth),
@@ -31,8 +33,8 @@ def euler_rate_matrix(roll: float, pitch: float) -> Mat3:
 
 def euler_rate_matrix_dot(roll: float, pitch: float, droll: float, dpitch: float) -> Mat3:
     """dR/dt for R of eq. (2), given the Euler-angle rates."""
-    sph, cph = math.sin(roll), math.cos(roll)
-    sth, cth = math.sin(pitch), math.cos(pitch)
+    sph, cph = pmath.sin(roll), pmath.cos(roll)
+    sth, cth = pmath.sin(pitch), pmath.cos(pitch)
     tth = sth / cth
     sec = 1.0 / cth
     sec2 = sec * sec

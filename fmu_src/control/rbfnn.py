@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from . import portable_math as pmath
 from .estimator import ZERO3, check_nonnegative, check_positive
 from .linalg3 import Mat3, Vec3
 from .paramspec import par
@@ -62,12 +63,12 @@ class RBFNNEstimator:
     def lumped(self, x2: Vec3) -> Vec3:
         p = self.params
         inv = 1.0 / (2.0 * p.b_rbf * p.b_rbf)
-        exp = math.exp
+        exp, power = pmath.exp, pmath.pow
         centres = tuple(zip(p.c_tau, p.c_x2, strict=True))
         out = []
         for i in range(3):
             ti, xi = self.tau_prev[i], x2[i]
-            zeta = [exp(-((ti - ct) ** 2 + (xi - cx) ** 2) * inv) for ct, cx in centres]
+            zeta = [exp(-(power(ti - ct, 2.0) + power(xi - cx, 2.0)) * inv) for ct, cx in centres]
             self._zeta[i] = zeta
             acc = 0.0  # left to right, uncompensated: sum() compensates float sums from Python 3.12 on
             for w, z in zip(self.w[i], zeta, strict=True):

@@ -23,9 +23,9 @@ same in its scenario, where x2(0) = R Omega(0) = 0, and avoids a spike x2(0)/k e
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from . import portable_math as pmath
 from .adaptive import AdaptiveLaw, AdaptiveParams
 from .estimator import ZERO3, check_positive
 from .linalg3 import Mat3, Vec3
@@ -74,7 +74,7 @@ class USDEFilters:
         if h != self._h:
             k = self.params.k
             self._h = h
-            self._a = math.exp(-h / k)
+            self._a = pmath.exp(-h / k)
             self._c = 1.0 - (k / h) * (1.0 - self._a) if self.params.x2_hold == 1 else 0.0
         return self._a, self._c
 

@@ -13,6 +13,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "qc_math.h"
+
 #include "qc_estimator.h"
 #include "qc_fmt.h"
 
@@ -29,7 +31,7 @@ int qc_eso_validate(const qc_eso_params *p, qc_msg *err)
 /* discretize(w0, h): (Phi, Gam) row-major, s_{k+1} = Phi s_k + Gam u_k. */
 void qc_eso_discretize(double w0, double h, double phi[4], double gam[4])
 {
-    double e = exp(-w0 * h); /* -w0 h < 0: no math range error */
+    double e = qc_exp(-w0 * h); /* -w0 h < 0: no math range error */
     double n00 = -w0, n01 = 1.0, n10 = -w0 * w0, n11 = w0;
     phi[0] = e * (1.0 + n00 * h), phi[1] = e * n01 * h, phi[2] = e * n10 * h, phi[3] = e * (1.0 + n11 * h);
     double i0 = (1.0 - e) / w0;

@@ -12,12 +12,13 @@
 #include <stdio.h>
 
 #include "qc_fmt.h"
+#include "qc_math.h"
 
 void qc_euler_rate_matrix(double roll, double pitch, double r[3][3])
 {
-    double sph = sin(roll), cph = cos(roll);
-    double cth = cos(pitch);
-    double tth = sin(pitch) / cth;
+    double sph = qc_sin(roll), cph = qc_cos(roll);
+    double cth = qc_cos(pitch);
+    double tth = qc_sin(pitch) / cth;
     double sec = 1.0 / cth;
     r[0][0] = 1.0, r[0][1] = sph * tth, r[0][2] = cph * tth;
     r[1][0] = 0.0, r[1][1] = cph, r[1][2] = -sph;

@@ -24,6 +24,7 @@
 #include <string.h>
 
 #include "qc_fmt.h"
+#include "qc_math.h"
 #include "qc_pymath.h"
 
 static const char *const INERTIA_NAMES[6] = {"J_x0", "J_y0", "J_z0", "J_x1", "J_y1", "J_z1"};
@@ -277,9 +278,9 @@ void qc_plant_g1_true(qc_plant *c, const double tau[3], double g1[3])
     const double *x = c->x;
     double roll = x[0], pitch = x[1];
     double w0 = x[3], w1 = x[4], w2 = x[5];
-    double sph = sin(roll), cph = cos(roll); /* the state is finite (checked): no math error */
-    double cth = cos(pitch);
-    double tth = sin(pitch) / cth;
+    double sph = qc_sin(roll), cph = qc_cos(roll); /* the state is finite (checked): no math error */
+    double cth = qc_cos(pitch);
+    double tth = qc_sin(pitch) / cth;
     double sec = 1.0 / cth;
     double r00 = 1.0, r01 = sph * tth, r02 = cph * tth; /* R (2) */
     double r10 = 0.0, r11 = cph, r12 = -sph;

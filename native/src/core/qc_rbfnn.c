@@ -5,8 +5,8 @@
  *     zeta_j = exp(-||Phi_i - c_j||^2 / (2 b^2)),  j = 1..L, L = 9
  *     w_i' = Gamma_w (zeta e_Omega_i - sigma_w w_i)   (sigma-modification; the paper gives no weight law)
  *
- * The weight law is integrated with forward Euler over the step. As in Python: (ti - ct) ** 2 is
- * float pow (qc_py_square: libm pow, not ti*ti, and OverflowError on overflow), and the sum
+ * The weight law is integrated with forward Euler over the step. As in Python: (ti - ct)^2 is
+ * pow(ti - ct, 2) of the portable math (qc_py_square: x * x, and OverflowError on overflow), and the sum
  * sum(map(mul, w, zeta)) runs left to right from 0 (CPython 3.11's sum of floats; 3.12 and later
  * compensate the sum, see the module's tests).
  */

@@ -23,6 +23,7 @@
 
 #include "qc_estimator.h"
 #include "qc_fmt.h"
+#include "qc_math.h"
 
 int qc_usde_validate(const qc_usde_params *p, qc_msg *err)
 {
@@ -59,7 +60,7 @@ static void coefficients(qc_usde_filters *f, double h, double *a, double *c)
     if (h != f->h_cached) {
         double k = f->p.k;
         f->h_cached = h;
-        f->a_cached = exp(-h / k); /* -h/k < 0: no math range error */
+        f->a_cached = qc_exp(-h / k); /* -h/k < 0: no math range error */
         f->c_cached = f->p.x2_hold == 1.0 ? 1.0 - (k / h) * (1.0 - f->a_cached) : 0.0;
     }
     *a = f->a_cached;
