@@ -72,7 +72,16 @@ def platform_fmus(fmu_dir: Path, tmp_path_factory) -> Path:
 def hosts(tmp_path_factory) -> dict[str, list[str]]:
     """platform_loop.c compiled for each host: {host: the command that runs it}."""
     out = tmp_path_factory.mktemp("platform_hosts")
-    flags = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", f"-I{fmi_headers_dir()}"]
+    flags = [
+        "-std=c99",
+        "-O2",
+        "-Wall",
+        "-Wextra",
+        "-Wpedantic",
+        "-Werror",
+        "-isystem",
+        str(fmi_headers_dir()),
+    ]  # (the standard headers: not ours to warn about)
     made: dict[str, list[str]] = {}
     gcc = shutil.which("gcc")
     if gcc is not None:
