@@ -51,24 +51,31 @@ class RBFNNEstimator:
 
     def __init__(self, params: RBFParams) -> None:
         params.validate()
-        self.params = params
         self.w = [[0.0] * L_NODES for _ in range(3)]
         self.tau_prev: Vec3 = ZERO3
         self._zeta: list[list[float]] = [[0.0] * L_NODES for _ in range(3)]
+        self._set_params(params)
 
     def retune(self, params: RBFParams) -> None:
         params.validate()
+        self._set_params(params)
+
+    def _set_params(self, params: RBFParams) -> None:
+        """The parameters, and the distinct centres: a node whose centre repeats an earlier one's has its zeta."""
         self.params = params
+        centres = list(zip(params.c_tau, params.c_x2, strict=True))
+        self._centres = tuple(dict.fromkeys(centres))  # (the paper's nine are one)
+        self._node = tuple(self._centres.index(c) for c in centres)
 
     def lumped(self, x2: Vec3) -> Vec3:
         p = self.params
         inv = 1.0 / (2.0 * p.b_rbf * p.b_rbf)
         exp, power = pmath.exp, pmath.pow
-        centres = tuple(zip(p.c_tau, p.c_x2, strict=True))
         out = []
         for i in range(3):
             ti, xi = self.tau_prev[i], x2[i]
-            zeta = [exp(-(power(ti - ct, 2.0) + power(xi - cx, 2.0)) * inv) for ct, cx in centres]
+            distinct = [exp(-(power(ti - ct, 2.0) + power(xi - cx, 2.0)) * inv) for ct, cx in self._centres]
+            zeta = [distinct[k] for k in self._node]
             self._zeta[i] = zeta
             acc = 0.0  # left to right, uncompensated: sum() compensates float sums from Python 3.12 on
             for w, z in zip(self.w[i], zeta, strict=True):
