@@ -309,6 +309,12 @@ def test_pow_two_is_the_product(cmath) -> None:
     assert [r if isinstance(r, type) else bits(r) for r in python("pow", xs, [2.0] * len(xs))] == want_py
 
 
+def test_int_arguments_give_floats() -> None:
+    """As the math module's functions, the port takes ints and returns floats (sin(0) is 0.0, pow(3, 2) is 9.0)."""
+    for got, want in ((pm.sin(0), 0.0), (pm.cos(0), 1.0), (pm.exp(0), 1.0), (pm.pow(3, 2), 9.0), (pm.pow(2, 10), 1024.0)):
+        assert type(got) is float and got == want
+
+
 def test_no_libm_and_no_libc(tmp_path: Path) -> None:
     """qc_math.c compiles free-standing (-ffreestanding) and links with -nostdlib: no symbol of libm or libc
     is left undefined, so a bare-metal newlib or picolibc build needs nothing from their math library."""

@@ -368,7 +368,7 @@ def sin(x: float) -> float:
     ax = abs(x)
     if ax < _B_PIO4:
         if ax < _B_SIN_TINY:  # sin(x) rounds to x
-            return x
+            return float(x)
         z = x * x  # k_sin(x, 0, 0)
         w = z * z
         r = _S2 + z * (_S3 + z * _S4) + z * w * (_S5 + z * _S6)
@@ -748,6 +748,7 @@ def pow(x: float, y: float) -> float:  # noqa: A001 (math.pow's name)
     """x^y, the bits of qc_pow: error < 0.55 ulp, C99 Annex F special values, x^2 is x * x (rounded once); for
     finite x and y, ValueError where C gives the quiet NaN (x < 0, y not an integer) or +-Inf from x = 0,
     OverflowError where C gives +-Inf otherwise, as math.pow raises."""
+    x, y = float(x), float(y)  # (an int argument, as math.pow takes it)
     if y == 2.0:  # x^2 rounded once (the general path can be 0.54 ulp off): the power the cores use
         r = x * x if x == x else _quieted(x)
     else:
