@@ -10,6 +10,7 @@ import random
 import shutil
 import struct
 import subprocess
+import zipfile
 from collections.abc import Callable
 from fractions import Fraction
 from pathlib import Path
@@ -393,3 +394,47 @@ def test_error_against_mpmath_within_the_bound(name: str) -> None:
                 continue
         worst = max(worst, ulp_error(got, want))
     assert worst < BOUNDS[name], f"{name}: worst error {worst:.3f} ulp"
+
+
+# -- nothing else computes an elementary function ----------------------------------------------------------------
+
+# The math functions whose values the platform's libm computes (and may round differently): what the cores must
+# take from the portable math. sqrt, fabs, floor, fmax and the like IEEE-754 defines exactly.
+LIBM_VALUES = {
+    *("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh"),
+    *("exp", "exp2", "expm1", "log", "log2", "log10", "log1p", "pow", "hypot", "cbrt", "erf", "erfc", "gamma", "lgamma"),
+}
+RUNTIME = [*(ROOT / "fmu_src").rglob("*.py"), *(ROOT / "plant_models").glob("*.py")]
+
+
+@pytest.mark.parametrize("path", [p for p in RUNTIME if p.name != "portable_math.py"], ids=lambda p: p.stem)
+def test_python_fmu_code_takes_no_libm_value(path: Path) -> None:
+    """The code the Python FMUs run calls no libm function of the math module and uses no ** (which calls libm's
+    pow): its elementary functions come from portable_math, so that it computes the native FMUs' doubles."""
+    import ast
+
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "math":
+            if node.attr in LIBM_VALUES:
+                found.append(f"line {node.lineno}: math.{node.attr}")
+        elif isinstance(node, ast.ImportFrom) and node.module == "math":
+            found += [f"line {node.lineno}: from math import {a.name}" for a in node.names if a.name in LIBM_VALUES]
+        elif isinstance(node, ast.BinOp | ast.AugAssign) and isinstance(node.op, ast.Pow):
+            found.append(f"line {node.lineno}: **")
+    assert found == [], f"{path.relative_to(ROOT)}: {found} (take them from fmu_src/control/portable_math.py)"
+
+
+def test_native_binaries_call_no_libm_value(native_dir: Path, tmp_path: Path) -> None:
+    """No native FMU's Linux binary imports a libm function that computes a value the platforms round differently
+    (sin, cos, exp, pow, ...): the cores call qc_math.c; only exact functions (fabs, floor, fmax) remain."""
+    nm = shutil.which("nm")
+    if nm is None:
+        pytest.skip("nm is not on PATH")
+    for fmu in sorted(native_dir.rglob("*.fmu")):
+        with zipfile.ZipFile(fmu) as zf:
+            so = next(n for n in zf.namelist() if n.startswith("binaries/") and n.endswith(".so"))
+            (tmp_path / "lib.so").write_bytes(zf.read(so))
+        undefined = subprocess.run([nm, "-u", "-D", str(tmp_path / "lib.so")], capture_output=True, text=True, check=True).stdout
+        names = {line.split()[-1].split("@")[0] for line in undefined.splitlines() if line.strip()}
+        assert not names & LIBM_VALUES, f"{fmu.parent.name}/{fmu.name}: imports {sorted(names & LIBM_VALUES)}"
