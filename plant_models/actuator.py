@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from fmu_src.control import portable_math
 from fmu_src.control.paramspec import par
 
 AXES = ("x", "y", "z")
@@ -92,7 +93,7 @@ class ActuatorCore:
         """The commanded torque `cmd` at t_k in, the applied torque y_k over [t_k, t_k + h] out (and published)."""
         if h != self._h:
             self._h = h
-            self._a = tuple(math.exp(-h / T) if T != 0.0 else 0.0 for T in self._lag)
+            self._a = tuple(portable_math.exp(-h / T) if T != 0.0 else 0.0 for T in self._lag)
         n = int(self.params.delay)
         c = cmd
         if n:

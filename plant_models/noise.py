@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import math
 
+from fmu_src.control import portable_math
+
 MASK = 0xFFFFFFFFFFFFFFFF
 GOLDEN = 0x9E3779B97F4A7C15
 MUL1 = 0xBF58476D1CE4E5B9
@@ -48,4 +50,4 @@ def uniform(key: int, n: int) -> float:
 
 def normal(key: int, k: int) -> float:
     """Standard normal k of the stream with this key (Box-Muller of uniforms 2k and 2k + 1)."""
-    return math.sqrt(-2.0 * math.log(uniform(key, 2 * k))) * math.cos(TWO_PI * uniform(key, 2 * k + 1))
+    return math.sqrt(-2.0 * portable_math.log(uniform(key, 2 * k))) * portable_math.cos(TWO_PI * uniform(key, 2 * k + 1))

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from fmu_src.control import portable_math
 from fmu_src.control.paramspec import par
 
 from .noise import normal, stream_key
@@ -134,7 +135,7 @@ class SensorCore:
 
     def _coefficients(self, h: float) -> None:
         self._h = h
-        self._a = tuple(math.exp(-h / T) if T != 0.0 else 0.0 for T in self._lowpass)
+        self._a = tuple(portable_math.exp(-h / T) if T != 0.0 else 0.0 for T in self._lowpass)
         self._sqrt_h = math.sqrt(h)
 
     def step(self, t: float, h: float, x: list[float]) -> list[float]:
