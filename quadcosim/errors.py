@@ -51,6 +51,11 @@ class SweepSetupError(Exception):
     """The cluster cannot run this sweep: no dask, unreachable scheduler, FMUs the workers cannot read (exit status 2)."""
 
 
+class EngineError(Exception):
+    """The compiled engine cannot run here (no C compiler, a compiler that fails, a Python FMU): the message says
+    what to do instead (exit status 2)."""
+
+
 class FolderBusy(UsageError):
     """Another live process holds the lock of this result folder (exit status 2); the message names both."""
 
@@ -64,6 +69,13 @@ class Interrupted(Exception):
 
 
 # What the command line reports as a user mistake (exit status 2) rather than a failed run.
-USER_ERRORS: tuple[type[Exception], ...] = (UsageError, ScenarioError, RecordError, SweepSetupError, InitializationError)
+USER_ERRORS: tuple[type[Exception], ...] = (
+    UsageError,
+    ScenarioError,
+    RecordError,
+    SweepSetupError,
+    InitializationError,
+    EngineError,
+)
 # What it reports as a failed run (exit status 1), in one line.
 RUN_ERRORS: tuple[type[Exception], ...] = (ResultWriteError, SimulationError, BuildError)

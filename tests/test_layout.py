@@ -22,6 +22,7 @@ LAYERS: dict[str, int] = {
     "fmus": 1,  # the package; its builder is layer 2
     "fmus.catalog": 1,
     "fmus.archive": 1,
+    "engine": 1,  # the compiled loop: FMI calls as data, no scenario; cosim's master runs it
     "fmus.python": 2,
     "fmus.native": 2,
     "cosim": 2,

@@ -44,9 +44,10 @@ def add_parser(sub) -> None:
         "controllers on 20 Monte Carlo draws, and run the sensitivity to the sampling (scenarios/sensitivity/); "
         "into DIR/full/, in the report (docs/reproduce.md gives its wall time)",
     )
-    from .run import add_format_option
+    from .run import add_engine_option, add_format_option
 
     add_format_option(p)
+    add_engine_option(p)
     p.set_defaults(handler=handle)
 
 
@@ -82,6 +83,7 @@ def handle(args) -> int:
         sweeps=args.sweeps,
         resume=args.resume,
         timeseries=args.timeseries,
+        engine=args.engine,
     )
     t = res.tables
     lines = [

@@ -15,12 +15,25 @@ def add_parser(sub) -> None:
     p.add_argument("--out", help="results folder (default: results/<scenario name>)")
     p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
     add_fmus_option(p)
+    add_engine_option(p)
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     add_format_option(p)
     p.add_argument(
         "--stream-only", action="store_true", help="do not keep the time series in memory (long runs; implies --no-plots)"
     )
     p.set_defaults(handler=handle)
+
+
+def add_engine_option(p) -> None:
+    """--engine: which loop runs the scenarios (quadcosim.engine.ENGINES; overrides the scenario's engine key)."""
+    from ..engine import ENGINES
+
+    p.add_argument(
+        "--engine",
+        choices=list(ENGINES),
+        help="which loop runs it: auto (the compiled engine when every FMU is native and a C compiler is there, else "
+        "the Python master), compiled, or python (the Python master); overrides the scenario's engine key (default auto)",
+    )
 
 
 def add_format_option(p) -> None:
@@ -42,12 +55,15 @@ def handle(args) -> int:
     from ..cosim.runner import run
 
     sc = S.load(args.scenario, args.fmu_dir, args.fmus)
+    if args.engine:
+        sc = sc.with_settings(engine=args.engine)
     out = Path(args.out) if args.out else Path("results") / sc.name
     summary = run(sc, out, plots=not (args.no_plots or args.stream_only), keep=not args.stream_only, timeseries=args.timeseries)
     tr = summary.metrics.get("tracking", {})
     series = summary.metrics.get("timeseries", {}).get("file", "time series")
     lines = [
-        f"{sc.name}: {sc.controller.model if sc.controller else ''}, {sc.algorithm}, {summary.result.rows} steps "
+        f"{sc.name}: {sc.controller.model if sc.controller else ''}, {sc.algorithm}, {summary.result.engine} engine, "
+        f"{summary.result.rows} steps "
         f"in {summary.wall:.2f} s ({(summary.result.rows * sc.step) / max(summary.wall, 1e-9):.1f}x real time)"
     ]
     for w in ("2-40", "42-80"):

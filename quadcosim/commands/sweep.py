@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from pathlib import Path
@@ -38,6 +39,9 @@ def add_parser(sub) -> None:
         help="send the .fmu files to every worker's local directory (for workers without a shared filesystem)",
     )
     add_fmus_option(p)
+    from .run import add_engine_option
+
+    add_engine_option(p)
     p.add_argument("--dry-run", action="store_true", help="validate the file and list the runs; run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=handle)
@@ -81,6 +85,8 @@ def handle(args) -> int:
     if args.workers is not None and args.scheduler:
         raise UsageError("--workers sizes the local cluster only; with --scheduler the cluster's own workers run the sweep")
     sweep = SW.load(args.sweep, args.fmu_dir, args.fmus)
+    if args.engine:
+        sweep = dataclasses.replace(sweep, base=sweep.base.with_settings(engine=args.engine), _plan=None)
     if args.dry_run:
         import itertools
         import math

@@ -54,7 +54,8 @@ except ImportError:  # pragma: no cover - FMPy layout differences
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
 from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 
-from ..errors import InitializationError, SimulationError
+from ..engine import ENGINES
+from ..errors import EngineError, InitializationError, SimulationError
 from .sink import Column, Sink
 
 ROLE_ORDER = {"controller": 0, "plant": 1, "reference": 2}
@@ -143,14 +144,60 @@ class _Extracted:
 
     @classmethod
     def cleanup(cls) -> None:
+        _Slaves.clear()  # their libraries live in these folders
         for d in cls.dirs.values():
             shutil.rmtree(d, ignore_errors=True)
         cls.dirs.clear()
 
 
+class _Slaves:
+    """FMPy's slave objects of native FMUs, kept loaded between the runs of a process: making one loads the library
+    and wraps every FMI function (about 10 ms; a sweep worker's every run needs three). A slave serves one instance at
+    a time. Python FMUs are not kept: their library is unloaded after each run, as pythonfmu needs."""
+
+    idle: dict[tuple, list[Any]] = {}
+    lock = threading.Lock()
+
+    @classmethod
+    def take(cls, key: tuple, make: Callable[[], Any]) -> Any:
+        with cls.lock:
+            kept = cls.idle.get(key)
+            if kept:
+                return kept.pop()
+        return make()
+
+    @classmethod
+    def give(cls, key: tuple, slave: Any) -> None:
+        with cls.lock:
+            cls.idle.setdefault(key, []).append(slave)
+
+    @classmethod
+    def clear(cls) -> None:
+        with cls.lock:
+            slaves = [s for kept in cls.idle.values() for s in kept]
+            cls.idle.clear()
+        for slave in slaves:
+            slave.freeLibrary()
+
+
 import atexit  # noqa: E402
 
 atexit.register(_Extracted.cleanup)
+
+_DESCRIPTIONS: dict[tuple[str, int, int], Any] = {}
+
+
+def model_description(fmu: Path) -> Any:
+    """FMPy's ModelDescription of `fmu`, read once per process and file version (path, size, modification time):
+    a scenario's checks, every run and every sweep run of a worker share it (it is only read, never changed)."""
+    path = os.path.realpath(fmu)
+    st = os.stat(path)
+    key = (path, st.st_size, st.st_mtime_ns)
+    md = _DESCRIPTIONS.get(key)
+    if md is None:
+        md = _DESCRIPTIONS[key] = read_model_description(path)
+    return md
+
 
 _DEADLINE = threading.local()
 
@@ -175,7 +222,7 @@ class Instance:
         self.spec = spec
         self.name = spec.name
         self.role = spec.role
-        self.md = read_model_description(str(spec.fmu))
+        self.md = model_description(spec.fmu)
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.log = log
         unzip = _Extracted.get(spec.fmu)
@@ -183,9 +230,13 @@ class Instance:
             raise SimulationError(f"{spec.name}: {spec.fmu} is not a Co-Simulation FMU", instance=spec.name)
         self.api = FMI3_API if self.md.fmiVersion.startswith("3") else FMI2_API
         slave_class = FMU3Slave if self.api.version == 3 else FMU2Slave
-        self.slave = slave_class(
-            guid=self.md.guid, unzipDirectory=unzip, modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=spec.name
-        )
+        model = self.md.coSimulation.modelIdentifier
+
+        def make() -> Any:
+            return slave_class(guid=self.md.guid, unzipDirectory=unzip, modelIdentifier=model, instanceName=spec.name)
+
+        self._pool_key = None if self.is_python_fmu else (unzip, model, spec.name, self.api.version, self.md.guid)
+        self.slave = make() if self._pool_key is None else _Slaves.take(self._pool_key, make)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -198,6 +249,12 @@ class Instance:
         self._do_step = None
         self._f = f
         self.instantiated = False
+        self._released = False
+
+    @property
+    def is_python_fmu(self) -> bool:
+        """The FMU runs Python code (pythonfmu): its calls need the interpreter, so the compiled engine does not run it."""
+        return (self.md.generationTool or "").startswith("PythonFMU")
 
     def direct_outputs(self) -> set[str]:
         """Names of the Real outputs that depend directly on an input (ModelStructure; unknown counts as direct)."""
@@ -274,19 +331,47 @@ class Instance:
         self.call("fmi3ExitInitializationMode", comp)
 
     def free(self) -> None:
-        if self.instantiated:
-            try:
-                self._f[self.api.terminate](self.comp)
-            finally:
-                self._f[self.api.free](self.comp)
+        """Terminate and free the instance; unload the library (a Python FMU) or keep it for the next run (_Slaves)."""
+        if self._released:
+            return
+        was = self.instantiated
+        self.instantiated, self._released = False, True
+        try:
+            if was:
+                try:
+                    self._f[self.api.terminate](self.comp)
+                finally:
+                    self._f[self.api.free](self.comp)
+        finally:
+            if self._pool_key is not None:
+                _Slaves.give(self._pool_key, self.slave)
+            elif was:
                 self.slave.freeLibrary()
-            self.instantiated = False
 
 
-# One call of the loop: (function, arguments, failure). `failure` = (instance, FMI call, status to report, or None
-# for the one returned) for a call whose status is checked; None for a gather (memcpy, np.take), which has none.
+# (instance, FMI call, status to report, or None for the one returned): whose status a call's failure reports.
 Failure = tuple[str, str, int | None]
-Call = tuple[Callable[..., Any], tuple, Failure | None]
+
+
+@dataclass(frozen=True)
+class Call:
+    """One call of a step, as data. The Python loop calls `fn(*args)`; the compiled engine (quadcosim.engine) makes
+    the same call in C from `kind`, the FMI version and the arguments' addresses; the native floor of the benchmark
+    reads what it does from `inst`, `vrs` and `columns`.
+
+    kind: "copy" (inputs gathered from the output vector into an input buffer: memcpy or np.take, no status),
+    "set" (fmi2SetReal / fmi3SetFloat64 of inputs), "step" (fmi2DoStep / fmi3DoStep), "get" (fmi2GetReal /
+    fmi3GetFloat64 of a block of outputs into the output vector). `fail`: whose status is checked (None for a copy)."""
+
+    kind: str
+    inst: str
+    fn: Callable[..., Any]
+    args: tuple
+    fail: Failure | None
+    version: int = 2
+    vrs: tuple[int, ...] = ()  # set, get: the value references
+    columns: tuple[int, ...] = ()  # copy: the positions gathered; set: the positions feeding each input; get: written
+    dest: int = 0  # copy: the address it writes to
 
 
 class _Wired:
@@ -317,10 +402,12 @@ class _Wired:
         else:
             self.step_tail = (1,)  # noSetFMUStatePriorToCurrentPoint = fmi2True
         self.set_args: tuple | None = None
-        self.gather: tuple[tuple[Callable, tuple], ...] = ()  # (function, arguments): inputs into the set buffer
+        self.in_vrs: tuple[int, ...] = ()  # the value references of its inputs, in the order they are set
+        self.in_columns: tuple[int, ...] = ()  # the output-vector position feeding each of them
+        self.gather: tuple[Call, ...] = ()  # the copies of its inputs into the set buffer
         self._keep: tuple = ()  # ctypes objects the argument tuples point into
-        self.post: tuple[tuple, ...] = ()
-        self.direct: tuple[tuple, ...] = ()
+        self.post: tuple[Call, ...] = ()  # the outputs read after its step
+        self.direct: tuple[Call, ...] = ()  # a plant's direct-feedthrough outputs, read at the row
 
     def io_args(self, vrs: Any, n: int, values: Any) -> tuple:
         """The arguments of a get/set call: (c, vr, nvr, values) in FMI 2, plus nValues (= nvr, scalars) in FMI 3."""
@@ -331,15 +418,18 @@ class _Wired:
         """Its inputs: gathered into the input buffer (if not read in place), then one fmi2SetReal."""
         if self.set_args is None:
             return []
-        return [*((fn, args, None) for fn, args in self.gather), (self.set, self.set_args, (self.name, self.api.set_real, 3))]
+        fail = (self.name, self.api.set_real, 3)
+        setter = Call("set", self.name, self.set, self.set_args, fail, self.api.version, self.in_vrs, self.in_columns)
+        return [*self.gather, setter]
 
     def step_call(self, tc: ctypes.c_double, hc: ctypes.c_double) -> Call:
         """fmi2DoStep/fmi3DoStep(t, h, ...): the time in the shared c_double `tc`, updated once per step."""
-        return (self.do, (self.comp, tc, hc, *self.step_tail), (self.name, self.api.do_step, None))
+        args = (self.comp, tc, hc, *self.step_tail)
+        return Call("step", self.name, self.do, args, (self.name, self.api.do_step, None), self.api.version)
 
-    def get_calls(self, which: tuple[tuple, ...]) -> list[Call]:
+    def get_calls(self, which: tuple[Call, ...]) -> list[Call]:
         """fmi2GetReal/fmi3GetFloat64 of the output blocks `which` (self.post or self.direct) into the output vector."""
-        return [(self.get, args, (self.name, self.api.get_real, 3)) for args in which]
+        return list(which)
 
     def exchange(self, tc: ctypes.c_double, hc: ctypes.c_double, set_inputs: bool = True) -> list[Call]:
         """Its inputs (unless already set), its step, then its outputs."""
@@ -386,6 +476,16 @@ class Wiring:
         self.wired: list[_Wired] = []
         self.order: list[_Wired] = []
 
+    def positions(self, names: list[str]) -> list[int]:
+        """The positions in the output vector of the columns `names` ("instance.variable"); a ValueError names one
+        that is not a Real output of an instance."""
+        out = []
+        for name in names:
+            if name not in self.index:
+                raise ValueError(f"record {name!r}: not a Real output of an instance; the outputs: {', '.join(self.index)}")
+            out.append(self.index[name])
+        return out
+
     def connect(self) -> None:
         """Build every call's arguments (after instantiation) and read the initial outputs."""
         base = self.cur.ctypes.data
@@ -396,8 +496,10 @@ class Wiring:
             conns = [c for c in self.connections if c.dst.split(".", 1)[0] == inst.name]
             if conns:
                 n_in = len(conns)
-                in_vrs = (fmi2ValueReference * n_in)(*[inst.inputs[c.dst.split(".", 1)[1]].valueReference for c in conns])
+                w.in_vrs = tuple(inst.inputs[c.dst.split(".", 1)[1]].valueReference for c in conns)
+                in_vrs = (fmi2ValueReference * n_in)(*w.in_vrs)
                 src = [self.index[c.src] for c in conns]
+                w.in_columns = tuple(src)
                 runs = _contiguous(src)
                 if len(runs) == 1:  # the sources are consecutive outputs: setReal reads them in place
                     w.set_args = w.io_args(in_vrs, n_in, ctypes.c_void_p(base + src[0] * dsize))
@@ -407,39 +509,38 @@ class Wiring:
                     if len(runs) <= 4:  # a few blocks: one memcpy each
                         ops, at = [], 0
                         for run in runs:
-                            ops.append(
-                                (
-                                    _MEMCPY,
-                                    (
-                                        ctypes.c_void_p(ctypes.addressof(in_buf) + at * dsize),
-                                        ctypes.c_void_p(base + run[0] * dsize),
-                                        ctypes.c_size_t(len(run) * dsize),
-                                    ),
-                                )
+                            dest = ctypes.addressof(in_buf) + at * dsize
+                            args = (
+                                ctypes.c_void_p(dest),
+                                ctypes.c_void_p(base + run[0] * dsize),
+                                ctypes.c_size_t(len(run) * dsize),
                             )
+                            ops.append(Call("copy", inst.name, _MEMCPY, args, None, columns=tuple(run), dest=dest))
                             at += len(run)
                         w.gather = tuple(ops)
                     else:
                         view = np.frombuffer(in_buf, dtype=np.float64, count=n_in)
-                        w.gather = ((functools.partial(np.take, self.cur, np.array(src, dtype=np.intp), out=view), ()),)
+                        take = functools.partial(np.take, self.cur, np.array(src, dtype=np.intp), out=view)
+                        w.gather = (Call("copy", inst.name, take, (), None, columns=tuple(src), dest=ctypes.addressof(in_buf)),)
                 w._keep = (in_vrs, w.set_args[3])
             direct = inst.direct_outputs() if w.is_plant else set()
             post = [j for j, v in enumerate(inst.outputs) if v.name not in direct or f"{inst.name}.{v.name}" in sources]
             snap = [j for j, v in enumerate(inst.outputs) if v.name in direct]
 
-            def get_calls(positions: list[int], w: _Wired = w, inst: Instance = inst) -> tuple[tuple, ...]:
+            def get_calls(positions: list[int], w: _Wired = w, inst: Instance = inst) -> tuple[Call, ...]:
                 out = []
+                fail = (w.name, w.api.get_real, 3)
                 for run in _contiguous(positions):
-                    vrs = (fmi2ValueReference * len(run))(*[inst.outputs[j].valueReference for j in run])
-                    ptr = ctypes.c_void_p(base + (w.first + run[0]) * dsize)
-                    out.append(w.io_args(vrs, len(run), ptr))
+                    refs = tuple(inst.outputs[j].valueReference for j in run)
+                    vrs = (fmi2ValueReference * len(run))(*refs)
+                    args = w.io_args(vrs, len(run), ctypes.c_void_p(base + (w.first + run[0]) * dsize))
+                    out.append(Call("get", w.name, w.get, args, fail, w.api.version, refs, tuple(w.first + j for j in run)))
                 return tuple(out)
 
             w.post, w.direct = get_calls(post), get_calls(snap)
-            every = get_calls(list(range(len(inst.outputs))))
-            for a in every:
-                if w.get(*a) > 1:
-                    raise self.failure((w.name, w.api.get_real, 3), 3, None)
+            for c in get_calls(list(range(len(inst.outputs)))):
+                if c.fn(*c.args) > 1:
+                    raise self.failure(c.fail, 3, None)
             self.wired.append(w)
         self.order = sorted(self.wired, key=lambda w: ROLE_ORDER.get(w.inst.role, 1))
 
@@ -466,12 +567,14 @@ def _contiguous(positions: list[int]) -> list[list[int]]:
 
 @dataclass
 class RunResult:
-    columns: list[Column]
+    columns: list[Column]  # the recorded columns (every output, or the ones chosen)
     time: np.ndarray | None  # None when streamed only
     data: np.ndarray | None  # rows x columns; None when streamed only
-    rows: int
+    rows: int  # rows recorded (the steps completed, unless decimated)
     log: list[str]
     error: SimulationError | None = None
+    engine: str = "python"  # the loop that ran: "python" (this module) or "compiled" (quadcosim.engine)
+    steps: int = 0  # steps completed
 
 
 # -- the orderings: which calls come before the row of step k is taken, and which after --------------------------
@@ -507,38 +610,80 @@ ALGORITHMS = tuple(ORDERINGS)
 
 
 class _Record:
-    """The rows of a run: a preallocated chunk handed to the sink when full, and (keep) the whole record."""
+    """The rows of a run: a preallocated chunk handed to the sink when full, and (keep) the whole record.
+
+    A row is the output vector at the row point of a step, or the positions `cols` of it, for every step k with
+    k % every == 0. The loops write the chunk's rows into `time` and `data`; the Python loop writes whole rows of
+    every step into `raw_time` and `raw` (the same arrays unless columns are chosen or rows decimated), which
+    `select` reduces."""
 
     def __init__(
-        self, n: int, n_out: int, keep: bool, chunk: int, sink: Sink | None, progress: Callable[[int], None] | None
+        self,
+        n: int,
+        n_out: int,
+        keep: bool,
+        chunk: int,
+        sink: Sink | None,
+        progress: Callable[[int], None] | None,
+        cols: list[int] | None = None,
+        every: int = 1,
     ) -> None:
         self.chunk = max(1, min(chunk, n))
+        self.cols = None if cols is None else np.asarray(cols, dtype=np.int64)
+        self.every = every
+        n_rec = n_out if cols is None else len(cols)
         self.time = np.empty(self.chunk)
-        self.data = np.empty((self.chunk, n_out))
-        self.keep_time = np.empty(n) if keep else None
-        self.keep_data = np.empty((n, n_out)) if keep else None
+        self.data = np.empty((self.chunk, n_rec))
+        whole = cols is None and every == 1
+        self.raw_time = self.time if whole else np.empty(self.chunk)
+        self.raw = self.data if whole else np.empty((self.chunk, n_out))
+        total = -(-n // every)  # the rows of steps 0 .. n - 1
+        self.keep_time = np.empty(total) if keep else None
+        self.keep_data = np.empty((total, n_rec)) if keep else None
+        self.rows = 0
         self.sink = sink
         self.progress = progress
 
-    def flush(self, fill: int, end: int) -> None:
-        """The first `fill` rows of the chunk are rows end - fill .. end - 1 of the record."""
-        if fill > 0:
-            if self.keep_time is not None:
-                self.keep_time[end - fill : end] = self.time[:fill]
-                self.keep_data[end - fill : end] = self.data[:fill]
-            if self.sink is not None:
-                self.sink.write(self.time[:fill].copy(), self.data[:fill].copy())
-        if self.progress is not None:
-            self.progress(end)
+    def select(self, k0: int, fill: int) -> int:
+        """Reduce the whole rows of steps k0 .. k0 + fill - 1 in `raw` to the recorded rows in `data`; their number."""
+        if self.raw is self.data:
+            return fill
+        first = -k0 % self.every
+        picked = np.arange(first, fill, self.every)
+        self.time[: len(picked)] = self.raw_time[picked]
+        block = self.raw[picked]
+        self.data[: len(picked)] = block if self.cols is None else block[:, self.cols]
+        return len(picked)
 
-    def kept(self, rows: int) -> tuple[np.ndarray | None, np.ndarray | None]:
+    def flush(self, fill: int, steps: int) -> None:
+        """The first `fill` rows of the chunk are the next rows of the record; `steps` steps are complete."""
+        if fill > 0:
+            end = self.rows + fill
+            if self.keep_time is not None:
+                self.keep_time[self.rows : end] = self.time[:fill]
+                self.keep_data[self.rows : end] = self.data[:fill]
+                chunk = self.keep_time[self.rows : end], self.keep_data[self.rows : end]  # never written again
+            else:
+                chunk = self.time[:fill].copy(), self.data[:fill].copy()  # the buffer is: the sink gets its own
+            if self.sink is not None:
+                self.sink.write(*chunk)
+            self.rows = end
+        if self.progress is not None:
+            self.progress(steps)
+
+    def kept(self) -> tuple[np.ndarray | None, np.ndarray | None]:
         if self.keep_time is None:
             return None, None
-        return self.keep_time[:rows], self.keep_data[:rows]
+        return self.keep_time[: self.rows], self.keep_data[: self.rows]
 
 
 class Master:
-    """Builds instances and connections once; `run()` runs the fixed-step loop."""
+    """Builds instances and connections once; `run()` runs the fixed-step loop.
+
+    engine: "python" runs the loop below; "compiled" runs the same calls in C (quadcosim.engine, built with the C
+    compiler on first use); "auto" (default) the compiled loop when no FMU is a Python FMU (pythonfmu) and a C
+    compiler is there, else the Python loop. Both compute the same values bit for bit and stop with the same
+    errors."""
 
     def __init__(
         self,
@@ -549,25 +694,49 @@ class Master:
         start: float = 0.0,
         stop: float,
         algorithm: str = "gauss-seidel",
+        engine: str = "auto",
     ) -> None:
         if algorithm not in ORDERINGS:
             raise ValueError(f"algorithm {algorithm!r}: must be one of {ALGORITHMS}")
+        if engine not in ENGINES:
+            raise ValueError(f"engine {engine!r}: must be one of {', '.join(ENGINES)}")
         self.components = components
         self.connections = connections
         self.step = step
         self.start = start
         self.stop = stop
         self.algorithm = algorithm
+        self.engine = engine
         self.n_steps = int(round((stop - start) / step))
         if not math.isclose(self.n_steps * step, stop - start, rel_tol=1e-9, abs_tol=1e-12):
             raise ValueError(f"stop - start = {stop - start} s is not a whole number of steps of {step} s")
+        self._cancel = threading.Event()
+        self._active: Any = None  # the compiled loop while it runs (cancel() stops it at once)
+
+    def cancel(self) -> None:
+        """Stop a run of this master (from any thread) before its next step, as Ctrl-C does (KeyboardInterrupt)."""
+        self._cancel.set()
+        loop = self._active
+        if loop is not None:
+            loop.cancel()
 
     def run(
-        self, sink: Sink | None = None, keep: bool = True, chunk: int = 8192, progress: Callable[[int], None] | None = None
+        self,
+        sink: Sink | None = None,
+        keep: bool = True,
+        chunk: int = 8192,
+        progress: Callable[[int], None] | None = None,
+        record: list[str] | None = None,
+        every: int = 1,
     ) -> RunResult:
-        """Run the loop. Rows go to `sink` chunk by chunk and, if `keep`, into the returned arrays."""
+        """Run the loop. Rows go to `sink` chunk by chunk and, if `keep`, into the returned arrays: every output of
+        every instance, or the columns named in `record` ("instance.variable", in that order), for every step k
+        with k % every == 0."""
+        if every < 1 or int(every) != every:
+            raise ValueError(f"every = {every!r}: must be a whole number >= 1")
         log: list[str] = []
         insts: list[Instance] = []
+        self._cancel.clear()
         # Ctrl-C would otherwise land inside an FMU's Python code, which pythonfmu turns into fmi2Fatal:
         # note it here and stop between steps instead.
         self._interrupted: list[int] = []
@@ -581,7 +750,8 @@ class Master:
         try:
             for spec in self.components:
                 insts.append(Instance(spec, log))
-            return self._run(insts, log, sink, keep, chunk, progress)
+            engine = self._engine(insts)
+            return self._run(insts, log, sink, keep, chunk, progress, engine, record, int(every))
         finally:
             for signum, handler in previous.items():
                 signal.signal(signum, handler)
@@ -591,6 +761,23 @@ class Master:
                 except Exception:  # pragma: no cover - freeing after a fatal FMU error
                     pass
 
+    def _engine(self, insts: list[Instance]) -> str:
+        """The loop this run takes ("python" or "compiled"); the compiled one is built here on first use."""
+        if self.engine == "python":
+            return "python"
+        from ..engine import compiled
+
+        python = [i for i in insts if i.is_python_fmu]
+        if self.engine == "auto":
+            return "compiled" if not python and compiled.available() else "python"
+        if python:
+            raise EngineError(
+                f'engine = "compiled": {python[0].name} ({python[0].spec.fmu}) is a Python FMU (pythonfmu); the compiled '
+                'engine runs native FMUs only: use engine = "python" or "auto", or the native FMUs (fmus = "native-fmi2")'
+            )
+        compiled.load()  # raises EngineError, with what to do, when it cannot be built
+        return "compiled"
+
     def _run(
         self,
         insts: list[Instance],
@@ -599,10 +786,15 @@ class Master:
         keep: bool,
         chunk: int,
         progress: Callable[[int], None] | None,
+        engine: str,
+        record: list[str] | None,
+        every: int,
     ) -> RunResult:
         wiring = Wiring(insts, self.connections)
+        cols = None if record is None else wiring.positions(record)
+        columns = wiring.columns if cols is None else [wiring.columns[i] for i in cols]
         if sink is not None:
-            sink.set_columns(wiring.columns)
+            sink.set_columns(columns)
         for inst in insts:
             try:
                 inst.instantiate(self.start, self.stop)
@@ -615,21 +807,34 @@ class Master:
         # fmi2DoStep without argtypes: the time goes in one shared c_double, updated once per step.
         tc, hc = ctypes.c_double(self.start), ctypes.c_double(self.step)
         before, after = ORDERINGS[self.algorithm](wiring.order, tc, hc)
-        record = _Record(self.n_steps, len(wiring.columns), keep, chunk, sink, progress)
-        rows, error = self._loop(wiring, before, after, tc, record)
-        return RunResult(wiring.columns, *record.kept(rows), rows, log, error)
+        rec = _Record(self.n_steps, len(wiring.columns), keep, chunk, sink, progress, cols, every)
+        loop = self._compiled_loop if engine == "compiled" else self._loop
+        steps, error = loop(wiring, before, after, tc, rec)
+        return RunResult(columns, *rec.kept(), rec.rows, log, error, engine, steps)
+
+    def _stop_check(self, k: int) -> None:
+        """Between chunks: Ctrl-C, SIGTERM or cancel() stops the run (KeyboardInterrupt); so does the deadline of
+        `deadline()` (a SimulationError at the time of step k, every row before it recorded)."""
+        if self._interrupted or self._cancel.is_set():
+            raise KeyboardInterrupt
+        limit = getattr(_DEADLINE, "at", None)
+        if limit is not None and time.monotonic() > limit[0] and k < self.n_steps:
+            raise SimulationError(
+                f"the run exceeded the sweep's timeout of {limit[1]:g} s and was stopped", self.start + k * self.step, None
+            )
 
     def _loop(
         self, wiring: Wiring, before: list[Call], after: list[Call], tc: ctypes.c_double, record: _Record
     ) -> tuple[int, SimulationError | None]:
         """The fixed-step loop: the calls before the row, the row, the calls after it, for every step; returns the
-        number of rows recorded and the error that stopped the run, if any. This is the numeric hot loop (240 000
+        number of steps completed and the error that stopped the run, if any. This is the numeric hot loop (720 000
         FMI calls in the paper's 80 s): everything it touches is a local, every call's arguments are built once
         beforehand, and no helper function is called per step."""
-        cur, buf_t, buf, chunk = wiring.cur, record.time, record.data, record.chunk
+        cur, buf_t, buf, chunk = wiring.cur, record.raw_time, record.raw, record.chunk
         n, h, t0 = self.n_steps, self.step, self.start
         interrupted = self._interrupted
-        limit = getattr(_DEADLINE, "at", None)
+        calls_before = [(c.fn, c.args, c.fail) for c in before]
+        calls_after = [(c.fn, c.args, c.fail) for c in after]
         error: SimulationError | None = None
         # No cyclic garbage collection in the loop: a step allocates only acyclic objects (lists, floats),
         # which reference counting frees, while the collector's periodic full passes over every object of
@@ -643,31 +848,92 @@ class Master:
                 for k in range(k0, k1):
                     t = t0 + k * h
                     tc.value = t
-                    for fn, args, fail in before:
+                    for fn, args, fail in calls_before:
                         status = fn(*args)
                         if fail is not None and status > 1:
                             raise wiring.failure(fail, status, t)
                     buf_t[k - k0] = t
                     buf[k - k0] = cur
-                    for fn, args, fail in after:
+                    for fn, args, fail in calls_after:
                         status = fn(*args)
                         if fail is not None and status > 1:
                             raise wiring.failure(fail, status, t)
                     if interrupted:
                         raise KeyboardInterrupt
-                record.flush(k1 - k0, k1)
-                k0 = k1
-                if limit is not None and time.monotonic() > limit[0] and k0 < n:
-                    k = k0  # every row so far is recorded
-                    raise SimulationError(
-                        f"the run exceeded the sweep's timeout of {limit[1]:g} s and was stopped", t0 + k0 * h, None
-                    )
+                record.flush(record.select(k0, k1 - k0), k1)
+                k0 = k = k1  # every row so far is recorded
+                self._stop_check(k0)
             k = n
         except SimulationError as exc:
             error = exc
             # Rows k0..k-1 of this chunk are complete; row k (the failing step) is dropped.
-            record.flush(k - k0, k)
+            record.flush(record.select(k0, k - k0), k)
         finally:
             if gc_was_on:
                 gc.enable()
         return k, error
+
+    def _compiled_loop(
+        self, wiring: Wiring, before: list[Call], after: list[Call], tc: ctypes.c_double, record: _Record
+    ) -> tuple[int, SimulationError | None]:
+        """The same loop in C (quadcosim.engine): the same calls in the same order, chunk by chunk into the same
+        record; between two returns of the C loop (at least every YIELD_S seconds) the same checks as above."""
+        from ..engine import compiled
+
+        calls = before + after
+        loop = compiled.Loop(
+            [_engine_op(c) for c in calls],
+            len(before),
+            wiring.cur,
+            self.start,
+            self.step,
+            record.cols,
+            record.every,
+            record.time,
+            record.data,
+        )
+        n, chunk = self.n_steps, record.chunk
+        k = k0 = rows = 0
+        error: SimulationError | None = None
+        self._active = loop
+        if self._cancel.is_set():
+            loop.cancel()
+        try:
+            while k0 < n:
+                k1 = min(k0 + chunk, n)
+                rows = 0
+                while k < k1:
+                    k, rows, failed, status = loop.run(k, k1, rows, YIELD_S)
+                    if failed is not None:
+                        t = self.start + k * self.step
+                        record.flush(rows, k)
+                        return k, wiring.failure(calls[failed].fail, status, t)
+                    if k < k1:
+                        self._stop_check(k)
+                record.flush(rows, k1)
+                k0, rows = k1, 0
+                self._stop_check(k0)
+        except SimulationError as exc:  # the deadline: every row so far is recorded
+            error = exc
+            record.flush(rows, k)
+        finally:
+            self._active = None
+        return k, error
+
+
+YIELD_S = 0.05  # the compiled loop hands back to Python at least this often (Ctrl-C, deadline, cancel)
+
+
+def _engine_op(call: Call) -> Any:
+    """The compiled engine's form of one call: its kind, function and arguments as addresses."""
+    from ..engine import compiled
+
+    if call.kind == "copy":
+        return compiled.copy_op(call.dest, call.columns)
+    comp = call.args[0].value
+    fn = ctypes.cast(call.fn, ctypes.c_void_p).value
+    if call.kind == "step":
+        return compiled.step_op(call.version, fn, comp)
+    values = call.args[3]
+    address = values.value if isinstance(values, ctypes.c_void_p) else ctypes.addressof(values)
+    return compiled.io_op(call.kind, call.version, fn, comp, ctypes.addressof(call.args[1]), address, len(call.vrs))

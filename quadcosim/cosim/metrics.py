@@ -143,33 +143,73 @@ class MetricsAccumulator:
         truth = lumped_truth(data, sm, self.model)
         g_err = (data[:, sm.g1_hat] - truth) if (truth is not None and sm.g1_hat) else None
         for name, (a, b) in self.windows.items():
-            last = b >= self.stop
-            mask = (t >= a) & ((t <= b) if last else (t < b))
-            if not mask.any():
+            # The chunk's rows in [a, b) (the last window: [a, b]) are one slice, t being increasing.
+            i = int(np.searchsorted(t, a, "left"))
+            j = int(np.searchsorted(t, b, "right" if b >= self.stop else "left"))
+            if j <= i:
                 continue
             w = self.w[name]
-            aew, ew, tw, tauw = ae[mask], e[mask], t[mask], tau[mask]
-            if np.isnan(w.shift[0]):
-                w.shift = aew[0].copy()
-            d = aew - w.shift
-            w.n += len(tw)
-            w.s1 += d.sum(axis=0)
-            w.s2 += (d * d).sum(axis=0)
-            w.sq += (ew * ew).sum(axis=0)
-            w.iae += aew.sum(axis=0) * h
-            w.itae += (tw[:, None] * aew).sum(axis=0) * h
-            w.emax = np.maximum(w.emax, aew.max(axis=0))
-            w.effort += (tauw * tauw).sum(axis=0) * h
-            w.peak = np.maximum(w.peak, np.abs(tauw).max(axis=0))
-            seq = tauw if w.last_tau is None else np.vstack([w.last_tau[None, :], tauw])
-            w.tv += np.abs(np.diff(seq, axis=0)).sum(axis=0)
-            w.last_tau = tauw[-1].copy()
+            self._window(w, t[i:j], e[i:j], ae[i:j], tau[i:j], th_err, g_err, i, j, h)
             if th_err is not None:
-                w.th_sq += (th_err[mask] ** 2).sum(axis=0)
-                w.last_theta_hat = data[mask][-1, sm.theta_hat].copy()
-                w.last_theta_true = data[mask][-1, sm.theta_true].copy()
-            if g_err is not None:
-                w.g1_sq += (g_err[mask] ** 2).sum(axis=0)
+                w.last_theta_hat = data[j - 1, sm.theta_hat]
+                w.last_theta_true = data[j - 1, sm.theta_true]
+
+    @staticmethod
+    def _window(
+        w: _Win,
+        tw: np.ndarray,
+        ew: np.ndarray,
+        aew: np.ndarray,
+        tauw: np.ndarray,
+        th_err: np.ndarray | None,
+        g_err: np.ndarray | None,
+        i: int,
+        j: int,
+        h: float,
+    ) -> None:
+        """Add rows i .. j - 1 of a chunk to window `w`. Every sum adds its terms one after the other, as numpy's
+        sum down the rows of a row-major array does (the first implementation's order, so the metrics keep their
+        bits): the terms are laid out one quantity per row of `block` and accumulated along the rows."""
+        m = j - i
+        k = 21 + (3 if th_err is not None else 0) + (3 if g_err is not None else 0)
+        block = np.empty((k, m))
+        if np.isnan(w.shift[0]):
+            w.shift = aew[0].copy()
+        d = np.subtract(aew.T, w.shift[:, None], out=block[0:3])
+        np.multiply(d, d, out=block[3:6])
+        np.multiply(ew.T, ew.T, out=block[6:9])
+        block[9:12] = aew.T
+        np.multiply(tw[None, :], aew.T, out=block[12:15])
+        np.multiply(tauw.T, tauw.T, out=block[15:18])
+        # Torque increments: the first against the last torque of the chunk before (none: 0.0, which adds exactly).
+        if w.last_tau is None:
+            block[18:21, 0] = 0.0
+        else:
+            np.subtract(tauw[0], w.last_tau, out=block[18:21, 0])
+        np.subtract(tauw[1:].T, tauw[:-1].T, out=block[18:21, 1:])
+        np.abs(block[18:21], out=block[18:21])
+        at = 21
+        if th_err is not None:
+            np.square(th_err[i:j].T, out=block[at : at + 3])
+            at += 3
+        if g_err is not None:
+            np.square(g_err[i:j].T, out=block[at : at + 3])
+        sums = np.add.accumulate(block, axis=1, out=block)[:, -1]  # sequential: ((x0 + x1) + x2) + ...
+        w.n += m
+        w.s1 += sums[0:3]
+        w.s2 += sums[3:6]
+        w.sq += sums[6:9]
+        w.iae += sums[9:12] * h
+        w.itae += sums[12:15] * h
+        w.emax = np.maximum(w.emax, aew.max(axis=0))
+        w.effort += sums[15:18] * h
+        w.peak = np.maximum(w.peak, np.abs(tauw).max(axis=0))
+        w.tv += sums[18:21]
+        w.last_tau = tauw[-1].copy()
+        if th_err is not None:
+            w.th_sq += sums[21:24]
+        if g_err is not None:
+            w.g1_sq += sums[k - 3 : k]
 
     def result(self) -> dict:
         out: dict = {"windows": {k: list(v) for k, v in self.windows.items()}, "tracking": {}, "effort": {}, "estimation": {}}

@@ -11,6 +11,8 @@ and what is allowed; the command line turns it into exit status 2 without a trac
     stop = 80.0                    # s
     step = 0.001                   # s, communication step
     algorithm = "gauss-seidel"     # or "jacobi"
+    engine = "auto"                # which loop runs it: "auto" (default: the compiled engine when every FMU is
+                                   # native and a C compiler is there), "compiled" or "python" (the master's own loop)
     fmus = "python"                # which FMUs: "python" (default), "native-fmi2" or "native-fmi3" (the C FMUs in
                                    # build/fmus-native/fmi2 or fmi3: same models, same results bit for bit)
     fmu_dir = "build/fmus"         # optional; overrides the folder `fmus` names; relative to the scenario file's
@@ -36,10 +38,11 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ..engine import ENGINES
 from ..errors import ScenarioError
 from ..fmus.catalog import DEFAULT_KIND, FMU_DIR, FMU_KINDS, MODELS, kind_dir
 from ..fmus.catalog import ROLES as KNOWN_ROLES
-from .master import ALGORITHMS, ComponentSpec, Connection, Master
+from .master import ALGORITHMS, ComponentSpec, Connection, Master, model_description
 
 ROLES = ("plant", "controller", "reference")
 
@@ -50,6 +53,7 @@ SCENARIO_KEYS = {
     "stop": float,
     "step": float,
     "algorithm": str,
+    "engine": str,
     "fmu_dir": str,
     "fmus": str,
     "paper_table": str,
@@ -91,6 +95,7 @@ class Scenario:
     paper_table: str = ""  # which row of the paper's tables this scenario corresponds to, if any
     unconnected: tuple[str, ...] = ()  # inputs left at their start value on purpose (scenario.unconnected)
     fmus: str = DEFAULT_KIND  # the implementation the model names resolve to (scenario.fmus, --fmus)
+    engine: str = "auto"  # the loop that runs it (scenario.engine, --engine; quadcosim.engine.ENGINES)
 
     def role(self, role: str) -> ComponentDef | None:
         return next((c for c in self.components.values() if c.role == role), None)
@@ -101,7 +106,15 @@ class Scenario:
 
     def master(self) -> Master:
         comps = [ComponentSpec(c.name, c.fmu, c.role, dict(c.parameters)) for c in self.components.values()]
-        return Master(comps, self.connections, step=self.step, start=self.start, stop=self.stop, algorithm=self.algorithm)
+        return Master(
+            comps,
+            self.connections,
+            step=self.step,
+            start=self.start,
+            stop=self.stop,
+            algorithm=self.algorithm,
+            engine=self.engine,
+        )
 
     def with_parameters(self, overrides: dict[str, float], where: str = "override") -> Scenario:
         """A copy with `instance.parameter = value` overrides applied and validated."""
@@ -136,6 +149,13 @@ def check_kind(source, key: str, kind: Any) -> str:
     return kind
 
 
+def check_engine(source, key: str, engine: Any) -> str:
+    """`engine` is one of quadcosim.engine.ENGINES (else a ScenarioError naming `key`)."""
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise ScenarioError(source, key, f"{engine!r}: must be one of {', '.join(ENGINES)}")
+    return engine
+
+
 def standard_connections(ctrl: str, plant: str, ref: str) -> list[Connection]:
     """The paper's wiring: plant -> controller (attitude, rates), reference -> controller, controller -> plant."""
     conns = [Connection(f"{plant}.{v}", f"{ctrl}.{v}") for v in (*ANGLES, "p", "q", "r")]
@@ -167,9 +187,7 @@ def _unknown(source, prefix, table: dict, allowed) -> None:
 
 
 def _model_variables(fmu: Path):
-    from fmpy import read_model_description
-
-    return {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+    return {v.name: v for v in model_description(fmu).modelVariables}
 
 
 _MD_CACHE: dict[tuple[str, float], dict] = {}
@@ -285,6 +303,7 @@ def parse(
         paper_table=vals.get("paper_table", ""),
         unconnected=unconnected,
         fmus=vals["fmus"],
+        engine=check_engine(source, "scenario.engine", vals.get("engine", "auto")),
     )
 
 
@@ -446,9 +465,7 @@ def _fmu_problem(exc: BaseException) -> str:
 
 def _dependencies(fmu: Path) -> dict[str, set[str]]:
     """Output name -> the inputs it depends on directly (ModelStructure; no dependencies attribute: every input)."""
-    from fmpy import read_model_description
-
-    md = read_model_description(str(fmu))
+    md = model_description(fmu)
     inputs = {v.name for v in md.modelVariables if v.causality == "input"}
     out: dict[str, set[str]] = {}
     for u in md.outputs:

@@ -67,8 +67,9 @@ def find_sweeps(dirs: list[Path] | None) -> list[dict]:
 # -- worker side -------------------------------------------------------------------------------------------
 
 
-def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFAULT_FORMAT) -> dict:
-    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run; return its metrics, log and traces."""
+def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFAULT_FORMAT, engine: str | None = None) -> dict:
+    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run (`engine`, if given, overriding the
+    scenario's); return its metrics, log and traces."""
     from ..cosim.runner import run
 
     t0 = time.perf_counter()
@@ -76,6 +77,8 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
     _IN_RUN.append(True)
     try:
         sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
+        if engine:
+            sc = sc.with_settings(engine=engine)
         name = sc.name
         out = Path(out_dir)
         # the folder is replaced as a whole: no stale figure
@@ -295,11 +298,13 @@ def run_study(
     study: tuple[StudyRun, ...] = STUDY,
     resume: bool = False,
     timeseries: str = DEFAULT_FORMAT,
+    engine: str | None = None,
 ) -> StudyResult:
-    """Run every study scenario (in parallel), the in-process checks and the cost measurement; write
-    tables.json, the figures and the report into `out`. With `resume`, a run whose folder is complete and
-    matches (manifest identity: scenario and FMU files) is read back instead of run again. Ctrl-C, SIGINT or
-    SIGTERM stop every worker at once and raise `Interrupted` (its message says what is left)."""
+    """Run every study scenario (in parallel; `engine`, if given, overriding the scenarios' engine key), the in-process
+    checks and the cost measurement; write tables.json, the figures and the report into `out`. With `resume`, a run
+    whose folder is complete and matches (manifest identity: scenario and FMU files) is read back instead of run
+    again. Ctrl-C, SIGINT or SIGTERM stop every worker at once and raise `Interrupted` (its message says what is
+    left)."""
     from ..cosim.results import FolderLock, check_out_dir
 
     t_start = time.perf_counter()
@@ -316,7 +321,7 @@ def run_study(
     lock.acquire()
     try:
         clean_incomplete_report(out)
-        return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries)
+        return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries, engine)
     finally:
         lock.release()
 
@@ -332,6 +337,7 @@ def _run_study(
     resume: bool,
     t_start: float,
     timeseries: str = DEFAULT_FORMAT,
+    engine: str | None = None,
 ) -> StudyResult:
     if not jobs:
         jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
@@ -350,7 +356,7 @@ def _run_study(
     try:
         for e in order:
             p, sc = paths[e.scenario]
-            job = load_one if e.scenario in reuse else partial(run_one, timeseries=timeseries)
+            job = load_one if e.scenario in reuse else partial(run_one, timeseries=timeseries, engine=engine)
             futures[pool.submit(job, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))] = e.scenario
         futures[pool.submit(delay_check)] = ""
         pending = set(futures)
@@ -365,7 +371,7 @@ def _run_study(
                     continue
                 if "missing" in res:  # a resumed folder that cannot be read back: run it again
                     p, sc = paths[key]
-                    rerun = partial(run_one, timeseries=timeseries)
+                    rerun = partial(run_one, timeseries=timeseries, engine=engine)
                     retry = pool.submit(rerun, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))
                     futures[retry] = key
                     pending.add(retry)

@@ -1,0 +1,164 @@
+/*
+ * The compiled co-simulation engine: the fixed-step loop of quadcosim's master (quadcosim/cosim/master.py) in C.
+ *
+ * The master builds, once per run, every call of a step as data: the calls before the row of step k is taken
+ * and the calls after it (the ordering: Gauss-Seidel or Jacobi), each one of
+ *
+ *   QE_COPY   values[j] = cur[idx[j]], j < n        (an instance's inputs gathered into its input buffer)
+ *   QE_SET2   fmi2SetReal(comp, vrs, n, values)      QE_SET3  fmi3SetFloat64(comp, vrs, n, values, n)
+ *   QE_GET2   fmi2GetReal(comp, vrs, n, values)      QE_GET3  fmi3GetFloat64(comp, vrs, n, values, n)
+ *   QE_STEP2  fmi2DoStep(comp, t, h, fmi2True)       QE_STEP3 fmi3DoStep(comp, t, h, fmi3True, &event, &terminate,
+ *                                                                         &early, &last)
+ *
+ * with `values` pointing into the output vector `cur` (every Real output of every instance) or into an input
+ * buffer. This file executes those calls, in that order, with the same arguments: the results are the Python
+ * loop's bit for bit. Instantiation, initialization, logging and the text of every error stay in Python.
+ *
+ * Step k: t = t0 + k h; the calls before the row; the row (the recorded positions of cur, when k % every == 0);
+ * the calls after it. A call returning more than fmi2Warning / fmi3Warning stops the loop at step k: the rows of
+ * the steps before k are kept, row k is dropped, and `failed` names the call (its index) and `status` its status.
+ * The loop also returns, between two steps, when *cancel is set or when the monotonic clock passes `yield_at`
+ * (so the caller can handle Ctrl-C, deadlines and progress however slow the FMUs are).
+ *
+ * Built by quadcosim/engine/build.py with the flags of the native FMUs (no FMA contraction: t0 + k h rounds as
+ * in Python), loaded by quadcosim/engine/compiled.py through ctypes; the GIL is released while it runs.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <stdint.h>
+#include <string.h>
+#include <time.h>
+
+#include "fmi2FunctionTypes.h"
+#include "fmi3FunctionTypes.h"
+
+#if defined(_WIN32)
+#define QE_EXPORT __declspec(dllexport)
+#else
+#define QE_EXPORT __attribute__((visibility("default")))
+#endif
+
+enum { QE_COPY = 0, QE_SET2 = 1, QE_GET2 = 2, QE_STEP2 = 3, QE_SET3 = 4, QE_GET3 = 5, QE_STEP3 = 6 };
+
+/* One call of a step; the layout is mirrored by quadcosim/engine/compiled.py (`Op`). */
+typedef struct {
+    int64_t kind;
+    void *fn;              /* the FMI function (NULL for QE_COPY) */
+    void *comp;            /* the instance */
+    const uint32_t *vrs;   /* set, get: the value references */
+    const int64_t *idx;    /* copy: the positions in cur */
+    double *values;        /* set: the values set; get: where the outputs go; copy: the destination */
+    int64_t n;
+} qe_op;
+
+/* One call of qe_run: what to run and where the rows go (in), how far it got (out). Mirrored by `Run`. */
+typedef struct {
+    const qe_op *ops;        /* n_before calls before the row, then n_after calls after it */
+    int64_t n_before, n_after;
+    double *cur;             /* the output vector */
+    double t0, h;
+    int64_t k, k_end;        /* in: the first step to run and the end (exclusive); out: the next step to run */
+    const int64_t *cols;     /* the recorded positions of cur; NULL: all of cur, n_cols values */
+    int64_t n_cols;
+    int64_t every;           /* a row for every step k with k % every == 0 */
+    double *rec_t, *rec;     /* where the rows go: rec_t[r] and rec[r * n_cols + c], r from `rows` on */
+    int64_t rows;            /* in and out: the rows written so far into rec_t / rec */
+    const volatile int32_t *cancel; /* non-zero: return before the next step */
+    double yield_at;         /* return before the next step once the monotonic clock passes this (s); <= 0: never */
+    int64_t failed;          /* out: the index in ops of the call that failed, -1 if none */
+    int64_t status;          /* out: its status */
+} qe_run;
+
+static double monotonic_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Run calls ops[0 .. n-1] of step time t; the index of the one that failed (status in *status), or -1. */
+static int64_t calls(const qe_op *ops, int64_t n, const double *cur, double t, double h, int64_t *status)
+{
+    for (int64_t i = 0; i < n; i++) {
+        const qe_op *op = &ops[i];
+        int s = 0;
+        switch (op->kind) {
+        case QE_COPY:
+            for (int64_t j = 0; j < op->n; j++) op->values[j] = cur[op->idx[j]];
+            continue;
+        case QE_SET2:
+            s = ((fmi2SetRealTYPE *)op->fn)((fmi2Component)op->comp, op->vrs, (size_t)op->n, op->values);
+            break;
+        case QE_GET2:
+            s = ((fmi2GetRealTYPE *)op->fn)((fmi2Component)op->comp, op->vrs, (size_t)op->n, op->values);
+            break;
+        case QE_STEP2:
+            s = ((fmi2DoStepTYPE *)op->fn)((fmi2Component)op->comp, t, h, fmi2True);
+            break;
+        case QE_SET3:
+            s = ((fmi3SetFloat64TYPE *)op->fn)((fmi3Instance)op->comp, op->vrs, (size_t)op->n, op->values, (size_t)op->n);
+            break;
+        case QE_GET3:
+            s = ((fmi3GetFloat64TYPE *)op->fn)((fmi3Instance)op->comp, op->vrs, (size_t)op->n, op->values, (size_t)op->n);
+            break;
+        case QE_STEP3: {
+            fmi3Boolean event = fmi3False, terminate = fmi3False, early = fmi3False;
+            fmi3Float64 last = 0.0;
+            s = ((fmi3DoStepTYPE *)op->fn)((fmi3Instance)op->comp, t, h, fmi3True, &event, &terminate, &early, &last);
+            break;
+        }
+        default:
+            *status = -1;
+            return i;
+        }
+        if (s > 1) { /* fmi2Discard, fmi2Error, fmi2Fatal (fmi3 alike); Warning goes on, as in the master */
+            *status = s;
+            return i;
+        }
+    }
+    return -1;
+}
+
+/* Run steps r->k .. r->k_end - 1 (or fewer: a failure, *cancel, the clock); 0 when stopped by a call, else 1. */
+QE_EXPORT int qe_run_steps(qe_run *r)
+{
+    const qe_op *before = r->ops, *after = r->ops + r->n_before;
+    double *cur = r->cur;
+    const int64_t every = r->every > 0 ? r->every : 1;
+    int64_t k = r->k, rows = r->rows;
+    r->failed = -1;
+    r->status = 0;
+    for (; k < r->k_end; k++) {
+        if (*r->cancel) break;
+        if (r->yield_at > 0.0 && (k & 63) == 0 && k > r->k && monotonic_s() > r->yield_at) break;
+        const double t = r->t0 + (double)k * r->h;
+        int64_t bad = calls(before, r->n_before, cur, t, r->h, &r->status);
+        if (bad >= 0) {
+            r->failed = bad;
+            break;
+        }
+        const int keep = k % every == 0;
+        if (keep) {
+            double *row = r->rec + rows * r->n_cols;
+            r->rec_t[rows] = t;
+            if (r->cols == NULL)
+                memcpy(row, cur, (size_t)r->n_cols * sizeof(double));
+            else
+                for (int64_t c = 0; c < r->n_cols; c++) row[c] = cur[r->cols[c]];
+        }
+        bad = calls(after, r->n_after, cur, t, r->h, &r->status);
+        if (bad >= 0) {
+            r->failed = r->n_before + bad;
+            break; /* row k (written or not) is not counted */
+        }
+        rows += keep;
+    }
+    r->k = k;
+    r->rows = rows;
+    return r->failed < 0;
+}
+
+/* The layout version of the structures above: compiled.py refuses a library whose layout it does not know. */
+QE_EXPORT int qe_layout(void)
+{
+    return (int)(1000 * sizeof(qe_op) + sizeof(qe_run));
+}
