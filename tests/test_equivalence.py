@@ -94,11 +94,13 @@ def test_controller_fmu_instantiates_repeatedly_in_one_process(fmu_dir: Path) ->
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_floor_and_naive_loop_compute_the_masters_trajectory(algorithm: str, fmu_dir: Path) -> None:
     """The benchmark's in-process floor and naive FMPy loop give the master's trajectory bit for bit."""
-    from quadcosim.bench import bench as B
+    from quadcosim.bench.engines import run_master
+    from quadcosim.bench.floor import run_floor
+    from quadcosim.bench.naive import run_naive
 
     sc = case_scenario("adaptive_usde_gs_80s", fmu_dir).with_settings(stop=1.0, algorithm=algorithm)
-    master = B.run_master(sc)
-    for other in (B.run_floor(sc), B.run_naive(sc)):
+    master = run_master(sc)
+    for other in (run_floor(sc), run_naive(sc)):
         assert other[2] == master[2]
         np.testing.assert_array_equal(other[0], master[0])
         np.testing.assert_array_equal(other[1], master[1])
@@ -191,8 +193,10 @@ def test_estimator_costs_cover_every_controller() -> None:
 
 
 @pytest.mark.integration
-def test_bench_json_has_the_issue_keys(fmu_dir: Path) -> None:
-    """The benchmark's result holds rtf, vs_naive, vs_floor, vs_libcosim and peak_mb, and its engines agree."""
+def test_bench_json_has_the_issue_keys(fmu_dir: Path, native_dir: Path) -> None:
+    """The benchmark's result holds rtf, vs_naive, vs_floor, vs_libcosim, peak_mb and the native engines' keys
+    (compiled_rtf, compiled_vs_native_master, the native floor's), and every engine computes the master's
+    trajectory exactly."""
     from quadcosim.bench import bench as B
 
     try:
@@ -202,12 +206,13 @@ def test_bench_json_has_the_issue_keys(fmu_dir: Path) -> None:
     except ImportError:
         with_libcosim = False
     sc = case_scenario("adaptive_usde_gs_80s", fmu_dir).with_settings(stop=0.05)
-    r = B.benchmark(sc, repeat=1, libcosim=with_libcosim, process=False, costs_steps=100)
-    for key in ("rtf", "vs_naive", "vs_floor", "peak_mb"):
+    r = B.benchmark(sc, repeat=1, libcosim=with_libcosim, process=False, costs_steps=100, native_dir=native_dir / "fmi2")
+    keys = ("rtf", "vs_naive", "vs_floor", "peak_mb", "native_rtf", "native_vs_python", "compiled_rtf")
+    for key in (*keys, "compiled_vs_native_master", "native_floor_rtf", "compiled_vs_native_floor"):
         assert math.isfinite(r[key]) and r[key] > 0, key
     assert (r["vs_libcosim"] is not None) == with_libcosim
-    assert r["max_abs_difference_vs_master"]["naive"] == 0.0
-    assert r["max_abs_difference_vs_master"]["floor"] == 0.0
+    for engine in ("naive", "floor", "native", "compiled", "native_floor"):
+        assert r["max_abs_difference_vs_master"][engine] == 0.0, engine
     assert sorted(r["fmu_call_us_per_step"]) == sorted(sc.components)
 
 

@@ -12,7 +12,10 @@ from .build import add_fmus_option
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help="speed benchmark: our master vs a naive FMPy loop, the in-process floor and libcosim")
+    p = sub.add_parser(
+        "bench",
+        help="speed benchmark: our master, the compiled engine, a naive FMPy loop, the Python and native floors, libcosim",
+    )
     p.add_argument("scenario", nargs="?", help="scenario TOML file (default: scenarios/paper.toml)")
     p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
     add_fmus_option(p)
@@ -31,10 +34,12 @@ def add_parser(sub) -> None:
 
 def handle(args) -> int:
     from ..bench import bench as B
+    from ..bench import sampler
+    from ..bench.report import report
 
     if args.repeat < 1:
         raise UsageError(f"--repeat {args.repeat}: must be >= 1")
-    path = Path(args.scenario) if args.scenario else B.PAPER
+    path = Path(args.scenario) if args.scenario else sampler.PAPER
     sc = S.load(path, args.fmu_dir, args.fmus)
     plant = sc.role("plant")
     fmu_dir = args.fmu_dir or (plant.fmu.parent if plant is not None else None)
@@ -45,7 +50,7 @@ def handle(args) -> int:
                 raise UsageError(f"--stop {args.stop}: must be after the start time {sc.start}")
             sc = sc.with_settings(stop=args.stop)
             process_path = Path(tmp) / path.name
-            process_path.write_text(B._with_stop(path.read_text(encoding="utf-8"), args.stop), encoding="utf-8")
+            process_path.write_text(sampler.with_stop(path.read_text(encoding="utf-8"), args.stop), encoding="utf-8")
         result = B.benchmark(
             sc,
             repeat=args.repeat,
@@ -55,11 +60,11 @@ def handle(args) -> int:
             fmu_dir=fmu_dir,
         )
         if args.memory:
-            result["stream_only_memory"] = B.memory_growth(path, fmu_dir=fmu_dir)
+            result["stream_only_memory"] = sampler.memory_growth(path, fmu_dir=fmu_dir)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        print(B.report(result))
+        print(report(result))
         for m in result.get("stream_only_memory", []):
             print(
                 f"  quadcosim run --stream-only, {m['stop_s']:g} s ({m['steps']} steps): {m['wall_s']:.1f} s, "

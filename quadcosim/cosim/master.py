@@ -795,6 +795,15 @@ class Master:
         columns = wiring.columns if cols is None else [wiring.columns[i] for i in cols]
         if sink is not None:
             sink.set_columns(columns)
+        before, after, tc = self._prepare(insts, wiring)
+        rec = _Record(self.n_steps, len(wiring.columns), keep, chunk, sink, progress, cols, every)
+        loop = self._compiled_loop if engine == "compiled" else self._loop
+        steps, error = loop(wiring, before, after, tc, rec)
+        return RunResult(columns, *rec.kept(), rec.rows, log, error, engine, steps)
+
+    def _prepare(self, insts: list[Instance], wiring: Wiring) -> tuple[list[Call], list[Call], ctypes.c_double]:
+        """Instantiate and initialize every instance with its parameters, wire them, and arrange the calls of a step
+        (the ordering): the calls before the row, those after it, and the step's time they read."""
         for inst in insts:
             try:
                 inst.instantiate(self.start, self.stop)
@@ -807,10 +816,20 @@ class Master:
         # fmi2DoStep without argtypes: the time goes in one shared c_double, updated once per step.
         tc, hc = ctypes.c_double(self.start), ctypes.c_double(self.step)
         before, after = ORDERINGS[self.algorithm](wiring.order, tc, hc)
-        rec = _Record(self.n_steps, len(wiring.columns), keep, chunk, sink, progress, cols, every)
-        loop = self._compiled_loop if engine == "compiled" else self._loop
-        steps, error = loop(wiring, before, after, tc, rec)
-        return RunResult(columns, *rec.kept(), rec.rows, log, error, engine, steps)
+        return before, after, tc
+
+    @contextlib.contextmanager
+    def program(self) -> Iterator[tuple[Wiring, list[Call], list[Call], ctypes.c_double]]:
+        """The run's instances initialized and wired, and its calls (before the row, after it, the time they read),
+        without running them: for tools that time or translate the calls (quadcosim.bench). Freed at the end."""
+        log: list[str] = []
+        insts = [Instance(spec, log) for spec in self.components]
+        try:
+            wiring = Wiring(insts, self.connections)
+            yield (wiring, *self._prepare(insts, wiring))
+        finally:
+            for inst in insts:
+                inst.free()
 
     def _stop_check(self, k: int) -> None:
         """Between chunks: Ctrl-C, SIGTERM or cancel() stops the run (KeyboardInterrupt); so does the deadline of

@@ -1,0 +1,69 @@
+"""The benchmark's result (bench.benchmark) as the text `quadcosim bench` prints: engines, ratios against their
+targets, the per-call and per-controller costs, whole runs and memory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def report(r: dict) -> str:
+    lines = [
+        f"scenario {r['scenario']}: {r['steps']} steps ({r['simulated_s']:g} s simulated), median of {r['repeat']} "
+        "interleaved rounds"
+    ]
+    lines.append(f"  {'engine':16s} {'wall [s]':>9s} {'x real time':>12s} {'us/step':>9s} {'CPU [s]':>9s}")
+    for name, w in r["wall_s"].items():
+        lines.append(f"  {name:16s} {w:9.3f} {r['rtf_each'][name]:12.1f} {r['us_per_step'][name]:9.2f} {r['cpu_s'][name]:9.3f}")
+    lines.append(f"  master vs naive FMPy loop: {r['vs_naive']:.2f}x faster (CPU time: {r['cpu_vs_naive']:.2f}x; target >= 1.5)")
+    lines.append(
+        f"  master vs in-process floor: {r['vs_floor']:.2f}x the floor's time (CPU time: {r['cpu_vs_floor']:.2f}x; target <= 1.5)"
+    )
+    if r.get("vs_libcosim") is not None:
+        lines.append(
+            f"  master (jacobi) vs OSP libcosim: {r['vs_libcosim']:.2f}x faster (CPU time: {r['cpu_vs_libcosim']:.2f}x; "
+            "target > 1)"
+        )
+    if r.get("native_rtf") is not None:
+        lines.append(
+            f"  master over the native FMI 2 FMUs: {r['native_rtf']:.1f}x real time (by CPU time "
+            f"{r['simulated_s'] / r['cpu_s']['native']:.0f}x); native / Python wall time {r['native_vs_python']:.3f} = "
+            f"{1 / r['native_vs_python']:.2f}x faster (CPU time: {1 / r['cpu_native_vs_python']:.2f}x)"
+        )
+    if r.get("compiled_rtf") is not None:
+        lines.append(
+            f"  compiled engine over the native FMUs: {r['compiled_rtf']:.0f}x real time; "
+            f"{r['compiled_vs_native_master']:.2f}x faster than our master over them (CPU time: "
+            f"{r['cpu_compiled_vs_native_master']:.2f}x; target >= 3.5)"
+        )
+        lines.append(
+            f"  native floor (the C cores, no FMI): {r['native_floor_rtf']:.0f}x real time; the compiled engine takes "
+            f"{r['compiled_vs_native_floor']:.2f}x its time (CPU time: {r['cpu_compiled_vs_native_floor']:.2f}x; "
+            "target <= 1.3)"
+        )
+    lines.append(
+        "  same trajectory: max |difference| vs master: "
+        + ", ".join(f"{k} {v:.3g}" for k, v in r["max_abs_difference_vs_master"].items())
+    )
+    lines.append("  FMU calls in the master [us per step]:")
+    for name, calls in r["fmu_call_us_per_step"].items():
+        lines.append(
+            f"    {name:12s} " + "  ".join(f"{c} {v:5.2f}" for c, v in calls.items()) + f"  total {sum(calls.values()):5.2f}"
+        )
+    lines.append("  controller compute in process [us per step]: step (estimator alone)")
+    for m, v in r["controller_step_us"].items():
+        lines.append(f"    {m:24s} {v:6.2f}  ({r['estimator_only_us'][m]:5.2f})")
+    if "run_wall_s" in r:
+        rtf = f" = {r['run_rtf']:.1f}x real time" if r.get("run_rtf") else ""
+        name = Path(r["run_scenario"]).name
+        lines.append(f"  quadcosim run {name} (whole process, time series + metrics + figures): {r['run_wall_s']:.2f} s{rtf}")
+        if "native_run_wall_s" in r:
+            lines.append(
+                f"  quadcosim run {name} --fmus native-fmi2 (the compiled engine): {r['native_run_wall_s']:.2f} s with "
+                f"figures (target 1.5 s), {r['native_run_no_plots_wall_s']:.2f} s with --no-plots (target 1.0 s)"
+            )
+        lines.append(
+            f"    peak memory {r['peak_mb']:.0f} MB, the run and its helpers together (Pss; largest single process "
+            f"VmHWM {r['peak_main_mb']:.0f} MB; target < 300)"
+        )
+    lines.append(f"  this benchmark process: peak RSS {r['bench_peak_mb']:.0f} MB")
+    return "\n".join(lines)
