@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
 
-try:
-    __version__ = version("quadcosim")
-except PackageNotFoundError:  # a source checkout that was never installed
-    __version__ = "0.1.0"
+def __getattr__(name: str) -> str:
+    """`quadcosim.__version__`, read from the installed metadata when first asked for (importlib.metadata costs about
+    a tenth of a second of every command's start-up otherwise)."""
+    if name != "__version__":
+        raise AttributeError(f"module 'quadcosim' has no attribute {name!r}")
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        found = version("quadcosim")
+    except PackageNotFoundError:  # a source checkout that was never installed
+        found = "0.1.0"
+    globals()["__version__"] = found
+    return found

@@ -9,7 +9,6 @@ import signal
 import sys
 import threading
 
-from . import __version__
 from .errors import RUN_ERRORS, USER_ERRORS, Interrupted
 
 # Subcommand name -> module that defines `add_parser(subparsers)`; each module's handler returns an exit code.
@@ -29,6 +28,16 @@ def _sigterm_as_interrupt() -> None:
         signal.signal(signal.SIGTERM, signal.default_int_handler)
 
 
+class _Version(argparse.Action):
+    """--version: the installed version, looked up only when asked for."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        import quadcosim
+
+        print(f"quadcosim {quadcosim.__version__}")
+        parser.exit()
+
+
 def _one_line(exc: BaseException) -> str:
     lines = [ln for ln in str(exc).splitlines() if ln.strip()]
     return " ".join(ln.strip() for ln in lines) if lines else type(exc).__name__
@@ -38,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="quadcosim", description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench"
     )
-    ap.add_argument("--version", action="version", version=f"quadcosim {__version__}")
+    ap.add_argument("--version", action=_Version, nargs=0, help="print the version and exit")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in COMMANDS.values():
         importlib.import_module(module).add_parser(sub)

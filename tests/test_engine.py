@@ -287,3 +287,27 @@ def test_two_processes_building_at_once_both_get_a_whole_library(tmp_path):
     assert [p.communicate(timeout=120)[0].strip() for p in procs] == ["ok", "ok"]
     files = sorted(p.name for p in (tmp_path / "cache" / "lib").iterdir())
     assert len(files) == 1 and files[0].startswith("qcengine-") and files[0].endswith(".so")
+
+
+GOLDEN_MC = ROOT / "tests" / "golden" / "monte_carlo_draws_0_1.json"  # by the code before the engine (44885a7)
+
+
+def test_monte_carlo_draws_give_the_results_of_before_the_engine(native_dir):
+    """Draws 0 and 1 of scenarios/sweeps/monte_carlo.toml, all five controllers, 80 s each, as a sweep worker runs
+    them (in process, the compiled engine): the same runs (ids) and every metric equal to the values recorded with
+    the Python master and the metrics code of before the compiled engine."""
+    from quadcosim.sweeps import parse as SW
+    from quadcosim.sweeps.run import run_task
+
+    golden = json.loads(GOLDEN_MC.read_text(encoding="utf-8"))
+    sweep = SW.load(ROOT / "scenarios" / "sweeps" / "monte_carlo.toml", native_dir / "fmi2")
+    runs = [r for r in sweep.plan() if r.draw in (0, 1)]
+    assert sorted(r.id for r in runs) == sorted(golden)
+    for r in runs:
+        res = run_task(r.id, r.scenario, None, 600.0)
+        assert res["status"] == "ok", res["error"]
+        m = res["metrics"]
+        assert m["engine"] == "compiled"
+        got = {k: m[k] for k in ("rows", "completed", "error", "tracking", "effort", "estimation", "samples", "windows")}
+        want = {k: v for k, v in golden[r.id].items() if k not in ("controller", "draw")}
+        assert json.dumps(got, sort_keys=True) == json.dumps(want, sort_keys=True), (r.controller, r.draw)

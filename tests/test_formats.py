@@ -91,12 +91,14 @@ def test_npz_bytes_depend_on_the_data_only(tmp_path: Path) -> None:
 
 
 def test_npz_abort_leaves_nothing_and_the_temporary_exists_while_writing(tmp_path: Path) -> None:
-    """From set_columns on a temporary file exists beside the destination; abort removes it and writes no file."""
+    """From set_columns on a temporary file (and one spill file per column) exists beside the destination; abort
+    removes them all and writes no file."""
     t, data = _record(100)
     sink = NpzSink(tmp_path / "timeseries.npz")
     sink.set_columns(COLUMNS)
     sink.write(t, data)
-    assert [p.name.startswith(".timeseries.npz.tmp") for p in tmp_path.iterdir()] == [True]
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert len(names) == 1 + len(COLUMNS) + 1 and all(n.startswith(".timeseries.npz.") for n in names)
     sink.abort()
     assert list(tmp_path.iterdir()) == []
 
@@ -154,14 +156,24 @@ def test_an_80_s_run_writes_at_most_20_mb_and_the_values_of_the_record(fmu_dir: 
             assert f'guid="{prov["fmus"][name]["guid"]}"' in fmu.read("modelDescription.xml").decode()
 
 
-@pytest.mark.parametrize("expected", [40000, 39999, 40001])
-def test_compressing_while_the_rows_arrive_gives_the_same_archive(tmp_path: Path, expected: int) -> None:
-    """With the run's step count given, the columns are compressed while the rows arrive; the archive has the same
-    bytes as one compressed at commit, and a record shorter or longer than announced is written correctly too."""
-    t, data = _record(40000)
-    _write(NpzSink(tmp_path / "late" / "timeseries.npz"), t, data, chunk=1000)
-    early = NpzSink(tmp_path / "early" / "timeseries.npz", expected_rows=expected)
-    _write(early, t, data, chunk=1000)
-    assert (tmp_path / "early" / "timeseries.npz").read_bytes() == (tmp_path / "late" / "timeseries.npz").read_bytes()
-    z = np.load(tmp_path / "early" / "timeseries.npz")
-    assert np.array_equal(z["plant.p"], data[:, 1].astype(np.float32)) and np.array_equal(z["time"], t)
+def test_npz_keeps_no_rows_in_memory(tmp_path: Path) -> None:
+    """The npz sink compresses each column as its rows arrive into a spill file: writing 20 MB of rows (a million) allocates
+    under 4 MB at any time (memory stays flat however long the run), and the archive holds every value."""
+    import tracemalloc
+
+    t, data = _record(1000)
+    sink = NpzSink(tmp_path / "timeseries.npz")
+    sink.set_columns(COLUMNS)
+    tracemalloc.start()
+    try:
+        for k in range(1000):
+            sink.write(t + k, data)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 4e6, peak
+    sink.commit()
+    z = np.load(tmp_path / "timeseries.npz")
+    assert len(z["time"]) == 1_000_000 and np.array_equal(z["time"][-1000:], t + 999)
+    assert np.array_equal(z["plant.p"][:1000], data[:, 1].astype(np.float32))
+    assert [p.name for p in tmp_path.iterdir()] == ["timeseries.npz"]

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import json
+import os
 import platform
 import subprocess
 import sys
@@ -14,22 +16,40 @@ from xml.etree import ElementTree as ET
 
 from ..fmus.catalog import ROOT
 
+_GIT_ENV = "QUADCOSIM_GIT_STATE"  # the state found by this process, for the processes it starts (JSON, with its root)
+
 
 def git_state(root: Path = ROOT) -> dict:
-    """{"commit": hash or None, "dirty": bool or None} of the source tree (None where git or the repository is absent)."""
+    """{"commit": hash or None, "dirty": bool or None} of the source tree (None where git or the repository is absent).
 
-    def git(*args: str) -> str | None:
+    One `git status` per command: the answer is kept for this process and handed to the processes it starts (the
+    study's runs, a sweep's workers) through the environment, so that none of them asks again."""
+    known = os.environ.get(_GIT_ENV)
+    if known:
         try:
-            res = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10, check=False)
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return res.stdout if res.returncode == 0 else None
-
-    commit = git("rev-parse", "HEAD")
-    if commit is None:
-        return {"commit": None, "dirty": None}
-    status = git("status", "--porcelain", "--untracked-files=no")
-    return {"commit": commit.strip(), "dirty": None if status is None else bool(status.strip())}
+            state = json.loads(known)
+            if state.get("root") == str(root):
+                return {"commit": state["commit"], "dirty": state["dirty"]}
+        except (ValueError, KeyError, AttributeError):
+            pass
+    try:
+        res = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain=v2", "--branch", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        res = None
+    commit = dirty = None
+    if res is not None and res.returncode == 0:
+        lines = res.stdout.splitlines()
+        oid = next((ln.split()[2] for ln in lines if ln.startswith("# branch.oid ")), None)
+        commit = oid if oid and oid != "(initial)" else None
+        dirty = any(not ln.startswith("#") for ln in lines if ln.strip())
+    os.environ[_GIT_ENV] = json.dumps({"root": str(root), "commit": commit, "dirty": dirty})
+    return {"commit": commit, "dirty": dirty if commit is not None else None}
 
 
 def fmu_identity(path: Path) -> dict:

@@ -115,12 +115,12 @@ class _RunSink:
         return self.acc.result() if self.acc is not None else {}
 
 
-def _file_sink(out_dir: Path | None, keep_rows: int, draw: bool, fmt: str = DEFAULT_FORMAT, rows: int = 0) -> FileSink | None:
+def _file_sink(out_dir: Path | None, keep_rows: int, draw: bool, fmt: str = DEFAULT_FORMAT) -> FileSink | None:
     """The time series in `out_dir` in format `fmt` (sink.FORMATS), written by a forked helper where that is safe
     (and there the figures drawn too)."""
     if out_dir is None:
         return None
-    file = timeseries_format(fmt).sink(out_dir, rows)  # rows expected: compressed while they arrive
+    file = timeseries_format(fmt).sink(out_dir)
     if not can_fork():
         return file
     return ForkedSink(file, keep_rows=keep_rows, preload=("quadcosim.cosim.plots",) if draw else ())
@@ -214,7 +214,7 @@ def _run(
     draw = plots and keep
     # The CSV writer (and, at the end, the figures) in a helper process on another core; forked first,
     # before any FMU is loaded or a progress thread runs.
-    file = _file_sink(folder.path if folder else None, master.n_steps if draw else 0, draw, fmt, master.n_steps)
+    file = _file_sink(folder.path if folder else None, master.n_steps if draw else 0, draw, fmt)
     bar = None
     try:
         cb, bar = _progress_bar(sc, master.n_steps, progress)

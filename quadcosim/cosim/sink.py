@@ -19,15 +19,14 @@ from __future__ import annotations
 import importlib
 import io
 import json
-import lzma
 import os
 import pickle
 import signal
-import struct
 import sys
 import threading
 import traceback
 import zipfile
+import zlib
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -139,140 +138,123 @@ def _npy_header(dtype: np.dtype, rows: int) -> bytes:
     return buf.getvalue()
 
 
-class _LzmaMember:
-    """The compressed bytes of one LZMA zip member (APPNOTE 5.8: version, properties, raw LZMA1 stream) at preset 0:
-    twice as fast as zipfile's preset 6 on these columns for 5 % more bytes; any zip reader (np.load) decodes it."""
+def _crc32_concat(crc_a: int, crc_b: int, len_b: int) -> int:
+    """The CRC-32 of A + B from the CRC-32s of A and B (CRC-32 is affine in the data: zlib's crc32_combine)."""
+    zeros = bytes(len_b)
+    return zlib.crc32(zeros, crc_a) ^ crc_b ^ zlib.crc32(zeros)
 
-    DICT = 1 << 18  # preset 0's dictionary, stated in the member's properties
 
-    def __init__(self) -> None:
-        filt = {"id": lzma.FILTER_LZMA1, "preset": 0, "dict_size": self.DICT, "lc": 3, "lp": 0, "pb": 2}
-        self.comp = lzma.LZMACompressor(lzma.FORMAT_RAW, filters=[filt])
-        props = bytes([(2 * 5 + 0) * 9 + 3]) + struct.pack("<I", self.DICT)  # (pb * 5 + lp) * 9 + lc, dictionary
-        self.head: bytes | None = struct.pack("<BBH", 9, 4, len(props)) + props
+class _Passthrough:
+    """Stands in for zipfile's compressor of a member whose compressed bytes are written as they are."""
 
     def compress(self, data: bytes) -> bytes:
-        head, self.head = self.head or b"", None
-        return head + self.comp.compress(data)
+        return data
 
     def flush(self) -> bytes:
-        return (self.head or b"") + self.comp.flush()
-
-
-class _Precompressed:
-    """Stands in for zipfile's compressor of one member whose compressed bytes are already made (`payload`)."""
-
-    def __init__(self, payload: bytes) -> None:
-        self.payload = payload
-
-    def compress(self, data: bytes) -> bytes:
         return b""
 
-    def flush(self) -> bytes:
-        return self.payload
+
+class _Column:
+    """One column of an NpzSink: its values compressed as they arrive (raw deflate at LEVEL) into a spill file beside
+    the archive, with the CRC-32 and size of the raw bytes; the .npy header, whose row count is known only at the
+    end, is compressed then as a deflate block of its own in front (a valid stream: the data's references never reach
+    back into it)."""
+
+    LEVEL = 1  # on these columns as small as zlib's default 6 (within 0.5 %) and several times faster than LZMA
+
+    def __init__(self, spill: Path, dtype: np.dtype) -> None:
+        self.spill = spill
+        self.dtype = dtype
+        self.comp = zlib.compressobj(self.LEVEL, zlib.DEFLATED, -15)
+        self.crc = 0
+        self.size = 0
+        self.f: BinaryIO | None = open(spill, "wb")
+
+    def add(self, values: np.ndarray) -> None:
+        raw = np.ascontiguousarray(values, dtype=self.dtype).tobytes()
+        self.crc = zlib.crc32(raw, self.crc)
+        self.size += len(raw)
+        self.f.write(self.comp.compress(raw))
+
+    def write_member(self, z: zipfile.ZipFile, name: str, rows: int) -> None:
+        """The column as member `name`.npy of `z`: header, then the spilled data, copied block by block."""
+        self.f.write(self.comp.flush())
+        self.f.close()
+        self.f = None
+        header = _npy_header(self.dtype, rows)
+        hcomp = zlib.compressobj(self.LEVEL, zlib.DEFLATED, -15)
+        head = hcomp.compress(header) + hcomp.flush(zlib.Z_SYNC_FLUSH)  # not final: the data's blocks follow
+        info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+        info.compress_type = zipfile.ZIP_DEFLATED
+        info.external_attr = 0o644 << 16
+        with z.open(info, "w", force_zip64=True) as member:
+            member._compressor = _Passthrough()
+            member.write(head)
+            with open(self.spill, "rb") as f:
+                while block := f.read(1 << 20):
+                    member.write(block)
+            # The CRC and size zipfile records are those of the uncompressed member: the header and the values.
+            member._crc = _crc32_concat(zlib.crc32(header), self.crc, self.size)
+            member._file_size = len(header) + self.size
+        self.spill.unlink()
+
+    def discard(self) -> None:
+        if self.f is not None:
+            self.f.close()
+            self.f = None
+        self.spill.unlink(missing_ok=True)
 
 
 class NpzSink:
     """The record as a numpy .npz archive: one array per column, named like the CSV column without its unit
     ("time", "plant.roll"), so `dict(np.load(path))` is the table; the units are JSON in the archive's comment
     ({"units": {name: unit}}, `npz_units`). Time is always float64 (exact); the other columns are `dtype` (float32:
-    7 significant digits; float64: every bit), compressed with `compression` (LZMA or deflate).
+    7 significant digits; float64: every bit), deflate-compressed.
 
-    With `expected_rows` (the run's step count) each column is compressed chunk by chunk while the rows arrive
-    (in the writer's helper process, beside the co-simulation), so that `commit()` only writes the archive; a
-    record of another length is compressed at `commit()`. The rows are also kept in memory until then (float32:
-    4 bytes a value). The temporary file exists from `set_columns` on. The bytes depend on the data only."""
+    Each column is compressed as its rows arrive (in the writer's helper process, beside the co-simulation) into a
+    spill file of its own beside the archive, so memory stays flat however long the run (`--stream-only`); `commit()`
+    writes the archive from them. The archive's bytes depend on the data only."""
 
-    def __init__(self, path: Path, dtype: type = np.float32, compression: int = zipfile.ZIP_LZMA, expected_rows: int = 0) -> None:
+    def __init__(self, path: Path, dtype: type = np.float32) -> None:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         self.tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
         self.dtype = np.dtype(dtype)
-        self.compression = compression
-        self.expected = expected_rows
         self.rows = 0
         self.names: list[str] | None = None
         self.units: list[str] = []
-        self.chunks: list[tuple[np.ndarray, np.ndarray]] = []
-        self.streams: list[tuple[Any, list[bytes]]] = []  # per column: (compressor, compressed pieces)
-        self.fed = 0  # rows compressed so far
-
-    BLOCK = 16384  # rows compressed at a time while the rows arrive
-
-    def _dtypes(self) -> list[np.dtype]:
-        return [np.dtype(np.float64)] + [self.dtype] * (len(self.names) - 1)
+        self.columns: list[_Column] = []
 
     def set_columns(self, columns: list[Column]) -> None:
         if self.names is None:
             self.names = ["time"] + [c.name for c in columns]
             self.units = ["s"] + [c.unit or "1" for c in columns]
             self.tmp.touch()
-            if self.expected and self.compression == zipfile.ZIP_LZMA:
-                for dt in self._dtypes():
-                    comp = _LzmaMember()
-                    self.streams.append((comp, [comp.compress(_npy_header(dt, self.expected))]))
+            for j in range(len(self.names)):
+                spill = self.path.with_name(f".{self.path.name}.col{j}.tmp{os.getpid()}")
+                self.columns.append(_Column(spill, np.dtype(np.float64) if j == 0 else self.dtype))
 
     def write(self, time: np.ndarray, data: np.ndarray) -> None:
-        chunk = (np.array(time, dtype=np.float64), np.array(data, dtype=self.dtype))
-        self.chunks.append(chunk)
+        self.columns[0].add(time)
+        for j, col in enumerate(self.columns[1:]):
+            col.add(data[:, j])
         self.rows += len(time)
-        if self.streams and self.rows <= self.expected and self.rows - self.fed >= self.BLOCK:
-            self._feed()
-
-    def _feed(self) -> None:
-        """Compress the rows not yet compressed (blocks of at least BLOCK rows: smaller ones cost more CPU)."""
-        first = len(self.chunks) - sum(1 for _ in self._unfed())
-        time = np.concatenate([c[0] for c in self.chunks[first:]])
-        data = np.concatenate([c[1] for c in self.chunks[first:]])
-        for j, (comp, pieces) in enumerate(self.streams):
-            pieces.append(comp.compress((time if j == 0 else np.ascontiguousarray(data[:, j - 1])).tobytes()))
-        self.fed = self.rows
-
-    def _unfed(self):
-        """The kept chunks not yet compressed, last first."""
-        rows = self.rows
-        for c in reversed(self.chunks):
-            if rows <= self.fed:
-                return
-            rows -= len(c[0])
-            yield c
 
     def commit(self) -> None:
-        n = len(self.names) - 1
-        ready = bool(self.streams) and self.rows == self.expected
-        if ready and self.fed < self.rows:
-            self._feed()
-        time = np.concatenate([c[0] for c in self.chunks]) if self.chunks else np.empty(0)
-        data = np.concatenate([c[1] for c in self.chunks]) if self.chunks else np.empty((0, n), dtype=self.dtype)
-        self.chunks = []
         with open(self.tmp, "wb") as f:
-            with zipfile.ZipFile(f, "w", compression=self.compression) as z:
+            with zipfile.ZipFile(f, "w", compression=zipfile.ZIP_DEFLATED) as z:
                 z.comment = json.dumps({"units": dict(zip(self.names, self.units, strict=True))}).encode()
-                for j, name in enumerate(self.names):
-                    info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-                    info.compress_type = self.compression
-                    info.external_attr = 0o644 << 16
-                    column = np.ascontiguousarray(time if j == 0 else data[:, j - 1])
-                    with z.open(info, "w", force_zip64=True) as member:
-                        if self.compression == zipfile.ZIP_LZMA:
-                            if ready:  # compressed while the rows arrived: only the CRC and sizes are computed here
-                                comp, pieces = self.streams[j]
-                            else:
-                                comp = _LzmaMember()
-                                pieces = [comp.compress(_npy_header(column.dtype, len(column))), comp.compress(column.tobytes())]
-                            member._compressor = _Precompressed(b"".join(pieces) + comp.flush())
-                            member.write(_npy_header(column.dtype, len(column)))
-                            member.write(column.tobytes())
-                        else:
-                            np.lib.format.write_array(member, column)
+                for name, col in zip(self.names, self.columns, strict=True):
+                    col.write_member(z, name, self.rows)
             f.flush()
             os.fsync(f.fileno())
-        self.streams = []
+        self.columns = []
         os.replace(self.tmp, self.path)
 
     def abort(self) -> None:
-        self.chunks = []
-        self.streams = []
+        for col in self.columns:
+            col.discard()
+        self.columns = []
         self.tmp.unlink(missing_ok=True)
 
 
@@ -284,13 +266,13 @@ class TimeseriesFormat:
     file: str
     description: str
 
-    def sink(self, out_dir: Path, expected_rows: int = 0) -> FileSink:
-        """The file sink of this format in `out_dir`; `expected_rows`: the run's step count, if known."""
+    def sink(self, out_dir: Path) -> FileSink:
+        """The file sink of this format in `out_dir`."""
         path = out_dir / self.file
         if self.key == "npz":
-            return NpzSink(path, np.float32, zipfile.ZIP_LZMA, expected_rows)
+            return NpzSink(path, np.float32)
         if self.key == "npz-exact":
-            return NpzSink(path, np.float64, zipfile.ZIP_DEFLATED)
+            return NpzSink(path, np.float64)
         return CsvSink(path)
 
 
@@ -298,7 +280,7 @@ FORMATS: dict[str, TimeseriesFormat] = {
     f.key: f
     for f in (
         TimeseriesFormat(
-            "npz", "timeseries.npz", "numpy arrays (LZMA), time float64, the other columns float32 (7 significant digits)"
+            "npz", "timeseries.npz", "numpy arrays (deflate), time float64, the other columns float32 (7 significant digits)"
         ),
         TimeseriesFormat("npz-exact", "timeseries.npz", "numpy arrays (deflate), every column float64 (every bit)"),
         TimeseriesFormat("csv-exact", "timeseries.csv", "CSV text, 17 significant digits (every bit; about 9 times larger)"),
