@@ -112,7 +112,7 @@ class ChunkSink:
         self.columns = columns
 
     def write(self, time: np.ndarray, data: np.ndarray) -> None:
-        self.chunks.append((time, data))
+        self.chunks.append((time.copy(), data.copy()))  # the master reuses its buffer
 
 
 def test_chosen_columns_and_decimation_are_the_same_in_both_engines(native_dir):

@@ -662,11 +662,8 @@ class _Record:
             if self.keep_time is not None:
                 self.keep_time[self.rows : end] = self.time[:fill]
                 self.keep_data[self.rows : end] = self.data[:fill]
-                chunk = self.keep_time[self.rows : end], self.keep_data[self.rows : end]  # never written again
-            else:
-                chunk = self.time[:fill].copy(), self.data[:fill].copy()  # the buffer is: the sink gets its own
-            if self.sink is not None:
-                self.sink.write(*chunk)
+            if self.sink is not None:  # a view of the chunk's buffer: a sink that keeps rows copies them (Sink.write)
+                self.sink.write(self.time[:fill], self.data[:fill])
             self.rows = end
         if self.progress is not None:
             self.progress(steps)

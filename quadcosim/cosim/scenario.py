@@ -132,6 +132,18 @@ class Scenario:
         return replace(copy.deepcopy(self), **kw)
 
 
+NATIVE_TOOL = "quadcosim native build"  # generationTool of this project's native FMUs (quadcosim.fmus.native)
+
+
+def native_only(sc: Scenario) -> bool:
+    """Every FMU of `sc` is one of this project's native (C) FMUs: no Python in them, nothing kept between runs of
+    one process (sweep workers and the study's workers run them in their own process)."""
+    try:
+        return all((model_description(c.fmu).generationTool or "").startswith(NATIVE_TOOL) for c in sc.components.values())
+    except Exception:  # an FMU that cannot be read now: not one to run in process (its run reports the problem)
+        return False
+
+
 def fmu_dir_default(kind: str = DEFAULT_KIND) -> Path:
     """The folder of the FMUs of `kind` (FMU_KINDS): the working folder's build/..., else this repository's
     (QUADCOSIM_FMU_DIR overrides the Python FMUs' folder)."""

@@ -51,7 +51,8 @@ class Sink(Protocol):
     def set_columns(self, columns: list[Column]) -> None: ...
 
     def write(self, time: np.ndarray, data: np.ndarray) -> None:
-        """A chunk of rows: time (rows,) and data (rows x columns), the sink's to keep."""
+        """A chunk of rows: time (rows,) and data (rows x columns), valid during the call only (the master writes the
+        next chunk into the same buffer): a sink that keeps rows copies them."""
 
 
 class FileSink(Sink, Protocol):
@@ -441,9 +442,11 @@ def _serve(down: Connection, up: Connection, sink: FileSink, keep_rows: int, pre
     """The helper's loop: columns, rows, commit, call, exit, in the order the parent sends them."""
     kept = _KeptRows(keep_rows)
     cols = 1
+    # The modules to preload (matplotlib for the figures: half a second) are imported beside the rows, not before
+    # them: a compiled run sends all its rows in a fraction of a second and would otherwise wait for the import.
+    loading = threading.Thread(target=lambda: [importlib.import_module(m) for m in preload], daemon=True)
+    loading.start()
     try:
-        for module in preload:
-            importlib.import_module(module)
         while True:
             what, arg = pickle.loads(down.recv_bytes())
             if what == "rows":  # the chunk follows in the next message
@@ -458,6 +461,7 @@ def _serve(down: Connection, up: Connection, sink: FileSink, keep_rows: int, pre
                 up.send_bytes(pickle.dumps(("ok", None)))
             elif what == "call":
                 target, args = arg
+                loading.join()
                 try:
                     module, _, name = target.partition(":")
                     fn = getattr(importlib.import_module(module), name)

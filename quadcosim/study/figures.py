@@ -61,53 +61,95 @@ def _absmax_blocks(y: np.ndarray) -> np.ndarray:
     return np.repeat(m, 2, axis=0)
 
 
-def figures(fig_dir: Path, tables: dict, traces: Traces, previews: dict[str, bytes] | None = None) -> dict[str, dict]:
-    """Write the study figures; return {key: {"file": PNG, "vector": SVG, "caption": text}} for those written
-    (`previews`, if given, receives each figure's 100-dpi PNG by its file)."""
-    plt = _plt()
-    runs = tables["runs"]
+def figures(
+    fig_dir: Path, tables: dict, traces: Traces, previews: dict[str, bytes] | None = None, jobs: int = 1
+) -> dict[str, dict]:
+    """Write the study figures; return {key: {"file": PNG, "vector": SVG, "caption": text}} for those written, in the
+    report's order (`previews`, if given, receives each figure's 100-dpi PNG by its file). With `jobs` > 1 the
+    families of figures are drawn by that many worker processes at once: each figure is rendered three times (PNG
+    for print, SVG, the preview), the dearest part of the report."""
+    families = _families(tables, traces)
+    if jobs > 1 and len(families) > 1:
+        results = _in_workers(fig_dir, families, jobs)
+    else:
+        results = [_draw(fig_dir, name, args) for name, args in families]
     made: dict[str, dict] = {}
+    for saved in results:
+        for key, entry, preview in saved:
+            made[key] = entry
+            if previews is not None:
+                previews[entry["file"]] = preview
+    return made
 
-    def save(key: str, fig, caption: str) -> None:
-        name = f"{key}.png"
-        preview = _save(fig, fig_dir / name)
-        made[key] = {"file": f"figures/{name}", "vector": f"figures/{key}.svg", "caption": caption}
-        if previews is not None:
-            previews[made[key]["file"]] = preview
 
-    paper = traces.get(PAPER, {})
-    paper_method(plt, save, paper)
-    gamma(plt, save, runs, [(n, traces.get(n, {})) for n in tables.get("gamma_runs", [])])
-    comparators(plt, save, runs, traces)
+def _families(tables: dict, traces: Traces) -> list[tuple[str, tuple]]:
+    """The families of figures in the report's order: (function of FAMILIES, its arguments after plt and save)."""
+    runs = tables["runs"]
     comp = [(e["scenario"], traces.get(e["scenario"], {})) for e in tables["comparison"]]
-    comparison(plt, save, runs, [(n, tr) for n, tr in comp if _has(tr, "e")], len(tables["comparison"]))
-    head_panel(
-        plt,
-        save,
-        runs,
-        traces,
-        tables.get("literal_runs", []),
+    jac = [(e["scenario"], traces.get(e["scenario"], {})) for e in tables["study"] if e["group"] == "jacobi"]
+    literal = (
         "fig_literal",
         r"Paper-literal parameters ($\theta_{min} = -5$): the first 2 s (red dotted: $\hat\theta = -1$)",
         "The paper-literal runs: theta_hat, roll error and torque over the first 2 s, up to the stop of a failed run.",
     )
-    head_panel(
-        plt,
-        save,
-        runs,
-        traces,
-        list(DELAY_RUNS),
+    delay = (
         "fig_delay",
         r"$\theta_{min} = -0.5$ with and without one step of loop delay, and the default under Jacobi (first 2 s)",
         "One step of loop delay: adaptive + USDE with theta_min = -0.5 under Gauss-Seidel and Jacobi, and the "
         "default (theta_min = 0) under Jacobi.",
     )
-    jac = [(e["scenario"], traces.get(e["scenario"], {})) for e in tables["study"] if e["group"] == "jacobi"]
-    jac = [(n, tr) for n, tr in jac if _has(tr, "e")]
+    return [
+        ("paper_method", (traces.get(PAPER, {}),)),
+        ("gamma", (runs, [(n, traces.get(n, {})) for n in tables.get("gamma_runs", [])])),
+        ("comparators", (runs, traces)),
+        ("comparison", (runs, [(n, tr) for n, tr in comp if _has(tr, "e")], len(tables["comparison"]))),
+        ("head_panel", (runs, traces, tables.get("literal_runs", []), *literal)),
+        ("head_panel", (runs, traces, list(DELAY_RUNS), *delay)),
+        ("jacobi_errors", (runs, [(n, tr) for n, tr in jac if _has(tr, "e")])),
+    ]
+
+
+def _draw(fig_dir: Path, name: str, args: tuple) -> list[tuple[str, dict, bytes]]:
+    """One family of figures drawn and written into fig_dir; what it saved, in order: (key, entry, preview)."""
+    saved: list[tuple[str, dict, bytes]] = []
+
+    def save(key: str, fig, caption: str) -> None:
+        file = f"{key}.png"
+        preview = _save(fig, fig_dir / file)
+        saved.append((key, {"file": f"figures/{file}", "vector": f"figures/{key}.svg", "caption": caption}, preview))
+
+    FAMILIES[name](_plt(), save, *args)
+    return saved
+
+
+def _quiet_worker() -> None:
+    """A figure worker leaves Ctrl-C to the main process, which ends the workers."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _in_workers(fig_dir: Path, families: list[tuple[str, tuple]], jobs: int) -> list[list[tuple[str, dict, bytes]]]:
+    """_draw of every family in `jobs` fresh (spawned) processes; the results in family order."""
+    from multiprocessing import get_context
+
+    pool = get_context("spawn").Pool(processes=min(jobs, len(families)), initializer=_quiet_worker)
+    try:
+        pending = [pool.apply_async(_draw, (fig_dir, name, args)) for name, args in families]
+        results = [p.get() for p in pending]
+    except BaseException:
+        pool.terminate()
+        raise
+    pool.close()
+    pool.join()
+    return results
+
+
+def jacobi_errors(plt, save: Save, runs: dict, jac: list[tuple[str, dict]]) -> None:
+    """|e| of the controllers under the Jacobi master (one step of loop delay)."""
     if jac:
         fig = _error_magnitudes(plt, jac, runs, "Jacobi master (one step of loop delay), defaults: |e| (block maxima, log scale)")
         save("fig_jacobi_errors", fig, f"The {count(len(jac))} controllers under the Jacobi master (one step of loop delay).")
-    return made
 
 
 # -- the paper's method ------------------------------------------------------------------------------------
@@ -445,3 +487,9 @@ def head_panel(plt, save: Save, runs: dict, traces: Traces, names: list[str], ke
     axs[-1].set_xlabel("time t [s]")
     fig.tight_layout()
     save(key, fig, caption)
+
+
+# The functions of the figure families, by the name _families gives them (a name travels to a worker process).
+FAMILIES: dict[str, Callable[..., None]] = {
+    f.__name__: f for f in (paper_method, gamma, comparators, comparison, head_panel, jacobi_errors)
+}

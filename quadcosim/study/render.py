@@ -497,10 +497,11 @@ def to_html(md: str, base: Path, title: str = "Reproduction study", previews: di
     )
 
 
-def write(out: Path, tables: dict, traces: dict[str, dict]) -> dict[str, dict]:
-    """Figures into out/figures, then out/report.md and out/report.html; records the figures in `tables`."""
+def write(out: Path, tables: dict, traces: dict[str, dict], jobs: int = 1) -> dict[str, dict]:
+    """Figures into out/figures (drawn by `jobs` processes), then out/report.md and out/report.html; records the
+    figures in `tables`."""
     previews: dict[str, bytes] = {}
-    figs = figures(out / "figures", tables, traces, previews)
+    figs = figures(out / "figures", tables, traces, previews, jobs)
     tables["figures"] = figs
     md = markdown(tables, figs, out)
     atomic_write_bytes(out / "report.md", md.encode("utf-8"))

@@ -183,13 +183,18 @@ def _worker_term(signum: int, frame: object) -> None:
     os._exit(130)
 
 
-def _worker_init() -> None:
+def _worker_init(reused: bool = False) -> None:
     """Worker processes: Ctrl-C at the terminal reaches the whole group, but the main process decides (it
-    terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed)."""
+    terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed). A worker that serves
+    several runs (`reused`) loads the plotting module once, so that every run's forked writer has it already."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_term)
+    if reused:
+        import importlib
+
+        importlib.import_module("quadcosim.cosim.plots")
 
 
 def _stop_pool(pool: ProcessPoolExecutor, run_dirs: list[Path], grace: float = 0.8, limit: float = 3.0) -> None:
@@ -351,7 +356,16 @@ def _run_study(
     ctx = get_context("spawn")
     reuse = completed_runs(out, paths) if resume else set()
     finished: set[str] = set()
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1, initializer=_worker_init)
+    # A fresh interpreter per run, as `quadcosim run` would, for Python FMUs (pythonfmu keeps interpreter state
+    # between runs); runs whose FMUs are all native share their workers: no start-up per run.
+    share = all(S.native_only(sc) for _, sc in paths.values())
+    pool = ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=ctx,
+        max_tasks_per_child=None if share else 1,
+        initializer=_worker_init,
+        initargs=(share,),
+    )
     futures: dict[Future, str] = {}
     try:
         for e in order:
@@ -397,7 +411,7 @@ def _run_study(
     tables = build_tables(study, paths, results, check, costs, find_sweeps(sweeps), time.perf_counter() - t_start)
     tables |= full_tables(out)  # the tuning and sensitivity tables of `reproduce --full` (study/full.py), if run
     traces = {k: v.get("traces", {}) for k, v in results.items()}
-    _write_report(out, tables, traces, t_start)
+    _write_report(out, tables, traces, t_start, jobs)
     crashed = [k for k, v in results.items() if "crash" in v]
     return StudyResult(tables, traces, out, crashed, tables["wall_time_s"])
 
@@ -406,7 +420,7 @@ def _run_study(
 REPORT_FILES = ("figures", "report.html", "report.md", "tables.json")
 
 
-def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: float) -> None:
+def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: float, jobs: int = 1) -> None:
     """The figures, report.md, report.html and tables.json written into a sibling `<out>.tmp-<pid>-<random>/` (same
     folder depth: the report's relative links hold), then moved into `out`: the old set removed first (tables.json
     first of all), the new one moved in with tables.json last. A kill in between leaves a set without tables.json,
@@ -418,7 +432,7 @@ def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: flo
     stage = out.with_name(f"{out.name}.tmp-{os.getpid()}-{secrets.token_hex(8)}")
     stage.mkdir()
     try:
-        write(stage, tables, traces)
+        write(stage, tables, traces, jobs)
         atomic_write_json(stage / "tables.json", tables)
         for name in reversed(REPORT_FILES):  # tables.json first
             _rmtree(out / name)

@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from ..cosim.results import FolderLock, atomic_write_json
-from ..cosim.scenario import Scenario
+from ..cosim.scenario import Scenario, native_only
 from ..errors import RecordError, SweepSetupError
 from .child import CHILD_IN, CHILD_OUT, run_one
 from .plan import RunSpec, SweepDef
@@ -81,29 +81,6 @@ def _localize(sc: Scenario, upload: dict[str, Any]) -> Scenario:
 def _tail(text: str, n: int = 600) -> str:
     text = " | ".join(line.strip() for line in text.strip().splitlines() if line.strip())
     return text if len(text) <= n else "..." + text[-n:]
-
-
-NATIVE_TOOL = "quadcosim native build"  # generationTool of the native FMUs (quadcosim.fmus.native)
-_NATIVE: dict[tuple[str, float], bool] = {}
-
-
-def native_only(sc: Scenario) -> bool:
-    """Every FMU of `sc` is one of this project's native (C) FMUs (its modelDescription's generationTool)."""
-    import zipfile
-    from xml.etree import ElementTree as ET
-
-    for c in sc.components.values():
-        key = (str(c.fmu), c.fmu.stat().st_mtime)
-        if key not in _NATIVE:
-            try:
-                with zipfile.ZipFile(c.fmu) as zf:
-                    tool = ET.fromstring(zf.read("modelDescription.xml")).get("generationTool") or ""
-            except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
-                tool = ""
-            _NATIVE[key] = tool.startswith(NATIVE_TOOL)
-        if not _NATIVE[key]:
-            return False
-    return True
 
 
 def _in_process(sc: Scenario, timeout: float | None) -> dict[str, Any]:
