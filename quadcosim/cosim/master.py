@@ -820,8 +820,10 @@ class Master:
         """The run's instances initialized and wired, and its calls (before the row, after it, the time they read),
         without running them: for tools that time or translate the calls (quadcosim.bench). Freed at the end."""
         log: list[str] = []
-        insts = [Instance(spec, log) for spec in self.components]
+        insts: list[Instance] = []
         try:
+            for spec in self.components:
+                insts.append(Instance(spec, log))
             wiring = Wiring(insts, self.connections)
             yield (wiring, *self._prepare(insts, wiring))
         finally:

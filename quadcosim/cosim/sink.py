@@ -156,17 +156,24 @@ class _Passthrough:
 
 
 class _Column:
-    """One column of an NpzSink: its values compressed as they arrive (raw deflate at LEVEL) into a spill file beside
-    the archive, with the CRC-32 and size of the raw bytes; the .npy header, whose row count is known only at the
-    end, is compressed then as a deflate block of its own in front (a valid stream: the data's references never reach
-    back into it)."""
+    """One column of an NpzSink, written as its rows arrive into a spill file beside the archive, with the CRC-32 and
+    size of its raw bytes. Its first PROBE rows decide how: deflated (raw deflate at LEVEL) when they shrink to at
+    most DEFLATE_BELOW of their size, else stored. Most of a run's columns are noisy doubles that deflate saves 10 %
+    of at 25 MB/s, far slower than the compiled run; the constant and slow ones it shrinks to almost nothing, fast.
+    The decision depends on the values only, so the archive's bytes do too. The .npy header, whose row count is
+    known only at the end, goes in front then (for a deflated column as a deflate block of its own: a valid stream,
+    the data's references never reach back into it)."""
 
-    LEVEL = 1  # on these columns as small as zlib's default 6 (within 0.5 %) and several times faster than LZMA
+    LEVEL = 1  # as small as zlib's default level 6 on these columns (within 0.5 %), faster
+    PROBE = 4096  # rows
+    DEFLATE_BELOW = 0.8
 
     def __init__(self, spill: Path, dtype: np.dtype) -> None:
         self.spill = spill
         self.dtype = dtype
-        self.comp = zlib.compressobj(self.LEVEL, zlib.DEFLATED, -15)
+        self.comp: Any = None  # the deflate stream, once deflated
+        self.deflate: bool | None = None  # undecided until PROBE rows or the end
+        self.probe = bytearray()
         self.crc = 0
         self.size = 0
         self.f: BinaryIO | None = open(spill, "wb")
@@ -175,28 +182,51 @@ class _Column:
         raw = np.ascontiguousarray(values, dtype=self.dtype).tobytes()
         self.crc = zlib.crc32(raw, self.crc)
         self.size += len(raw)
-        self.f.write(self.comp.compress(raw))
+        if self.deflate is None:
+            self.probe += raw
+            if len(self.probe) >= self.PROBE * self.dtype.itemsize:
+                self._decide()
+        elif self.deflate:
+            self.f.write(self.comp.compress(raw))
+        else:
+            self.f.write(raw)
+
+    def _decide(self) -> None:
+        comp = zlib.compressobj(self.LEVEL, zlib.DEFLATED, -15)
+        head = comp.compress(bytes(self.probe))
+        self.deflate = len(head) + len(comp.copy().flush()) <= self.DEFLATE_BELOW * max(1, len(self.probe))
+        if self.deflate:
+            self.comp = comp
+            self.f.write(head)
+        else:
+            self.f.write(self.probe)
+        self.probe = bytearray()
 
     def write_member(self, z: zipfile.ZipFile, name: str, rows: int) -> None:
         """The column as member `name`.npy of `z`: header, then the spilled data, copied block by block."""
-        self.f.write(self.comp.flush())
+        if self.deflate is None:
+            self._decide()
+        if self.deflate:
+            self.f.write(self.comp.flush())
         self.f.close()
         self.f = None
         header = _npy_header(self.dtype, rows)
-        hcomp = zlib.compressobj(self.LEVEL, zlib.DEFLATED, -15)
-        head = hcomp.compress(header) + hcomp.flush(zlib.Z_SYNC_FLUSH)  # not final: the data's blocks follow
         info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-        info.compress_type = zipfile.ZIP_DEFLATED
+        info.compress_type = zipfile.ZIP_DEFLATED if self.deflate else zipfile.ZIP_STORED
         info.external_attr = 0o644 << 16
         with z.open(info, "w", force_zip64=True) as member:
-            member._compressor = _Passthrough()
-            member.write(head)
+            if self.deflate:
+                hcomp = zlib.compressobj(self.LEVEL, zlib.DEFLATED, -15)
+                member._compressor = _Passthrough()
+                member.write(hcomp.compress(header) + hcomp.flush(zlib.Z_SYNC_FLUSH))  # not final: the data's follow
+            else:
+                member.write(header)
             with open(self.spill, "rb") as f:
                 while block := f.read(1 << 20):
                     member.write(block)
-            # The CRC and size zipfile records are those of the uncompressed member: the header and the values.
-            member._crc = _crc32_concat(zlib.crc32(header), self.crc, self.size)
-            member._file_size = len(header) + self.size
+            if self.deflate:  # zipfile records the CRC and size of the uncompressed member: the header and the values
+                member._crc = _crc32_concat(zlib.crc32(header), self.crc, self.size)
+                member._file_size = len(header) + self.size
         self.spill.unlink()
 
     def discard(self) -> None:
@@ -210,7 +240,7 @@ class NpzSink:
     """The record as a numpy .npz archive: one array per column, named like the CSV column without its unit
     ("time", "plant.roll"), so `dict(np.load(path))` is the table; the units are JSON in the archive's comment
     ({"units": {name: unit}}, `npz_units`). Time is always float64 (exact); the other columns are `dtype` (float32:
-    7 significant digits; float64: every bit), deflate-compressed.
+    7 significant digits; float64: every bit), each deflated or stored as its values make worth it (`_Column`).
 
     Each column is compressed as its rows arrive (in the writer's helper process, beside the co-simulation) into a
     spill file of its own beside the archive, so memory stays flat however long the run (`--stream-only`); `commit()`
