@@ -213,6 +213,10 @@ def test_bench_json_has_the_issue_keys(fmu_dir: Path, native_dir: Path) -> None:
     assert (r["vs_libcosim"] is not None) == with_libcosim
     for engine in ("naive", "floor", "native", "compiled", "native_floor"):
         assert r["max_abs_difference_vs_master"][engine] == 0.0, engine
+    from quadcosim.bench.report import report
+
+    text = report(r)
+    assert "compiled engine over the native FMUs" in text and "native floor" in text
     assert sorted(r["fmu_call_us_per_step"]) == sorted(sc.components)
 
 
