@@ -78,9 +78,10 @@ def find_sweeps(dirs: list[Path] | None) -> list[dict]:
 # -- worker side -------------------------------------------------------------------------------------------
 
 
-def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFAULT_FORMAT) -> dict:
-    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run; return its metrics, log and traces. The
-    run's folder keeps the analysis in full precision (ANALYSIS_FILES), so that --resume reads back exactly this."""
+def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFAULT_FORMAT, engine: str | None = None) -> dict:
+    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run (`engine`, if given, overriding the
+    scenario's); return its metrics, log and traces. The run's folder keeps the analysis in full precision
+    (ANALYSIS_FILES), so that --resume reads back exactly this."""
     from ..cosim.runner import run
 
     t0 = time.perf_counter()
@@ -88,6 +89,8 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
     _IN_RUN.append(True)
     try:
         sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
+        if engine:
+            sc = sc.with_settings(engine=engine)
         name = sc.name
         out = Path(out_dir)
         params = effective_parameters(sc)
@@ -216,13 +219,18 @@ def _worker_term(signum: int, frame: object) -> None:
     os._exit(130)
 
 
-def _worker_init() -> None:
+def _worker_init(reused: bool = False) -> None:
     """Worker processes: Ctrl-C at the terminal reaches the whole group, but the main process decides (it
-    terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed)."""
+    terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed). A worker that serves
+    several runs (`reused`) loads the plotting module once, so that every run's forked writer has it already."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_term)
+    if reused:
+        import importlib
+
+        importlib.import_module("quadcosim.cosim.plots")
 
 
 def _stop_pool(pool: ProcessPoolExecutor, run_dirs: list[Path], grace: float = 0.8, limit: float = 3.0) -> None:
@@ -329,11 +337,13 @@ def run_study(
     study: tuple[StudyRun, ...] = STUDY,
     resume: bool = False,
     timeseries: str = DEFAULT_FORMAT,
+    engine: str | None = None,
 ) -> StudyResult:
-    """Run every study scenario (in parallel), the in-process checks and the cost measurement; write
-    tables.json, the figures and the report into `out`. With `resume`, a run whose folder is complete and
-    matches (manifest identity: scenario and FMU files) is read back instead of run again. Ctrl-C, SIGINT or
-    SIGTERM stop every worker at once and raise `Interrupted` (its message says what is left)."""
+    """Run every study scenario (in parallel; `engine`, if given, overriding the scenarios' engine key), the in-process
+    checks and the cost measurement; write tables.json, the figures and the report into `out`. With `resume`, a run
+    whose folder is complete and matches (manifest identity: scenario and FMU files) is read back instead of run
+    again. Ctrl-C, SIGINT or SIGTERM stop every worker at once and raise `Interrupted` (its message says what is
+    left)."""
     t_start = time.perf_counter()
     scenario_dir = scenario_dir or scenario_dir_default()
     paths = {}
@@ -344,7 +354,7 @@ def run_study(
     lock = open_study_folder(out)
     try:
         clean_incomplete_report(out)
-        return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries)
+        return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries, engine)
     finally:
         lock.release()
 
@@ -360,6 +370,7 @@ def _run_study(
     resume: bool,
     t_start: float,
     timeseries: str = DEFAULT_FORMAT,
+    engine: str | None = None,
 ) -> StudyResult:
     if not jobs:
         jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
@@ -373,12 +384,21 @@ def _run_study(
     ctx = get_context("spawn")
     reuse = completed_runs(out, paths) if resume else set()
     finished: set[str] = set()
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1, initializer=_worker_init)
+    # A fresh interpreter per run, as `quadcosim run` would, for Python FMUs (pythonfmu keeps interpreter state
+    # between runs); runs whose FMUs are all native share their workers: no start-up per run.
+    share = all(S.native_only(sc) for _, sc in paths.values())
+    pool = ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=ctx,
+        max_tasks_per_child=None if share else 1,
+        initializer=_worker_init,
+        initargs=(share,),
+    )
     futures: dict[Future, str] = {}
     try:
         for e in order:
             p, sc = paths[e.scenario]
-            job = load_one if e.scenario in reuse else partial(run_one, timeseries=timeseries)
+            job = load_one if e.scenario in reuse else partial(run_one, timeseries=timeseries, engine=engine)
             futures[pool.submit(job, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))] = e.scenario
         futures[pool.submit(delay_check)] = ""
         pending = set(futures)
@@ -393,7 +413,7 @@ def _run_study(
                     continue
                 if "missing" in res:  # a resumed folder that cannot be read back: run it again
                     p, sc = paths[key]
-                    rerun = partial(run_one, timeseries=timeseries)
+                    rerun = partial(run_one, timeseries=timeseries, engine=engine)
                     retry = pool.submit(rerun, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))
                     futures[retry] = key
                     pending.add(retry)
@@ -419,7 +439,7 @@ def _run_study(
     tables = build_tables(study, paths, results, check, costs, find_sweeps(sweeps), time.perf_counter() - t_start)
     tables |= full_tables(out)  # the tuning and sensitivity tables of `reproduce --full` (study/full.py), if run
     traces = {k: v.get("traces", {}) for k, v in results.items()}
-    _write_report(out, tables, traces, t_start)
+    _write_report(out, tables, traces, t_start, jobs)
     crashed = [k for k, v in results.items() if "crash" in v]
     return StudyResult(tables, traces, out, crashed, tables["wall_time_s"])
 
@@ -458,7 +478,7 @@ def _report_set(folder: Path) -> list[str]:
     return found
 
 
-def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: float) -> None:
+def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: float, jobs: int = 1) -> None:
     """The figures, report.md, report.html and tables.json written into a sibling staging folder (same folder depth:
     the report's relative links hold), then moved into `out`: the old set removed first (tables.json first of all),
     the new one moved in with tables.json last. A kill in between leaves a set without tables.json, which the next
@@ -466,7 +486,7 @@ def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: flo
     places, then the new one."""
     stage = stage_folder(out)
     try:
-        write(stage, tables, traces)
+        write(stage, tables, traces, jobs)
         atomic_write_json(stage / "tables.json", tables)
         new = _report_set(stage)
         update_folder_manifest(out, files=sorted(set(new) | set(_report_set(out))))
