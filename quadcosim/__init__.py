@@ -1,10 +1,48 @@
-"""quadcosim: co-simulation bench of the adaptive-USDE quadrotor attitude controller (see docs/architecture.md)."""
+"""quadcosim: co-simulation bench of the adaptive-USDE quadrotor attitude controller (see docs/architecture.md).
+
+The public Python API (quadcosim.api, docs/api.md) is importable from here: `import quadcosim as qc; qc.run(...)`.
+Its names load on first use, so that `quadcosim --help` and the FMU build do not import the bench.
+"""
 
 from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
 try:
     __version__ = version("quadcosim")
 except PackageNotFoundError:  # a source checkout that was never installed
     __version__ = "0.1.0"
+
+API = (
+    "Scenario",
+    "Result",
+    "SweepResult",
+    "load",
+    "scenario",
+    "grid",
+    "controllers",
+    "fmu_path",
+    "run",
+    "run_many",
+    "sweep",
+    "reproduce",
+    "export_ssp",
+    "ScenarioError",
+    "SimulationError",
+    "InitializationError",
+    "UsageError",
+)
+__all__ = ["__version__", *API]
+
+
+def __getattr__(name: str) -> Any:
+    if name in API:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'quadcosim' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *API])

@@ -63,6 +63,10 @@ class Interrupted(Exception):
     """Ctrl-C, SIGINT or SIGTERM stopped a command; the message says what is left (exit status 130)."""
 
 
+class FmuFallback(UserWarning):
+    """The native FMUs (the default) are not built: the Python FMUs run instead; the message says why and what to do."""
+
+
 # What the command line reports as a user mistake (exit status 2) rather than a failed run.
 USER_ERRORS: tuple[type[Exception], ...] = (UsageError, ScenarioError, RecordError, SweepSetupError, InitializationError)
 # What it reports as a failed run (exit status 1), in one line.

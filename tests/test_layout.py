@@ -29,8 +29,9 @@ LAYERS: dict[str, int] = {
     "sweeps": 3,
     "bench": 4,
     "study": 5,
-    "commands": 6,
-    "cli": 7,
+    "api": 6,  # the public Python API: uses every layer below, used by none
+    "commands": 7,
+    "cli": 8,
 }
 # Modules other helpers own and the reorganisation leaves where they are (not yet part of a layer).
 UNLAYERED: set[str] = set()

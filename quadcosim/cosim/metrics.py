@@ -37,8 +37,15 @@ AXES = ("roll", "pitch", "yaw")
 VEC = ("x", "y", "z")
 
 
+def window_label(a: float, b: float) -> str:
+    """The name of the window [a, b) s: "2-40", "2-10.5"."""
+    return f"{a:g}-{b:g}"
+
+
 def windows_for(start: float, stop: float) -> dict[str, tuple[float, float]]:
-    """The paper's windows clipped to the run; windows outside it are left out."""
+    """The paper's windows within the run, each named by the span it covers: a window the run cuts short is
+    named by the part it keeps ("2-10" for the 2-40 s window of a 10 s run); windows outside the run are left
+    out. "all" is the whole run."""
     out = {}
     for name, (a, b) in WINDOWS.items():
         if name == "all":
@@ -46,8 +53,13 @@ def windows_for(start: float, stop: float) -> dict[str, tuple[float, float]]:
             continue
         a2, b2 = max(a, start), min(b, stop)
         if b2 > a2:
-            out[name] = (a2, b2)
+            out[name if (a2, b2) == (a, b) else window_label(a2, b2)] = (a2, b2)
     return out
+
+
+def steady_windows(windows: dict[str, tuple[float, float]]) -> list[str]:
+    """The windows after the initial transient (those starting at 2 s or later), in time order."""
+    return [n for n, (a, _) in windows.items() if n != "all" and a >= WINDOWS["2-40"][0]]
 
 
 @dataclass

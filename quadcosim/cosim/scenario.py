@@ -29,15 +29,16 @@ from __future__ import annotations
 
 import copy
 import math
-import os
 import re
 import tomllib
-from dataclasses import dataclass, field, replace
+import warnings
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from ..errors import ScenarioError
-from ..fmus.catalog import DEFAULT_KIND, FMU_DIR, FMU_KINDS, MODELS, kind_dir
+from ..errors import FmuFallback, ScenarioError
+from ..fmus.catalog import FMU_KINDS, MODELS, PYTHON_KIND, default_kind, kind_folder
 from ..fmus.catalog import ROLES as KNOWN_ROLES
 from .master import ALGORITHMS, ComponentSpec, Connection, Master
 
@@ -90,7 +91,7 @@ class Scenario:
     connections: list[Connection]
     paper_table: str = ""  # which row of the paper's tables this scenario corresponds to, if any
     unconnected: tuple[str, ...] = ()  # inputs left at their start value on purpose (scenario.unconnected)
-    fmus: str = DEFAULT_KIND  # the implementation the model names resolve to (scenario.fmus, --fmus)
+    fmus: str = PYTHON_KIND  # the implementation the model names resolve to (scenario.fmus, --fmus)
 
     def role(self, role: str) -> ComponentDef | None:
         return next((c for c in self.components.values() if c.role == role), None)
@@ -103,30 +104,94 @@ class Scenario:
         comps = [ComponentSpec(c.name, c.fmu, c.role, dict(c.parameters)) for c in self.components.values()]
         return Master(comps, self.connections, step=self.step, start=self.start, stop=self.stop, algorithm=self.algorithm)
 
-    def with_parameters(self, overrides: dict[str, float], where: str = "override") -> Scenario:
-        """A copy with `instance.parameter = value` overrides applied and validated."""
+    def with_parameters(self, overrides: Mapping[str, Any], where: str = "override") -> Scenario:
+        """A copy with `instance.parameter = value` overrides applied, each checked as the scenario file's
+        `parameters` are (name, type, range, constraints); a mistake is a ScenarioError naming `where` and the key."""
         new = copy.deepcopy(self)
         for key, value in overrides.items():
-            inst, _, pname = key.partition(".")
+            inst, _, pname = str(key).partition(".")
             if inst not in new.components or not pname:
-                raise ScenarioError(where, key, f"expected 'instance.parameter' with instance one of {sorted(new.components)}")
+                raise ScenarioError(
+                    where, str(key), f"expected 'instance.parameter' with instance one of {', '.join(sorted(new.components))}"
+                )
             comp = new.components[inst]
-            comp.parameters[pname] = value
-            _check_parameters(where, f"{key}", comp, {pname: value})
+            checked = {pname: value}
+            _check_parameters(where, str(key), comp, checked)
+            comp.parameters[pname] = checked[pname]
         return new
 
-    def with_settings(self, **kw: Any) -> Scenario:
-        return replace(copy.deepcopy(self), **kw)
+    def with_settings(self, **settings: Any) -> Scenario:
+        """A copy with [scenario] settings replaced (`stop`, `start`, `step`, `algorithm`, `name`, `description`, ...),
+        checked as in a scenario file; an unknown setting or a wrong value is a ScenarioError."""
+        allowed = {f.name for f in fields(self)} - {"components", "connections", "source", "unconnected"}
+        where = str(self.source) if self.source else "settings"
+        for key in settings:
+            if key not in allowed:
+                raise ScenarioError(where, key, f"not a setting; settings: {', '.join(sorted(allowed))}")
+        new = replace(copy.deepcopy(self), **settings)
+        for key in ("start", "stop", "step"):
+            setattr(new, key, _expect(where, key, getattr(new, key), float))
+        check_grid(where, new.start, new.stop, new.step, ", ".join(k for k in ("start", "stop", "step") if k in settings))
+        if new.algorithm not in ALGORITHMS:
+            raise ScenarioError(where, "algorithm", f"{new.algorithm!r}: must be one of {', '.join(ALGORITHMS)}")
+        if not isinstance(new.name, str) or not NAME_RE.fullmatch(new.name):
+            raise ScenarioError(where, "name", f"{new.name!r}: 1 to 128 of A-Z a-z 0-9 . _ -, not starting with '.'")
+        return new
+
+    def with_fmus(self, kind: str | None = None, fmu_dir: Path | None = None) -> Scenario:
+        """A copy whose components of this project's models use the FMUs of `kind` (FMU_KINDS; None: the default,
+        native once built) or those in `fmu_dir`; every parameter is checked again against the new FMUs."""
+        where = str(self.source) if self.source else "fmus"
+        if kind is not None:
+            check_kind(where, "fmus", kind)
+        if fmu_dir is None:
+            kind = kind or resolve_default_kind()
+            fmu_dir = kind_folder(kind)
+        new = copy.deepcopy(self)
+        new.fmus = kind or new.fmus
+        for comp in new.components.values():
+            if comp.model not in MODELS:
+                continue
+            path = Path(fmu_dir) / f"{comp.model}.fmu"
+            if not path.is_file():
+                raise ScenarioError(where, f"components.{comp.name}.fmu", f"{path} not found; build the FMUs first: python build_fmu.py")
+            comp.fmu = path
+            _check_parameters(where, f"components.{comp.name}.parameters", comp, dict(comp.parameters))
+        return new
 
 
-def fmu_dir_default(kind: str = DEFAULT_KIND) -> Path:
-    """The folder of the FMUs of `kind` (FMU_KINDS): the working folder's build/..., else this repository's
-    (QUADCOSIM_FMU_DIR overrides the Python FMUs' folder)."""
-    env = os.environ.get("QUADCOSIM_FMU_DIR")
-    if env and kind == DEFAULT_KIND:
-        return Path(env)
-    local = Path.cwd() / FMU_KINDS[kind]
-    return local if local.is_dir() else (FMU_DIR if kind == DEFAULT_KIND else kind_dir(kind))
+def parse_assignments(items: Iterable[str], option: str = "--set") -> dict[str, Any]:
+    """`NAME=VALUE` strings (the command line's --set) as {name: value}: an integer, a number, or the text itself
+    (the parameter check then names what it expected); a malformed item is a ScenarioError naming the option."""
+    out: dict[str, Any] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name, text = name.strip(), text.strip()
+        if not sep or not name or not text:
+            raise ScenarioError(option, item, "expected NAME=VALUE with NAME as instance.parameter, e.g. controller.Gamma=5")
+        value: Any = text
+        if re.fullmatch(r"[+-]?\d+", text):
+            value = int(text)
+        else:
+            try:
+                value = float(text)
+            except ValueError:
+                pass
+        out[name] = value
+    return out
+
+
+def resolve_default_kind() -> str:
+    """The FMU kind of a scenario that names none: native once built, else Python (with one FmuFallback warning)."""
+    kind, note = default_kind()
+    if note:
+        warnings.warn(note, FmuFallback, stacklevel=3)
+    return kind
+
+
+def fmu_dir_default(kind: str | None = None) -> Path:
+    """The folder of the FMUs of `kind` (FMU_KINDS; None: the default kind, native once built): catalog.kind_folder."""
+    return kind_folder(kind or resolve_default_kind())
 
 
 def check_kind(source, key: str, kind: Any) -> str:
@@ -288,6 +353,27 @@ def parse(
     )
 
 
+def check_grid(source, start: float, stop: float, step: float, key: str = "") -> None:
+    """The time grid: step > 0, stop > start, a whole number of steps, at most MAX_STEPS; `key` names what was
+    set (default: the file's scenario.step or scenario.stop)."""
+    if step <= 0:
+        raise ScenarioError(source, key or "scenario.step", f"step = {step!r}: must be > 0")
+    if stop <= start:
+        raise ScenarioError(source, key or "scenario.stop", f"stop = {stop!r}: must be greater than start = {start!r}")
+    if (stop - start) / step > MAX_STEPS:
+        raise ScenarioError(
+            source,
+            key or "scenario.step",
+            f"(stop - start) / step = {(stop - start) / step:.3g} steps; at most {MAX_STEPS:,} steps per run "
+            "(a longer step or a shorter run)",
+        )
+    n = round((stop - start) / step)
+    if not math.isclose(n * step, stop - start, rel_tol=1e-9, abs_tol=1e-12):
+        raise ScenarioError(
+            source, key or "scenario.step", f"stop - start = {stop - start:g} s is not a whole number of steps of {step:g} s"
+        )
+
+
 def _settings(
     data: dict[str, Any], source, fmu_dir: Path | None, base_dir: Path | None, fmus: str | None = None
 ) -> tuple[dict[str, Any], tuple[float, float, float], str, Path]:
@@ -302,34 +388,22 @@ def _settings(
     start = vals.get("start", 0.0)
     stop = vals.get("stop", 80.0)
     step = vals.get("step", 0.001)
-    if step <= 0:
-        raise ScenarioError(source, "scenario.step", f"{step!r}: must be > 0")
-    if stop <= start:
-        raise ScenarioError(source, "scenario.stop", f"{stop!r}: must be greater than start = {start!r}")
-    if (stop - start) / step > MAX_STEPS:
-        raise ScenarioError(
-            source,
-            "scenario.step",
-            f"(stop - start) / step = {(stop - start) / step:.3g} steps; at most {MAX_STEPS:,} steps per run "
-            "(a longer step or a shorter run)",
-        )
-    n = round((stop - start) / step)
-    if not math.isclose(n * step, stop - start, rel_tol=1e-9, abs_tol=1e-12):
-        raise ScenarioError(
-            source, "scenario.step", f"stop - start = {stop - start} s is not a whole number of steps of {step} s"
-        )
+    check_grid(source, start, stop, step)
     algorithm = vals.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
         raise ScenarioError(source, "scenario.algorithm", f"{algorithm!r}: must be one of {', '.join(ALGORITHMS)}")
     if fmus is not None:
         vals["fmus"] = check_kind(source, "--fmus", fmus)
-    kind = vals["fmus"] = check_kind(source, "scenario.fmus", vals.get("fmus", DEFAULT_KIND))
+    if "fmus" in vals:
+        check_kind(source, "scenario.fmus", vals["fmus"])
     if "fmu_dir" in vals and fmu_dir is None and fmus is None:
         d = Path(vals["fmu_dir"])
         fmu_dir = d if d.is_absolute() else ((base_dir or Path.cwd()) / d)
         if not fmu_dir.is_dir() and not d.is_absolute():
             fmu_dir = Path.cwd() / d
-    return vals, (start, stop, step), algorithm, fmu_dir or fmu_dir_default(kind)
+    if "fmus" not in vals:  # a folder given names its FMUs; else the default kind, native once built
+        vals["fmus"] = PYTHON_KIND if fmu_dir is not None else resolve_default_kind()
+    return vals, (start, stop, step), algorithm, fmu_dir or kind_folder(vals["fmus"])
 
 
 def _components(comps_raw: Any, source, fmu_dir: Path, base_dir: Path | None) -> dict[str, ComponentDef]:

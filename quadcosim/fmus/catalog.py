@@ -6,13 +6,20 @@ The controllers come from the registry, fmu_src/control/controllers.py.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from fmu_src.control.controllers import CONTROLLERS
 
-ROOT = Path(__file__).resolve().parent.parent.parent  # the repository (source checkout)
-FMU_DIR = ROOT / "build" / "fmus"  # where `python build_fmu.py` puts them
-NATIVE_DIR = ROOT / "build" / "fmus-native"  # the native (C) FMUs: fmi2/<Model>.fmu and fmi3/<Model>.fmu
+ROOT = Path(__file__).resolve().parent.parent.parent  # the sources: a checkout, or site-packages after `pip install .`
+# The project folder (scenarios/, build/): the checkout these sources are in, else (an installed copy) the working folder.
+PROJECT = ROOT if (ROOT / "scenarios" / "paper.toml").is_file() else Path.cwd()
+FMU_DIR = PROJECT / "build" / "fmus"  # where `python build_fmu.py` puts them
+NATIVE_DIR = PROJECT / "build" / "fmus-native"  # the native (C) FMUs: fmi2/<Model>.fmu and fmi3/<Model>.fmu
+# Written by the build when the native FMUs could not be built (no C compiler): the reason, for the commands' note.
+NOT_BUILT = "NOT_BUILT.txt"
+# Environment variables naming the folders of the built FMUs (the tests, a shared installation).
+FMU_DIR_ENV, NATIVE_DIR_ENV = "QUADCOSIM_FMU_DIR", "QUADCOSIM_NATIVE_DIR"
 
 # The implementations a scenario can run (`[scenario] fmus`, `--fmus`): kind -> folder under the project.
 FMU_KINDS: dict[str, str] = {
@@ -20,7 +27,9 @@ FMU_KINDS: dict[str, str] = {
     "native-fmi2": "build/fmus-native/fmi2",
     "native-fmi3": "build/fmus-native/fmi3",
 }
-DEFAULT_KIND = "python"
+PYTHON_KIND, NATIVE_KIND = "python", "native-fmi2"
+# The kind a scenario without an `fmus` key runs: the native FMI 2 FMUs once they are built, else the Python ones.
+DEFAULT_KIND = NATIVE_KIND
 
 PLANT, REFERENCE = "QuadrotorPlant", "AttitudeReference"
 
@@ -36,10 +45,45 @@ ROLES: dict[str, str] = {PLANT: "plant", REFERENCE: "reference", **{model: "cont
 
 
 def kind_dir(kind: str, root: Path | None = None) -> Path:
-    """The folder of the FMUs of implementation `kind` (one of FMU_KINDS) under `root` (default: this repository)."""
+    """The folder of the FMUs of implementation `kind` (one of FMU_KINDS) under `root` (default: the project)."""
     if kind not in FMU_KINDS:
         raise ValueError(f"FMU kind {kind!r}: must be one of {', '.join(FMU_KINDS)}")
-    return (root or ROOT) / FMU_KINDS[kind]
+    return (root or PROJECT) / FMU_KINDS[kind]
+
+
+def kind_folder(kind: str) -> Path:
+    """Where the FMUs of `kind` are looked for: $QUADCOSIM_FMU_DIR (Python) or $QUADCOSIM_NATIVE_DIR/fmi2|fmi3
+    (native), else the working folder's build/..., else the project's."""
+    if kind not in FMU_KINDS:
+        raise ValueError(f"FMU kind {kind!r}: must be one of {', '.join(FMU_KINDS)}")
+    if kind == PYTHON_KIND and os.environ.get(FMU_DIR_ENV):
+        return Path(os.environ[FMU_DIR_ENV])
+    if kind != PYTHON_KIND and os.environ.get(NATIVE_DIR_ENV):
+        return Path(os.environ[NATIVE_DIR_ENV]) / FMU_KINDS[kind].rsplit("/", 1)[1]
+    local = Path.cwd() / FMU_KINDS[kind]
+    return local if local.is_dir() else kind_dir(kind)
+
+
+def is_built(folder: Path) -> bool:
+    """`folder` holds an FMU of every model of the catalog."""
+    return all((folder / f"{m}.fmu").is_file() for m in MODELS)
+
+
+def default_kind() -> tuple[str, str | None]:
+    """(the kind a scenario without an `fmus` key runs, None) when the native FMUs are built; else
+    ("python", why the native ones are not there: the build's own reason, or that they were never built)."""
+    folder = kind_folder(DEFAULT_KIND)
+    if is_built(folder):
+        return DEFAULT_KIND, None
+    reason = f"{folder} holds no complete build"
+    for note in (folder / NOT_BUILT, folder.parent / NOT_BUILT):
+        if note.is_file():
+            reason = note.read_text(encoding="utf-8", errors="replace").strip() or reason
+            break
+    return PYTHON_KIND, (
+        f"the native FMUs are not built ({reason}); running the Python FMUs (the same results, about 6x slower); "
+        "`python build_fmu.py --kind native` builds them"
+    )
 
 
 def fmu_path(model: str, fmu_dir: Path | None = None) -> Path:

@@ -128,20 +128,15 @@ def _metric(source: Path, key: str, path: Any, windows: dict[str, tuple[float, f
             f"{', '.join(METRIC_PARTS)} (e.g. 'tracking.2-40.roll.rmse_deg')",
         )
     section, window, middle, leaf = parts
-    whole = M.WINDOWS.get(window)
-    if window in windows and whole is not None and window != "all" and tuple(windows[window]) != tuple(whole):
+    if window not in windows:
         a, b = windows["all"]
-        inside = [w for w in windows if w == "all" or tuple(windows[w]) == tuple(M.WINDOWS[w])]
+        whole = M.WINDOWS.get(window)
+        why = "is not in this run" if whole is None else f"({whole[0]:g}-{whole[1]:g} s) reaches beyond this run"
         raise ScenarioError(
             source,
             key,
-            f"{path!r}: window {window!r} ({whole[0]:g}-{whole[1]:g} s) reaches beyond this run of {a:g}-{b:g} s; "
-            f"windows inside the run: {', '.join(inside)} (or a longer sweep.stop)",
-        )
-    if window not in windows:
-        a, b = windows["all"]
-        raise ScenarioError(
-            source, key, f"{path!r}: window {window!r} is not in this run of {a:g}-{b:g} s; windows: {', '.join(windows)}"
+            f"{path!r}: window {window!r} {why} of {a:g}-{b:g} s; windows of this run: {', '.join(windows)}"
+            + ("" if whole is None else " (or a longer sweep.stop)"),
         )
     middles, leaves = METRIC_PARTS[section]
     if middle not in middles:
@@ -435,7 +430,7 @@ def _summary(
     if "metrics" in summary:
         mlist = summary["metrics"]
     else:  # the default metrics on the windows this run covers whole (the whole run for a short one)
-        inside = [w for w in ("2-40", "42-80") if w in windows and tuple(windows[w]) == tuple(M.WINDOWS[w])]
+        inside = [w for w in ("2-40", "42-80") if w in windows]
         mlist = [f"tracking.{w}.{ax}.rmse_deg" for w in (inside or ["all"]) for ax in M.AXES]
     if not isinstance(mlist, list) or not mlist:
         raise ScenarioError(source, "summary.metrics", f"expected a non-empty list of metric paths, got {mlist!r}")
