@@ -8,9 +8,10 @@ import importlib
 import signal
 import sys
 import threading
+import warnings
 
 from . import __version__
-from .errors import RUN_ERRORS, USER_ERRORS, Interrupted
+from .errors import RUN_ERRORS, USER_ERRORS, FmuFallback, Interrupted
 
 # Subcommand name -> module that defines `add_parser(subparsers)`; each module's handler returns an exit code.
 COMMANDS = {
@@ -34,6 +35,20 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(ln.strip() for ln in lines) if lines else type(exc).__name__
 
 
+def _notes_as_one_line(name: str) -> None:
+    """The FMU fallback note (native FMUs not built) as one line `quadcosim <command>: note: ...`, once."""
+    show = warnings.showwarning
+
+    def showwarning(message, category, filename, lineno, file=None, line=None) -> None:
+        if issubclass(category, FmuFallback):
+            print(f"{name}: note: {message}", file=sys.stderr, flush=True)
+        else:
+            show(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = showwarning
+    warnings.simplefilter("once", FmuFallback)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="quadcosim", description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench"
@@ -45,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     _sigterm_as_interrupt()
     name = f"quadcosim {args.command}"
+    _notes_as_one_line(name)
     try:
         return int(args.handler(args) or 0)
     except USER_ERRORS as exc:

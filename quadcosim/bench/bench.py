@@ -529,6 +529,7 @@ def benchmark(
     fmu_dir: Path | None = None,
     costs_steps: int = 5000,
     native: bool = True,
+    process_args: list[str] | None = None,
 ) -> dict:
     """Run every engine `repeat` times, interleaved; medians, ratios and the side measurements."""
     from .costs import estimator_costs, estimator_only_costs
@@ -608,7 +609,7 @@ def benchmark(
     out["estimator_only_us"] = estimator_only_costs(costs_steps)
     out["bench_peak_mb"] = peak_rss_mb()
     if process:
-        runs = [run_process(scenario_path, fmu_dir=fmu_dir) for _ in range(repeat)]
+        runs = [run_process(scenario_path, process_args, fmu_dir=fmu_dir) for _ in range(repeat)]
         out["run_wall_s"] = statistics.median(r["wall_s"] for r in runs)
         out["run_rtf"] = sim / out["run_wall_s"] if sc.stop - sc.start == 80.0 else None
         out["peak_mb"] = max(r["peak_mb"] for r in runs)
@@ -685,19 +686,7 @@ def memory_growth(
 
     sc = load(scenario, fmu_dir)
     out = []
-    with tempfile.TemporaryDirectory(prefix="qc_bench_mem_") as tmp:
-        for stop in stops:
-            path = Path(tmp) / f"{scenario.stem}_{stop:g}.toml"
-            path.write_text(_with_stop(scenario.read_text(encoding="utf-8"), stop), encoding="utf-8")
-            r = run_process(path, ["--stream-only"], fmu_dir=fmu_dir)
-            out.append({"stop_s": stop, "steps": int(round((stop - sc.start) / sc.step)), **r})
+    for stop in stops:
+        r = run_process(scenario, ["--stream-only", "--stop", repr(stop)], fmu_dir=fmu_dir)
+        out.append({"stop_s": stop, "steps": int(round((stop - sc.start) / sc.step)), **r})
     return out
-
-
-def _with_stop(toml_text: str, stop: float) -> str:
-    lines = toml_text.splitlines()
-    for i, line in enumerate(lines):
-        if line.strip().startswith("stop ") or line.strip().startswith("stop="):
-            lines[i] = f"stop = {stop!r}"
-            return "\n".join(lines) + "\n"
-    raise ValueError("the scenario has no 'stop =' line")

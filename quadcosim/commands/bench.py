@@ -1,24 +1,26 @@
-"""`quadcosim bench [SCENARIO] [--json] [--stop SECONDS] [--repeat N]`: the speed benchmark (quadcosim.bench)."""
+"""`quadcosim bench [SCENARIO] [--json] [--set NAME=VALUE] [--stop SECONDS] [--repeat N] [-o FILE]`: the speed benchmark (quadcosim.bench)."""
 
 from __future__ import annotations
 
 import json
-import tempfile
 from pathlib import Path
 
 from ..cosim import scenario as S
 from ..errors import UsageError
+from ..fmus.catalog import PYTHON_KIND
 from .build import add_fmus_option
+from .options import add_out_option, add_override_options, apply_overrides, override_argv
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("bench", help="speed benchmark: our master vs a naive FMPy loop, the in-process floor and libcosim")
     p.add_argument("scenario", nargs="?", help="scenario TOML file (default: scenarios/paper.toml)")
-    p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
+    p.add_argument("--fmu-dir", type=Path, help="folder of the FMUs of the Python engines (default: build/fmus)")
     add_fmus_option(p)
-    p.add_argument("--stop", type=float, help="simulate only up to this time (s), for a quick look")
+    add_override_options(p)
     p.add_argument("--repeat", type=int, default=3, help="interleaved rounds; medians are reported (default 3)")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
+    add_out_option(p, "also write the results as JSON into this file", type=Path)
     p.add_argument("--no-libcosim", action="store_true", help="leave OSP libcosim out")
     p.add_argument("--no-process", action="store_true", help="leave out the whole-process `quadcosim run` measurement")
     p.add_argument(
@@ -31,31 +33,30 @@ def add_parser(sub) -> None:
 
 def handle(args) -> int:
     from ..bench import bench as B
+    from ..cosim.results import atomic_write_json
 
     if args.repeat < 1:
         raise UsageError(f"--repeat {args.repeat}: must be >= 1")
+    if args.out is not None and (args.out.is_dir() or args.out.suffix != ".json"):
+        raise UsageError(f"--out {args.out}: a file name ending in .json")
     path = Path(args.scenario) if args.scenario else B.PAPER
-    sc = S.load(path, args.fmu_dir, args.fmus)
+    # The Python engines' FMUs: the bench compares them with the native ones (always build/fmus-native/fmi2).
+    sc = apply_overrides(S.load(path, args.fmu_dir, args.fmus or PYTHON_KIND), args)
     plant = sc.role("plant")
     fmu_dir = args.fmu_dir or (plant.fmu.parent if plant is not None else None)
-    with tempfile.TemporaryDirectory(prefix="qc_bench_sc_") as tmp:
-        process_path = path
-        if args.stop is not None:
-            if not sc.start < args.stop:
-                raise UsageError(f"--stop {args.stop}: must be after the start time {sc.start}")
-            sc = sc.with_settings(stop=args.stop)
-            process_path = Path(tmp) / path.name
-            process_path.write_text(B._with_stop(path.read_text(encoding="utf-8"), args.stop), encoding="utf-8")
-        result = B.benchmark(
-            sc,
-            repeat=args.repeat,
-            libcosim=not args.no_libcosim,
-            process=not args.no_process,
-            scenario_path=process_path,
-            fmu_dir=fmu_dir,
-        )
-        if args.memory:
-            result["stream_only_memory"] = B.memory_growth(path, fmu_dir=fmu_dir)
+    result = B.benchmark(
+        sc,
+        repeat=args.repeat,
+        libcosim=not args.no_libcosim,
+        process=not args.no_process,
+        scenario_path=path,
+        fmu_dir=fmu_dir,
+        process_args=override_argv(args),
+    )
+    if args.memory:
+        result["stream_only_memory"] = B.memory_growth(path, fmu_dir=fmu_dir)
+    if args.out is not None:
+        atomic_write_json(args.out, result)
     if args.json:
         print(json.dumps(result, indent=2))
     else:

@@ -18,7 +18,9 @@ def add_parser(sub) -> None:
         "writes DIR/report.md, DIR/report.html, DIR/tables.json, DIR/figures/*.png and "
         "DIR/runs/<scenario>/.",
     )
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"results folder (default: {DEFAULT_OUT})")
+    from .options import add_out_option
+
+    add_out_option(p, f"results folder (default: {DEFAULT_OUT})", type=Path, default=DEFAULT_OUT)
     p.add_argument("--jobs", type=int, help="worker processes (default: the cores this process may use)")
     p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
     from .build import add_fmus_option

@@ -6,14 +6,17 @@ import sys
 from pathlib import Path
 
 from ..cosim import scenario as S
+from ..cosim.metrics import steady_windows
 from .build import add_fmus_option
+from .options import add_out_option, add_override_options, apply_overrides
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("run", help="run one scenario file")
     p.add_argument("scenario", help="scenario TOML file")
-    p.add_argument("--out", help="results folder (default: results/<scenario name>)")
-    p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: build/fmus)")
+    add_out_option(p, "results folder (default: results/<scenario name>)")
+    add_override_options(p)
+    p.add_argument("--fmu-dir", type=Path, help="folder of the built FMUs (default: that of --fmus)")
     add_fmus_option(p)
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     add_format_option(p)
@@ -41,7 +44,7 @@ def add_format_option(p) -> None:
 def handle(args) -> int:
     from ..cosim.runner import run
 
-    sc = S.load(args.scenario, args.fmu_dir, args.fmus)
+    sc = apply_overrides(S.load(args.scenario, args.fmu_dir, args.fmus), args)
     out = Path(args.out) if args.out else Path("results") / sc.name
     summary = run(sc, out, plots=not (args.no_plots or args.stream_only), keep=not args.stream_only, timeseries=args.timeseries)
     tr = summary.metrics.get("tracking", {})
@@ -50,7 +53,7 @@ def handle(args) -> int:
         f"{sc.name}: {sc.controller.model if sc.controller else ''}, {sc.algorithm}, {summary.result.rows} steps "
         f"in {summary.wall:.2f} s ({(summary.result.rows * sc.step) / max(summary.wall, 1e-9):.1f}x real time)"
     ]
-    for w in ("2-40", "42-80"):
+    for w in steady_windows({k: tuple(v) for k, v in summary.metrics.get("windows", {}).items()}):
         if w in tr:
             lines.append(
                 f"  RMSE {w} s [deg]: " + ", ".join(f"{ax} {tr[w][ax]['rmse_deg']:.3g}" for ax in ("roll", "pitch", "yaw"))

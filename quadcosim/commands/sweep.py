@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..errors import UsageError
 from .build import add_fmus_option
+from .options import add_out_option
 
 
 def add_parser(sub) -> None:
@@ -24,7 +25,7 @@ def add_parser(sub) -> None:
         help="connect to this Dask scheduler (e.g. tcp://host:8786) instead of starting a local cluster",
     )
     p.add_argument("--workers", type=int, metavar="N", help="local cluster: worker processes (default: one per core)")
-    p.add_argument("--out", metavar="DIR", help="results folder (default: results/sweeps/<sweep name>)")
+    add_out_option(p, "results folder (default: results/sweeps/<sweep name>)", metavar="DIR")
     p.add_argument("--resume", action="store_true", help="continue the sweep recorded in DIR: skip the runs already there")
     p.add_argument(
         "--fmu-dir",
