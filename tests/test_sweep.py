@@ -497,12 +497,14 @@ def test_failed_runs_are_recorded_and_the_sweep_goes_on(fmu_dir, tmp_path):
 def _sweep_process(path: Path, out: Path, fmu_dir: Path, *extra: str) -> subprocess.Popen:
     # SIGINT back to its default in the child: a test run started in the background (SIGINT ignored, as a
     # shell does for `cmd &`) would otherwise pass the ignored disposition on and Ctrl-C could not be tested.
+    # A session of its own, as a terminal's foreground job has: Ctrl-C there reaches every process of the group.
     return subprocess.Popen(
         [*QUADCOSIM, "sweep", str(path), "--out", str(out), "--fmu-dir", str(fmu_dir), "--no-progress", *extra],
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
@@ -572,17 +574,23 @@ def test_killed_worker_runs_are_retried_and_recorded_once(fmu_dir, tmp_path):
 
 
 def test_interrupt_then_resume_loses_and_repeats_nothing(fmu_dir, tmp_path):
-    """Ctrl-C after some runs: they stay recorded, nothing is left running; --resume does only the rest, each run once."""
+    """Ctrl-C at the terminal (SIGINT to the whole process group, workers included) after some runs: one line saying
+    how many runs are recorded and how to resume, no traceback from the client or a worker, exit 130; they stay
+    recorded, nothing is left running; --resume does only the rest, each run once."""
     path, out = _write(tmp_path, _runs(10, "resume")), tmp_path / "out"
     proc = _sweep_process(path, out, fmu_dir, "--workers", "1")
     try:
         _wait_for(lambda: _recorded(out) >= 3, 120, "three recorded runs")
         kids = psutil.Process(proc.pid).children(recursive=True)
-        proc.send_signal(signal.SIGINT)
+        os.killpg(proc.pid, signal.SIGINT)
         _, stderr = proc.communicate(timeout=60)
     finally:
         _stop(proc)
     assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
+    last = stderr.strip().splitlines()[-1]
+    assert last.startswith("quadcosim sweep: interrupted: ") and " of 10 runs recorded in " in last, stderr
+    assert f"quadcosim sweep {path} --out {out} --resume" in last, last
     _wait_for(
         lambda: not any(k.is_running() and k.status() != psutil.STATUS_ZOMBIE for k in kids), 20, "the cluster's processes to end"
     )

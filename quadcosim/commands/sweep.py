@@ -6,7 +6,7 @@ import os
 import sys
 from pathlib import Path
 
-from ..errors import UsageError
+from ..errors import Interrupted, UsageError
 from .build import add_fmus_option
 from .options import add_out_option
 
@@ -106,16 +106,20 @@ def handle(args) -> int:
     from ..sweeps.run import run_sweep
 
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.name
-    res = run_sweep(
-        sweep,
-        out,
-        scheduler=args.scheduler,
-        workers=args.workers,
-        resume=args.resume,
-        upload=args.upload_fmus,
-        progress=False if args.no_progress else None,
-        echo=lambda s: print(s, file=sys.stderr, flush=True),
-    )
+    try:
+        res = run_sweep(
+            sweep,
+            out,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            resume=args.resume,
+            upload=args.upload_fmus,
+            progress=False if args.no_progress else None,
+            echo=lambda s: print(s, file=sys.stderr, flush=True),
+        )
+    except Interrupted as exc:
+        again = " ".join(["quadcosim sweep", args.sweep, *(["--out", str(args.out)] if args.out else []), "--resume"])
+        raise Interrupted(f"{exc}; `{again}` runs the rest") from None
     c = res.counts
     print(
         f"{sweep.name}: ran {res.ran} run(s) in {res.wall:.1f} s; recorded {sum(c.values())} of {res.planned}: "

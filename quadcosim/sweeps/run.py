@@ -40,7 +40,7 @@ from typing import Any
 
 from ..cosim.results import FolderLock, atomic_write_json
 from ..cosim.scenario import Scenario
-from ..errors import RecordError, SweepSetupError
+from ..errors import Interrupted, RecordError, SweepSetupError
 from .child import CHILD_IN, CHILD_OUT, run_one
 from .plan import RunSpec, SweepDef
 from .record import RunRecord, columns_for
@@ -257,6 +257,19 @@ def _deferred_sigint() -> Iterator[None]:
                 raise KeyboardInterrupt
 
 
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored meanwhile (in the main thread only: elsewhere signals cannot be set)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def _resolved(sc: Scenario) -> Scenario:
     sc = copy.deepcopy(sc)
     for c in sc.components.values():
@@ -275,7 +288,10 @@ def _connect(scheduler: str | None, workers: int | None):
         except (OSError, TimeoutError) as exc:
             raise SweepSetupError(f"cannot connect to the Dask scheduler at {scheduler}: {exc}") from None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+    with _sigint_ignored():  # the workers inherit it: Ctrl-C at the terminal reaches the client alone, which stops them
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
+        )
     try:
         return Client(cluster), cluster
     except BaseException:
@@ -401,7 +417,14 @@ def run_sweep(
             note += "; a torn last row (interrupted write) was cut off and that run is done again"
         echo(f"{sweep.name}: {len(plan)} runs; {before} already recorded, {len(todo)} to run{note}")
         if todo:
-            _execute(sweep, todo, record, out_dir, scheduler, workers, upload, progress, echo)
+            try:
+                _execute(sweep, todo, record, out_dir, scheduler, workers, upload, progress, echo)
+            except KeyboardInterrupt:
+                recorded = sum(1 for r in plan if r.id in record)
+                raise Interrupted(
+                    f"{recorded} of {len(plan)} runs recorded in {out_dir / 'runs.csv'} ({recorded - before} in this "
+                    "session); no summary written"
+                ) from None
         counts = {s: 0 for s in ("ok", "failed", "error")}
         for r in plan:
             row = record.rows.get(r.id)
@@ -483,15 +506,16 @@ def _execute(
     finally:
         if bar is not None:
             bar.close()
-        pending = [f for f in futures if not f.done()]
-        if pending:
+        with _sigint_ignored():  # a second Ctrl-C must not cut the shutdown short (workers and children left behind)
+            pending = [f for f in futures if not f.done()]
+            if pending:
+                with contextlib.suppress(Exception):
+                    client.cancel(pending)
             with contextlib.suppress(Exception):
-                client.cancel(pending)
-        with contextlib.suppress(Exception):
-            client.close(timeout=10)
-        if cluster is not None:
-            with contextlib.suppress(Exception):
-                cluster.close(timeout=20)
+                client.close(timeout=10)
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close(timeout=20)
 
 
 def _finite(obj: Any) -> Any:
