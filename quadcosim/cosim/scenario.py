@@ -71,6 +71,8 @@ ANGLES = ("roll", "pitch", "yaw")
 
 @dataclass
 class ComponentDef:
+    """One FMU instance of a scenario: its name, model, FMU file, role and the parameters set on it."""
+
     name: str
     model: str
     fmu: Path
@@ -80,6 +82,10 @@ class ComponentDef:
 
 @dataclass
 class Scenario:
+    """A checked scenario: its FMUs (`components`, by instance name), their parameters, the wiring, the time grid and
+    the master algorithm. Change it through `with_parameters`, `with_settings` and `with_fmus`, which check as the
+    file is checked and return copies."""
+
     name: str
     description: str
     source: Path | None
@@ -94,13 +100,16 @@ class Scenario:
     fmus: str = PYTHON_KIND  # the implementation the model names resolve to (scenario.fmus, --fmus)
 
     def role(self, role: str) -> ComponentDef | None:
+        """The first component of `role` ("plant", "controller" or "reference"), or None."""
         return next((c for c in self.components.values() if c.role == role), None)
 
     @property
     def controller(self) -> ComponentDef | None:
+        """The controller component, or None."""
         return self.role("controller")
 
     def master(self) -> Master:
+        """The co-simulation master of this scenario (cosim.master.Master), not yet run."""
         comps = [ComponentSpec(c.name, c.fmu, c.role, dict(c.parameters)) for c in self.components.values()]
         return Master(comps, self.connections, step=self.step, start=self.start, stop=self.stop, algorithm=self.algorithm)
 
