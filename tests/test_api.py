@@ -24,7 +24,11 @@ def test_public_names_are_the_api_and_each_is_documented_and_typed() -> None:
     for name in api.__all__:
         obj = getattr(qc, name)
         assert obj is getattr(api, name) and inspect.getdoc(obj), name
-        members = [obj] if inspect.isfunction(obj) else [m for k, m in vars(obj).items() if inspect.isfunction(m) and not k.startswith("_")]
+        members = (
+            [obj]
+            if inspect.isfunction(obj)
+            else [m for k, m in vars(obj).items() if inspect.isfunction(m) and not k.startswith("_")]
+        )
         for fn in members:
             assert inspect.getdoc(fn), f"{name}.{fn.__name__}"
             sig = inspect.signature(fn)

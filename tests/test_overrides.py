@@ -64,7 +64,10 @@ def test_run_with_set_and_stop(native_dir: Path, monkeypatch, tmp_path: Path, ca
 @pytest.mark.parametrize(
     "extra, words",
     [
-        (["--set", "controller.Gama=5"], "--set: controller.Gama: AdaptiveUSDEController has no parameter 'Gama'; its parameters: Gamma"),
+        (
+            ["--set", "controller.Gama=5"],
+            "--set: controller.Gama: AdaptiveUSDEController has no parameter 'Gama'; its parameters: Gamma",
+        ),
         (["--set", "controller.Gamma=fast"], "--set: controller.Gamma: expected a number, got 'fast'"),
         (["--set", "controller.Gamma=-2"], "--set: controller.Gamma: -2.0 is outside the allowed range"),
         (["--set", "Gamma=5"], "--set: Gamma: expected 'instance.parameter' with instance one of controller, plant, reference"),

@@ -83,9 +83,7 @@ class Result:
             raise UsageError("Result.to_pandas() needs pandas: pip install pandas (the arrays are in .time and .data)") from None
         return pd.DataFrame(self.data, index=pd.Index(self.time, name="time"), columns=list(self.signals))
 
-    def plot(
-        self, *signals: str, ax: Axes | None = None, label: str | None = None, deg: bool = False, **style: Any
-    ) -> Axes:
+    def plot(self, *signals: str, ax: Axes | None = None, label: str | None = None, deg: bool = False, **style: Any) -> Axes:
         """Plot signals against time on `ax` (a new figure without one) and return the axes; `label` names this
         run in the legend (default: the scenario name), `deg` converts rad to deg. Overlay runs by passing the
         axes of the first to the second. Default signal: the three attitude errors."""

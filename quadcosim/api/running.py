@@ -40,9 +40,7 @@ def run(
     if not isinstance(scenario, Scenario):
         raise UsageError(f"run: expected a Scenario (quadcosim.load or quadcosim.scenario), got {type(scenario).__name__}")
     out_dir = Path(out) if out is not None else None
-    summary = _run(
-        scenario, out_dir, plots=bool(out_dir) if plots is None else plots, progress=progress, timeseries=timeseries
-    )
+    summary = _run(scenario, out_dir, plots=bool(out_dir) if plots is None else plots, progress=progress, timeseries=timeseries)
     res = summary.result
     rows = res.rows
     mets = summary.metrics

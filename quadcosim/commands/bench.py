@@ -1,4 +1,5 @@
-"""`quadcosim bench [SCENARIO] [--json] [--set NAME=VALUE] [--stop SECONDS] [--repeat N] [-o FILE]`: the speed benchmark (quadcosim.bench)."""
+"""`quadcosim bench [SCENARIO] [--json] [--set NAME=VALUE] [--stop SECONDS] [--repeat N] [-o FILE]`: the speed benchmark
+(quadcosim.bench)."""
 
 from __future__ import annotations
 

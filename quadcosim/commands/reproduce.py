@@ -52,6 +52,36 @@ def add_parser(sub) -> None:
     p.set_defaults(handler=handle)
 
 
+def summary_lines(t: dict, wall: float, out: Path) -> list[str]:
+    """The console summary: where the report is, the ranking in the steady windows (worst-axis RMSE, the report's
+    summary), the paper's whole-run sigma_e beside ours (which barely separates the methods), and early stops."""
+    from ..study.findings import summary_ranking
+    from ..study.reproduce import stop_span
+
+    lines = [
+        f"reproduce: {len(t['runs'])} runs, wall time {fmt(wall)} s; report in {out / 'report.md'} "
+        f"(and report.html, tables.json, figures/)",
+        "ranking in the steady windows, worst-axis RMSE [deg] (2-40 s / 42-80 s):",
+    ]
+    for k, row in enumerate(summary_ranking(t), 1):
+        lines.append(f"  {k}. {row['label']:38s} {fmt(row['rmse_2-40'])} / {fmt(row['rmse_42-80'])}")
+    lines.append("sigma_e over 0-80 s, ours [deg] (paper's printed value; the initial transient dominates it):")
+    for row in t["comparison"]:
+        ours, paper = row.get("sigma_e_deg") or {}, row.get("paper") or {}
+        cells = "  ".join(
+            f"{a} {ours.get(a, float('nan')):.4g} ({paper.get(a, float('nan')):.4g})" for a in ("roll", "pitch", "yaw")
+        )
+        lines.append(f"  {row['label']:38s} {cells}")
+    stopped = [
+        f"{n} ({stop_span(r['stop_time_s'], r.get('step_s'))})"
+        for n, r in t["runs"].items()
+        if not r.get("completed") and "crash" not in r
+    ]
+    if stopped:
+        lines.append("stopped early (reported): " + ", ".join(stopped))
+    return lines
+
+
 def handle(args) -> int:
     from ..study.reproduce import run_study
 
@@ -85,21 +115,8 @@ def handle(args) -> int:
         resume=args.resume,
         timeseries=args.timeseries,
     )
-    t = res.tables
-    lines = [
-        f"reproduce: {len(t['runs'])} runs, wall time {fmt(res.wall)} s; report in {args.out / 'report.md'} "
-        f"(and report.html, tables.json, figures/)",
-        "sigma_e over 0-80 s, ours [deg] (paper's printed value):",
-    ]
-    for row in t["comparison"]:
-        ours, paper = row.get("sigma_e_deg") or {}, row.get("paper") or {}
-        cells = "  ".join(
-            f"{a} {ours.get(a, float('nan')):.4g} ({paper.get(a, float('nan')):.4g})" for a in ("roll", "pitch", "yaw")
-        )
-        lines.append(f"  {row['label']:38s} {cells}")
-    stopped = [f"{n} (t = {r['stop_time_s']:.4g} s)" for n, r in t["runs"].items() if not r.get("completed") and "crash" not in r]
-    if stopped:
-        lines.append("stopped early (reported): " + ", ".join(stopped))
+    print("\n".join(summary_lines(res.tables, res.wall, args.out)))
+    lines = []
     if full_wall is not None:
         lines.append(
             f"--full: tuning, Monte Carlo comparison and sensitivity runs, wall time {fmt(full_wall)} s (in {args.out / 'full'})"

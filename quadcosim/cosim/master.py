@@ -223,8 +223,15 @@ class Instance:
             raise SimulationError(self.failure(fname, status), instance=self.name)
         return status
 
-    def failure(self, fname: str, status: int, t: float | None = None) -> str:
-        when = f" at t = {t:.6g} s" if t is not None else ""
+    def failure(self, fname: str, status: int, t: float | None = None, h: float | None = None) -> str:
+        """The message of a refused call: the instance, the call and its status, when, and the FMU's last log lines
+        (a step is named by both ends, as the FMU's own messages give the time it reached)."""
+        if t is None:
+            when = ""
+        elif h is not None and fname.endswith("DoStep"):
+            when = f" in the step from t = {t:.6g} s to {t + h:.6g} s"
+        else:
+            when = f" at t = {t:.6g} s"
         msgs = [m for m in self.log if f"] {self.name}:" in m]
         detail = ("; FMU log: " + " | ".join(msgs[-3:])) if msgs else ""
         code = STATUS[status] if status < len(STATUS) else status
@@ -443,10 +450,11 @@ class Wiring:
             self.wired.append(w)
         self.order = sorted(self.wired, key=lambda w: ROLE_ORDER.get(w.inst.role, 1))
 
-    def failure(self, fail: Failure, status: int, t: float | None) -> SimulationError:
-        """The error of a refused call: `fail` names the instance and the call (and the status to report, if fixed)."""
+    def failure(self, fail: Failure, status: int, t: float | None, h: float | None = None) -> SimulationError:
+        """The error of a refused call: `fail` names the instance and the call (and the status to report, if fixed);
+        its time is the communication point t (the last row recorded), its message names the step [t, t + h]."""
         name, call, reported = fail
-        return SimulationError(self.by_name[name].failure(call, status if reported is None else reported, t), t, name)
+        return SimulationError(self.by_name[name].failure(call, status if reported is None else reported, t, h), t, name)
 
 
 _MEMCPY = ctypes.CDLL(None).memcpy
@@ -646,13 +654,13 @@ class Master:
                     for fn, args, fail in before:
                         status = fn(*args)
                         if fail is not None and status > 1:
-                            raise wiring.failure(fail, status, t)
+                            raise wiring.failure(fail, status, t, h)
                     buf_t[k - k0] = t
                     buf[k - k0] = cur
                     for fn, args, fail in after:
                         status = fn(*args)
                         if fail is not None and status > 1:
-                            raise wiring.failure(fail, status, t)
+                            raise wiring.failure(fail, status, t, h)
                     if interrupted:
                         raise KeyboardInterrupt
                 record.flush(k1 - k0, k1)

@@ -62,6 +62,39 @@ def steady_windows(windows: dict[str, tuple[float, float]]) -> list[str]:
     return [n for n, (a, _) in windows.items() if n != "all" and a >= WINDOWS["2-40"][0]]
 
 
+# What each metric of metrics.json is, and its unit, by its last path part (docs/design.md section 5).
+METRIC_NAMES: dict[str, tuple[str, str]] = {
+    "sigma_e_rad": ("sigma_e of eq. (41)", "rad"),
+    "sigma_e_deg": ("sigma_e of eq. (41)", "deg"),
+    "rmse_rad": ("RMSE", "rad"),
+    "rmse_deg": ("RMSE", "deg"),
+    "iae": ("IAE", "rad s"),
+    "itae": ("ITAE", "rad s^2"),
+    "max_abs_deg": ("largest |e|", "deg"),
+    "effort": ("control effort, integral of tau^2", "N^2 m^2 s"),
+    "peak": ("peak |tau|", "N.m"),
+    "tv": ("total variation of tau", "N.m"),
+    "theta_rmse": ("RMSE of theta_hat", "1"),
+    "G1_rmse": ("RMSE of G1_hat", "rad/s^2"),
+    "theta_hat_end": ("theta_hat at the end", "1"),
+    "theta_true_end": ("theta_true at the end", "1"),
+}
+
+
+def metric_label(path: str) -> str:
+    """A metric path of metrics.json as words and its unit: "tracking.2-40.roll.rmse_deg" -> "RMSE, roll, 2-40 s [deg]"."""
+    parts = path.split(".")
+    if len(parts) != 4:
+        return path
+    _, window, middle, leaf = parts
+    where = f"{window} s" if window != "all" else "whole run"
+    if leaf in METRIC_NAMES:  # tracking and effort: the quantity is the leaf
+        name, unit = METRIC_NAMES[leaf]
+        return f"{name}, {middle.replace('_', ' ') if middle != 'total' else 'all axes'}, {where} [{unit}]"
+    name, unit = METRIC_NAMES.get(middle, (middle, ""))
+    return f"{name}, {leaf}, {where}" + (f" [{unit}]" if unit else "")
+
+
 @dataclass
 class SignalMap:
     """Column indices of the signals the metrics need."""

@@ -1,6 +1,7 @@
-"""Figures of a run (PNG, 200 dpi): attitude tracking, tracking errors, torques, theta_hat vs truth, G1_hat vs truth;
-`figures_in_two` draws them in two processes. Also the figures' common style (print sizes, legends of at least 9 pt),
-the labels in mathtext with the time-series column they show (`label`), and the 40 s inertia-switch marker."""
+"""Figures of a run (PNG, 200 dpi, legends beside the data): attitude tracking, tracking errors, torques, theta_hat
+vs truth, G1_hat vs truth; `figures_in_two` draws them in two processes. Also the figures' common style (print sizes,
+legends of at least 9 pt), the labels in mathtext with the time-series column they show (`label`), the 40 s
+inertia-switch marker above the axes and `legends_outside`."""
 
 from __future__ import annotations
 
@@ -30,8 +31,10 @@ STYLE = {
     "axes.labelsize": 10,
     "xtick.labelsize": 9,
     "ytick.labelsize": 9,
+    "axes.titlepad": 14,  # room above the axes for the inertia-switch label, below the title
     "svg.hashsalt": "quadcosim",  # reproducible SVG ids
     "svg.fonttype": "none",
+    "pdf.fonttype": 42,  # TrueType in the PDF: the text stays text for a journal's checks
 }
 matplotlib.rcParams.update(STYLE)
 
@@ -65,7 +68,8 @@ def switch_time(t: np.ndarray, theta_true: np.ndarray | None) -> float | None:
 
 
 def mark_switch(ax, at: float | None, text: bool = True) -> None:
-    """A thin vertical line at the inertia switch `at` (none without one), labelled when `text`."""
+    """A thin vertical line at the inertia switch `at` (none without one), labelled when `text`: the label sits
+    above the axes, in the room the title's padding leaves, never on the curves."""
     if at is None:
         return
     ax.axvline(at, color="0.4", lw=0.6, ls="-", zorder=0)
@@ -74,11 +78,40 @@ def mark_switch(ax, at: float | None, text: bool = True) -> None:
             "inertia switch",
             (at, 1.0),
             xycoords=("data", "axes fraction"),
-            xytext=(-3, -10),
+            xytext=(2, 1.5),
             textcoords="offset points",
             fontsize=8,
-            ha="right",
+            ha="left",
+            va="bottom",
+            annotation_clip=False,
         )
+
+
+def legends_outside(fig) -> None:
+    """Every legend of `fig` moved beside the data: the legends of a row of axes merged into one, to the right of
+    the row's rightmost axes; a figure legend to the right of the figure. Saved with bbox_inches="tight"."""
+    main = [a for a in fig.axes if a.get_subplotspec() is not None]
+    rows: dict[float, list] = {}
+    for a in main:
+        rows.setdefault(round(a.get_position().y0, 3), []).append(a)
+    for row in rows.values():
+        handles, labels = [], []
+        for a in row:
+            leg = a.get_legend()
+            if leg is None:
+                continue
+            for h, lab in zip(leg.legend_handles, [x.get_text() for x in leg.get_texts()], strict=True):
+                if lab not in labels:
+                    handles.append(h)
+                    labels.append(lab)
+            leg.remove()
+        if handles:
+            right = max(row, key=lambda a: a.get_position().x1)
+            right.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, frameon=False)
+    for leg in list(fig.legends):
+        leg.set_bbox_to_anchor((1.0, 0.5), transform=fig.transFigure)
+        leg._loc = 6  # center left: beside the figure, never over an axes
+        leg.set_ncols(1)
 
 
 def _decimate(n: int) -> slice:
@@ -86,8 +119,9 @@ def _decimate(n: int) -> slice:
 
 
 def _save(fig, path: Path) -> None:
+    legends_outside(fig)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None}, bbox_inches="tight")
     plt.close(fig)
     atomic_write_bytes(path, buf.getvalue())
 
@@ -177,7 +211,7 @@ def _errors(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
     fig, axs = _three_axes()
     for i, ax in enumerate(axs):
         ax.plot(t, np.degrees(d[:, sm.angle[i]] - d[:, sm.ref[i]]), lw=0.8)
-        ax.set_ylabel(label("e", i, "deg"), fontsize=8)
+        ax.set_ylabel(label("e", i, "deg"))
         steady = t >= 2.0
         if steady.any():
             lim = np.abs(np.degrees(d[steady, sm.angle[i]] - d[steady, sm.ref[i]])).max()
@@ -185,10 +219,8 @@ def _errors(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
             inset.plot(t[steady], np.degrees(d[steady, sm.angle[i]] - d[steady, sm.ref[i]]), lw=0.6)
             inset.set_ylim(-1.1 * lim, 1.1 * lim)
             inset.tick_params(labelsize=8)
-            inset.set_ylabel("[deg]", fontsize=8)
-            inset.set_xlabel("t [s]", fontsize=8, labelpad=0)
             mark_switch(inset, _switch(t, d, sm), text=False)
-    _finish(axs, f"{title}: attitude tracking errors (inset: t >= 2 s)", at=_switch(t, d, sm))
+    _finish(axs, f"{title}: attitude tracking errors (inset: t >= 2 s, the same unit)", at=_switch(t, d, sm))
     return fig
 
 
@@ -196,7 +228,7 @@ def _torques(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller
     fig, axs = _three_axes()
     for i, ax in enumerate(axs):
         ax.plot(t, d[:, sm.tau[i]], lw=0.8)
-        ax.set_ylabel(label("tau", i, "N m"), fontsize=8)
+        ax.set_ylabel(label("tau", i, "N.m"))
     _finish(axs, f"{title}: control torques", at=_switch(t, d, sm))
     return fig
 

@@ -125,8 +125,13 @@ def _file_sink(out_dir: Path | None, keep_rows: int, draw: bool, fmt: str = DEFA
     return ForkedSink(file, keep_rows=keep_rows, preload=("quadcosim.cosim.plots",) if draw else ())
 
 
-def _progress_bar(sc: Scenario, n: int, progress: bool | None) -> tuple[Callable[[int], None] | None, Any]:
-    """(callback for the master, the bar to close) for a progress bar on a terminal; (None, None) without one."""
+def _progress_bar(
+    sc: Scenario, n: int, progress: bool | None | Callable[[int], None]
+) -> tuple[Callable[[int], None] | None, Any]:
+    """(callback for the master, the bar to close) for a progress bar on a terminal; (None, None) without one; a
+    callable `progress` is the callback itself (it gets the number of steps done)."""
+    if callable(progress):
+        return progress, None
     if progress is None:
         progress = sys.stderr.isatty()
     if not progress:
@@ -148,12 +153,13 @@ def run(
     out_dir: Path | None = None,
     *,
     plots: bool = True,
-    progress: bool | None = None,
+    progress: bool | None | Callable[[int], None] = None,
     keep: bool = True,
     timeseries: str = DEFAULT_FORMAT,
 ) -> RunSummary:
     """Run `sc`; with `out_dir`, write the time series (format `timeseries`, one of sink.FORMATS), metrics.json
-    (+ figures) into a fresh sibling folder that replaces `out_dir` as a whole at the end
+    (+ figures) into a fresh sibling folder (progress: a bar on a terminal, True/False to force it, or a callback
+    given the steps done) that replaces `out_dir` as a whole at the end
     (cosim.results.ResultFolder): never a mix of two runs."""
     fmt = timeseries_format(timeseries, "timeseries")
     master = sc.master()
@@ -206,7 +212,7 @@ def _run(
     folder: ResultFolder | None,
     out_dir: Path | None,
     plots: bool,
-    progress: bool | None,
+    progress: bool | None | Callable[[int], None],
     keep: bool,
     fmt: str = DEFAULT_FORMAT,
 ) -> RunSummary:
@@ -238,6 +244,11 @@ def _run(
             mets["timeseries"] = {"file": f.file, "format": f.key, "description": f.description}
             mets["provenance"] = provenance({c.name: c.fmu for c in sc.components.values()})
         if file is not None and folder is not None:
+            if bar is not None:  # the bar stays while the files are written, saying so
+                bar.set_description(
+                    f"{sc.name}: writing {timeseries_format(fmt).file}, metrics.json" + (", figures" if draw else "")
+                )
+                bar.refresh()
             _write_files(sc, folder.path, file, result, draw, mets)
             file = None
             folder.commit({"scenario": sc.name, "identity": run_identity(sc), "completed": result.error is None})

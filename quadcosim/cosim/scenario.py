@@ -163,7 +163,9 @@ class Scenario:
                 continue
             path = Path(fmu_dir) / f"{comp.model}.fmu"
             if not path.is_file():
-                raise ScenarioError(where, f"components.{comp.name}.fmu", f"{path} not found; build the FMUs first: python build_fmu.py")
+                raise ScenarioError(
+                    where, f"components.{comp.name}.fmu", f"{path} not found; build the FMUs first: python build_fmu.py"
+                )
             comp.fmu = path
             _check_parameters(where, f"components.{comp.name}.parameters", comp, dict(comp.parameters))
         return new

@@ -14,7 +14,7 @@ import numpy as np
 from fmu_src.control.controllers import CONTROLLERS, PAPER_METHOD
 
 from ..cosim.metrics import VEC
-from ..cosim.plots import ANGLE, label, mark_switch, switch_time
+from ..cosim.plots import ANGLE, label, legends_outside, mark_switch, switch_time
 from ..cosim.results import atomic_write_bytes
 from .format import count, fmt, outcome
 from .runs import DELAY_RUNS, PAPER, comparison_scenario
@@ -33,16 +33,18 @@ def _plt():
 
 def _render(fig, fmt: str, dpi: int) -> bytes:
     buf = io.BytesIO()
-    meta = {"Date": None} if fmt == "svg" else {"Software": None}
-    fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
+    meta = {"Date": None} if fmt == "svg" else {"CreationDate": None} if fmt == "pdf" else {"Software": None}
+    fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta, bbox_inches="tight")
     return buf.getvalue()
 
 
 def _save(fig, path: Path) -> bytes:
-    """`path` (PNG, 300 dpi) and the same name .svg; returns a 100-dpi PNG preview."""
+    """`path` (PNG, 300 dpi) and the same name .svg and .pdf, legends beside the data; returns a 100-dpi PNG preview."""
     try:
+        legends_outside(fig)
         atomic_write_bytes(path, _render(fig, "png", PRINT_DPI))
         atomic_write_bytes(path.with_suffix(".svg"), _render(fig, "svg", PRINT_DPI))
+        atomic_write_bytes(path.with_suffix(".pdf"), _render(fig, "pdf", PRINT_DPI))
         return _render(fig, "png", PREVIEW_DPI)
     finally:
         _plt().close(fig)
@@ -61,17 +63,24 @@ def _absmax_blocks(y: np.ndarray) -> np.ndarray:
     return np.repeat(m, 2, axis=0)
 
 
-def figures(fig_dir: Path, tables: dict, traces: Traces, previews: dict[str, bytes] | None = None) -> dict[str, dict]:
-    """Write the study figures; return {key: {"file": PNG, "vector": SVG, "caption": text}} for those written
-    (`previews`, if given, receives each figure's 100-dpi PNG by its file)."""
+def figures(
+    fig_dir: Path,
+    tables: dict,
+    traces: Traces,
+    previews: dict[str, bytes] | None = None,
+    say: Callable[[str], None] = lambda msg: None,
+) -> dict[str, dict]:
+    """Write the study figures; return {key: {"file": PNG, "vector": SVG, "pdf": PDF, "caption": text}} for those
+    written (`previews`, if given, receives each figure's 100-dpi PNG by its file; `say` is told each figure)."""
     plt = _plt()
     runs = tables["runs"]
     made: dict[str, dict] = {}
 
     def save(key: str, fig, caption: str) -> None:
+        say(f"writing figures/{key} (.png, .svg, .pdf)")
         name = f"{key}.png"
         preview = _save(fig, fig_dir / name)
-        made[key] = {"file": f"figures/{name}", "vector": f"figures/{key}.svg", "caption": caption}
+        made[key] = {"file": f"figures/{name}", "vector": f"figures/{key}.svg", "pdf": f"figures/{key}.pdf", "caption": caption}
         if previews is not None:
             previews[made[key]["file"]] = preview
 
@@ -177,10 +186,10 @@ def _fig04_errors(plt, paper: dict):
     fig, axs = plt.subplots(3, 2, figsize=(7.2, 6.0), sharex="col")
     for i in range(3):
         axs[i, 0].plot(paper["head_t"], np.degrees(paper["head_e"][:, i]), lw=1)
-        axs[i, 0].set_ylabel(label("e", i, "deg"), fontsize=8)
+        axs[i, 0].set_ylabel(label("e", i, "deg"))
         e = np.degrees(paper["e"][:, i])
         axs[i, 1].plot(t, e, lw=0.6)
-        axs[i, 1].set_ylabel("[deg]")
+        axs[i, 1].set_ylabel(label("e", i, "deg"))
         late = t >= 2.0
         if late.any():
             lim = 1.1 * float(np.abs(e[late]).max()) or 1e-9
@@ -256,7 +265,7 @@ def _fig08_10_g1_hat(plt, paper: dict):
     axs[0, 1].set_title("|difference| (block maxima)")
     axs[-1, 0].set_xlabel("time t [s]")
     axs[-1, 1].set_xlabel("time t [s]")
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.tight_layout()
     return fig
 
 
@@ -296,8 +305,8 @@ def gamma(plt, save: Save, runs: dict, gam: list[tuple[str, dict]]) -> None:
             axs[i, 0].plot(tr["head_t"], tr["head_tau"][:, i], ls=ls, lw=0.9, label=lab)
             late = tr["t"] >= 2.0
             axs[i, 1].plot(tr["t"][late], tr["tau"][late, i], lw=0.6, label=lab, alpha=0.8)
-        axs[i, 0].set_ylabel(label("tau", i, "N m"), fontsize=8)
-        axs[i, 1].set_ylabel("[N m]")
+        axs[i, 0].set_ylabel(label("tau", i, "N.m"))
+        axs[i, 1].set_ylabel(label("tau", i, "N.m"))
     _switch_all(axs[:, 1], _at(gam[0][1]))
     axs[0, 0].legend(loc="upper right", fontsize=9)
     axs[0, 0].set_title("0-2 s (full resolution)")
@@ -351,7 +360,7 @@ def _tracking_errors(plt, tr: dict, title: str):
         if late.any():
             lim = 1.1 * float(np.abs(e[late]).max()) or 1e-9
             b.set_ylim(-lim, lim)
-        b.set_ylabel(label("e", i, "deg"), fontsize=8)
+        b.set_ylabel(label("e", i, "deg"))
     _switch_all(axs, _at(tr))
     axs[0, 0].legend(loc="upper right", fontsize=9)
     axs[0, 0].set_title(f"{title}: attitude tracking")
@@ -384,8 +393,8 @@ def comparison(plt, save: Save, runs: dict, comp: list[tuple[str, dict]], n_cont
             axs[i, 0].plot(tr["head_t"], tr["head_tau"][:, i], lw=0.8)
             late = tr["t"] >= 2.0
             axs[i, 1].plot(tr["t"][late], tr["tau"][late, i], lw=0.6)
-            axs[i, 0].set_ylabel(label("tau", i, "N m"), fontsize=8)
-            axs[i, 1].set_ylabel("[N m]")
+            axs[i, 0].set_ylabel(label("tau", i, "N.m"))
+            axs[i, 1].set_ylabel(label("tau", i, "N.m"))
         _switch_all(axs[:, 1], _at(tr))
         axs[0, 0].set_title("0-2 s (full resolution)")
         axs[0, 1].set_title("2-80 s (min/max envelope)")
@@ -433,13 +442,13 @@ def head_panel(plt, save: Save, runs: dict, traces: Traces, names: list[str], ke
                 axs[i].plot(ht, tr["head_theta_hat"][:, i], **style)
         axs[2].plot(ht, np.degrees(tr["head_e"][:, 0]), **style)
         axs[3].semilogy(ht, np.maximum(np.abs(tr["head_tau"]).max(axis=1), 1e-6), **style)
-    axs[0].set_ylabel(label("theta_hat", 0, "1"), fontsize=8)
-    axs[1].set_ylabel(label("theta_hat", 1, "1"), fontsize=8)
+    axs[0].set_ylabel(label("theta_hat", 0, "1"))
+    axs[1].set_ylabel(label("theta_hat", 1, "1"))
     for a in axs[:2]:
         a.axhline(-1.0, color="r", lw=0.6, ls=":")
     axs[2].set_ylabel(label("e", 0, "deg"), fontsize=8)
     axs[2].set_ylim(-60, 60)
-    axs[3].set_ylabel(r"$\max_i |\tau_i|$ [N m]")
+    axs[3].set_ylabel(r"$\max_i |\tau_i|$ [N.m]")
     axs[0].legend(loc="best", fontsize=9)
     axs[0].set_title(title)
     axs[-1].set_xlabel("time t [s]")

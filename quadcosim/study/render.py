@@ -11,12 +11,14 @@ import base64
 import html
 import os
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 from fmu_src.control.controllers import CONTROLLERS, DW
 
 from ..cosim.metrics import AXES, VEC
 from ..cosim.results import atomic_write_bytes
+from ..fmus.catalog import PROJECT
 from .figures import figures
 from .findings import findings, headlines, summary_ranking
 from .format import FORMAT_NOTE, count, fmt, outcome, printed, table
@@ -339,12 +341,13 @@ def markdown(tables: dict, figs: dict[str, dict], out_dir: Path) -> str:
     parts.extend(sweeps_section(tables, out_dir))
     parts.append("## Figures")
     parts.append(
-        "Each figure as PNG (300 dpi) and as vector graphics (SVG) beside it in `figures/`; the symbols in the figures "
+        "Each figure as PNG (300 dpi) and as vector graphics (SVG, PDF) beside it in `figures/`; the symbols in the figures "
         "name the columns of the time series (e.g. theta_hat_x is the column `controller.theta_hat_x`)."
     )
     for key, f in figs.items():
-        vector = f" ([vector]({f['vector']}))" if f.get("vector") else ""
-        parts.append(f"![{key}]({f['file']})\n\n*{f['caption']}*{vector}")
+        files = [f"[{kind}]({f[k]})" for kind, k in (("SVG", "vector"), ("PDF", "pdf")) if f.get(k)]
+        caption = f["caption"].replace("*", "\\*")  # column patterns such as reference.*_ref keep their star
+        parts.append(f"![{key}]({f['file']})\n\n*{caption}*" + (f" ({', '.join(files)})" if files else ""))
     parts.append("## Runs")
     rows = []
     for n, r in runs.items():
@@ -362,7 +365,18 @@ def markdown(tables: dict, figs: dict[str, dict], out_dir: Path) -> str:
         )
     parts.append("## Provenance")
     parts.extend(provenance_section(tables))
-    return "\n\n".join(parts) + "\n"
+    return link_docs("\n\n".join(parts) + "\n", out_dir)
+
+
+def link_docs(md: str, out_dir: Path) -> str:
+    """Each plain mention of one of the project's pages (`docs/design.md`) as a link relative to the report, where the
+    page exists (a checkout); elsewhere left as text."""
+
+    def link(m: re.Match) -> str:
+        page = PROJECT / m.group(0)
+        return f"[{m.group(0)}]({os.path.relpath(page, out_dir.resolve())})" if page.is_file() else m.group(0)
+
+    return re.sub(r"(?<![\[(/`\w])docs/[a-z_]+\.md(?![\]`])", link, md)
 
 
 # -- Markdown to HTML (the subset the report uses) -------------------------------------------------------------
@@ -375,11 +389,11 @@ def _inline(text: str) -> str:
         if p.startswith("`") and p.endswith("`") and len(p) >= 2:
             out.append(f"<code>{html.escape(p[1:-1])}</code>")
         else:
-            s = html.escape(p, quote=False)
+            s = html.escape(p, quote=False).replace("\\*", "\0")  # an escaped star is a star, not emphasis
             s = re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", s)
             s = re.sub(r"(?<![\w*])\*([^*]+)\*(?![\w*])", r"<em>\1</em>", s)
             s = re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', s)
-            out.append(s)
+            out.append(s.replace("\0", "*"))
     return "".join(out)
 
 
@@ -497,11 +511,13 @@ def to_html(md: str, base: Path, title: str = "Reproduction study", previews: di
     )
 
 
-def write(out: Path, tables: dict, traces: dict[str, dict]) -> dict[str, dict]:
-    """Figures into out/figures, then out/report.md and out/report.html; records the figures in `tables`."""
+def write(out: Path, tables: dict, traces: dict[str, dict], say: Callable[[str], None] = lambda msg: None) -> dict[str, dict]:
+    """Figures into out/figures, then out/report.md and out/report.html; records the figures in `tables`; `say` is
+    told each file as it is written."""
     previews: dict[str, bytes] = {}
-    figs = figures(out / "figures", tables, traces, previews)
+    figs = figures(out / "figures", tables, traces, previews, say)
     tables["figures"] = figs
+    say("writing report.md and report.html")
     md = markdown(tables, figs, out)
     atomic_write_bytes(out / "report.md", md.encode("utf-8"))
     atomic_write_bytes(out / "report.html", to_html(md, out, previews=previews).encode("utf-8"))

@@ -67,8 +67,9 @@ def find_sweeps(dirs: list[Path] | None) -> list[dict]:
 # -- worker side -------------------------------------------------------------------------------------------
 
 
-def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFAULT_FORMAT) -> dict:
-    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run; return its metrics, log and traces."""
+def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFAULT_FORMAT, slot: int | None = None) -> dict:
+    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run; return its metrics, log and traces (the
+    steps done go to the shared progress counters, slot `slot`, for the main process's bar)."""
     from ..cosim.runner import run
 
     t0 = time.perf_counter()
@@ -79,7 +80,7 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
         name = sc.name
         out = Path(out_dir)
         # the folder is replaced as a whole: no stale figure
-        summary = run(sc, out, plots=True, progress=False, timeseries=timeseries)
+        summary = run(sc, out, plots=True, progress=_counter(slot), timeseries=timeseries)
         res = summary.result
         params = effective_parameters(sc)
         events, traces = ({}, {"t": [], "head_t": []})
@@ -180,10 +181,29 @@ def _worker_term(signum: int, frame: object) -> None:
     os._exit(130)
 
 
-def _worker_init() -> None:
+_STEPS: list = []  # in a worker: the shared array of steps done per run (the main process reads it for its bar)
+
+
+def _counter(slot: int | None) -> Callable[[int], None] | bool:
+    """The master's progress callback writing the steps done into the shared slot; False without counters."""
+    if slot is None or not _STEPS:
+        return False
+    steps = _STEPS[0]
+
+    def done(k: int) -> None:
+        steps[slot] = k
+
+    return done
+
+
+def _worker_init(steps=None) -> None:
     """Worker processes: Ctrl-C at the terminal reaches the whole group, but the main process decides (it
-    terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed)."""
+    terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed). `steps`: the shared
+    counters of steps done, one per run."""
     import signal
+
+    if steps is not None:
+        _STEPS[:] = [steps]
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_term)
@@ -255,29 +275,45 @@ class StudyResult:
     wall: float
 
 
-def _progress(total: int, enabled: bool) -> tuple[Callable[..., None], Callable[[], None]]:
-    """(note(msg, counted=True), close): a bar or `[k/total]` lines counting the runs; an uncounted note has no number."""
-    if enabled:
-        from tqdm import tqdm
+class _Progress:
+    """The study's progress: on a terminal one bar counting the steps of every run (the running ones as they go),
+    else one `[k/N]` line per finished run; `note(msg)` prints a line above the bar (counted: a run finished)."""
 
-        bar = tqdm(total=total, unit="run", desc="reproduce", leave=False)
+    def __init__(self, runs: int, steps: list[int], enabled: bool) -> None:
+        self.runs, self.steps, self.finished = runs, steps, 0
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
 
-        def note(msg: str, counted: bool = True) -> None:
-            if counted:
-                bar.update(1)
-            bar.write(msg, file=sys.stderr)
+            self.bar = tqdm(total=sum(steps), unit="step", unit_scale=True, desc="reproduce", leave=False, mininterval=0.5)
+            self.bar.set_postfix_str(f"0/{runs} runs")
 
-        return note, bar.close
-    done = [0]
-
-    def note(msg: str, counted: bool = True) -> None:
-        if not counted:
+    def note(self, msg: str, counted: bool = True) -> None:
+        if counted:
+            self.finished += 1
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"{self.finished}/{self.runs} runs", refresh=False)
+            self.bar.write(msg, file=sys.stderr)
+        elif counted:
+            print(f"[{self.finished}/{self.runs}] {msg}", file=sys.stderr, flush=True)
+        else:
             print(f"      {msg}", file=sys.stderr, flush=True)
-            return
-        done[0] += 1
-        print(f"[{done[0]}/{total}] {msg}", file=sys.stderr, flush=True)
 
-    return note, lambda: None
+    def update(self, done: int) -> None:
+        if self.bar is not None:
+            self.bar.update(max(0, min(done, self.bar.total) - self.bar.n))
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def stop_span(t: float | None, h: float | None) -> str:
+    """When a run stopped, as the FMU's log says it: in the step from t to t + h (the FMU names the time it reached)."""
+    if t is None:
+        return "before its first step"
+    return f"in the step from t = {t:.6g} s to {t + h:.6g} s" if h else f"at t = {t:.6g} s"
 
 
 def _study_fmus(paths: dict) -> dict[str, Path]:
@@ -305,6 +341,8 @@ def run_study(
     t_start = time.perf_counter()
     scenario_dir = scenario_dir or scenario_dir_default()
     paths = {}
+    if progress is not False:
+        _say(f"reproduce: checking the {len(study)} scenario files of the study in {scenario_dir}")
     for entry in study:  # validate everything before any run starts: a bad file costs nothing
         p = scenario_dir / f"{entry.scenario}.toml"
         sc = S.load(p, fmu_dir)
@@ -337,25 +375,35 @@ def _run_study(
         jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if progress is None:
         progress = sys.stderr.isatty()
-    note, close = _progress(len(study), progress)  # the runs; the delay check is noted without a number
-    results: dict[str, dict] = {}
-    check: dict = {}
     # Long runs first; the short ones (expected to stop early) and the in-process check fill in.
     order = sorted(study, key=lambda e: e.expect != "complete")
+    slot = {e.scenario: i for i, e in enumerate(order)}
+    n_steps = [round((paths[e.scenario][1].stop - paths[e.scenario][1].start) / paths[e.scenario][1].step) for e in order]
     ctx = get_context("spawn")
+    steps = ctx.RawArray("q", len(order))  # steps done per run, written by the workers
+    bar = _Progress(len(study), n_steps, progress)  # the runs; the delay check is noted without a number
+    note, close = bar.note, bar.close
+    results: dict[str, dict] = {}
+    check: dict = {}
     reuse = completed_runs(out, paths) if resume else set()
     finished: set[str] = set()
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1, initializer=_worker_init)
+    pool = ProcessPoolExecutor(
+        max_workers=jobs, mp_context=ctx, max_tasks_per_child=1, initializer=_worker_init, initargs=(steps,)
+    )
     futures: dict[Future, str] = {}
     try:
         for e in order:
             p, sc = paths[e.scenario]
-            job = load_one if e.scenario in reuse else partial(run_one, timeseries=timeseries)
+            job = load_one if e.scenario in reuse else partial(run_one, timeseries=timeseries, slot=slot[e.scenario])
             futures[pool.submit(job, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))] = e.scenario
         futures[pool.submit(delay_check)] = ""
         pending = set(futures)
         while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            for f in done:
+                if futures[f]:  # a run ended (completed, stopped early, read back or crashed): all its steps are done
+                    steps[slot[futures[f]]] = n_steps[slot[futures[f]]]
+            bar.update(sum(steps))
             for f in done:
                 key = futures[f]
                 res = f.result()
@@ -365,7 +413,7 @@ def _run_study(
                     continue
                 if "missing" in res:  # a resumed folder that cannot be read back: run it again
                     p, sc = paths[key]
-                    rerun = partial(run_one, timeseries=timeseries)
+                    rerun = partial(run_one, timeseries=timeseries, slot=slot[key])
                     retry = pool.submit(rerun, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))
                     futures[retry] = key
                     pending.add(retry)
@@ -376,7 +424,7 @@ def _run_study(
                     note(f"{key}: CRASHED: {res['crash']}")
                 else:
                     m = res["metrics"]
-                    state = "completed" if m["completed"] else f"stopped at t = {res['stop_time']:.4g} s"
+                    state = "completed" if m["completed"] else f"stopped {stop_span(res['stop_time'], m['scenario']['step'])}"
                     how = "kept from the previous run" if res.get("resumed") else f"{res['wall']:.1f} s"
                     note(f"{key}: {state} ({m['rows']} steps, {how})")
         pool.shutdown(wait=True)
@@ -387,11 +435,13 @@ def _run_study(
     finally:
         close()
         pool.shutdown(wait=False, cancel_futures=True)
+    say = _say if progress is not False else (lambda msg: None)
+    say("measuring each controller's compute cost (quadcosim.bench.costs)")
     costs = controller_costs()
     tables = build_tables(study, paths, results, check, costs, find_sweeps(sweeps), time.perf_counter() - t_start)
     tables |= full_tables(out)  # the tuning and sensitivity tables of `reproduce --full` (study/full.py), if run
     traces = {k: v.get("traces", {}) for k, v in results.items()}
-    _write_report(out, tables, traces, t_start)
+    _write_report(out, tables, traces, t_start, say)
     crashed = [k for k, v in results.items() if "crash" in v]
     return StudyResult(tables, traces, out, crashed, tables["wall_time_s"])
 
@@ -400,7 +450,14 @@ def _run_study(
 REPORT_FILES = ("figures", "report.html", "report.md", "tables.json")
 
 
-def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: float) -> None:
+def _say(msg: str) -> None:
+    """One line of the writing phase on stderr, indented under the runs' lines."""
+    print(f"      {msg}", file=sys.stderr, flush=True)
+
+
+def _write_report(
+    out: Path, tables: dict, traces: dict[str, dict], t_start: float, say: Callable[[str], None] = lambda msg: None
+) -> None:
     """The figures, report.md, report.html and tables.json written into a sibling `<out>.tmp-<pid>-<random>/` (same
     folder depth: the report's relative links hold), then moved into `out`: the old set removed first (tables.json
     first of all), the new one moved in with tables.json last. A kill in between leaves a set without tables.json,
@@ -412,7 +469,8 @@ def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: flo
     stage = out.with_name(f"{out.name}.tmp-{os.getpid()}-{secrets.token_hex(8)}")
     stage.mkdir()
     try:
-        write(stage, tables, traces)
+        write(stage, tables, traces, say)
+        say(f"writing {out / 'tables.json'} and moving the report into {out}")
         atomic_write_json(stage / "tables.json", tables)
         for name in reversed(REPORT_FILES):  # tables.json first
             _rmtree(out / name)
@@ -452,6 +510,7 @@ def build_tables(
             "expect": e.expect,
             "controller": sc.controller.model,
             "algorithm": sc.algorithm,
+            "step_s": sc.step,
             "file": f"scenarios/{e.scenario}.toml",
             "overrides": dict(sc.controller.parameters),
             "paper_table": sc.paper_table,

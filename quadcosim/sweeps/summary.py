@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..cosim import metrics as M
 from ..cosim.results import atomic_write_bytes, atomic_write_json
 from .plan import RunSpec, SweepDef
 from .record import parse_float
@@ -205,7 +206,7 @@ def _box_plot(summary: dict[str, Any], sweep: SweepDef, rows: dict[str, dict[str
         if lo > 0 and hi / lo > 50:
             ax.set_yscale("log")
     ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
-    ax.set_ylabel(metric)
+    ax.set_ylabel(M.metric_label(metric))
     ax.set_title(f"{sweep.name}: {metric}", fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
     png = _png(fig)
@@ -213,25 +214,53 @@ def _box_plot(summary: dict[str, Any], sweep: SweepDef, rows: dict[str, dict[str
     return png
 
 
+# Below this spread (max - min) / min, a colour scale from min to max would paint near-equal values dark and bright.
+SMALL_SPREAD = 0.05
+
+
+def colour_scale(values: np.ndarray) -> tuple[Any, str]:
+    """The heat map's colour norm and the words that say its range: logarithmic over more than a factor 50, from
+    zero when the values differ by less than SMALL_SPREAD (so that near-equal cells look near-equal), else linear
+    from the smallest to the largest."""
+    from matplotlib.colors import LogNorm, Normalize
+
+    if not values.size:
+        return None, "no value"
+    lo, hi = float(values.min()), float(values.max())
+    if lo > 0 and hi / lo > 50:
+        return LogNorm(lo, hi), f"log scale, {lo:.3g} to {hi:.3g}"
+    if lo > 0 and (hi - lo) / lo < SMALL_SPREAD:
+        return Normalize(0.0, hi), f"scale from 0; the values span {lo:.4g} to {hi:.4g} ({100 * (hi - lo) / lo:.2g} %)"
+    return Normalize(lo, hi), f"linear, {lo:.3g} to {hi:.3g}"
+
+
+def _parameter_label(key: str, sweep: SweepDef) -> str:
+    """A varied key with its unit from the FMU's modelDescription ("controller.k [s]"; an inertia scale is [1])."""
+    from ..cosim.scenario import _variables
+
+    inst, _, name = key.partition(".")
+    comp = sweep.base.components.get(inst)
+    var = _variables(comp.fmu).get(name) if comp is not None else None
+    unit = "1" if key.startswith("inertia_scale_") else (var.unit if var is not None else None)
+    return f"{key} [{unit}]" if unit else key
+
+
 def _heat_map(h: dict[str, Any], sweep: SweepDef) -> bytes:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import LogNorm
 
     z = np.array([[math.nan if v is None else v for v in row] for row in h["median"]], dtype=float)
     fig, ax = plt.subplots(figsize=(1.1 * len(h["x_values"]) + 2.5, 0.8 * len(h["y_values"]) + 2))
     finite = z[np.isfinite(z)]
-    norm = None
-    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 50:
-        norm = LogNorm(finite.min(), finite.max())
+    norm, scale = colour_scale(finite)
     im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis", norm=norm)
-    fig.colorbar(im, ax=ax, label=f"median {h['metric']}")
+    fig.colorbar(im, ax=ax, label=f"median {M.metric_label(h['metric'])}\n{scale}")
     ax.set_xticks(range(len(h["x_values"])), [f"{v:g}" for v in h["x_values"]])
     ax.set_yticks(range(len(h["y_values"])), [f"{v:g}" for v in h["y_values"]])
-    ax.set_xlabel(h["x"])
-    ax.set_ylabel(h["y"])
+    ax.set_xlabel(_parameter_label(h["x"], sweep))
+    ax.set_ylabel(_parameter_label(h["y"], sweep))
     for j in range(z.shape[0]):
         for i in range(z.shape[1]):
             text = "stopped" if not np.isfinite(z[j, i]) else f"{z[j, i]:.3g}"
