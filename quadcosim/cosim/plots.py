@@ -44,7 +44,8 @@ AXIS_SUB = (r"\phi", r"\theta", r"\psi")
 
 
 def label(quantity: str, i: int, unit: str = "") -> str:
-    """An axis or legend label: the symbol in mathtext, the time-series column in brackets, then the unit."""
+    """A legend label (no unit): the symbol in mathtext and the time-series column in brackets; an axis label (with
+    the unit): the symbol and the unit in brackets, the column on a second line."""
     ax, v = AXES[i], VEC[i]
     sym, col = {
         "angle": (ANGLE[i], f"plant.{ax}"),
@@ -56,7 +57,7 @@ def label(quantity: str, i: int, unit: str = "") -> str:
         "G1_hat": (rf"$\hat G_{{1,{v}}}$", f"controller.G1_hat_{v}"),
         "G1_true": (rf"$G_{{1,{v}}}$", f"plant.G1_true_{v}"),
     }[quantity]
-    return f"{sym} ({col})" + (f" [{unit}]" if unit else "")
+    return f"{sym} [{unit}]\n{col}" if unit else f"{sym} ({col})"  # an axis label: the column under the quantity
 
 
 def switch_time(t: np.ndarray, theta_true: np.ndarray | None) -> float | None:
