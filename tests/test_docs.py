@@ -170,3 +170,22 @@ def test_readme_loop_example_runs_for_every_controller_from_any_folder(
     proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert float(proc.stdout.strip().splitlines()[-1]) < 0.2, proc.stdout
+
+
+@pytest.mark.parametrize("model", ["QuadrotorPlant", "AttitudeReference", *CONTROLLERS])
+def test_python_fmu_documentation_is_readable_with_the_fmu_alone(model: str, fmu_dir: Path) -> None:
+    """A Python FMU's documentation/index.html names the paper, points to the files inside the FMU that implement each
+    equation (and they are there), carries the design notes it cites, and cites no path of the repository."""
+    import html
+    import zipfile
+
+    with zipfile.ZipFile(fmu_dir / f"{model}.fmu") as z:
+        page = z.read("documentation/index.html").decode()
+        names = set(z.namelist())
+    text = html.unescape(re.sub(r"<[^>]+>", " ", page))
+    assert "Adaptive Control With Unknown System Dynamics Estimator for Quadrotor Attitude Tracking" in text
+    inside = re.findall(r"Implemented in\s+(resources/\S+\.py)", text)
+    assert inside and all(p in names for p in inside)
+    assert "Design notes" in text and "design note 3 below" in text or model == "AttitudeReference"
+    outside = re.sub(r"resources/\S+", "", text)
+    assert not re.findall(r"docs/\w+\.md|(?<![\w/])(?:fmu_src|plant_models)[./]\w+", outside)

@@ -179,3 +179,17 @@ def test_readme_map_names_every_folder_and_only_existing_paths() -> None:
     assert folders <= named, sorted(folders - named)
     paths = {n for n in named if "/" in n or n.endswith(".py")}
     assert [p for p in sorted(paths) if not (ROOT / p).exists()] == []
+
+
+def test_citation_file_names_the_project_and_the_paper() -> None:
+    """CITATION.cff is valid YAML in the CFF 1.2 layout, with the package's version and licence and the paper's title."""
+    import tomllib
+
+    yaml = pytest.importorskip("yaml")
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    assert cff["cff-version"] == "1.2.0" and cff["type"] == "software" and cff["authors"]
+    assert str(cff["version"]) == project["version"] and cff["license"] == project["license"]["text"]
+    paper = cff["references"][0]
+    assert paper["type"] == "article" and paper["authors"]
+    assert f"*{paper['title']}*" in " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())

@@ -38,11 +38,13 @@ def test_about_keeps_one_significant_digit():
 
 
 def test_near_singular_outcome_is_about_and_other_stops_are_exact():
-    """A run that stopped after theta_hat passed -1 is 'stopped at about ...'; one that stopped otherwise keeps 3 digits."""
+    """A run that stopped after theta_hat passed -1 is 'stopped at about ...'; one that stopped otherwise keeps 3 digits
+    and names the refused step by both ends (the FMU's log gives the end, the record the start)."""
     singular = {"completed": False, "stop_time_s": 0.185, "events": {"theta_hat_below_minus1": {"x": None, "y": 0.051}}}
-    other = {"completed": False, "stop_time_s": 0.233, "events": {"theta_hat_below_minus1": {"x": None}}}
+    other = {"completed": False, "stop_time_s": 0.233, "step_s": 0.001, "events": {"theta_hat_below_minus1": {"x": None}}}
     assert F.outcome(singular) == "stopped at about 0.2 s (near-singular)"
-    assert F.outcome(other) == "stopped at t = 0.233 s"
+    assert F.outcome(other) == "stopped in the step from t = 0.233 s to 0.234 s"
+    assert F.outcome({**other, "step_s": None}) == "stopped at t = 0.233 s"
     assert F.outcome({"completed": True}) == "completed"
 
 

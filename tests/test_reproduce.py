@@ -8,17 +8,24 @@ import io
 import json
 import re
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from fmu_src.control.controllers import CONTROLLERS, DW, G1
 from quadcosim.cli import main
+from quadcosim.cosim.plots import legends_outside
 from quadcosim.cosim.sink import read_timeseries
+from quadcosim.study import figures as study_figures
 from quadcosim.study import format as report_format
 from quadcosim.study import render
+from quadcosim.study.findings import summary_ranking
 from quadcosim.study.reproduce import scenario_dir_default
 from quadcosim.study.runs import STUDY
+from tests.figure_checks import figure_problems
+
+ROOT = Path(__file__).resolve().parent.parent
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -54,11 +61,28 @@ def study(fmu_dir, tmp_path_factory):
     (sweep / "summary.md").write_text("# Demo sweep\n\n| k | worst RMSE [deg] |\n|---|---|\n| 0.01 | 0.0042 |\n")
     out = tmp / "out"
     stdout, stderr = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+    problems: dict[str, list[str]] = {}
+    real_save = study_figures._save
+
+    def checked_save(fig, path):  # each study figure checked as saved: legends and labels (tests/figure_checks.py)
+        legends_outside(fig)
+        problems[path.stem] = figure_problems(fig)
+        return real_save(fig, path)
+
+    with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        mp.setattr(study_figures, "_save", checked_save)
         # npz-exact: every bit of every run, so that the report's numbers can be recomputed exactly
         code = main(["reproduce", "--out", str(out), "--fmu-dir", str(fmu_dir), "--sweeps", str(sweep), "--format", "npz-exact"])
     tables = json.loads((out / "tables.json").read_text())
-    return {"code": code, "out": out, "tables": tables, "csv": {}, "stdout": stdout.getvalue(), "stderr": stderr.getvalue()}
+    return {
+        "code": code,
+        "out": out,
+        "tables": tables,
+        "csv": {},
+        "stdout": stdout.getvalue(),
+        "stderr": stderr.getvalue(),
+        "figure_problems": problems,
+    }
 
 
 def series(study, name: str) -> dict[str, np.ndarray]:
@@ -85,8 +109,8 @@ def rmse_deg(study, name: str, w: str) -> np.ndarray:
 
 
 def test_reproduce_completes_and_writes_every_promised_file(study):
-    """The command exits 0 and writes report.md, report.html (figures inline), tables.json, the study figures (PNG and
-    SVG) and, per scenario, timeseries.npz and metrics.json, leaving no temporary file behind."""
+    """The command exits 0 and writes report.md, report.html (figures inline), tables.json, the study figures (PNG, SVG
+    and PDF) and, per scenario, timeseries.npz and metrics.json, leaving no temporary file behind."""
     out = study["out"]
     assert study["code"] == 0
     for f in ("report.md", "report.html", "tables.json"):
@@ -96,6 +120,7 @@ def test_reproduce_completes_and_writes_every_promised_file(study):
     for f in figs.values():
         assert (out / f["file"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert b"<svg" in (out / f["vector"]).read_bytes()[:2000]
+        assert (out / f["pdf"]).read_bytes()[:5] == b"%PDF-"
     for e in STUDY:
         assert (out / "runs" / e.scenario / "timeseries.npz").is_file()
         assert (out / "runs" / e.scenario / "metrics.json").is_file()
@@ -466,3 +491,46 @@ def test_theta_hat_convergence_statement_follows_the_time_series(study):
     md = (study["out"] / "report.md").read_text()
     assert ("It does not:" in _section(md, "Findings")) == (max(conv) > 0.2)
     assert f"up to {report_format.pct(max(conv))} for Gamma" in _section(md, "Summary")
+
+
+def test_study_figures_keep_legends_and_labels_off_the_data(study):
+    """Every study figure, as saved: no legend on an axes, the inertia-switch label above its axes and clear of the
+    title, every axis label 'quantity [unit]' (tests/figure_checks.py)."""
+    problems = study["figure_problems"]
+    assert set(problems) == set(study["tables"]["figures"])
+    assert {k: v for k, v in problems.items() if v} == {}
+
+
+def test_captions_keep_their_stars_and_the_docs_are_links(study):
+    """A caption naming columns by pattern (reference.*_ref) shows its star in the HTML, not emphasis; every mention
+    of a docs/ page is a link to the page, which exists."""
+    md = (study["out"] / "report.md").read_text()
+    html = (study["out"] / "report.html").read_text()
+    starred = [f["caption"] for f in study["tables"]["figures"].values() if "*" in f["caption"]]
+    assert starred, "no caption with a column pattern to check"
+    for caption in starred:
+        assert caption.replace("*", "\\*") in md
+        assert caption.split("*")[0] + "*" in html
+    links = re.findall(r"\[docs/([a-z_]+\.md)\]\(([^)]+)\)", md)
+    assert links and not re.search(r"(?<![\[/])docs/design\.md(?!\])", md)
+    assert all((study["out"] / target).resolve() == ROOT / "docs" / page for page, target in links)
+    assert all(f'<a href="{target}">docs/{page}</a>' in html for page, target in links)
+
+
+def test_console_ranks_the_steady_windows_and_names_a_stop_as_the_fmu_log_does(study):
+    """The console summary ranks the controllers by worst-axis RMSE in the steady windows, the same ranking and values
+    as the report; a run that stopped is named by its refused step, whose end is the time the FMU's own message gives."""
+    lines = study["stdout"].splitlines()
+    head = lines.index("ranking in the steady windows, worst-axis RMSE [deg] (2-40 s / 42-80 s):")
+    ranked = summary_ranking(study["tables"])
+    for k, row in enumerate(ranked, 1):
+        assert lines[head + k].split()[0] == f"{k}." and row["label"] in lines[head + k]
+        assert f"{report_format.fmt(row['rmse_2-40'])} / {report_format.fmt(row['rmse_42-80'])}" in lines[head + k]
+    runs = study["tables"]["runs"]
+    stopped = {n: r for n, r in runs.items() if not r["completed"] and "crash" not in r}
+    assert stopped
+    for name, r in stopped.items():
+        end = r["stop_time_s"] + r["step_s"]
+        assert f"{name} (in the step from t = {r['stop_time_s']:.6g} s to {end:.6g} s)" in study["stdout"]
+        fmu_times = {float(m) for msg in r["fmu_log_errors"] for m in re.findall(r"t = ([0-9.]+) s", msg)}
+        assert not fmu_times or any(abs(x - end) < 1e-6 for x in fmu_times), (name, fmu_times, end)

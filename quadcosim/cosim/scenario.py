@@ -11,8 +11,8 @@ and what is allowed; the command line turns it into exit status 2 without a trac
     stop = 80.0                    # s
     step = 0.001                   # s, communication step
     algorithm = "gauss-seidel"     # or "jacobi"
-    fmus = "python"                # which FMUs: "python" (default), "native-fmi2" or "native-fmi3" (the C FMUs in
-                                   # build/fmus-native/fmi2 or fmi3: same models, same results bit for bit)
+    fmus = "native-fmi2"           # which FMUs: "native-fmi2" (the default once built), "native-fmi3" (the C FMUs in
+                                   # build/fmus-native/fmi2 or fmi3) or "python" (build/fmus): the same results
     fmu_dir = "build/fmus"         # optional; overrides the folder `fmus` names; relative to the scenario file's
                                    # project, else the working folder
     unconnected = []               # inputs deliberately left at their start value, e.g. ["controller.yaw_ref_ddot"]

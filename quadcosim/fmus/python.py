@@ -28,7 +28,7 @@ from pythonfmu.builder import FMI2_MODEL_OPTIONS  # noqa: F401  (documents the o
 
 from ..errors import BuildError
 from .archive import write_fmu
-from .catalog import FMU_DIR, MODELS, PLANT, REFERENCE, ROOT
+from .catalog import FMU_DIR, MODELS, PLANT, PROJECT, REFERENCE, ROOT
 
 # Core sources every FMU bundles besides its own slave script (plain Python, standard library only at run
 # time): the FMI runtime, the shared controller slave, every module of fmu_src/control, the plant and
@@ -217,13 +217,39 @@ def _core_modules(slave, model: str) -> list[str]:
     return mods
 
 
+PAPER_TITLE = "Adaptive Control With Unknown System Dynamics Estimator for Quadrotor Attitude Tracking"
+DESIGN_REF = re.compile(r"docs/design\.md,? section (\d)")
+
+
+def design_notes(root: Path = ROOT) -> str | None:
+    """The project's design decisions (docs/design.md of the sources, else of the project folder), or None."""
+    for path in (root / "docs" / "design.md", PROJECT / "docs" / "design.md"):
+        if path.is_file():
+            return path.read_text(encoding="utf-8")
+    return None
+
+
 def documentation(slave, model: str, identity: str, root: Path = ROOT) -> bytes:
-    """documentation/index.html: equations (core docstrings), interface and parameter tables."""
+    """documentation/index.html, readable with the FMU alone: equations (core docstrings, each with the file in the
+    FMU's resources/ that implements it), the design decisions they cite (inline), interface and parameter tables."""
     sections = []
     for modname in _core_modules(slave, model):
         source = (root / (modname.replace(".", "/") + ".py")).read_text(encoding="utf-8")
-        doc = ast.get_docstring(ast.parse(source)) or ""
-        sections.append(f"<h3><code>{html.escape(modname)}</code></h3><pre>{html.escape(doc.strip())}</pre>")
+        doc = (ast.get_docstring(ast.parse(source)) or "").strip()
+        title, _, body = doc.partition("\n")
+        title, body = (DESIGN_REF.sub(r"design note \1 below", s) for s in (title, body))
+        where = f"resources/qc_{identity}/{modname.replace('.', '/')}.py"
+        sections.append(
+            f"<h3>{html.escape(title)}</h3>"
+            f"<p>Implemented in <code>{html.escape(where)}</code> inside this FMU.</p><pre>{html.escape(body.strip())}</pre>"
+        )
+    notes = design_notes(root)
+    design = (
+        "<h2>Design notes</h2><p>What the paper leaves open or states inconsistently, and what this FMU does there "
+        "(the sections the equations above cite as design notes 1-6).</p><pre>" + html.escape(notes) + "</pre>"
+        if notes
+        else ""
+    )
     rows = []
     for v in slave.vars.values():
         m = slave.fmi_meta[v.name]
@@ -254,6 +280,9 @@ def documentation(slave, model: str, identity: str, root: Path = ROOT) -> bytes:
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:2px 6px;font-size:90%}}pre{{background:#f6f6f6;padding:1em}}</style></head>
 <body><h1>{model}</h1><p>{html.escape(type(slave).description)}</p>
+<p>Part of quadcosim, the reference implementation of <em>{PAPER_TITLE}</em> as FMI co-simulation components
+(equation numbers (n) below are the paper's; the reference trajectory 0.2 sin(0.5 t) rad of the paper scenario is an
+assumption: the paper does not state it).</p>
 <p>FMI 2.0 Co-Simulation, built with pythonfmu {pythonfmu.__version__}; build identity <code>{identity}</code>.
 The FMU runs Python code: the importing process needs a CPython 3 interpreter (on Linux a tool that is not
 itself Python must load <code>libpython3.x.so</code> with global symbols before loading the FMU).
@@ -262,6 +291,7 @@ no direct feedthrough); the plant's outputs are states, except G1_true, which de
 <h2>Equations</h2>{"".join(sections)}
 <h2>Variables</h2><table><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th><th>start</th>
 <th>range</th><th>direct dependencies</th><th>description</th></tr>{"".join(rows)}</table>
+{design}
 </body></html>
 """
     return page.encode()

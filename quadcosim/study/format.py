@@ -122,7 +122,10 @@ def outcome(run: dict) -> str:
         return "completed"
     if near_singular(run):
         return f"stopped at about {about(run.get('stop_time_s'))} s (near-singular)"
-    return f"stopped at t = {fmt(run.get('stop_time_s'))} s"
+    t, h = run.get("stop_time_s"), run.get("step_s")
+    if t is not None and h:  # the step the FMU refused, by both ends: its log names the time it reached, t + h
+        return f"stopped in the step from t = {fmt(t)} s to {fmt(t + h)} s"
+    return f"stopped at t = {fmt(t)} s"
 
 
 def log_message(run: dict) -> str:
