@@ -14,6 +14,7 @@ try:
 except PackageNotFoundError:  # a source checkout that was never installed
     __version__ = "0.1.0"
 
+# The public Python API (quadcosim.api), listed here so that `quadcosim.<name>` resolves without importing it first.
 API = (
     "Scenario",
     "Result",

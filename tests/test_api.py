@@ -18,9 +18,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_public_names_are_the_api_and_each_is_documented_and_typed() -> None:
-    """quadcosim exposes exactly quadcosim.api.__all__; every public function, class and method has a docstring and
-    every function parameter and return value a type hint."""
-    assert set(qc.API) == set(api.__all__) and set(qc.API) <= set(dir(qc))
+    """quadcosim exposes exactly quadcosim.api.__all__, and each name is there; every public function, class and
+    method has a docstring and every function parameter and return value a type hint."""
+    assert list(qc.API) == api.__all__ and set(qc.API) <= set(dir(qc))
     for name in api.__all__:
         obj = getattr(qc, name)
         assert obj is getattr(api, name) and inspect.getdoc(obj), name
