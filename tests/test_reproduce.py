@@ -512,7 +512,7 @@ def test_captions_keep_their_stars_and_the_docs_are_links(study):
         assert caption.replace("*", "\\*") in md
         assert caption.split("*")[0] + "*" in html
     links = re.findall(r"\[docs/([a-z_]+\.md)\]\(([^)]+)\)", md)
-    assert links and not re.search(r"(?<![\[/])docs/design\.md(?!\])", md)
+    assert links and not re.search(r"(?<![\[/])docs/design\.md(?!\])", md)  # every mention is a link's text
     assert all((study["out"] / target).resolve() == ROOT / "docs" / page for page, target in links)
     assert all(f'<a href="{target}">docs/{page}</a>' in html for page, target in links)
 

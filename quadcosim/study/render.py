@@ -376,7 +376,7 @@ def link_docs(md: str, out_dir: Path) -> str:
         page = PROJECT / m.group(0)
         return f"[{m.group(0)}]({os.path.relpath(page, out_dir.resolve())})" if page.is_file() else m.group(0)
 
-    return re.sub(r"(?<![\[(/`\w])docs/[a-z_]+\.md(?![\]`])", link, md)
+    return re.sub(r"(?<!\]\()(?<![\[/`\w])docs/[a-z_]+\.md(?![\]`])", link, md)
 
 
 # -- Markdown to HTML (the subset the report uses) -------------------------------------------------------------
