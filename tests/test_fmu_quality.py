@@ -18,7 +18,7 @@ from fmu_src.control.paramspec import fmu_parameters
 from plant_models.quadrotor import PlantParams
 from plant_models.reference import ReferenceParams, evaluate
 from quadcosim.fmus.catalog import MODELS
-from quadcosim.fmus.python import build
+from quadcosim.fmus.python import DESIGN_REF, build
 
 from .fmi_helpers import Driven
 
@@ -280,14 +280,16 @@ def _docstring(module: str) -> str:
 
 @pytest.mark.parametrize("model", list(MODELS))
 def test_documentation_lists_equations_and_every_variable(fmu_dir, model):
-    """documentation/index.html holds the core's equations and a row per variable with its unit, start and description."""
+    """documentation/index.html holds the core's equations (the docstring's first line as the heading, its design
+    references pointing to the notes the page carries) and a row per variable with its unit, start and description."""
     with zipfile.ZipFile(fmu_dir / f"{model}.fmu") as zf:
         page = zf.read("documentation/index.html").decode()
         root = ET.fromstring(zf.read("modelDescription.xml"))
     core = {"QuadrotorPlant": "plant_models.quadrotor", "AttitudeReference": "plant_models.reference"}.get(
         model, "fmu_src.control.backstepping"
     )
-    assert html.escape(_docstring(core).strip()) in page
+    title, _, body = _docstring(core).strip().partition("\n")  # the page cites design notes it carries, not paths
+    assert all(html.escape(DESIGN_REF.sub(r"design note \1 below", s).strip()) in page for s in (title, body))
     rows = {}
     for row in re.findall(r"<tr>(.*?)</tr>", page, flags=re.S):
         cells = [html.unescape(c) for c in re.findall(r"<td>(.*?)</td>", row, flags=re.S)]

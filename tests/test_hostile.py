@@ -441,7 +441,7 @@ def test_reproduce_stops_within_a_second_on_a_signal_to_the_main_process(fmu_dir
     _, err = proc.communicate(timeout=60)
     took = time.time() - t0
     assert proc.returncode == 130, err
-    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("[")]
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith(("[", " "))]  # not the progress lines
     assert len(lines) == 1 and "runs complete" in lines[0] and "--resume" in lines[0] and "Traceback" not in err, err
     assert took < 5
     assert not list((out / "runs").glob("*.tmp-*")) and not (out / "report.md").exists()

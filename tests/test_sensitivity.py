@@ -16,7 +16,7 @@ from quadcosim.study import sensitivity as SE
 pytestmark = pytest.mark.integration
 
 ROOT = Path(__file__).resolve().parent.parent
-STOP = 2.5  # s: the steady window 2-40 s clipped to 2-2.5 s
+STOP = 2.5  # s: of the steady window 2-40 s the runs cover 2-2.5 s, which their metrics name so
 
 
 def _tiny_scenarios(dest: Path) -> Path:
@@ -53,15 +53,17 @@ def test_every_controller_runs_under_every_variant(sens: dict) -> None:
 def test_table_numbers_are_recomputed_from_the_runs(sens: dict) -> None:
     """Worst-axis RMSE, ranking, largest change and the 1 + theta_hat ratios equal a plain recomputation."""
     for v in (x["key"] for x in sens["variants"]):
-        worst = {m: max(per[v]["rmse_deg"]["2-40"].values()) for m, per in sens["runs"].items()}
+        worst = {m: max(per[v]["rmse_deg"]["2-2.5"].values()) for m, per in sens["runs"].items()}
         assert sens["worst_deg"][v] == pytest.approx(worst, rel=0, abs=0)
         assert sens["ranking"][v] == sorted(worst, key=worst.get)
         for m, per in sens["runs"].items():
-            ref, cur = per["1khz"]["rmse_deg"]["2-40"], per[v]["rmse_deg"]["2-40"]
+            ref, cur = per["1khz"]["rmse_deg"]["2-2.5"], per[v]["rmse_deg"]["2-2.5"]
             assert sens["max_change_vs_reference"][m][v] == pytest.approx(max(abs(cur[a] / ref[a] - 1) for a in ref))
         p, u = sens["runs"]["AdaptiveUSDEController"][v], sens["runs"]["USDEController"][v]
         th = p["theta_hat_end_2_40"]
-        ratios = [p["rmse_deg"]["2-40"][a] / u["rmse_deg"]["2-40"][a] / (1 + th[c]) for a, c in zip(SE.AXES, "xyz", strict=True)]
+        ratios = [
+            p["rmse_deg"]["2-2.5"][a] / u["rmse_deg"]["2-2.5"][a] / (1 + th[c]) for a, c in zip(SE.AXES, "xyz", strict=True)
+        ]
         assert sens["scaling"][v]["min"] == pytest.approx(min(ratios)) and sens["scaling"][v]["max"] == pytest.approx(max(ratios))
 
 

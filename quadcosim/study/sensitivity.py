@@ -19,6 +19,7 @@ from typing import Any
 from fmu_src.control.controllers import CONTROLLERS, PAPER_METHOD, ControllerKind, by_key
 
 from ..cosim import scenario as S
+from ..cosim.metrics import WINDOWS
 from ..cosim.results import atomic_write_json
 from ..errors import ScenarioError
 from .runs import comparison_scenario
@@ -93,13 +94,26 @@ def _summary(res: dict[str, Any]) -> dict[str, Any]:
     m = res.get("metrics") or {}
     tr = m.get("tracking", {})
     est = m.get("estimation", {})
+    steady = steady_windows_of(m)
+    first = steady[0] if steady else None
     return {
         "status": res.get("status"),
         "error": res.get("error"),
         "wall_s": res.get("wall_s"),
-        "rmse_deg": {w: {a: tr.get(w, {}).get(a, {}).get("rmse_deg") for a in AXES} for w in STEADY if w in tr},
-        "theta_hat_end_2_40": est.get("2-40", {}).get("theta_hat_end"),
+        "rmse_deg": {w: {a: tr.get(w, {}).get(a, {}).get("rmse_deg") for a in AXES} for w in steady if w in tr},
+        "theta_hat_end_2_40": est.get(first, {}).get("theta_hat_end") if first else None,
     }
+
+
+def steady_windows_of(metrics: dict[str, Any]) -> list[str]:
+    """The run's windows inside the paper's steady windows (2-40 s, 42-80 s), by the names the run gives them: the
+    whole window, or the part a shorter run covers ("2-2.5")."""
+    spans = metrics.get("windows", {})
+    out = []
+    for w in STEADY:
+        a, b = WINDOWS[w]
+        out += [name for name, (x, y) in spans.items() if name != "all" and x == a and y <= b]
+    return out
 
 
 def run_sensitivity(out: Path, scenario_dir: Path, fmu_dir: Path | None, run: Run, jobs: int = 1) -> dict[str, Any]:
@@ -125,7 +139,7 @@ def _worst(entry: dict[str, Any]) -> float | None:
     """The worst-axis steady RMSE of a run (both windows); None for a run that did not complete."""
     if entry.get("status") != "ok":
         return None
-    vals = [entry["rmse_deg"][w][a] for w in STEADY if w in entry["rmse_deg"] for a in AXES]  # the windows the run has
+    vals = [entry["rmse_deg"][w][a] for w in entry["rmse_deg"] for a in AXES]  # the steady windows the run has
     return max(vals) if vals and all(isinstance(x, float) and math.isfinite(x) for x in vals) else None
 
 
@@ -143,8 +157,8 @@ def tabulate(runs: dict[str, dict[str, dict[str, Any]]]) -> dict[str, Any]:
             cur = r[v]
             rel = [
                 abs(cur["rmse_deg"][w][a] / ref["rmse_deg"][w][a] - 1.0)
-                for w in STEADY
-                if w in ref["rmse_deg"] and w in cur["rmse_deg"]
+                for w in ref["rmse_deg"]
+                if w in cur["rmse_deg"]
                 for a in AXES
                 if cur.get("status") == "ok" and ref.get("status") == "ok" and ref["rmse_deg"][w][a]
             ]
@@ -164,13 +178,17 @@ def tabulate(runs: dict[str, dict[str, dict[str, Any]]]) -> dict[str, Any]:
 
 
 def scaling_ratios(paper: dict[str, Any] | None, usde: dict[str, Any] | None) -> dict[str, Any] | None:
-    """Per axis over 2-40 s: (RMSE of the paper's method / RMSE of USDE only) / (1 + theta_hat at 40 s)."""
+    """Per axis over 2-40 s (or the part of it the runs cover): (RMSE of the paper's method / RMSE of USDE only) /
+    (1 + theta_hat at the end of that window)."""
     if not paper or not usde or paper.get("status") != "ok" or usde.get("status") != "ok":
+        return None
+    w = next(iter(paper["rmse_deg"]), None)
+    if w is None or w not in usde["rmse_deg"]:
         return None
     th = paper.get("theta_hat_end_2_40") or {}
     ratios = []
     for a, v in zip(AXES, ("x", "y", "z"), strict=True):
-        meas = paper["rmse_deg"]["2-40"][a] / usde["rmse_deg"]["2-40"][a]
+        meas = paper["rmse_deg"][w][a] / usde["rmse_deg"][w][a]
         ratios.append(meas / (1.0 + th.get(v, 0.0)))
     return {"per_axis": dict(zip(AXES, ratios, strict=True)), "min": min(ratios), "max": max(ratios)}
 
