@@ -81,6 +81,7 @@ def benchmark(
     costs_steps: int = 5000,
     native: bool = True,
     native_dir: Path | None = None,
+    process_args: list[str] | None = None,
 ) -> dict:
     """Run every engine `repeat` times, interleaved; medians, ratios and the side measurements (the native engines over
     the native FMI 2 FMUs in `native_dir`, default the project's build)."""
@@ -146,15 +147,15 @@ def benchmark(
     out["estimator_only_us"] = estimator_only_costs(costs_steps)
     out["bench_peak_mb"] = peak_rss_mb()
     if process:
-        out.update(_processes(sc, scenario_path, fmu_dir, repeat, nat is not None))
+        out.update(_processes(sc, scenario_path, fmu_dir, repeat, nat is not None, process_args or []))
     else:
         out["peak_mb"] = out["bench_peak_mb"]
     return out
 
 
-def _processes(sc: Scenario, path: Path, fmu_dir: Path | None, repeat: int, native: bool) -> dict:
-    """Whole `quadcosim run` processes, interleaved: the scenario's FMUs (figures on), and with native FMUs the
-    native FMI 2 FMUs with figures and without (the compiled engine)."""
+def _processes(sc: Scenario, path: Path, fmu_dir: Path | None, repeat: int, native: bool, args: list[str]) -> dict:
+    """Whole `quadcosim run` processes, interleaved, with the command line's `args` (--set, --stop): the scenario's
+    FMUs (figures on), and with native FMUs the native FMI 2 FMUs with figures and without (the compiled engine)."""
     kinds: dict[str, list[str]] = {"run": []}
     if native:
         kinds["native_run"] = ["--fmus", "native-fmi2"]
@@ -162,7 +163,7 @@ def _processes(sc: Scenario, path: Path, fmu_dir: Path | None, repeat: int, nati
     got: dict[str, list[dict[str, float]]] = {k: [] for k in kinds}
     for _ in range(repeat):
         for key, extra in kinds.items():
-            got[key].append(run_process(path, extra, fmu_dir=None if extra else fmu_dir))
+            got[key].append(run_process(path, [*args, *extra], fmu_dir=None if extra else fmu_dir))
     out: dict = {}
     for key, runs in got.items():
         out[f"{key}_wall_s"] = statistics.median(r["wall_s"] for r in runs)

@@ -98,20 +98,7 @@ def memory_growth(
 
     sc = load(scenario, fmu_dir)
     out = []
-    with tempfile.TemporaryDirectory(prefix="qc_bench_mem_") as tmp:
-        for stop in stops:
-            path = Path(tmp) / f"{scenario.stem}_{stop:g}.toml"
-            path.write_text(with_stop(scenario.read_text(encoding="utf-8"), stop), encoding="utf-8")
-            r = run_process(path, ["--stream-only"], fmu_dir=fmu_dir)
-            out.append({"stop_s": stop, "steps": int(round((stop - sc.start) / sc.step)), **r})
+    for stop in stops:
+        r = run_process(scenario, ["--stream-only", "--stop", repr(stop)], fmu_dir=fmu_dir)
+        out.append({"stop_s": stop, "steps": int(round((stop - sc.start) / sc.step)), **r})
     return out
-
-
-def with_stop(toml_text: str, stop: float) -> str:
-    """The scenario file's text with its `stop =` line set to `stop`."""
-    lines = toml_text.splitlines()
-    for i, line in enumerate(lines):
-        if line.strip().startswith("stop ") or line.strip().startswith("stop="):
-            lines[i] = f"stop = {stop!r}"
-            return "\n".join(lines) + "\n"
-    raise ValueError("the scenario has no 'stop =' line")

@@ -39,8 +39,15 @@ AXES = ("roll", "pitch", "yaw")
 VEC = ("x", "y", "z")
 
 
+def window_label(a: float, b: float) -> str:
+    """The name of the window [a, b) s: "2-40", "2-10.5"."""
+    return f"{a:g}-{b:g}"
+
+
 def windows_for(start: float, stop: float) -> dict[str, tuple[float, float]]:
-    """The paper's windows clipped to the run; windows outside it are left out."""
+    """The paper's windows within the run, each named by the span it covers: a window the run cuts short is
+    named by the part it keeps ("2-10" for the 2-40 s window of a 10 s run); windows outside the run are left
+    out. "all" is the whole run."""
     out = {}
     for name, (a, b) in WINDOWS.items():
         if name == "all":
@@ -48,8 +55,46 @@ def windows_for(start: float, stop: float) -> dict[str, tuple[float, float]]:
             continue
         a2, b2 = max(a, start), min(b, stop)
         if b2 > a2:
-            out[name] = (a2, b2)
+            out[name if (a2, b2) == (a, b) else window_label(a2, b2)] = (a2, b2)
     return out
+
+
+def steady_windows(windows: dict[str, tuple[float, float]]) -> list[str]:
+    """The windows after the initial transient (those starting at 2 s or later), in time order."""
+    return [n for n, (a, _) in windows.items() if n != "all" and a >= WINDOWS["2-40"][0]]
+
+
+# What each metric of metrics.json is, and its unit, by its last path part (docs/design.md section 5).
+METRIC_NAMES: dict[str, tuple[str, str]] = {
+    "sigma_e_rad": ("sigma_e of eq. (41)", "rad"),
+    "sigma_e_deg": ("sigma_e of eq. (41)", "deg"),
+    "rmse_rad": ("RMSE", "rad"),
+    "rmse_deg": ("RMSE", "deg"),
+    "iae": ("IAE", "rad s"),
+    "itae": ("ITAE", "rad s^2"),
+    "max_abs_deg": ("largest |e|", "deg"),
+    "effort": ("control effort, integral of tau^2", "N^2 m^2 s"),
+    "peak": ("peak |tau|", "N.m"),
+    "tv": ("total variation of tau", "N.m"),
+    "theta_rmse": ("RMSE of theta_hat", "1"),
+    "G1_rmse": ("RMSE of G1_hat", "rad/s^2"),
+    "theta_hat_end": ("theta_hat at the end", "1"),
+    "theta_true_end": ("theta_true at the end", "1"),
+}
+
+
+def metric_label(path: str) -> str:
+    """A metric path of metrics.json as words and its unit: "tracking.2-40.roll.rmse_deg" -> "RMSE, roll, 2-40 s [deg]"."""
+    parts = path.split(".")
+    if len(parts) != 4:
+        return path
+    _, window, middle, leaf = parts
+    where = f"{window} s" if window != "all" else "whole run"
+    if leaf in METRIC_NAMES:  # tracking and effort: the quantity is the leaf
+        name, unit = METRIC_NAMES[leaf]
+        return f"{name}, {middle.replace('_', ' ') if middle != 'total' else 'all axes'}, {where} [{unit}]"
+    name, unit = METRIC_NAMES.get(middle, (middle, ""))
+    return f"{name}, {leaf}, {where}" + (f" [{unit}]" if unit else "")
 
 
 @dataclass
