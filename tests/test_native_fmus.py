@@ -31,16 +31,15 @@ from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 from fmu_src.control.backstepping import APPLIED_TORQUE_INPUTS
 from quadcosim.fmus.native import (
     CFLAGS,
-    CROSS_TARGETS,
     WARNINGS,
     NativeBuildError,
     build_native,
+    check_binary,
     check_elf,
+    cross_platforms,
     expected_exports,
     fmi_headers_dir,
-    macho_exports,
     native_models,
-    pe_exports,
     zig_cc,
 )
 from tests.fmi_helpers import named_times
@@ -325,24 +324,24 @@ def test_build_errors_name_the_model_and_the_reason(fmu_dir, tmp_path):
 
 @pytest.mark.parametrize("version", VERSIONS)
 def test_cross_built_binaries(fmu_dir, native_dir, version, tmp_path):
-    """With zig installed: Windows and macOS binaries beside the Linux one, each exporting exactly the FMI
-    functions, the archive still valid and deterministic, the Linux binary the same as without them."""
+    """With zig installed: the Windows, aarch64 Linux (FMI 3) and macOS binaries beside the Linux one, each for its
+    platform's CPUs with exactly the FMI exports, the archive still valid and deterministic, the Linux binary the same
+    as without them (tests/test_platforms.py reads them further)."""
     if zig_cc() is None:
         pytest.skip("zig is not installed (pip install ziglang)")
     fmus = [build_native("AttitudeReference", version, tmp_path / d, fmu_dir / "AttitudeReference.fmu") for d in "ab"]
     assert fmus[0].read_bytes() == fmus[1].read_bytes()
     assert fmpy.validation.validate_fmu(str(fmus[0])) == []
+    linux = "linux64" if version == 2 else "x86_64-linux"
     with zipfile.ZipFile(fmus[0]) as zf, zipfile.ZipFile(native(native_dir, version, "AttitudeReference")) as plain:
-        plats = {n.split("/")[1]: zf.read(n) for n in zf.namelist() if n.startswith("binaries/")}
-        expected = {p[version] for _, p, _, _ in CROSS_TARGETS if version in p} | {"linux64" if version == 2 else "x86_64-linux"}
-        assert set(plats) == expected
-        linux = "linux64" if version == 2 else "x86_64-linux"
-        assert plats[linux] == plain.read(f"binaries/{linux}/AttitudeReference.so")
-    for plat, data in plats.items():
-        if plat in ("win64", "x86_64-windows"):
-            assert set(pe_exports(data)) == expected_exports(version), plat
-        elif "darwin" in plat:
-            assert set(macho_exports(data)) == expected_exports(version), plat
+        plats = {n.split("/")[1]: n for n in zf.namelist() if n.startswith("binaries/")}
+        assert set(plats) == {linux, *cross_platforms(version)}
+        assert zf.read(plats[linux]) == plain.read(f"binaries/{linux}/AttitudeReference.so")
+        for plat, name in plats.items():
+            (tmp_path / plat).mkdir()
+            lib = tmp_path / plat / Path(name).name
+            lib.write_bytes(zf.read(name))
+            check_binary(lib, version, plat, "AttitudeReference")
 
 
 def test_the_build_is_deterministic(fmu_dir, native_dir, tmp_path):

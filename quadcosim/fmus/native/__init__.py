@@ -2,17 +2,31 @@
 
 One module per job: `build` (staging, compiling, linking, packing), `codegen` (the C written from the Python
 specifications: variable tables, parameter structs, every controller), `describe` (the model descriptions),
-`docpage` (documentation/index.html), `binaries` (the exports of ELF, PE and Mach-O binaries), `cross` (zig cc).
+`docpage` (documentation/index.html), `binaries` (what an ELF, PE or Mach-O binary is for, exports and needs),
+`cross` (zig cc, the universal macOS file).
 """
 
-from .binaries import check_elf, expected_exports, macho_exports, pe_exports
+from .binaries import (
+    MACHO_LINKER_SYMBOLS,
+    check_binary,
+    check_elf,
+    elf_machine,
+    expected_exports,
+    glibc_needs,
+    macho_exports,
+    macho_min_macos,
+    macho_slices,
+    pe_exports,
+    pe_imports,
+)
 from .build import DEFAULT_OUT, DEFAULT_PYTHON_FMUS, PLATFORM, build_all_native, build_native, native_models, validate_fmu
 from .common import CFLAGS, WARNINGS, NativeBuildError, fmi_headers_dir
-from .cross import CROSS_TARGETS, zig_cc
+from .cross import CROSS_TARGETS, cross_platforms, universal_macho, zig_cc
 
 __all__ = [
     "CFLAGS",
     "CROSS_TARGETS",
+    "MACHO_LINKER_SYMBOLS",
     "DEFAULT_OUT",
     "DEFAULT_PYTHON_FMUS",
     "PLATFORM",
@@ -20,12 +34,20 @@ __all__ = [
     "NativeBuildError",
     "build_all_native",
     "build_native",
+    "check_binary",
     "check_elf",
+    "elf_machine",
+    "cross_platforms",
     "expected_exports",
     "fmi_headers_dir",
+    "glibc_needs",
     "macho_exports",
+    "macho_min_macos",
+    "macho_slices",
     "native_models",
     "pe_exports",
+    "pe_imports",
+    "universal_macho",
     "validate_fmu",
     "zig_cc",
 ]

@@ -4,7 +4,8 @@ From the Python FMU's modelDescription.xml come the generated C (`codegen.py`: t
 its parameter structs, its C API and its FMU model, from the registry) and the native model description
 (`describe.py`: the same model name, variables, value references, causalities, variabilities, units, ranges,
 descriptions, start values and dependencies). The C sources are compiled with gcc into binaries/linux64 (FMI 3:
-binaries/x86_64-linux), warnings being errors, optionally cross-compiled (`cross.py`), shipped in sources/ (FMI 2:
+binaries/x86_64-linux), warnings being errors, optionally cross-compiled (`cross.py`: Windows, aarch64 Linux, macOS),
+every binary checked (`binaries.py`: its CPU, its exports, what it needs), shipped in sources/ (FMI 2:
 <SourceFiles>; FMI 3: sources/buildDescription.xml) with documentation/index.html (`docpage.py`); the archive is
 deterministic and checked with `fmpy validate`.
 
@@ -26,7 +27,7 @@ from fmu_src.control.controllers import CONTROLLERS
 from ..archive import write_fmu
 from ..catalog import FMU_DIR, NATIVE_DIR
 from . import codegen
-from .binaries import check_elf
+from .binaries import check_binary
 from .common import CFLAGS, FMI_HEADERS, NATIVE, WARNINGS, NativeBuildError, fmi_headers_dir, run_tool
 from .cross import cross_compile
 from .describe import TOKEN_PLACEHOLDER, build_description, instantiation_token, model_description_fmi2, model_description_fmi3
@@ -212,7 +213,7 @@ def build_native(
     model: str, fmi_version: int, out_dir: Path, python_fmu: Path, validate: bool = True, cross: bool = True
 ) -> Path:
     """Build `out_dir`/<model>.fmu, FMI `fmi_version` (2 or 3) Co-Simulation, from the Python FMU `python_fmu`
-    (`cross`: also the Windows and macOS binaries, when zig is installed)."""
+    (`cross`: also the Windows, aarch64 Linux and macOS binaries, when zig is installed)."""
     what = f"{model} (FMI {fmi_version})"
     if fmi_version not in (2, 3):
         raise NativeBuildError(f"{model}: FMI version {fmi_version!r} is not 2 or 3")
@@ -250,7 +251,7 @@ def build_native(
         _compile("gcc", stage, [f"qc_fmi{fmi_version}.c"], what)  # the one file that includes qc_build.h
         so = Path(tmp) / f"{model}.so"
         _link("gcc", stage, c_files, so, what, ("-Wl,--no-undefined",))
-        check_elf(so, fmi_version, what)
+        check_binary(so, fmi_version, plat, what)
         files: dict[str, tuple[bytes, bool]] = {
             "modelDescription.xml": (md, False),
             f"binaries/{plat}/{model}.so": (so.read_bytes(), True),
@@ -275,7 +276,7 @@ def build_native(
 
 def build_all_native(out_root: Path = DEFAULT_OUT, python_fmu_dir: Path = DEFAULT_PYTHON_FMUS, cross: bool = True) -> list[Path]:
     """Every native model, FMI 2 and FMI 3: `out_root`/fmi2/<Model>.fmu and `out_root`/fmi3/<Model>.fmu (with the
-    Windows and macOS binaries when `cross` and zig is installed)."""
+    Windows, aarch64 Linux and macOS binaries when `cross` and zig is installed)."""
     built = []
     for model in native_models():
         python_fmu = Path(python_fmu_dir) / f"{model}.fmu"
