@@ -3,10 +3,13 @@
 One C host (tests/c_host/platform_loop.c) runs the closed loop (plant, reference and a controller: 5 s of
 the paper scenario with the inertia switch moved to 2.5 s) over the Linux x86_64 binaries natively, the
 Windows x86_64 ones under wine and the aarch64 Linux ones under qemu-user, FMI 2 and FMI 3, and every
-signal of every row equals our master over the Python FMUs bit for bit.
+signal of every row equals our master over the Python FMUs bit for bit. The binaries the FMUs carry are read
+against docs/platforms.md (folders, CPUs and slices, exports, minimum macOS, libraries, glibc versions), with
+LLVM's tools as a second reader where they read the format, and crafted binaries show that the build's checks
+refuse. The portable math alone runs under wine, qemu-aarch64 and qemu-arm (32-bit Arm, soft and VFP doubles).
 
-Outside CI, a platform whose runner or compiler is missing (wine; qemu-aarch64 and Debian's aarch64 C
-library; zig) is skipped with the reason; in CI (.ci/run installs them and sets QUADCOSIM_CI=1) nothing
+Outside CI, a platform whose runner, compiler or reader is missing (wine; qemu-user and Debian's aarch64 C
+library; zig; llvm) is skipped with the reason; in CI (.ci/run installs them and sets QUADCOSIM_CI=1) nothing
 skips.
 """
 
@@ -35,6 +38,7 @@ from quadcosim.fmus.native import (
     fmi_headers_dir,
     glibc_needs,
     macho_exports,
+    macho_libraries,
     macho_min_macos,
     macho_slices,
     pe_exports,
@@ -293,8 +297,8 @@ def test_darwin64_is_one_universal_file_of_x86_64_and_arm64(shipped, tmp_path) -
 
 def test_every_macos_slice_needs_macos_11_and_exports_the_fmi_functions(shipped) -> None:
     """Every slice of every macOS dylib (darwin64's two, x86_64-darwin, aarch64-darwin) states macOS 11.0 as its
-    minimum (LC_BUILD_VERSION, read here and by llvm-otool) and defines exactly the standard's functions (read here and
-    by llvm-nm)."""
+    minimum (LC_BUILD_VERSION, read here and by llvm-otool), loads libSystem only (read here and by llvm-otool) and
+    defines exactly the standard's functions (read here and by llvm-nm)."""
     otool, llvm_nm = require_llvm("llvm-otool"), require_llvm("llvm-nm")
     for (version, model, folder), path in shipped.items():
         if "darwin" not in folder:
@@ -305,6 +309,9 @@ def test_every_macos_slice_needs_macos_11_and_exports_the_fmi_functions(shipped)
             loads = subprocess.run([otool, "-arch", arch, "-l", str(path)], capture_output=True, text=True, check=True)
             assert re.findall(r"minos (\S+)", loads.stdout) == ["11.0"], what
             assert set(macho_exports(thin)) == expected_exports(version), what
+            assert macho_libraries(thin) == ["/usr/lib/libSystem.B.dylib"], what
+            libs = subprocess.run([otool, "-arch", arch, "-L", str(path)], capture_output=True, text=True, check=True)
+            assert re.findall(r"^\s+(/\S+)", libs.stdout, flags=re.MULTILINE) == ["/usr/lib/libSystem.B.dylib"], what
             nm = subprocess.run(
                 [llvm_nm, "-arch", arch, "-g", "--defined-only", "-j", str(path)], capture_output=True, text=True, check=True
             )

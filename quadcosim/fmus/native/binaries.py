@@ -3,8 +3,8 @@
 One entry point, `check_binary`, reads the format from the file's first bytes and refuses, naming the file and what is
 wrong, a binary that exports anything but the FMI functions or needs more than the platform table of
 docs/platforms.md states: ELF libc and libm only, at most the glibc symbol version of its machine; PE the Windows
-kernel and the Universal C Runtime only; Mach-O, thin or universal, the same exports in every slice and a minimum
-macOS version no higher than MACOS_MIN.
+kernel and the Universal C Runtime only; Mach-O, thin or universal, in every slice the same exports, libSystem only
+and a minimum macOS version no higher than MACOS_MIN.
 """
 
 from __future__ import annotations
@@ -27,10 +27,12 @@ MACOS_MIN = (11, 0)
 MACHO_CPUS = {0x01000007: "x86_64", 0x0100000C: "arm64"}
 MH_MAGIC_64 = 0xFEEDFACF
 FAT_MAGIC, FAT_MAGIC_64 = 0xCAFEBABE, 0xCAFEBABF
-LC_SYMTAB, LC_VERSION_MIN_MACOSX, LC_BUILD_VERSION = 0x2, 0x24, 0x32
+LC_SYMTAB, LC_LOAD_DYLIB, LC_VERSION_MIN_MACOSX, LC_BUILD_VERSION = 0x2, 0xC, 0x24, 0x32
 PLATFORM_MACOS = 1
 # What the macOS linker defines in every dylib (the image header, the C++ ABI's DSO handle): not exports of ours.
 MACHO_LINKER_SYMBOLS = {"_mh_dylib_header", "__dso_handle"}
+# The one library a dylib may load: macOS's C library (libc and libm in one).
+MACHO_ALLOWED_LIBRARIES = {"/usr/lib/libSystem.B.dylib"}
 # The Windows kernel and the Universal C Runtime's API sets (part of Windows 10 and 11), the DLLs a PE may import.
 PE_ALLOWED_IMPORTS = re.compile(r"(?i)kernel32\.dll|api-ms-win-crt-[a-z0-9-]+\.dll")
 PE_MACHINES = {0x8664: "x86_64", 0xAA64: "arm64"}
@@ -87,6 +89,9 @@ def check_binary(path: Path, fmi_version: int, platform: str, what: str) -> None
         for arch, thin in macho_slices(data):
             where = f"{what}: {path.name} ({arch} slice)"
             _check_exports(set(macho_exports(thin)), fmi_version, where)
+            extra = sorted(set(macho_libraries(thin)) - MACHO_ALLOWED_LIBRARIES)
+            if extra:
+                raise NativeBuildError(f"{where} loads {extra} beyond libSystem")
             minos = macho_min_macos(thin)
             if minos is None:
                 raise NativeBuildError(f"{where} states no minimum macOS version (no LC_BUILD_VERSION)")
@@ -196,6 +201,15 @@ def macho_min_macos(data: bytes) -> tuple[int, int, int] | None:
             continue
         return (v >> 16, (v >> 8) & 0xFF, v & 0xFF)  # xxxx.yy.zz in nibbles
     return None
+
+
+def macho_libraries(data: bytes) -> list[str]:
+    """The libraries a thin Mach-O file loads (the path of every LC_LOAD_DYLIB)."""
+    out = []
+    for cmd, at in _load_commands(data):
+        if cmd == LC_LOAD_DYLIB:
+            out.append(_cstring(data, at + struct.unpack_from("<I", data, at + 8)[0]))
+    return out
 
 
 def macho_exports(data: bytes) -> list[str]:
