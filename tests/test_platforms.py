@@ -331,7 +331,7 @@ def test_linux_binaries_need_the_glibc_stated_and_no_libm_value(shipped) -> None
         libm_exports[machine] = {line.split()[-1].split("@")[0] for line in nm.stdout.splitlines() if line.strip()}
     highest = {}
     for (version, model, folder), path in shipped.items():
-        if "linux" not in folder and folder != "linux64":
+        if folder not in ("linux64", "x86_64-linux", "aarch64-linux"):
             continue
         machine = elf_machine(path.read_bytes())
         needs = glibc_needs(path, model)
@@ -349,7 +349,7 @@ def test_windows_binaries_import_only_the_kernel_and_the_ucrt(shipped) -> None:
     by llvm-readobj) and exports exactly the standard's functions."""
     readobj = require_llvm("llvm-readobj")
     for (version, model, folder), path in shipped.items():
-        if "win" not in folder:
+        if folder not in ("win64", "x86_64-windows"):
             continue
         mine = pe_imports(path.read_bytes())
         out = subprocess.run([readobj, "--coff-imports", str(path)], capture_output=True, text=True, check=True).stdout
@@ -399,7 +399,8 @@ def test_a_slice_for_a_newer_macos_is_refused(shipped, tmp_path) -> None:
 
 def test_a_slice_with_other_exports_or_a_binary_for_another_cpu_is_refused(shipped, tmp_path) -> None:
     """A universal file whose x86_64 slice is an FMI 3 library in an FMI 2 FMU, a darwin64 file with one slice, an
-    aarch64 library in the x86_64 folder and two slices of one CPU are refused, each naming the file and what is wrong."""
+    aarch64 library in the x86_64 folder, two slices of one CPU, a universal file cut in half and a text file are
+    refused, each naming the file and what is wrong."""
     fmi3_x86 = shipped[(3, "AttitudeReference", "x86_64-darwin")].read_bytes()
     fmi2_fat = shipped[(2, "AttitudeReference", "darwin64")].read_bytes()
     fmi2_arm = dict(macho_slices(fmi2_fat))["arm64"]
@@ -413,6 +414,12 @@ def test_a_slice_with_other_exports_or_a_binary_for_another_cpu_is_refused(shipp
         check_binary(shipped[(3, "AttitudeReference", "aarch64-linux")], 3, "x86_64-linux", "T")
     with pytest.raises(NativeBuildError, match=r"one slice per CPU, not \['x86_64', 'x86_64'\]"):
         universal_macho([fmi3_x86, fmi3_x86])
+    (tmp_path / "cut.dylib").write_bytes(fmi2_fat[: len(fmi2_fat) // 2])
+    with pytest.raises(NativeBuildError, match=r"cut\.dylib is no ELF, PE or Mach-O library .*beyond its end"):
+        check_binary(tmp_path / "cut.dylib", 2, "darwin64", "T")
+    (tmp_path / "text.so").write_text("not a library\n")
+    with pytest.raises(NativeBuildError, match=r"text\.so is no ELF, PE or Mach-O library"):
+        check_binary(tmp_path / "text.so", 2, "linux64", "T")
 
 
 STUB = """#include <math.h>

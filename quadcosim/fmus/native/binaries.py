@@ -70,12 +70,15 @@ def check_binary(path: Path, fmi_version: int, platform: str, what: str) -> None
     exports exactly the FMI functions and needs no more than that platform's row of docs/platforms.md states;
     NativeBuildError naming `what`, the file and the reason otherwise."""
     data = path.read_bytes()
-    if data[:4] == b"\x7fELF":
-        cpus = [elf_machine(data)]
-    elif data[:2] == b"MZ":
-        cpus = [pe_machine(data)]
-    else:
-        cpus = [arch for arch, _ in macho_slices(data)]
+    try:
+        if data[:4] == b"\x7fELF":
+            cpus = [elf_machine(data)]
+        elif data[:2] == b"MZ":
+            cpus = [pe_machine(data)]
+        else:
+            cpus = [arch for arch, _ in macho_slices(data)]
+    except (NativeBuildError, struct.error, IndexError) as exc:
+        raise NativeBuildError(f"{what}: {path.name} is no ELF, PE or Mach-O library one can read ({exc})") from None
     if cpus != PLATFORM_CPUS.get(platform):
         raise NativeBuildError(f"{what}: {path.name} is for {'+'.join(cpus)}, not for {platform} ({PLATFORM_CPUS.get(platform)})")
     if data[:4] == b"\x7fELF":
