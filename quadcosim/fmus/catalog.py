@@ -93,16 +93,23 @@ def kind_folder(kind: str) -> Path:
     return local if local.is_dir() else kind_dir(kind)
 
 
-def is_built(folder: Path) -> bool:
-    """`folder` holds an FMU of every model of the catalog."""
-    return all((folder / f"{m}.fmu").is_file() for m in MODELS)
+def native_models() -> list[str]:
+    """The models with a native implementation: a hand-written `native/src/models/<Model>.c` (the plant, the
+    reference) or a controller of the registry (its model file is generated)."""
+    written = [p.stem for p in (ROOT / "native" / "src" / "models").glob("*.c") if not p.stem.startswith("qc_")]
+    return sorted({*written, *CONTROLLERS})
+
+
+def is_built(folder: Path, models: tuple[str, ...] | list[str] | None = None) -> bool:
+    """`folder` holds an FMU of every one of `models` (default: every model of the catalog)."""
+    return all((folder / f"{m}.fmu").is_file() for m in (MODELS if models is None else models))
 
 
 def default_kind() -> tuple[str, str | None]:
     """(the kind a scenario without an `fmus` key runs, None) when the native FMUs are built; else
     ("python", why the native ones are not there: the build's own reason, or that they were never built)."""
     folder = kind_folder(DEFAULT_KIND)
-    if is_built(folder):
+    if is_built(folder, native_models()):
         return DEFAULT_KIND, None
     reason = f"{folder} holds no complete build"
     for note in (folder / NOT_BUILT, folder.parent / NOT_BUILT):

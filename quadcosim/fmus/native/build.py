@@ -24,7 +24,7 @@ from xml.etree import ElementTree as ET
 from fmu_src.control.controllers import CONTROLLERS
 
 from ..archive import write_fmu
-from ..catalog import FMU_DIR, NATIVE_DIR
+from ..catalog import FMU_DIR, NATIVE_DIR, native_models
 from . import codegen
 from .binaries import check_elf
 from .common import CFLAGS, FMI_HEADERS, NATIVE, WARNINGS, NativeBuildError, fmi_headers_dir, run_tool
@@ -35,13 +35,6 @@ from .docpage import documentation
 DEFAULT_OUT = NATIVE_DIR  # fmi2/<Model>.fmu and fmi3/<Model>.fmu
 DEFAULT_PYTHON_FMUS = FMU_DIR
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
-
-
-def native_models() -> list[str]:
-    """The models with a native implementation: a hand-written `native/src/models/<Model>.c` (the plant, the
-    reference) or a controller of the registry (its model file is generated)."""
-    written = [p.stem for p in (NATIVE / "src" / "models").glob("*.c") if not p.stem.startswith("qc_")]
-    return sorted({*written, *CONTROLLERS})
 
 
 def _candidate_sources(model: str, fmi_version: int) -> list[Path]:
