@@ -187,5 +187,25 @@ def test_python_fmu_documentation_is_readable_with_the_fmu_alone(model: str, fmu
     inside = re.findall(r"Implemented in\s+(resources/\S+\.py)", text)
     assert inside and all(p in names for p in inside)
     assert "Design notes" in text and "design note 3 below" in text or model == "AttitudeReference"
-    outside = re.sub(r"resources/\S+", "", text)
+    # before the design notes (which name the repository's files as the notes of the project they are)
+    outside = re.sub(r"resources/\S+", "", text.split("Design notes")[0])
     assert not re.findall(r"docs/\w+\.md|(?<![\w/])(?:fmu_src|plant_models)[./]\w+", outside)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("model", ["QuadrotorPlant", "AttitudeReference", *CONTROLLERS])
+def test_native_fmu_documentation_is_readable_with_the_fmu_alone(model: str, version: int, native_dir: Path) -> None:
+    """A native FMU's documentation/index.html names the paper, points each equation to its C file in sources/ (and the
+    file is there), carries the design notes, and names no documentation file of the repository."""
+    import html
+    import zipfile
+
+    with zipfile.ZipFile(native_dir / f"fmi{version}" / f"{model}.fmu") as z:
+        page = z.read("documentation/index.html").decode()
+        names = set(z.namelist())
+    text = html.unescape(re.sub(r"<[^>]+>", " ", page))
+    assert "Adaptive Control With Unknown System Dynamics Estimator for Quadrotor Attitude Tracking" in text
+    inside = re.findall(r"Implemented in\s+(sources/\S+\.c)", text)
+    assert f"sources/{model}.c" in inside and all(p in names for p in inside), inside
+    assert "Design notes" in text and "## 3. The controller" in text
+    assert not re.findall(r"docs/\w+\.md", text.split("Design notes")[0])

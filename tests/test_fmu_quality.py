@@ -20,7 +20,8 @@ from plant_models.quadrotor import PlantParams
 from plant_models.reference import ReferenceParams, evaluate
 from plant_models.sensor import SensorParams
 from quadcosim.fmus.catalog import MODELS
-from quadcosim.fmus.python import DESIGN_REF, build
+from quadcosim.fmus.docnotes import cite
+from quadcosim.fmus.python import build
 
 from .fmi_helpers import Driven
 
@@ -294,7 +295,7 @@ def test_documentation_lists_equations_and_every_variable(fmu_dir, model):
     cores |= {"SensorModel": ["plant_models.sensor", "plant_models.noise"], "ActuatorModel": ["plant_models.actuator"]}
     for core in cores.get(model, ["fmu_src.control.backstepping"]):
         title, _, body = _docstring(core).strip().partition("\n")  # the page cites design notes it carries, not paths
-        assert all(html.escape(DESIGN_REF.sub(r"design note \1 below", s).strip()) in page for s in (title, body)), core
+        assert all(html.escape(cite(s).strip()) in page for s in (title, body)), core
     rows = {}
     for row in re.findall(r"<tr>(.*?)</tr>", page, flags=re.S):
         cells = [html.unescape(c) for c in re.findall(r"<td>(.*?)</td>", row, flags=re.S)]

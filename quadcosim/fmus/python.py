@@ -30,7 +30,8 @@ from fmu_src.control.controllers import CONTROLLERS
 
 from ..errors import BuildError
 from .archive import write_fmu
-from .catalog import CORE_MODULES, FMU_DIR, MODELS, PROJECT, ROOT, SLAVE_SCRIPTS
+from .catalog import CORE_MODULES, FMU_DIR, MODELS, ROOT, SLAVE_SCRIPTS
+from .docnotes import design_section, equation_section, paper_paragraph
 
 # Core sources every FMU bundles besides its own slave script (plain Python, standard library only at run
 # time): the FMI runtime, the shared controller slave, every module of fmu_src/control, the plant and
@@ -249,39 +250,15 @@ def _core_modules(slave, model: str) -> list[str]:
     return mods
 
 
-PAPER_TITLE = "Adaptive Control With Unknown System Dynamics Estimator for Quadrotor Attitude Tracking"
-DESIGN_REF = re.compile(r"docs/design\.md,? section (\d)")
-
-
-def design_notes(root: Path = ROOT) -> str | None:
-    """The project's design decisions (docs/design.md of the sources, else of the project folder), or None."""
-    for path in (root / "docs" / "design.md", PROJECT / "docs" / "design.md"):
-        if path.is_file():
-            return path.read_text(encoding="utf-8")
-    return None
-
-
 def documentation(slave, model: str, identity: str, root: Path = ROOT) -> bytes:
     """documentation/index.html, readable with the FMU alone: equations (core docstrings, each with the file in the
     FMU's resources/ that implements it), the design decisions they cite (inline), interface and parameter tables."""
     sections = []
     for modname in _core_modules(slave, model):
         source = (root / (modname.replace(".", "/") + ".py")).read_text(encoding="utf-8")
-        doc = (ast.get_docstring(ast.parse(source)) or "").strip()
-        title, _, body = doc.partition("\n")
-        title, body = (DESIGN_REF.sub(r"design note \1 below", s) for s in (title, body))
         where = f"resources/qc_{identity}/{modname.replace('.', '/')}.py"
-        sections.append(
-            f"<h3>{html.escape(title)}</h3>"
-            f"<p>Implemented in <code>{html.escape(where)}</code> inside this FMU.</p><pre>{html.escape(body.strip())}</pre>"
-        )
-    notes = design_notes(root)
-    design = (
-        "<h2>Design notes</h2><p>What the paper leaves open or states inconsistently, and what this FMU does there "
-        "(the sections the equations above cite as design notes).</p><pre>" + html.escape(notes) + "</pre>"
-        if notes
-        else ""
-    )
+        sections.append(equation_section(ast.get_docstring(ast.parse(source)) or "", where))
+    design = design_section(root)
     rows = []
     for v in slave.vars.values():
         m = slave.fmi_meta[v.name]
@@ -312,9 +289,7 @@ def documentation(slave, model: str, identity: str, root: Path = ROOT) -> bytes:
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:2px 6px;font-size:90%}}pre{{background:#f6f6f6;padding:1em}}</style></head>
 <body><h1>{model}</h1><p>{html.escape(type(slave).description)}</p>
-<p>Part of quadcosim, the reference implementation of <em>{PAPER_TITLE}</em> as FMI co-simulation components
-(equation numbers (n) below are the paper's; the reference trajectory 0.2 sin(0.5 t) rad of the paper scenario is an
-assumption: the paper does not state it).</p>
+{paper_paragraph()}
 <p>FMI 2.0 Co-Simulation, built with pythonfmu {pythonfmu.__version__}; build identity <code>{identity}</code>.
 The FMU runs Python code: the importing process needs a CPython 3 interpreter (on Linux a tool that is not
 itself Python must load <code>libpython3.x.so</code> with global symbols before loading the FMU).

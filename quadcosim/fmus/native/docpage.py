@@ -6,6 +6,7 @@ import html
 import re
 from xml.etree import ElementTree as ET
 
+from ..docnotes import design_section, equation_section, paper_paragraph
 from .common import CFLAGS
 from .describe import variables
 
@@ -21,12 +22,11 @@ def _opening_comment(text: str) -> str:
 
 
 def documentation(model: str, fmi_version: int, py_root: ET.Element, sources: dict[str, bytes], platforms: list[str]) -> bytes:
-    """documentation/index.html: what the FMU is, the equations (the C files' headers), the variables."""
+    """documentation/index.html, readable with the FMU alone: what the FMU is and which paper it implements, the
+    equations (the C files' opening comments, each with its file in sources/), the variables, the design notes cited."""
     eq_files = [n for n in sorted(sources) if n.endswith(".c") and not n.startswith(("qc_fmi", "qc_instance", "qc_fmt"))]
     eq_files.sort(key=lambda n: (n != f"{model}.c", n))
-    sections = "".join(
-        f"<h3><code>{html.escape(n)}</code></h3><pre>{html.escape(_opening_comment(sources[n].decode()))}</pre>" for n in eq_files
-    )
+    sections = "".join(equation_section(_opening_comment(sources[n].decode()), f"sources/{n}") for n in eq_files)
     svs = variables(py_root)
     names = {i: sv.get("name") for i, sv in enumerate(svs, start=1)}
     direct = {
@@ -58,12 +58,15 @@ def documentation(model: str, fmi_version: int, py_root: ET.Element, sources: di
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:2px 6px;font-size:90%}}pre{{background:#f6f6f6;padding:1em}}</style></head>
 <body><h1>{model}</h1><p>{html.escape(py_root.get("description", ""))}</p>
+{paper_paragraph()}
 <p>FMI {fmi_version}.0 Co-Simulation, native: C99 compiled with <code>{html.escape(" ".join(CFLAGS))}</code>,
 linked against libc and libm only. Binaries: {plats}. It needs nothing else: no Python, no environment
 variables, no resources. The C sources are in <code>sources/</code> ({
         "the CoSimulation element lists them" if fmi_version == 2 else "<code>sources/buildDescription.xml</code>"
     }) for other platforms. It computes what the Python FMU of the same name
-computes (the same operations in the same order, so the same doubles).</p>
+computes (the same operations in the same order, so the same doubles); a path such as
+<code>fmu_src/control/usde.py</code> or <code>plant_models/quadrotor.py</code> below names that Python
+implementation's file, which the Python FMU carries in its <code>resources/</code>.</p>
 <p>Errors are reported as fmi{fmi_version}Error with a log line naming the instance, the function, the variable or value
 and the time: a non-finite input or parameter (refused, the last finite value kept), a parameter out of range (at
 fmi{fmi_version}ExitInitializationMode; a tunable one at the next step), a fixed parameter set after initialization,
@@ -74,6 +77,7 @@ fmi{fmi_version}Reset or the restore of an FMU state saved before; FMU states of
 <h2>Equations</h2>{sections}
 <h2>Variables</h2><table><tr><th>name</th><th>value reference</th><th>causality</th><th>variability</th><th>type</th>
 <th>unit</th><th>start</th><th>range</th><th>direct dependencies</th><th>description</th></tr>{"".join(rows)}</table>
+{design_section()}
 </body></html>
 """
     return page.encode()
