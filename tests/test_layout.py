@@ -22,7 +22,7 @@ LAYERS: dict[str, int] = {
     "fmus": 1,  # the package; its checks of an FMU file are layer 2, its builder layer 3
     "fmus.catalog": 1,
     "fmus.archive": 1,
-    "fmus.docnotes": 1,  # what every FMU's documentation page says beyond its model
+    "fmus.docnotes": 2,  # what every FMU's documentation page says beyond its model
     "engine": 1,  # the compiled loop: FMI calls as data, no scenario; cosim's master runs it
     "fmus.inspect": 2,  # reads the catalog's model names
     "fmus.python": 3,

@@ -117,10 +117,10 @@ def run_many(
 
 
 def _on_dask(scs: list[Scenario], scheduler: Any, jobs: int | None, out: str | None, timeseries: str) -> list[Result]:
-    from ..sweeps.run import _connect
+    from ..sweeps.run import connect
 
     if isinstance(scheduler, str):
-        client, cluster = _connect(None if scheduler == "local" else scheduler, jobs)
+        client, cluster = connect(None if scheduler == "local" else scheduler, jobs)
     else:
         client, cluster = scheduler, None
     try:

@@ -189,9 +189,9 @@ def run(
 
 def _check_memory(sc: Scenario, n_steps: int, copies: int) -> None:
     """Refuse, before anything is allocated, a record kept in memory that is larger than this machine's memory."""
-    from .scenario import _variables
+    from .scenario import fmu_variables
 
-    cols = 1 + sum(sum(1 for v in _variables(c.fmu).values() if v.causality == "output") for c in sc.components.values())
+    cols = 1 + sum(sum(1 for v in fmu_variables(c.fmu).values() if v.causality == "output") for c in sc.components.values())
     need = n_steps * cols * 8 * copies
     try:
         have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")

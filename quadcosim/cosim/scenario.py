@@ -313,7 +313,8 @@ def _model_variables(fmu: Path):
 _MD_CACHE: dict[tuple[str, float], dict] = {}
 
 
-def _variables(fmu: Path) -> dict:
+def fmu_variables(fmu: Path) -> dict:
+    """{name: FMPy ScalarVariable} of an FMU file, read once per file version (path and modification time)."""
     key = (str(fmu.resolve()), fmu.stat().st_mtime)
     if key not in _MD_CACHE:
         _MD_CACHE[key] = _model_variables(fmu)
@@ -323,7 +324,7 @@ def _variables(fmu: Path) -> dict:
 def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]) -> None:
     """Each value of `params` (converted in place to the variable's type) exists, has the right type and lies in
     the FMU's range; then the cross-parameter constraints over the component's merged parameters."""
-    variables = _variables(comp.fmu)
+    variables = fmu_variables(comp.fmu)
     for pname, value in params.items():
         key = f"{prefix}" if prefix.endswith(pname) else f"{prefix}.{pname}"
         v = variables.get(pname)
@@ -514,7 +515,7 @@ def _component(cname: str, craw: Any, source, fmu_dir: Path, base_dir: Path | No
     if not path.is_file():
         raise ScenarioError(source, prefix + ".fmu", f"{path} not found; build the FMUs first: python build_fmu.py")
     try:
-        _variables(path)
+        fmu_variables(path)
     except Exception as exc:  # a corrupt zip, no modelDescription.xml, bad XML: FMPy's many exception types
         raise ScenarioError(source, prefix + ".fmu", f"{path}: not a valid FMU ({_fmu_problem(exc)})") from None
     try:
@@ -547,7 +548,7 @@ def _connections(conns_raw: Any, source, components: dict[str, ComponentDef]) ->
             )
         ctrl = components[roles["controller"][0]]
         sensor, actuator = (roles[r][0] if roles[r] else None for r in ("sensor", "actuator"))
-        ctrl_inputs = {n for n, v in _variables(ctrl.fmu).items() if v.causality == "input"}
+        ctrl_inputs = {n for n, v in fmu_variables(ctrl.fmu).items() if v.causality == "input"}
         applied = actuator is not None and set(APPLIED_TORQUE_INPUTS) <= ctrl_inputs
         return standard_connections(ctrl.name, roles["plant"][0], roles["reference"][0], sensor, actuator, applied)
     if not isinstance(conns_raw, list):
@@ -574,9 +575,9 @@ def _check_connections(connections: list[Connection], source, components: dict[s
             key = f"connections[{i}].{side}"
             if inst not in components:
                 raise ScenarioError(source, key, f"{shown(ref)}: no component {shown(inst)}; components: {', '.join(components)}")
-            v = _variables(components[inst].fmu).get(var)
+            v = fmu_variables(components[inst].fmu).get(var)
             if v is None or v.causality != causality:
-                names = sorted(n for n, x in _variables(components[inst].fmu).items() if x.causality == causality)
+                names = sorted(n for n, x in fmu_variables(components[inst].fmu).items() if x.causality == causality)
                 raise ScenarioError(
                     source,
                     key,
@@ -624,7 +625,7 @@ def _check_wiring(
             raise ScenarioError(source, key, f"expected a string 'instance.input', got {shown(ref)}")
         inst, _, var = ref.partition(".")
         comp = components.get(inst)
-        if comp is None or getattr(_variables(comp.fmu).get(var), "causality", None) != "input":
+        if comp is None or getattr(fmu_variables(comp.fmu).get(var), "causality", None) != "input":
             raise ScenarioError(source, key, f"{shown(ref)} is not an input of a component")
         if ref in connected:
             raise ScenarioError(source, key, f"{shown(ref)} is connected; list only inputs left at their start value")
@@ -633,7 +634,7 @@ def _check_wiring(
         if comp.role not in ROLES:
             continue
         optional = OPTIONAL_INPUTS.get(comp.model, ())
-        for var, v in _variables(comp.fmu).items():
+        for var, v in fmu_variables(comp.fmu).items():
             ref = f"{comp.name}.{var}"
             if v.causality == "input" and ref not in connected and ref not in left and var not in optional:
                 raise ScenarioError(

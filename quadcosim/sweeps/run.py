@@ -254,7 +254,9 @@ def _resolved(sc: Scenario) -> Scenario:
     return sc
 
 
-def _connect(scheduler: str | None, workers: int | None):
+def connect(scheduler: str | None, workers: int | None):
+    """(client, cluster) of the Dask scheduler at `scheduler`, or of a local cluster of `workers` processes (None:
+    one per core) when `scheduler` is None; SweepSetupError when Dask is missing or the scheduler unreachable."""
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -431,7 +433,7 @@ def _execute(
     from distributed import as_completed
     from tqdm import tqdm
 
-    client, cluster = _connect(scheduler, workers)
+    client, cluster = connect(scheduler, workers)
     futures: dict[Any, RunSpec] = {}
     bar = None
     try:

@@ -236,11 +236,11 @@ def colour_scale(values: np.ndarray) -> tuple[Any, str]:
 
 def _parameter_label(key: str, sweep: SweepDef) -> str:
     """A varied key with its unit from the FMU's modelDescription ("controller.k [s]"; an inertia scale is [1])."""
-    from ..cosim.scenario import _variables
+    from ..cosim.scenario import fmu_variables
 
     inst, _, name = key.partition(".")
     comp = sweep.base.components.get(inst)
-    var = _variables(comp.fmu).get(name) if comp is not None else None
+    var = fmu_variables(comp.fmu).get(name) if comp is not None else None
     unit = "1" if key.startswith("inertia_scale_") else (var.unit if var is not None else None)
     return f"{key} [{unit}]" if unit else key
 
