@@ -103,6 +103,7 @@ def test_export_ssp_takes_out_set_and_stop_and_the_native_fmus(native_dir: Path,
 def test_bench_passes_set_and_stop_to_every_engine(monkeypatch, fmu_dir: Path, tmp_path: Path) -> None:
     """bench --set/--stop reach the benchmarked scenario and the whole-process `quadcosim run`; -o writes the JSON."""
     from quadcosim.bench import bench as B
+    from quadcosim.bench import report as R
 
     seen = {}
 
@@ -111,7 +112,7 @@ def test_bench_passes_set_and_stop_to_every_engine(monkeypatch, fmu_dir: Path, t
         return {"rtf": 1.0}
 
     monkeypatch.setattr(B, "benchmark", fake)
-    monkeypatch.setattr(B, "report", lambda r: "report")
+    monkeypatch.setattr(R, "report", lambda r: "report")
     out = tmp_path / "b.json"
     argv = ["bench", "--fmu-dir", str(fmu_dir), "--set", "controller.k=0.02", "--stop", "0.5", "-o", str(out)]
     assert cli.main(argv) == 0
