@@ -840,7 +840,8 @@ def test_variable_table_refuses_bad_descriptions(fmu_dir: Path) -> None:
     assert run.returncode == 0, run.stderr
     assert "#define QC_N_VARS" in (out / "ESOController_vars.h").read_text()
     assert {p.name for p in out.iterdir()} == {
-        "ESOController_vars.h", "ESOController.c", "qc_ctrl_eso.h", "qc_ctrl_eso.c", "qc_backstepping_gains.h", "qc_eso_params.h"
+        "ESOController_vars.h", "ESOController.c", "qc_ctrl_eso.h", "qc_ctrl_eso.c", "qc_backstepping_gains.h", "qc_eso_params.h",
+        "qc_torque_feed.h",
     }  # fmt: skip
     run = subprocess.run([*cli, "/nonexistent.fmu", str(out)], capture_output=True, text=True, cwd=ROOT)
     assert run.returncode == 1 and "cannot read modelDescription.xml" in run.stderr and "Traceback" not in run.stderr
