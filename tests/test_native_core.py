@@ -14,6 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fmu_src.control import portable_math as pmath
 from fmu_src.control.controllers import CONTROLLERS
 from fmu_src.control.estimator import ControllerError
 from fmu_src.control.paramspec import fmu_parameters, from_flat
@@ -211,25 +212,16 @@ def test_repr_value_integer(shim) -> None:
 
 @settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(x=st.floats(allow_nan=True, allow_infinity=True) | st.floats(-1e4, 1e4) | st.sampled_from([1.5e154, -2e154, 1e-160]))
-def test_square_is_python_pow(shim, x: float) -> None:
-    """qc_py_square(x) is Python's x ** 2 (libm pow, which differs from x * x in the last bit now and then), errors included."""
+def test_square_is_the_portable_pow(shim, x: float) -> None:
+    """qc_py_square(x) is the Python cores' portable_math.pow(x, 2.0) (x * x, rounded once), errors included."""
     err = ctypes.c_int(0)
     got = shim.shim_py_square(x, ctypes.byref(err))
     try:
-        want = x**2
+        want = pmath.pow(x, 2.0)
     except OverflowError:
-        assert err.value == 3  # QC_PY_ERANGE
+        assert err.value == 2  # QC_PY_RANGE
         return
-    assert err.value == 0 and bits([got]) == bits([want])
-
-
-def test_square_differs_from_product(shim) -> None:
-    """The case the compiler must not rewrite (-fno-builtin): glibc's pow(x, 2) is not x * x here, and Python's is pow."""
-    x = 7.9752073728446842
-    err = ctypes.c_int(0)
-    if x**2 == x * x:
-        pytest.skip("this platform's pow(x, 2) rounds like x * x for the sample")
-    assert bits([shim.shim_py_square(x, ctypes.byref(err))]) == bits([x**2])
+    assert err.value == 0 and bits([got]) == bits([want]) == bits([x * x])
 
 
 # -- the reference -------------------------------------------------------------------------------------
@@ -577,11 +569,12 @@ def controller_values(model: str) -> st.SearchStrategy[dict]:
 
 
 INPUTS = ["roll", "pitch", "yaw", "p", "q", "r", "roll_ref", "pitch_ref", "yaw_ref", "roll_ref_dot", "pitch_ref_dot",
-          "yaw_ref_dot", "roll_ref_ddot", "pitch_ref_ddot", "yaw_ref_ddot"]  # fmt: skip
+          "yaw_ref_dot", "roll_ref_ddot", "pitch_ref_ddot", "yaw_ref_ddot", "tau_applied_x", "tau_applied_y",
+          "tau_applied_z"]  # fmt: skip
 measurement = st.tuples(
     st.floats(-1.5, 1.5), st.floats(-1.4, 1.4) | st.just(0.0), st.floats(-3.0, 3.0),
     *[st.floats(-5.0, 5.0) | st.just(0.0)] * 3, *[st.floats(-1.0, 1.0)] * 3, *[st.floats(-2.0, 2.0)] * 3,
-    *[st.floats(-5.0, 5.0)] * 3,
+    *[st.floats(-5.0, 5.0)] * 3, *[st.floats(-3.0, 3.0) | st.just(0.0)] * 3,
 )  # fmt: skip
 ctrl_steps = st.lists(st.tuples(st.sampled_from([1e-3, 1e-3, 0.01]) | st.floats(1e-4, 0.05), measurement),
                       min_size=1, max_size=6)  # fmt: skip
@@ -607,8 +600,11 @@ def run_controller(nat: Native, model: str, values: dict, steps, retune_at: int 
     assert bits(nat.out()) == bits(controller_outputs(ctrl))
     t = 0.0
     for k, (h, u) in enumerate(steps):
-        if k == retune_at and retuned is not None:
+        u = (*u, *(0.0,) * (len(INPUTS) - len(u)))  # a case without the applied torque: zeros there
+        nat.set(dict(zip(INPUTS, u, strict=True)))
+        if k == retune_at and retuned is not None:  # as the FMU does it: the inputs of the step set, then a retune
             nat.set(retuned)
+            ctrl.catch_up(u[15:18])  # the controller slave's retune_core: the last step's update first
             expected = python_error(lambda: kind.retune(ctrl, {**values, **retuned}))
             if expected is not None:
                 with pytest.raises(CoreError) as got:
@@ -616,9 +612,8 @@ def run_controller(nat: Native, model: str, values: dict, steps, retune_at: int 
                 assert str(got.value) == expected
                 return
             nat.retune()
-        nat.set(dict(zip(INPUTS, u, strict=True)))
         try:
-            ctrl.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15])
+            ctrl.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15], u[15:18])
         except (ArithmeticError, ValueError) as exc:
             with pytest.raises(CoreError) as got:
                 nat.step(t, h)

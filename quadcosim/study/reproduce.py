@@ -29,7 +29,18 @@ from pathlib import Path
 from ..cosim import scenario as S
 from ..cosim.metrics import AXES, WINDOWS
 from ..cosim.provenance import provenance
-from ..cosim.results import atomic_write_json
+from ..cosim.results import (
+    FolderLock,
+    atomic_write_bytes,
+    atomic_write_json,
+    check_out_dir,
+    clean_leftovers,
+    folder_manifest,
+    remove_tree,
+    stage_folder,
+    update_folder_manifest,
+    write_folder_manifest,
+)
 from ..cosim.sink import DEFAULT_FORMAT
 from ..errors import Interrupted, ScenarioError, UsageError
 from ..fmus.catalog import ROOT
@@ -68,7 +79,8 @@ def find_sweeps(dirs: list[Path] | None) -> list[dict]:
 
 
 def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFAULT_FORMAT) -> dict:
-    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run; return its metrics, log and traces."""
+    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run; return its metrics, log and traces. The
+    run's folder keeps the analysis in full precision (ANALYSIS_FILES), so that --resume reads back exactly this."""
     from ..cosim.runner import run
 
     t0 = time.perf_counter()
@@ -78,32 +90,37 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
         sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
         name = sc.name
         out = Path(out_dir)
-        # the folder is replaced as a whole: no stale figure
-        summary = run(sc, out, plots=True, progress=False, timeseries=timeseries)
-        res = summary.result
         params = effective_parameters(sc)
-        events, traces = ({}, {"t": [], "head_t": []})
-        if res.time is not None and res.rows > 0:
-            events, traces = analyse(sc, res.time[: res.rows], res.data[: res.rows], res.columns, params)
-        err = res.error
+        analysed: dict = {}
+
+        def keep_analysis(folder: Path, res) -> None:
+            events, traces = ({}, {"t": [], "head_t": []})
+            if res.time is not None and res.rows > 0:
+                events, traces = analyse(sc, res.time[: res.rows], res.data[: res.rows], res.columns, params)
+            analysed.update(events=events, traces=traces)
+            save_analysis(folder, events, traces, list(res.log))
+
+        # the folder is replaced as a whole: no stale figure
+        summary = run(sc, out, plots=True, progress=False, timeseries=timeseries, extra=keep_analysis)
+        err = summary.result.error
         return {
             "name": name,
             "metrics": summary.metrics,
-            "log": list(res.log),
+            "log": list(summary.result.log),
             "params": params,
             "stop_time": (None if err is None else getattr(err, "time", None)),
             "failed_instance": (None if err is None else getattr(err, "instance", None)),
-            "events": events,
-            "traces": traces,
+            "events": analysed["events"],
+            "traces": analysed["traces"],
             "wall": time.perf_counter() - t0,
         }
     except ScenarioError:
         raise
     except KeyboardInterrupt:  # SIGTERM from the main process (see _worker_init): the run's folder is cleaned up
-        from ..cosim.master import _Extracted
+        from ..cosim.master import ExtractedFmus
 
         _IN_RUN.clear()
-        _Extracted.cleanup()
+        ExtractedFmus.cleanup()
         os._exit(130)  # at once: the pool sees a broken worker and starts no other run
     except Exception as exc:  # a crash (not a simulation stop): reported, the study goes on
         return {
@@ -113,37 +130,56 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
             "wall": time.perf_counter() - t0,
         }
     finally:
-        from ..cosim.master import _Extracted
+        from ..cosim.master import ExtractedFmus
 
         _IN_RUN.clear()
-        _Extracted.cleanup()  # a pool worker ends with os._exit: no atexit handler removes the unpacked FMUs
+        ExtractedFmus.cleanup()  # a pool worker ends with os._exit: no atexit handler removes the unpacked FMUs
+
+
+# What the study keeps of each run in its folder besides the runner's files: the events and the FMU log (JSON) and
+# the figure traces (float64 arrays), as run_one computed them.
+ANALYSIS_FILES = ("study_analysis.json", "study_analysis.npz")
+
+
+def save_analysis(folder: Path, events: dict, traces: dict, log: list[str]) -> None:
+    """Write a run's analysis into its (staging) folder, every number in full precision."""
+    import io
+
+    import numpy as np
+
+    atomic_write_bytes(folder / ANALYSIS_FILES[0], json.dumps({"events": events, "log": log}).encode("utf-8"))
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **{k: np.asarray(v, dtype=np.float64) for k, v in traces.items()})
+    atomic_write_bytes(folder / ANALYSIS_FILES[1], buf.getvalue())
+
+
+def load_analysis(folder: Path) -> tuple[dict, dict, list[str]]:
+    """(events, traces, log) as save_analysis wrote them; OSError or ValueError when they are missing or unreadable."""
+    import numpy as np
+
+    kept = json.loads((folder / ANALYSIS_FILES[0]).read_text(encoding="utf-8"))
+    with np.load(folder / ANALYSIS_FILES[1]) as z:
+        traces = {k: z[k] for k in z.files}
+    return kept["events"], traces, list(kept["log"])
 
 
 def load_one(path: str, fmu_dir: str | None, out_dir: str) -> dict:
-    """Worker, for --resume: the result of a complete run folder, read back (metrics.json, the time series) and
-    analysed as run_one would; {"missing": reason} when the folder cannot be read (the run is then done again)."""
-    from ..cosim import sink as _sink
-    from ..cosim.results import read_csv
-
+    """Worker, for --resume: the result of a complete run folder, read back (metrics.json and the analysis run_one
+    kept, every number as run_one had it); {"missing": reason} when the folder cannot be read (the run is then done
+    again)."""
     t0 = time.perf_counter()
     sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
     out = Path(out_dir)
     try:
         mets = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
-        reader = getattr(_sink, "read_timeseries", read_csv)
-        names, units, data = reader(out / mets.get("timeseries", {}).get("file", "timeseries.csv"))
-    except (OSError, ValueError, KeyError) as exc:
-        return {"name": sc.name, "missing": f"{out}: {exc}"}
-    columns = [_sink.Column(n, u, *n.split(".", 1)) for n, u in zip(names[1:], units[1:], strict=True)]
-    params = effective_parameters(sc)
-    events, traces = ({}, {"t": [], "head_t": []})
-    if len(data) > 0:
-        events, traces = analyse(sc, data[:, 0], data[:, 1:], columns, params)
+        events, traces, log = load_analysis(out)
+    except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
+        return {"name": sc.name, "missing": f"{out}: {type(exc).__name__}: {exc}"}
     return {
         "name": sc.name,
         "metrics": mets,
-        "log": list(mets.get("fmu_log", [])),
-        "params": params,
+        "log": log,
+        "params": effective_parameters(sc),
         "stop_time": mets.get("error_time"),
         "failed_instance": mets.get("error_instance"),
         "events": events,
@@ -174,9 +210,9 @@ def _worker_term(signum: int, frame: object) -> None:
     otherwise (idle, starting, exiting) leave at once, removing the unpacked FMUs."""
     if _IN_RUN:
         raise KeyboardInterrupt
-    from ..cosim.master import _Extracted
+    from ..cosim.master import ExtractedFmus
 
-    _Extracted.cleanup()
+    ExtractedFmus.cleanup()
     os._exit(130)
 
 
@@ -208,8 +244,6 @@ def _stop_pool(pool: ProcessPoolExecutor, run_dirs: list[Path], grace: float = 0
     from ..cosim.master import clean_stale_extractions
 
     clean_stale_extractions()  # the FMUs unpacked by workers killed before they could remove them
-    from ..cosim.results import clean_leftovers
-
     for d in run_dirs:  # and the temporary run folders of workers killed before they could remove them
         clean_leftovers(d)
 
@@ -300,8 +334,6 @@ def run_study(
     tables.json, the figures and the report into `out`. With `resume`, a run whose folder is complete and
     matches (manifest identity: scenario and FMU files) is read back instead of run again. Ctrl-C, SIGINT or
     SIGTERM stop every worker at once and raise `Interrupted` (its message says what is left)."""
-    from ..cosim.results import FolderLock, check_out_dir
-
     t_start = time.perf_counter()
     scenario_dir = scenario_dir or scenario_dir_default()
     paths = {}
@@ -309,11 +341,7 @@ def run_study(
         p = scenario_dir / f"{entry.scenario}.toml"
         sc = S.load(p, fmu_dir)
         paths[entry.scenario] = (p, sc)
-    if not out.is_dir():
-        check_out_dir(out, "--out")  # a file, under a file, read-only: one message
-    out.mkdir(parents=True, exist_ok=True)
-    lock = FolderLock(out)
-    lock.acquire()
+    lock = open_study_folder(out)
     try:
         clean_incomplete_report(out)
         return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries)
@@ -398,39 +426,69 @@ def _run_study(
 
 # What the report is made of in the study folder; tables.json is moved in last (a report without it is incomplete).
 REPORT_FILES = ("figures", "report.html", "report.md", "tables.json")
+# The study folder's own subfolders: the runs (each a run's result folder with its manifest) and `--full`'s.
+STUDY_FOLDERS = ("runs", "full")
+
+
+def open_study_folder(out: Path) -> FolderLock:
+    """Check `out` (new, empty, or a study folder of quadcosim's holding only what its manifest lists: UsageError
+    naming what else is there), create and mark it, and return its lock, taken."""
+    check_out_dir(out, "--out", "study")
+    out.mkdir(parents=True, exist_ok=True)
+    lock = FolderLock(out)
+    lock.acquire()
+    try:
+        if folder_manifest(out) is None:
+            write_folder_manifest(out, "study", folders=list(STUDY_FOLDERS), files=[])
+    except BaseException:
+        lock.release()
+        raise
+    return lock
+
+
+def _report_set(folder: Path) -> list[str]:
+    """The files of the report set in `folder` (relative paths), as the manifest lists them."""
+    found = []
+    for name in REPORT_FILES:
+        p = folder / name
+        if p.is_dir() and not p.is_symlink():
+            found += sorted(q.relative_to(folder).as_posix() for q in p.rglob("*") if q.is_file())
+        elif p.is_file():
+            found.append(name)
+    return found
 
 
 def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: float) -> None:
-    """The figures, report.md, report.html and tables.json written into a sibling `<out>.tmp-<pid>-<random>/` (same
-    folder depth: the report's relative links hold), then moved into `out`: the old set removed first (tables.json
-    first of all), the new one moved in with tables.json last. A kill in between leaves a set without tables.json,
-    which the next start removes; never files of two reports."""
-    import secrets
-
-    from ..cosim.results import _rmtree
-
-    stage = out.with_name(f"{out.name}.tmp-{os.getpid()}-{secrets.token_hex(8)}")
-    stage.mkdir()
+    """The figures, report.md, report.html and tables.json written into a sibling staging folder (same folder depth:
+    the report's relative links hold), then moved into `out`: the old set removed first (tables.json first of all),
+    the new one moved in with tables.json last. A kill in between leaves a set without tables.json, which the next
+    start removes; never files of two reports. The study's manifest lists the old and the new set while they change
+    places, then the new one."""
+    stage = stage_folder(out)
     try:
         write(stage, tables, traces)
         atomic_write_json(stage / "tables.json", tables)
+        new = _report_set(stage)
+        update_folder_manifest(out, files=sorted(set(new) | set(_report_set(out))))
         for name in reversed(REPORT_FILES):  # tables.json first
-            _rmtree(out / name)
+            remove_tree(out / name)
         for name in REPORT_FILES:  # tables.json last
             if (stage / name).exists():
                 os.replace(stage / name, out / name)
+        update_folder_manifest(out, files=new)
     finally:
-        _rmtree(stage)
+        remove_tree(stage)
 
 
 def clean_incomplete_report(out: Path) -> None:
-    """A report set without tables.json (a kill while the report was moved in): removed."""
-    from ..cosim.results import _rmtree, clean_leftovers
-
+    """A report set without tables.json (a kill while the report was moved in): removed; so are the staging
+    folders of dead processes beside `out`."""
     clean_leftovers(out)
     if out.is_dir() and not (out / "tables.json").is_file():
         for name in REPORT_FILES:
-            _rmtree(out / name)
+            remove_tree(out / name)
+        if folder_manifest(out) is not None:
+            update_folder_manifest(out, files=[])
 
 
 def _fmu_errors(log: list[str]) -> list[str]:

@@ -40,10 +40,21 @@ int qc_backstepping_gains_validate(const qc_backstepping_gains *g, qc_msg *err)
     return QC_OK;
 }
 
-void qc_backstepping_init(qc_backstepping *c, const qc_backstepping_gains *g, const double theta_hat[3])
+int qc_torque_feed_validate(const qc_torque_feed *f, qc_msg *err)
+{
+    if (!(f->tau_source == 0.0 || f->tau_source == 1.0)) {
+        char a[QC_REPR_LEN];
+        qc_repr_value(f->tau_source, QC_INTEGER, a);
+        return qc_fail(err, "tau_source = %s: must be 0 (commanded torque) or 1 (applied torque)", a);
+    }
+    return QC_OK;
+}
+
+void qc_backstepping_init(qc_backstepping *c, const qc_backstepping_gains *g, const qc_torque_feed *f, const double theta_hat[3])
 {
     memset(c, 0, sizeof *c);
     c->g = *g;
+    c->applied = f->tau_source == 1.0;
     memcpy(c->theta_used, theta_hat, sizeof c->theta_used);
 }
 
@@ -111,8 +122,25 @@ int qc_backstepping_finish(qc_backstepping *c, double t, const qc_backstepping_p
     return QC_OK;
 }
 
+void qc_backstepping_defer(qc_backstepping *c, double h, const qc_backstepping_point *pt)
+{
+    c->has_pending = 1;
+    c->pending_h = h;
+    memcpy(c->pending_r, pt->r, sizeof c->pending_r);
+    memcpy(c->pending_x2, pt->x2, sizeof c->pending_x2);
+    memcpy(c->pending_e_om, pt->e_om, sizeof c->pending_e_om);
+}
+
 int qc_backstepping_check(const qc_backstepping *c, qc_msg *err)
 {
+    if (!(c->applied == 0 || c->applied == 1) || !(c->has_pending == 0 || c->has_pending == c->applied))
+        return qc_fail(err, "the torque feed's flags are not 0 or 1, or an update is pending with tau_source = 0");
+    if (c->has_pending && !(isfinite(c->pending_h) && c->pending_h > 0.0))
+        return qc_fail(err, "the pending update's step size is not finite and > 0");
+    if (qc_check_finite(err, "the pending R", &c->pending_r[0][0], 9) != QC_OK
+        || qc_check_finite(err, "the pending x2", c->pending_x2, 3) != QC_OK
+        || qc_check_finite(err, "the pending e_Omega", c->pending_e_om, 3) != QC_OK)
+        return QC_FAIL;
     if (qc_backstepping_gains_validate(&c->g, err) != QC_OK || qc_check_finite(err, "tau", c->tau, 3) != QC_OK
         || qc_check_finite(err, "e_Theta", c->e_theta, 3) != QC_OK
         || qc_check_finite(err, "the lumped estimate", c->lumped_hat, 3) != QC_OK)

@@ -30,6 +30,7 @@ from dataclasses import MISSING, fields
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from fmu_src.control.backstepping import BacksteppingGains, TorqueFeed
 from fmu_src.control.controllers import CONTROLLERS, ControllerKind
 
 from ..catalog import parameter_groups
@@ -39,7 +40,8 @@ VARIABILITY = {"fixed": "QC_FIXED", "tunable": "QC_TUNABLE", "continuous": "QC_C
 TYPES = {"Real": "QC_REAL", "Integer": "QC_INTEGER"}
 IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 GENERATOR = "quadcosim/fmus/native/codegen.py"
-N_IN, N_OUT = 15, 12  # the controllers' inputs (Theta, Omega, Theta_d and its derivatives) and outputs (qc_backstepping.h)
+# The controllers' inputs (Theta, Omega, Theta_d and its derivatives, the applied torque) and outputs (qc_backstepping.h).
+N_IN, N_OUT = 18, 12
 
 
 class CodegenError(ValueError):
@@ -180,7 +182,8 @@ def _api_header(kind: ControllerKind) -> str:
  * {_comment(kind.description)}
  *
  * For firmware: the controller lives in memory the caller provides (sizeof({api})); no heap, no global state, no
- * stdio. Each step reads in[QC_BS_N_IN] (Theta, Omega, Theta_d, dTheta_d, ddTheta_d: qc_backstepping.h) at t_k,
+ * stdio. Each step reads in[QC_BS_N_IN] (Theta, Omega, Theta_d, dTheta_d, ddTheta_d, the torque applied over the last
+ * step: qc_backstepping.h) at t_k,
  * computes tau_k and advances the estimator to t_k + h; {api}_outputs gives out[QC_BS_N_OUT]
  * (tau, e_Theta, theta_hat, the lumped estimate). A failing call returns QC_FAIL with the message in err
  * (which may be NULL) and leaves the outputs of the last good step. */
@@ -203,6 +206,9 @@ typedef struct {{
 void {api}_defaults({api}_params *p);
 /* Validate the parameters (in the order of the Python FMU) and start the controller. */
 int {api}_init({api} *c, const {api}_params *p, qc_msg *err);
+/* tau_source = 1: run the update of the last step with the torque applied over it (a step does it first; call it
+ * before a retune, so that the update runs with the parameters it ran under). Nothing when none is pending. */
+void {api}_catch_up({api} *c, const double applied[3]);
 /* Take new parameters between steps (validated first: the controller is unchanged on failure). */
 int {api}_retune({api} *c, const {api}_params *p, qc_msg *err);
 /* One sampled step t_k -> t_k + h. */
@@ -226,14 +232,15 @@ def _validations(groups: list[type], prefix: str) -> list[str]:
 def _api_source(kind: ControllerKind) -> str:
     api = f"qc_ctrl_{kind.key}"
     est = f"qc_{estimator_name(kind)}"
-    gains, *groups = kind.parameter_groups
+    groups = list(kind.groups)  # the estimator's, in its constructor's order
     group_args = ", ".join(f"&p->{snake(g.__name__)}" for g in groups)
-    gains_member = snake(gains.__name__)
+    gains, feed = snake(BacksteppingGains.__name__), snake(TorqueFeed.__name__)
     defaults = [line for g in kind.parameter_groups for line in _defaults_of(g, f"p->{snake(g.__name__)}")]
     theta = f"    {est}_theta_hat(&c->estimator, th);\n" if uses_theta(kind) else "    /* theta_hat = 0: not estimated */\n"
-    # ControllerKind.build validates the estimator's groups, then BacksteppingController the gains; retune the gains first.
-    init_checks = "\n".join(_validations(groups, "p->") + _validations([gains], "p->"))
-    retune_checks = "\n".join(_validations([gains], "p->") + _validations(groups, "p->"))
+    # ControllerKind.build validates the estimator's groups, then BacksteppingController the gains and the feed; a
+    # retune the gains, then the groups (the feed is fixed).
+    init_checks = "\n".join(_validations([*groups, BacksteppingGains, TorqueFeed], "p->"))
+    retune_checks = "\n".join(_validations([BacksteppingGains, *groups], "p->"))
     return f"""/* {api}.c: {_comment(kind.title)} {_comment(kind.reference)} over the backstepping law (generated from its
  * registry entry {kind.model_name} by {GENERATOR}; do not edit). */
 #include "{api}.h"
@@ -251,14 +258,23 @@ int {api}_init({api} *c, const {api}_params *p, qc_msg *err)
     memset(c, 0, sizeof *c);
     {est}_init(&c->estimator, {group_args});
     double th[3] = {{0.0, 0.0, 0.0}};
-{theta}    qc_backstepping_init(&c->law, &p->{gains_member}, th);
+{theta}    qc_backstepping_init(&c->law, &p->{gains}, &p->{feed}, th);
     return QC_OK;
+}}
+
+void {api}_catch_up({api} *c, const double applied[3])
+{{
+    if (!c->law.has_pending)
+        return;
+    c->law.has_pending = 0;
+    {est}_advance(&c->estimator, c->law.pending_h, (const double(*)[3])c->law.pending_r, c->law.pending_x2, applied,
+                  c->law.pending_e_om);
 }}
 
 int {api}_retune({api} *c, const {api}_params *p, qc_msg *err)
 {{
 {retune_checks}
-    qc_backstepping_retune(&c->law, &p->{gains_member});
+    qc_backstepping_retune(&c->law, &p->{gains});
     {est}_retune(&c->estimator, {group_args});
     return QC_OK;
 }}
@@ -267,12 +283,16 @@ int {api}_step({api} *c, double t, double h, const double in[QC_BS_N_IN], qc_msg
 {{
     qc_backstepping_point pt;
     double lumped[3], th[3] = {{0.0, 0.0, 0.0}};
+    {api}_catch_up(c, in + QC_BS_APPLIED);
     qc_backstepping_begin(&c->law, in, &pt);
     if ({est}_lumped(&c->estimator, pt.x2, lumped, err) != QC_OK)
         return QC_FAIL;
 {theta}    if (qc_backstepping_finish(&c->law, t, &pt, lumped, th, {int(uses_theta(kind))}, err) != QC_OK)
         return QC_FAIL;
-    {est}_advance(&c->estimator, h, (const double(*)[3])pt.r, pt.x2, c->law.tau, pt.e_om);
+    if (c->law.applied)
+        qc_backstepping_defer(&c->law, h, &pt);
+    else
+        {est}_advance(&c->estimator, h, (const double(*)[3])pt.r, pt.x2, c->law.tau, pt.e_om);
     return QC_OK;
 }}
 
@@ -335,6 +355,8 @@ static int init(void *core, const double *v, double t0, qc_msg *err)
 static int retune(void *core, const double *v, qc_msg *err)
 {{
     {api}_params p;
+    const double applied[3] = {{v[IN[QC_BS_APPLIED]], v[IN[QC_BS_APPLIED + 1]], v[IN[QC_BS_APPLIED + 2]]}};
+    {api}_catch_up(core, applied); /* the update of the last step runs with the parameters of that step */
     read_params(v, &p);
     return {api}_retune(core, &p, err);
 }}
