@@ -29,7 +29,11 @@
  * start time). The Python runtime words it "<function>: <text>" (fmi2ExitInitializationMode: ...), not
  * "parameter out of range: <text>". A layer that does not distinguish it still sees a failure. */
 #define QC_FAIL_OUTPUTS (-2)
+#ifndef QC_NO_MESSAGES
 #define QC_MSG_LEN 512
+#else
+#define QC_MSG_LEN 1 /* the embedded build without messages (qc_fmt.h): the status only */
+#endif
 
 typedef struct {
     char text[QC_MSG_LEN];

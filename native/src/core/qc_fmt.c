@@ -11,6 +11,8 @@
 #include "qc_fmt.h"
 
 #include <math.h>
+
+#ifndef QC_NO_MESSAGES
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -144,6 +146,8 @@ int qc_fail(qc_msg *err, const char *fmt, ...)
     }
     return QC_FAIL;
 }
+
+#endif
 
 int qc_check_finite(qc_msg *err, const char *name, const double *x, size_t n)
 {

@@ -7,6 +7,9 @@
  * qc_fmt_g(x, p) = f"{x:.{p}g}" (C's %.*g, but "nan" for every NaN, as Python prints it).
  * qc_repr_value  = repr of a variable's value: an Integer variable prints as an int (3), a Real as qc_repr.
  * qc_repr_vec    = str of a Python tuple "(a, b, c)" or list "[a, b, ...]" of floats.
+ *
+ * Compiled with -DQC_NO_MESSAGES (the embedded build, docs/embedded.md) every failure keeps its status (QC_FAIL)
+ * and drops its text: err->text is empty, and no formatting code nor message string is linked.
  */
 #ifndef QC_FMT_H
 #define QC_FMT_H
@@ -14,6 +17,8 @@
 #include <stddef.h>
 
 #include "qc_model.h"
+
+#ifndef QC_NO_MESSAGES
 
 #define QC_REPR_LEN 32 /* room for any qc_repr / qc_fmt_g (p <= 17) / qc_repr_value, with the NUL */
 
@@ -29,6 +34,38 @@ int qc_fail(qc_msg *err, const char *fmt, ...)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;
+
+#include <stdio.h>
+
+/* snprintf, for a part of a message written before the message (qc_linalg3.c). */
+#define qc_format snprintf
+
+#else /* QC_NO_MESSAGES: the statuses stay, the texts go (no formatting code, no format strings in the image) */
+
+#define QC_REPR_LEN 1
+
+/* Never called: it only makes the dropped arguments count as used (no warning); the `0 ?` keeps them unevaluated,
+ * so the compiler emits neither the call nor its format string. */
+static inline void qc_unused_message(const char *fmt, ...)
+{
+    (void)fmt;
+}
+
+static inline int qc_fail_status(qc_msg *err)
+{
+    if (err != NULL)
+        err->text[0] = '\0';
+    return QC_FAIL;
+}
+
+#define qc_repr(x, buf) ((void)(x), (buf)[0] = '\0')
+#define qc_fmt_g(x, precision, buf) ((void)(x), (void)(precision), (buf)[0] = '\0')
+#define qc_repr_value(x, type, buf) ((void)(x), (void)(type), (buf)[0] = '\0')
+#define qc_repr_vec(x, n, open, buf) ((void)(x), (void)(n), (void)(open), (buf)[0] = '\0')
+#define qc_fail(err, ...) (0 ? (qc_unused_message(__VA_ARGS__), QC_FAIL) : qc_fail_status(err))
+#define qc_format(buf, n, ...) ((void)(0 ? (qc_unused_message(__VA_ARGS__), 0) : ((void)(n), (buf)[0] = '\0')))
+
+#endif
 
 /* A restored state's values: QC_OK when x[0..n) are all finite, else QC_FAIL with
  * "<name>[i] = <repr> is not finite" (the first one that is not). */

@@ -9,7 +9,6 @@
 #include "qc_linalg3.h"
 
 #include <math.h>
-#include <stdio.h>
 
 #include "qc_fmt.h"
 #include "qc_math.h"
@@ -50,7 +49,7 @@ int qc_solve_i_plus_r_diag(const double r[3][3], const double d[3], const double
     if (det == 0.0 || !isfinite(det)) {
         char s[QC_REPR_LEN];
         qc_repr(det, s);
-        snprintf(why, n, "det(I + R diag(theta_hat)) = %s", s);
+        qc_format(why, n, "det(I + R diag(theta_hat)) = %s", s);
         return -1;
     }
     double inv = 1.0 / det;
@@ -67,7 +66,7 @@ int qc_solve_i_plus_r_diag(const double r[3][3], const double d[3], const double
         char s[QC_REPR_LEN], m[QC_REPR_LEN];
         qc_fmt_g(cond, 3, s);
         qc_fmt_g(cond_max, 3, m);
-        snprintf(why, n, "cond(I + R diag(theta_hat)) = %s exceeds %s", s, m);
+        qc_format(why, n, "cond(I + R diag(theta_hat)) = %s exceeds %s", s, m);
         return -1;
     }
     double b0 = b[0], b1 = b[1], b2 = b[2];

@@ -1,0 +1,195 @@
+"""The embedded build: a controller's C (the same cores as its native FMU, from `core_sources`, without any FMI layer)
+with the test firmware, cross-compiled for a target, and what it occupies: flash, RAM and the linked files.
+
+    python build_fmu.py --target cortex-m7        # every controller, without and with messages: build/target/<target>/
+
+Each controller is linked with `--gc-sections` from objects compiled with `-ffunction-sections -fdata-sections`, so
+it carries its own estimator only (checked: no function of another estimator is in its image) and no global state
+of the cores (checked: the core objects put nothing in .data or .bss). The sizes come from the linker's map.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import zipfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from fmu_src.control.controllers import CONTROLLERS
+
+from ..catalog import FMU_DIR, ROOT
+from ..native import codegen
+from ..native.build import core_sources
+from ..native.common import NativeBuildError
+from .targets import COMMON_CFLAGS, TARGET_SRC, Target, target
+
+TARGET_DIR = ROOT / "build" / "target"  # <target>/<Model>.elf (no messages), <Model>-messages.elf, sizes.json
+FIRMWARE_COMMON = ("qc_fw_main.c", "qc_fw_probe.c")
+WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
+_MAP_LINE = re.compile(r"^\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S.*)$")
+
+
+class TargetBuildError(NativeBuildError):
+    """An embedded build failed (the target, the controller and the reason in the message)."""
+
+
+@dataclass
+class Sizes:
+    """Bytes of one firmware image. flash: code and constants; ram: static data. `controller_*` counts the
+    controller's own objects (the cores and qc_ctrl_<key>.c), `library_*` what libc, libm and libgcc add for them,
+    `firmware_*` the test harness (start-up, channel, protocol). `instance` = sizeof(qc_ctrl_<key>), the memory the
+    caller provides; `params` = sizeof(qc_ctrl_<key>_params)."""
+
+    controller_flash: int
+    library_flash: int
+    firmware_flash: int
+    controller_ram: int
+    firmware_ram: int
+    image_text: int  # what `size` reports for the whole image (text, data, bss without the stack region)
+    image_data: int
+    image_bss: int
+
+
+def _run(cmd: list[str], cwd: Path, what: str) -> str:
+    try:
+        proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=600)
+    except FileNotFoundError:
+        raise TargetBuildError(f"{what}: {cmd[0]} is not installed") from None
+    if proc.returncode != 0:
+        raise TargetBuildError(f"{what}: {' '.join(cmd[:1])} failed:\n{(proc.stderr or proc.stdout).strip()}")
+    return proc.stdout
+
+
+def _python_md(model: str, fmu_dir: Path) -> bytes:
+    path = fmu_dir / f"{model}.fmu"
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return zf.read("modelDescription.xml")
+    except (OSError, KeyError, zipfile.BadZipFile) as exc:
+        raise TargetBuildError(f"{model}: cannot read its Python FMU {path} ({exc}): build it first (python build_fmu.py)") from None
+
+
+def stage_firmware(model: str, stage: Path, fmu_dir: Path = FMU_DIR) -> list[str]:
+    """The controller's C (cores and generated files, no FMI layer, no FMU model file) and the test firmware, flat in
+    `stage`; the .c files to compile."""
+    kind = CONTROLLERS[model]
+    c_files = core_sources({model: _python_md(model, fmu_dir)}, stage)
+    for f in TARGET_SRC.iterdir():
+        if f.suffix in (".c", ".h", ".ld") and f.name != "qc_count_plugin.c":
+            shutil.copyfile(f, stage / f.name)
+    ours = [c for c in c_files if c.startswith("qc_") and (not c.startswith("qc_ctrl_") or c == f"qc_ctrl_{kind.key}.c")]
+    return ours
+
+
+def _sizes(map_text: str, size_out: str, core_objs: set[str], firmware_objs: set[str]) -> Sizes:
+    """Flash and RAM per origin from the linker map (only the sections kept: the map after 'Linker script and memory
+    map'); the image totals from `size`."""
+    text = map_text.split("Linker script and memory map", 1)[-1]
+    acc = {"controller_flash": 0, "library_flash": 0, "firmware_flash": 0, "controller_ram": 0, "firmware_ram": 0}
+    pending: str | None = None
+    for line in text.splitlines():
+        head = re.match(r"^ (\.[^\s]+)(.*)$", line)
+        if head:
+            pending = head.group(1)
+            rest = head.group(2)
+            if not rest.strip():
+                continue
+            line = rest
+        m = _MAP_LINE.match(line)
+        if not m or pending is None:
+            continue
+        section, size, origin = pending, int(m.group(2), 16), m.group(3).strip()
+        pending = None
+        if size == 0 or int(m.group(1), 16) == 0 and section.startswith(".debug"):
+            continue
+        obj = Path(origin.split("(")[0]).name
+        is_ram = section.startswith((".data", ".bss", ".tbss", ".tdata")) or section == "COMMON"
+        is_flash = section.startswith((".text", ".rodata", ".data"))
+        if not (is_ram or is_flash):
+            continue
+        who = "controller" if obj in core_objs else "firmware" if obj in firmware_objs else "library"
+        if is_flash:
+            acc[f"{who}_flash" if who != "library" else "library_flash"] += size
+        if is_ram and who != "library":
+            acc[f"{who}_ram"] += size
+    fields = size_out.splitlines()[-1].split()
+    return Sizes(**acc, image_text=int(fields[0]), image_data=int(fields[1]), image_bss=int(fields[2]))
+
+
+def _check_own_estimator(model: str, nm_out: str, what: str) -> None:
+    """The image holds no function of another controller's estimator (qc_<estimator>_...)."""
+    mine = codegen.estimator_name(CONTROLLERS[model])
+    others = {codegen.estimator_name(k) for k in CONTROLLERS.values()} - {mine}
+    names = {line.split()[-1] for line in nm_out.splitlines() if line.strip()}
+    foreign = sorted(n for n in names for o in others if n.startswith(f"qc_{o}_") and not n.startswith(f"qc_{mine}_"))
+    if foreign:
+        raise TargetBuildError(f"{what}: linked the functions of another estimator: {', '.join(foreign[:5])}")
+
+
+@dataclass
+class Firmware:
+    """A built test firmware: its image and sizes."""
+
+    model: str
+    target: str
+    messages: bool
+    elf: Path
+    sizes: Sizes
+
+
+def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = False, fmu_dir: Path = FMU_DIR) -> Firmware:
+    """Build `out_dir`/<model>.elf (or <model>-messages.elf) for `tgt`: the controller through its C API served by
+    the test firmware (native/target/qc_fw_main.c)."""
+    if model not in CONTROLLERS:
+        raise TargetBuildError(f"{model}: not a controller of the registry ({', '.join(CONTROLLERS)})")
+    what = f"{model} ({tgt.name}{', messages' if messages else ''})"
+    missing = tgt.missing_tools()
+    if missing:
+        raise TargetBuildError(f"{what}: {', '.join(missing)} not found; on Debian or Ubuntu: {tgt.install_hint()}")
+    kind = CONTROLLERS[model]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    name = f"{model}{'-messages' if messages else ''}"
+    stage = out_dir / f".{name}"
+    shutil.rmtree(stage, ignore_errors=True)
+    c_files = stage_firmware(model, stage, fmu_dir)
+    (stage / "obj").mkdir()
+    defines = [f"-DQC_CTRL=qc_ctrl_{kind.key}", f'-DQC_CTRL_HEADER="qc_ctrl_{kind.key}.h"']
+    if not messages:
+        defines.append("-DQC_NO_MESSAGES")
+    sources = [*c_files, *FIRMWARE_COMMON, *tgt.firmware_sources]
+    for c in sources:
+        _run([tgt.cc, *COMMON_CFLAGS, *tgt.cflags, *WARNINGS, *defines, "-I.", "-c", c, "-o", f"obj/{c[:-2]}.o"], stage, f"{what}: {c}")
+    extra = ["-u", "_printf_float"] if messages and "--specs=nano.specs" in tgt.ldflags else []
+    elf = out_dir / f"{name}.elf"
+    objs = [f"obj/{c[:-2]}.o" for c in sources]
+    _run([tgt.cc, *tgt.cflags, *tgt.ldflags, *extra, "-Wl,-Map=image.map", "-o", str(elf), *objs, "-lm"], stage, f"{what}: linking")
+    nm_out = _run([tgt.cc.replace("gcc", "nm"), str(elf)], stage, f"{what}: nm")
+    _check_own_estimator(model, nm_out, what)
+    core_objs = {f"{c[:-2]}.o" for c in c_files}
+    sizes = _sizes(
+        (stage / "image.map").read_text(),
+        _run([tgt.size_tool, str(elf)], stage, f"{what}: size"),
+        core_objs,
+        {f"{c[:-2]}.o" for c in (*FIRMWARE_COMMON, *tgt.firmware_sources)},
+    )
+    if sizes.controller_ram:
+        raise TargetBuildError(f"{what}: the cores put {sizes.controller_ram} bytes in .data/.bss (global state)")
+    shutil.rmtree(stage)
+    return Firmware(model, tgt.name, messages, elf, sizes)
+
+
+def build_target(name: str, out_root: Path = TARGET_DIR, fmu_dir: Path = FMU_DIR, models: list[str] | None = None) -> list[Firmware]:
+    """Every controller (or `models`) for target `name`, without and with messages, into `out_root`/<name>/, and the
+    sizes into `out_root`/<name>/sizes.json."""
+    try:
+        tgt = target(name)
+    except ValueError as exc:
+        raise TargetBuildError(str(exc)) from None
+    out = out_root / name
+    built = [build_firmware(m, tgt, out, msg, fmu_dir) for m in (models or list(CONTROLLERS)) for msg in (False, True)]
+    table = {f"{fw.model}{'-messages' if fw.messages else ''}": asdict(fw.sizes) for fw in built}
+    (out / "sizes.json").write_text(json.dumps(table, indent=1) + "\n")
+    return built

@@ -1,0 +1,152 @@
+"""The closed loop of the paper scenario with the controller on a target (the test firmware under QEMU) against
+the same loop with the controller's Python core on the host, every signal at every step; and the exact instruction
+counts of the controller's steps on the way (QEMU with the project's counting plugin, qc_count_plugin.c)."""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import tempfile
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from fmu_src.control.controllers import CONTROLLERS, ControllerKind
+from plant_models.quadrotor import PlantParams, QuadrotorCore
+from plant_models.reference import ReferenceCore, ReferenceParams
+
+from ..catalog import ROOT
+from .firmware import FirmwareProcess, TargetError
+from .targets import Target, plugin_source
+
+PLUGIN = ROOT / "build" / "target" / "qc_count_plugin.so"
+# columns of a loop's record: the plant's six states after the step, then the controller's twelve outputs
+SIGNALS = (
+    *("roll", "pitch", "yaw", "p", "q", "r"),
+    *(f"tau_{a}" for a in "xyz"),
+    *(f"e_{a}" for a in ("roll", "pitch", "yaw")),
+    *(f"theta_hat_{a}" for a in "xyz"),
+    *(f"G1_hat_{a}" for a in "xyz"),
+)
+
+
+def param_vector(kind: ControllerKind) -> list[float]:
+    """The controller's default parameters in the order of its C params struct (qc_ctrl_<key>_params): its groups in
+    registry order, their fields in declaration order, arrays element by element."""
+    out: list[float] = []
+    for group in kind.parameter_groups:
+        default = group()
+        for f in fields(group):
+            value = getattr(default, f.name)
+            out += [float(x) for x in value] if isinstance(value, tuple) else [float(value)]
+    return out
+
+
+def run_loop(step, steps: int, h: float = 0.001) -> np.ndarray:
+    """The paper scenario's loop (plant and reference at their defaults: the Python cores) for `steps` steps of `h`
+    with `step(t, h, inputs) -> 12 outputs` as the controller; one row of SIGNALS per step."""
+    plant = QuadrotorCore(PlantParams())
+    ref = ReferenceCore(ReferenceParams())
+    rows = np.empty((steps, len(SIGNALS)))
+    for k in range(steps):
+        t = k * h
+        r, dr, ddr = ref.outputs()
+        out = step(t, h, [*plant.x, *r, *dr, *ddr, 0.0, 0.0, 0.0])
+        plant.step(t, h, tuple(out[0:3]))
+        ref.t = t + h
+        rows[k, :6] = plant.x
+        rows[k, 6:] = out
+    return rows
+
+
+def python_controller(kind: ControllerKind):
+    """The step function of the controller's Python core (the specification the native FMUs equal bit for bit)."""
+    c = kind.build({})
+
+    def step(t: float, h: float, u: list[float]) -> list[float]:
+        c.step(t, h, u[0:3], u[3:6], u[6:9], u[9:12], u[12:15], u[15:18])
+        return [*c.tau, *c.e_theta, *c.theta_used, *c.lumped_hat]
+
+    return step
+
+
+def build_plugin(dest: Path = PLUGIN) -> Path:
+    """The instruction-counting QEMU plugin, built for the host with gcc (once)."""
+    src = plugin_source()
+    if dest.is_file() and dest.stat().st_mtime >= src.stat().st_mtime:
+        return dest
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    proc = subprocess.run(
+        ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC", "-shared", "-fvisibility=hidden", "-o", str(dest), str(src)],
+        capture_output=True,
+        text=True,
+    )
+    if proc.returncode != 0:
+        raise TargetError(f"the counting plugin {src.name} does not compile: {proc.stderr.strip()}")
+    return dest
+
+
+def _symbol(tgt: Target, elf: Path, name: str) -> int:
+    out = subprocess.run([tgt.cc.replace("gcc", "nm"), str(elf)], capture_output=True, text=True, check=True).stdout
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[2] == name:
+            return int(parts[0], 16)
+    raise TargetError(f"{elf.name}: no symbol {name}")
+
+
+@dataclass
+class TargetRun:
+    """The closed loop with the controller on a target: its record, its instruction counts per step, its memory."""
+
+    rows: np.ndarray
+    counts: list[int]  # instructions of each controller step (the probes' own subtracted)
+    instance_bytes: int
+    stack_bytes: int
+
+    def count_summary(self) -> dict[str, float]:
+        c = self.counts
+        return {"mean": statistics.fmean(c), "min": min(c), "max": max(c), "steps": len(c)}
+
+
+def run_on_target(model: str, tgt: Target, elf: Path, steps: int, h: float = 0.001, timeout: float = 20.0) -> TargetRun:
+    """The loop of `steps` steps with `model` in the firmware `elf` under QEMU, counting every step's instructions."""
+    kind = CONTROLLERS[model]
+    with tempfile.TemporaryDirectory(prefix="qc_counts_") as tmp:
+        counts_file = Path(tmp) / "counts.txt"
+        plugin = [str(build_plugin()), f"begin={_symbol(tgt, elf, 'qc_probe_begin'):#x}", f"end={_symbol(tgt, elf, 'qc_probe_end'):#x}", f"out={counts_file}"]
+        with FirmwareProcess(elf, tgt, timeout=timeout, plugin=plugin) as fw:
+            params = param_vector(kind)
+            if list(fw.defaults()) != params:
+                raise TargetError(f"{model} on {tgt.name}: the firmware's defaults differ from the Python parameters' ({fw.defaults()} vs {params})")
+            r = fw.init(params)
+            if r.status != 0:
+                raise TargetError(f"{model} on {tgt.name}: init failed: {r.text or '(no message: built without)'}")
+
+            def step(t: float, hh: float, u: list[float]) -> tuple[float, ...]:
+                rep = fw.step(t, hh, u)
+                if rep.status != 0:
+                    raise TargetError(f"{model} on {tgt.name}: the step at t = {t!r} s failed: {rep.text or '(no message)'}")
+                return rep.outputs
+
+            rows = run_loop(step, steps, h)
+            instance, _, stack = fw.memory()
+            fw.close()
+        raw = [int(x) for x in counts_file.read_text().split()]
+    overhead, per_step = raw[0], raw[1:]
+    return TargetRun(rows, [c - overhead for c in per_step], instance, stack)
+
+
+def compare(rows: np.ndarray, ref: np.ndarray) -> dict[str, object]:
+    """Bit for bit per signal: the number of differing values, the first differing step, the largest difference."""
+    out: dict[str, object] = {}
+    for j, name in enumerate(SIGNALS):
+        a, b = rows[:, j], ref[:, j]
+        diff = np.flatnonzero(a.view(np.uint64) != b.view(np.uint64))
+        out[name] = {
+            "differing": int(diff.size),
+            "first_step": int(diff[0]) if diff.size else None,
+            "max_abs": float(np.max(np.abs(a - b))) if diff.size else 0.0,
+        }
+    return out
