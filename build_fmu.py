@@ -5,6 +5,7 @@ into build/fmus-native/fmi2/<Model>.fmu and build/fmus-native/fmi3/<Model>.fmu; 
     python build_fmu.py QuadrotorPlant ...   # only these
     python build_fmu.py --kind python        # only the Python FMUs (--kind native: only the native ones)
     python build_fmu.py --out DIR --native-out DIR
+    python build_fmu.py --target cortex-m7     # the embedded build of the controllers (cortex-m4f, aarch64-linux)
 
 Exits non-zero naming the FMU and the reason when a build or `fmpy validate` fails.
 """
@@ -26,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     add_build_arguments(ap)
     args = ap.parse_args(argv)
     try:
-        return build(args.models, args.kind, args.out, args.native_out)
+        return build(args.models, args.kind, args.out, args.native_out, target=args.target)
     except UsageError as exc:
         print(f"build_fmu.py: {exc}", file=sys.stderr)
         return 2

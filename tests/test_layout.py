@@ -25,6 +25,7 @@ LAYERS: dict[str, int] = {
     "fmus.inspect": 2,  # reads the catalog's model names
     "fmus.python": 3,
     "fmus.native": 3,
+    "fmus.target": 4,  # the embedded build of the native cores (for a flight controller), run under QEMU
     "cosim": 3,
     "interop": 4,
     "sweeps": 4,

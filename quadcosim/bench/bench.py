@@ -531,7 +531,7 @@ def benchmark(
     native: bool = True,
 ) -> dict:
     """Run every engine `repeat` times, interleaved; medians, ratios and the side measurements."""
-    from .costs import estimator_costs, estimator_only_costs
+    from .costs import estimator_costs, estimator_only_costs, instruction_counts
 
     jac = sc.with_settings(algorithm="jacobi")
     engines: dict[str, Callable[[], Trajectory]] = {
@@ -606,6 +606,7 @@ def benchmark(
     out["fmu_call_us_per_step"] = fmu_call_costs(sc, costs_steps)
     out["controller_step_us"] = estimator_costs(costs_steps)
     out["estimator_only_us"] = estimator_only_costs(costs_steps)
+    out["instructions_per_step"] = instruction_counts()  # deterministic: the embedded build under QEMU
     out["bench_peak_mb"] = peak_rss_mb()
     if process:
         runs = [run_process(scenario_path, fmu_dir=fmu_dir) for _ in range(repeat)]
@@ -663,6 +664,15 @@ def report(r: dict) -> str:
     lines.append("  controller compute in process [us per step]: step (estimator alone)")
     for m, v in r["controller_step_us"].items():
         lines.append(f"    {m:24s} {v:6.2f}  ({r['estimator_only_us'][m]:5.2f})")
+    counted = r.get("instructions_per_step", {})
+    if counted.get("targets"):
+        lines.append(
+            "  instructions per controller step (exact, the embedded build under QEMU): " + ", ".join(counted["targets"])
+        )
+        for m in next(iter(counted["targets"].values())):
+            lines.append(f"    {m:24s} " + "  ".join(f"{c[m]['mean']:9.1f}" for c in counted["targets"].values()))
+    elif counted:
+        lines.append(f"  instructions per controller step: {counted['source']}")
     if "run_wall_s" in r:
         rtf = f" = {r['run_rtf']:.1f}x real time (target >= 20)" if r.get("run_rtf") else ""
         lines.append(

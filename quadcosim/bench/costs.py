@@ -9,12 +9,22 @@ robust to another process taking the core for a while).
 - `estimator_costs`: `BacksteppingController.step` as a whole (control law, algebraic loop, estimator).
 - `estimator_only_costs`: the estimator's own two calls per step, `lumped(x2)` and
   `advance(h, R, x2, tau, e_Omega)`, on the arguments the control law gave it in the replay.
+
+These timings follow the machine and its load. `instruction_counts` does not: the instructions each controller's C
+step executes on a Cortex-M7 and a Cortex-M4F (its embedded build under QEMU, counted exactly by the project's TCG
+plugin, on the paper scenario's closed loop: quadcosim/fmus/target), the same on every machine for one commit and
+toolchain; they are cached in build/target/<target>/counts.json under a hash of the sources and the tools.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import statistics
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 from fmu_src.control.controllers import CONTROLLERS, PAPER_METHOD
@@ -97,6 +107,78 @@ def estimator_only_costs(n_steps: int = 5000, rounds: int = 5) -> dict[str, floa
     """Microseconds per step spent in each controller's estimator alone (lumped + advance; median of rounds)."""
     inputs = closed_loop_inputs(n_steps)
     return _median_us(_time_estimator, {m: _estimator_args(m, inputs) for m in CONTROLLERS}, n_steps, rounds)
+
+
+COUNT_TARGETS = ("cortex-m7", "cortex-m4f")
+COUNT_STEPS = 1000  # 1 s of the paper scenario: the count per step is flat after the first steps (docs/embedded.md)
+
+
+def _tool_version(cmd: str) -> str:
+    try:
+        return subprocess.run([cmd, "--version"], capture_output=True, text=True, timeout=60).stdout.splitlines()[0]
+    except (OSError, IndexError, subprocess.SubprocessError):
+        return "?"
+
+
+def _counts_key(tgt, steps: int) -> str:
+    """A hash of what the counts depend on: every controller's staged C, the compiler, the emulator, the steps."""
+    from ..fmus.target.build import stage_firmware
+    from ..fmus.target.targets import plugin_source
+
+    h = hashlib.sha256(f"{tgt.name}\0{steps}\0{_tool_version(tgt.cc)}\0{_tool_version(tgt.emulator[0])}\0".encode())
+    h.update(plugin_source().read_bytes())
+    for model in CONTROLLERS:
+        with tempfile.TemporaryDirectory() as tmp:
+            stage_firmware(model, Path(tmp))
+            for f in sorted(Path(tmp).iterdir()):
+                h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()
+
+
+def _count_target(tgt, steps: int) -> dict[str, dict[str, float]]:
+    from ..fmus.target.build import build_firmware
+    from ..fmus.target.loop import run_on_target
+
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="qc_count_") as tmp:
+        for model in CONTROLLERS:
+            fw = build_firmware(model, tgt, Path(tmp))
+            out[model] = run_on_target(model, tgt, fw.elf, steps).count_summary()
+    return out
+
+
+def instruction_counts(targets: tuple[str, ...] = COUNT_TARGETS, steps: int = COUNT_STEPS) -> dict:
+    """Instructions per controller step on each target ({"source", "targets": {target: {model: {mean, min, max,
+    steps}}}}), or {"source": "not counted: ..."} without the cross toolchain and QEMU. Deterministic."""
+    from ..fmus.target.build import TARGET_DIR
+    from ..fmus.target.firmware import TargetError
+    from ..fmus.target.targets import TARGETS
+
+    counted: dict[str, dict] = {}
+    for name in targets:
+        tgt = TARGETS[name]
+        missing = tgt.missing_tools()
+        if missing:
+            return {"source": f"not counted: {', '.join(missing)} not installed ({tgt.install_hint()})", "targets": {}}
+        key = _counts_key(tgt, steps)
+        cache = TARGET_DIR / name / "counts.json"
+        try:
+            cached = json.loads(cache.read_text())
+        except (OSError, ValueError):
+            cached = {}
+        if cached.get("key") != key:
+            try:
+                cached = {"key": key, "controllers": _count_target(tgt, steps)}
+            except (TargetError, RuntimeError) as exc:
+                return {"source": f"not counted: {exc}", "targets": {}}
+            cache.parent.mkdir(parents=True, exist_ok=True)
+            cache.write_text(json.dumps(cached, indent=1) + "\n")
+        counted[name] = cached["controllers"]
+    return {
+        "source": f"instructions per controller step, counted exactly under QEMU (the embedded build without messages, "
+        f"-O2; the paper scenario's closed loop, {steps} steps; quadcosim.bench.costs.instruction_counts)",
+        "targets": counted,
+    }
 
 
 if __name__ == "__main__":  # pragma: no cover - quick look from the shell

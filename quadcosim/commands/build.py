@@ -35,6 +35,12 @@ def add_build_arguments(p) -> None:
         help="python: the pythonfmu FMUs; native: the C FMUs (FMI 2 and FMI 3, from the Python FMUs, which must be "
         "built); all (default): both",
     )
+    p.add_argument(
+        "--target",
+        metavar="TARGET",
+        help="instead of FMUs, the embedded build of the controllers (no FMI) for cortex-m7, cortex-m4f or aarch64-linux "
+        "with its test firmware, into build/target/TARGET/ (needs the cross toolchain: docs/embedded.md)",
+    )
 
 
 def add_fmus_option(p) -> None:
@@ -47,11 +53,21 @@ def add_fmus_option(p) -> None:
     )
 
 
-def build(models: list[str], kind: str, out: Path, native_out: Path, echo: Callable[[str], None] = print) -> int:
-    """Build the FMUs of `models` (all if empty) of `kind` (KINDS), one line per FMU; returns the exit status."""
+def build(
+    models: list[str],
+    kind: str,
+    out: Path,
+    native_out: Path,
+    echo: Callable[[str], None] = print,
+    target: str | None = None,
+) -> int:
+    """Build the FMUs of `models` (all if empty) of `kind` (KINDS), one line per FMU, or (`target`) the embedded build
+    of the controllers among them; returns the exit status."""
     unknown = [m for m in models if m not in MODELS]
     if unknown:
         raise UsageError(f"unknown FMU(s) {', '.join(unknown)}; known: {', '.join(MODELS)}")
+    if target is not None:
+        return build_embedded(models, target, echo)
     failed = 0
     chosen = models or list(MODELS)
     if kind in ("all", "python"):
@@ -88,5 +104,31 @@ def build(models: list[str], kind: str, out: Path, native_out: Path, echo: Calla
     return 1 if failed else 0
 
 
+def build_embedded(models: list[str], target: str, echo: Callable[[str], None] = print) -> int:
+    """The embedded build of the controllers among `models` (all if empty) for `target`, a line of sizes per image."""
+    from fmu_src.control.controllers import CONTROLLERS
+
+    from ..fmus.target.build import TARGET_DIR, TargetBuildError, build_target
+    from ..fmus.target.targets import TARGETS
+
+    if target not in TARGETS:
+        raise UsageError(f"--target {target!r}: must be one of {', '.join(TARGETS)}")
+    others = [m for m in models if m not in CONTROLLERS]
+    if others:
+        raise UsageError(f"--target builds controllers only; {', '.join(others)} is not one ({', '.join(CONTROLLERS)})")
+    try:
+        built = build_target(target, TARGET_DIR, models or None)
+    except TargetBuildError as exc:
+        print(f"FAILED {exc}", file=sys.stderr)
+        return 1
+    for fw in built:
+        z = fw.sizes
+        echo(
+            f"built {fw.elf}  (controller {z.controller_flash} B flash + {z.library_flash} B of the C library, "
+            f"{z.controller_ram} B static RAM; image text {z.image_text} B)"
+        )
+    return 0
+
+
 def handle(args) -> int:
-    return build(args.models, args.kind, args.out, args.native_out)
+    return build(args.models, args.kind, args.out, args.native_out, target=args.target)

@@ -704,22 +704,17 @@ def compute_cost(costs: dict, runs: Runs, comparison_runs: list[str]) -> list[st
         + table(["controller", "whole control step [us]", "estimator alone [us]"], rows)
         + "\n\n"
     )
+    counted = costs.get("instructions", {}).get("targets", {})
+    if counted:
+        txt += instruction_verdict(counted, costs["instructions"]["source"])
+    elif "instructions" in costs:
+        txt += f"No deterministic verdict on the paper's cost claim: {costs['instructions']['source']}. "
     if None in (u, e, n):
         return [txt]
-    claim = (
-        "holds"
-        if u < e and u < n
-        else f"holds against {rbf.estimator} but not {eso.estimator}"
-        if u < n
-        else f"holds against {eso.estimator} but not {rbf.estimator}"
-        if u < e
-        else "does not hold"
-    )
     txt += (
-        f"The paper's claim that the {usde.estimator} is cheaper than {eso.estimator} and {rbf.estimator} {claim} here: "
+        f"Host timings, secondary (they follow the machine's load: two runs of one commit can order them differently): "
         f"estimator alone {fmt(u)} us ({usde.estimator}) vs {fmt(e)} us ({eso.estimator}) and {fmt(n)} us "
-        f"({rbf.estimator}). These are pure-Python timings; the ordering follows the number of operations "
-        "(first-order filters; a 2x2 exact update per axis; nine exponentials and nine weights per axis). "
+        f"({rbf.estimator}), pure Python. "
     )
     a = per_model.get(PAPER_METHOD.model_name, {}).get("estimator_us")
     if a is not None:
@@ -738,6 +733,40 @@ def compute_cost(costs: dict, runs: Runs, comparison_runs: list[str]) -> list[st
             f"{fmt(max(per_step))} us of wall time (on a shared machine): the estimator is a small part of it."
         )
     return [txt]
+
+
+def instruction_verdict(counted: dict[str, dict[str, dict]], source: str) -> str:
+    """The paper's cost claim judged on the instructions per controller step on each target (deterministic: the same
+    on every run of one commit), with the table of the counts. Every controller runs the same control law, so the
+    differences between the USDE, ESO and RBF controllers are their estimators'."""
+    usde, (eso, rbf) = by_key(COST_CLAIM[0]), (by_key(k) for k in COST_CLAIM[1])
+    targets = list(counted)
+    models = list(next(iter(counted.values())))
+    rows = [[m, *(fmt(counted[t][m]["mean"]) for t in targets)] for m in models]
+    out = f"Instructions per control step ({source}):\n\n" + table(["controller", *targets], rows) + "\n\n"
+    verdicts = []
+    for t in targets:
+        c = {k: counted[t].get(k.model_name, {}).get("mean") for k in (usde, eso, rbf)}
+        if None in c.values():
+            continue
+        u, e, n = c[usde], c[eso], c[rbf]
+        claim = (
+            "holds"
+            if u < e and u < n
+            else f"holds against {rbf.estimator} but not {eso.estimator}"
+            if u < n
+            else f"holds against {eso.estimator} but not {rbf.estimator}"
+            if u < e
+            else "does not hold"
+        )
+        verdicts.append(f"on the {t} it {claim} ({fmt(u)} vs {fmt(e)} and {fmt(n)} instructions)")
+    if verdicts:
+        out += (
+            f"The paper's claim that the {usde.estimator} is cheaper than {eso.estimator} and {rbf.estimator}: "
+            + "; ".join(verdicts)
+            + ". "
+        )
+    return out
 
 
 # -- the summary at the top of the report ---------------------------------------------------------------------

@@ -263,14 +263,17 @@ def _interrupted_message(out: Path, study: tuple[StudyRun, ...], paths: dict, fi
 
 
 def controller_costs() -> dict:
-    """Per-step costs of every registered controller, measured in process by quadcosim.bench.costs."""
+    """Per-step costs of every registered controller: instructions counted on the embedded targets (deterministic, the
+    verdict's basis) and host timings in process (secondary), by quadcosim.bench.costs."""
     try:
         from ..bench import costs as _costs  # imported lazily: the study runs without it
 
         full, own = _costs.estimator_costs(), _costs.estimator_only_costs()
+        counts = _costs.instruction_counts()
     except (ImportError, AttributeError) as exc:
         return {"source": f"not measured: quadcosim.bench.costs unavailable ({exc})", "controllers": {}}
     return {
+        "instructions": counts,
         "source": "quadcosim.bench.costs: estimator_costs() and estimator_only_costs(), median of interleaved rounds "
         "on a recorded closed-loop input trajectory, in process",
         "controllers": {m: {"step_us": float(full[m]), "estimator_us": float(own[m])} for m in full if m in own},

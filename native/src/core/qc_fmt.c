@@ -18,6 +18,22 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* The decimal digits of d into buf (NUL-terminated); their number. Written out rather than printf's %llu, which
+ * small C libraries (newlib-nano, on the embedded targets) do not have. */
+static size_t u64_decimal(unsigned long long d, char *buf)
+{
+    char rev[24];
+    size_t n = 0;
+    do {
+        rev[n++] = (char)('0' + (int)(d % 10u));
+        d /= 10u;
+    } while (d != 0);
+    for (size_t i = 0; i < n; i++)
+        buf[i] = rev[n - 1 - i];
+    buf[n] = '\0';
+    return n;
+}
+
 /* Significant digits of |x| (no trailing zeros) and the decimal exponent e: |x| = d.ddd x 10^e. */
 static void shortest_digits(double ax, char *digits, int *exponent)
 {
@@ -33,12 +49,12 @@ static void shortest_digits(double ax, char *digits, int *exponent)
         double nearest = strtod(tmp, NULL);
         if (nearest != ax) { /* the p-digit neighbour on the other side of x */
             d = nearest < ax ? d + 1 : d - 1;
-            snprintf(alt, sizeof alt, "%llue%d", d, exp10 - (p - 1));
+            size_t nd = u64_decimal(d, alt);
+            snprintf(alt + nd, sizeof alt - nd, "e%d", exp10 - (p - 1));
             if (d == 0 || strtod(alt, NULL) != ax)
                 continue;
         }
-        snprintf(alt, sizeof alt, "%llu", d);
-        int nd = (int)strlen(alt); /* p, or p +- 1 when the neighbour crossed a power of ten */
+        int nd = (int)u64_decimal(d, alt); /* p, or p +- 1 when the neighbour crossed a power of ten */
         *exponent = exp10 - (p - 1) + (nd - 1);
         while (nd > 1 && alt[nd - 1] == '0')
             alt[--nd] = '\0';

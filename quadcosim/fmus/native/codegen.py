@@ -513,13 +513,17 @@ def generated_sources(model: str, md_xml: bytes) -> dict[str, str]:
     files = {f"{model}_vars.h": vars_header(md_xml)}
     kind = CONTROLLERS.get(model)
     if kind is not None:  # (the plant and the reference keep the per-axis structs of their hand-written cores)
-        for g in kind.parameter_groups:
-            name, text = group_header(g)
-            files[name] = text
-        md = ET.fromstring(md_xml)
-        files[f"qc_ctrl_{kind.key}.h"] = _api_header(kind)
-        files[f"qc_ctrl_{kind.key}.c"] = _api_source(kind)
-        files[f"{model}.c"] = _model_source(kind, md)
+        files.update(controller_api(kind))
+        files[f"{model}.c"] = _model_source(kind, ET.fromstring(md_xml))
+    return files
+
+
+def controller_api(kind: ControllerKind) -> dict[str, str]:
+    """The controller without FMI (file name -> text): `qc_ctrl_<key>.{h,c}` and the structs of its parameter groups,
+    from the registry alone (the embedded build needs no FMU)."""
+    files = dict(group_header(g) for g in kind.parameter_groups)
+    files[f"qc_ctrl_{kind.key}.h"] = _api_header(kind)
+    files[f"qc_ctrl_{kind.key}.c"] = _api_source(kind)
     return files
 
 

@@ -14,13 +14,12 @@ import json
 import re
 import shutil
 import subprocess
-import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from fmu_src.control.controllers import CONTROLLERS
 
-from ..catalog import FMU_DIR, ROOT
+from ..catalog import ROOT
 from ..native import codegen
 from ..native.build import core_sources
 from ..native.common import NativeBuildError
@@ -63,25 +62,20 @@ def _run(cmd: list[str], cwd: Path, what: str) -> str:
     return proc.stdout
 
 
-def _python_md(model: str, fmu_dir: Path) -> bytes:
-    path = fmu_dir / f"{model}.fmu"
-    try:
-        with zipfile.ZipFile(path) as zf:
-            return zf.read("modelDescription.xml")
-    except (OSError, KeyError, zipfile.BadZipFile) as exc:
-        raise TargetBuildError(f"{model}: cannot read its Python FMU {path} ({exc}): build it first (python build_fmu.py)") from None
-
-
-def stage_firmware(model: str, stage: Path, fmu_dir: Path = FMU_DIR) -> list[str]:
-    """The controller's C (cores and generated files, no FMI layer, no FMU model file) and the test firmware, flat in
-    `stage`; the .c files to compile."""
-    kind = CONTROLLERS[model]
-    c_files = core_sources({model: _python_md(model, fmu_dir)}, stage)
+def stage_firmware(model: str, stage: Path) -> list[str]:
+    """The controller's C without any FMI layer (the cores of `core_sources` and its generated C API, from the registry)
+    and the test firmware, flat in `stage`; the .c files of the controller to compile."""
+    core_sources({}, stage)
+    for kind in CONTROLLERS.values():  # every estimator core is compiled (the linker keeps this one's)
+        for group in kind.parameter_groups:
+            name, text = codegen.group_header(group)
+            (stage / name).write_text(text)
+    for name, text in codegen.controller_api(CONTROLLERS[model]).items():
+        (stage / name).write_text(text)
     for f in TARGET_SRC.iterdir():
         if f.suffix in (".c", ".h", ".ld") and f.name != "qc_count_plugin.c":
             shutil.copyfile(f, stage / f.name)
-    ours = [c for c in c_files if c.startswith("qc_") and (not c.startswith("qc_ctrl_") or c == f"qc_ctrl_{kind.key}.c")]
-    return ours
+    return sorted(p.name for p in stage.glob("qc_*.c") if not p.name.startswith("qc_fw_") and p.name != "qc_count_plugin.c")
 
 
 def _sizes(map_text: str, size_out: str, core_objs: set[str], firmware_objs: set[str]) -> Sizes:
@@ -106,8 +100,9 @@ def _sizes(map_text: str, size_out: str, core_objs: set[str], firmware_objs: set
         if size == 0 or int(m.group(1), 16) == 0 and section.startswith(".debug"):
             continue
         obj = Path(origin.split("(")[0]).name
-        is_ram = section.startswith((".data", ".bss", ".tbss", ".tdata")) or section == "COMMON"
-        is_flash = section.startswith((".text", ".rodata", ".data"))
+        constant = section.startswith((".text", ".rodata", ".data.rel.ro"))  # (.data.rel.ro: constants relocated once)
+        is_ram = not constant and (section.startswith((".data", ".bss", ".tbss", ".tdata")) or section == "COMMON")
+        is_flash = constant or section.startswith(".data")
         if not (is_ram or is_flash):
             continue
         who = "controller" if obj in core_objs else "firmware" if obj in firmware_objs else "library"
@@ -140,7 +135,7 @@ class Firmware:
     sizes: Sizes
 
 
-def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = False, fmu_dir: Path = FMU_DIR) -> Firmware:
+def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = False) -> Firmware:
     """Build `out_dir`/<model>.elf (or <model>-messages.elf) for `tgt`: the controller through its C API served by
     the test firmware (native/target/qc_fw_main.c)."""
     if model not in CONTROLLERS:
@@ -154,18 +149,24 @@ def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = Fals
     name = f"{model}{'-messages' if messages else ''}"
     stage = out_dir / f".{name}"
     shutil.rmtree(stage, ignore_errors=True)
-    c_files = stage_firmware(model, stage, fmu_dir)
+    c_files = stage_firmware(model, stage)
     (stage / "obj").mkdir()
     defines = [f"-DQC_CTRL=qc_ctrl_{kind.key}", f'-DQC_CTRL_HEADER="qc_ctrl_{kind.key}.h"']
     if not messages:
         defines.append("-DQC_NO_MESSAGES")
     sources = [*c_files, *FIRMWARE_COMMON, *tgt.firmware_sources]
     for c in sources:
-        _run([tgt.cc, *COMMON_CFLAGS, *tgt.cflags, *WARNINGS, *defines, "-I.", "-c", c, "-o", f"obj/{c[:-2]}.o"], stage, f"{what}: {c}")
+        _run(
+            [tgt.cc, *COMMON_CFLAGS, *tgt.cflags, *WARNINGS, *defines, "-I.", "-c", c, "-o", f"obj/{c[:-2]}.o"],
+            stage,
+            f"{what}: {c}",
+        )
     extra = ["-u", "_printf_float"] if messages and "--specs=nano.specs" in tgt.ldflags else []
     elf = out_dir / f"{name}.elf"
     objs = [f"obj/{c[:-2]}.o" for c in sources]
-    _run([tgt.cc, *tgt.cflags, *tgt.ldflags, *extra, "-Wl,-Map=image.map", "-o", str(elf), *objs, "-lm"], stage, f"{what}: linking")
+    _run(
+        [tgt.cc, *tgt.cflags, *tgt.ldflags, *extra, "-Wl,-Map=image.map", "-o", str(elf), *objs, "-lm"], stage, f"{what}: linking"
+    )
     nm_out = _run([tgt.cc.replace("gcc", "nm"), str(elf)], stage, f"{what}: nm")
     _check_own_estimator(model, nm_out, what)
     core_objs = {f"{c[:-2]}.o" for c in c_files}
@@ -181,7 +182,7 @@ def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = Fals
     return Firmware(model, tgt.name, messages, elf, sizes)
 
 
-def build_target(name: str, out_root: Path = TARGET_DIR, fmu_dir: Path = FMU_DIR, models: list[str] | None = None) -> list[Firmware]:
+def build_target(name: str, out_root: Path = TARGET_DIR, models: list[str] | None = None) -> list[Firmware]:
     """Every controller (or `models`) for target `name`, without and with messages, into `out_root`/<name>/, and the
     sizes into `out_root`/<name>/sizes.json."""
     try:
@@ -189,7 +190,7 @@ def build_target(name: str, out_root: Path = TARGET_DIR, fmu_dir: Path = FMU_DIR
     except ValueError as exc:
         raise TargetBuildError(str(exc)) from None
     out = out_root / name
-    built = [build_firmware(m, tgt, out, msg, fmu_dir) for m in (models or list(CONTROLLERS)) for msg in (False, True)]
+    built = [build_firmware(m, tgt, out, msg) for m in (models or list(CONTROLLERS)) for msg in (False, True)]
     table = {f"{fw.model}{'-messages' if fw.messages else ''}": asdict(fw.sizes) for fw in built}
     (out / "sizes.json").write_text(json.dumps(table, indent=1) + "\n")
     return built

@@ -50,7 +50,9 @@ class FirmwareProcess:
             os.mkfifo(cwd / "qc_out")
             # our read end first and non-blocking, so that the firmware's open of qc_out never waits for us
             self._rd = os.open(cwd / "qc_out", os.O_RDONLY | os.O_NONBLOCK)
-            self.proc = subprocess.Popen(argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            self.proc = subprocess.Popen(
+                argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+            )
             self._wr = self._open_writer(cwd / "qc_in")
         else:
             self.proc = subprocess.Popen(argv, cwd=cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -72,7 +74,9 @@ class FirmwareProcess:
                 self._check_alive("start-up")
                 if time.monotonic() > deadline:
                     self.close()
-                    raise TargetError(f"{self.elf.name} on {self.tgt.name}: the emulator did not open its channel within {self.timeout} s") from None
+                    raise TargetError(
+                        f"{self.elf.name} on {self.tgt.name}: the emulator did not open its channel within {self.timeout} s"
+                    ) from None
                 time.sleep(0.002)
 
     def _check_alive(self, what: str) -> None:
@@ -81,7 +85,10 @@ class FirmwareProcess:
             err = self.proc.stderr.read().decode(errors="replace").strip() if self.proc.stderr else ""
             self.close()
             reason = "a fault (status 99)" if code == 99 else f"status {code}"
-            raise TargetError(f"{self.elf.name} on {self.tgt.name}: the emulator ended during {what} with {reason}" + (f": {err}" if err else ""))
+            raise TargetError(
+                f"{self.elf.name} on {self.tgt.name}: the emulator ended during {what} with {reason}"
+                + (f": {err}" if err else "")
+            )
 
     def _read(self, n: int, what: str) -> bytes:
         buf = bytearray()
@@ -90,7 +97,9 @@ class FirmwareProcess:
             left = deadline - time.monotonic()
             if left <= 0:
                 self.close()
-                raise TargetError(f"{self.elf.name} on {self.tgt.name}: no answer within {self.timeout} s during {what} (stalled)")
+                raise TargetError(
+                    f"{self.elf.name} on {self.tgt.name}: no answer within {self.timeout} s during {what} (stalled)"
+                )
             ready, _, _ = select.select([self._rd], [], [], min(left, 0.2))
             if not ready:
                 self._check_alive(what)

@@ -78,7 +78,20 @@ def build_plugin(dest: Path = PLUGIN) -> Path:
         return dest
     dest.parent.mkdir(parents=True, exist_ok=True)
     proc = subprocess.run(
-        ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC", "-shared", "-fvisibility=hidden", "-o", str(dest), str(src)],
+        [
+            "gcc",
+            "-std=c99",
+            "-O2",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-fPIC",
+            "-shared",
+            "-fvisibility=hidden",
+            "-o",
+            str(dest),
+            str(src),
+        ],
         capture_output=True,
         text=True,
     )
@@ -115,11 +128,17 @@ def run_on_target(model: str, tgt: Target, elf: Path, steps: int, h: float = 0.0
     kind = CONTROLLERS[model]
     with tempfile.TemporaryDirectory(prefix="qc_counts_") as tmp:
         counts_file = Path(tmp) / "counts.txt"
-        plugin = [str(build_plugin()), f"begin={_symbol(tgt, elf, 'qc_probe_begin'):#x}", f"end={_symbol(tgt, elf, 'qc_probe_end'):#x}", f"out={counts_file}"]
+        plugin = [
+            str(build_plugin()),
+            f"begin={_symbol(tgt, elf, 'qc_probe_begin'):#x}",
+            f"end={_symbol(tgt, elf, 'qc_probe_end'):#x}",
+            f"out={counts_file}",
+        ]
         with FirmwareProcess(elf, tgt, timeout=timeout, plugin=plugin) as fw:
             params = param_vector(kind)
-            if list(fw.defaults()) != params:
-                raise TargetError(f"{model} on {tgt.name}: the firmware's defaults differ from the Python parameters' ({fw.defaults()} vs {params})")
+            defaults = list(fw.defaults())
+            if defaults != params:
+                raise TargetError(f"{model} on {tgt.name}: the firmware's defaults {defaults} are not the Python ones {params}")
             r = fw.init(params)
             if r.status != 0:
                 raise TargetError(f"{model} on {tgt.name}: init failed: {r.text or '(no message: built without)'}")

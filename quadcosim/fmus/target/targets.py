@@ -10,7 +10,15 @@ from ..native.common import NATIVE
 
 TARGET_SRC = NATIVE / "target"  # the test firmware, its start-up, its channels, the instruction counter
 # The flags of the native FMUs that fix the doubles (docs/platforms.md), and dead code per function removed at link.
-COMMON_CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fno-builtin", "-ffunction-sections", "-fdata-sections")
+COMMON_CFLAGS = (
+    "-std=c99",
+    "-O2",
+    "-ffp-contract=off",
+    "-fno-fast-math",
+    "-fno-builtin",
+    "-ffunction-sections",
+    "-fdata-sections",
+)
 DEBIAN_PACKAGES = (
     "gcc-arm-none-eabi",
     "libnewlib-arm-none-eabi",
