@@ -6,6 +6,7 @@ into build/fmus-native/fmi2/<Model>.fmu and build/fmus-native/fmi3/<Model>.fmu; 
     python build_fmu.py --kind python        # only the Python FMUs (--kind native: only the native ones)
     python build_fmu.py --out DIR --native-out DIR
     python build_fmu.py --target cortex-m7     # the embedded build of the controllers (cortex-m4f, aarch64-linux)
+    python build_fmu.py --pil cortex-m7        # the processor-in-the-loop controller FMUs (build/fmus-pil/cortex-m7)
 
 Exits non-zero naming the FMU and the reason when a build or `fmpy validate` fails.
 """
@@ -27,7 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     add_build_arguments(ap)
     args = ap.parse_args(argv)
     try:
-        return build(args.models, args.kind, args.out, args.native_out, target=args.target)
+        return build(args.models, args.kind, args.out, args.native_out, target=args.target, pil=args.pil)
     except UsageError as exc:
         print(f"build_fmu.py: {exc}", file=sys.stderr)
         return 2

@@ -41,6 +41,13 @@ def add_build_arguments(p) -> None:
         help="instead of FMUs, the embedded build of the controllers (no FMI) for cortex-m7, cortex-m4f or aarch64-linux "
         "with its test firmware, into build/target/TARGET/ (needs the cross toolchain: docs/embedded.md)",
     )
+    p.add_argument(
+        "--pil",
+        metavar="TARGET",
+        help="instead of FMUs, the processor-in-the-loop controller FMUs for TARGET (cortex-m7, cortex-m4f, "
+        "aarch64-linux) into build/fmus-pil/TARGET/, beside the native FMI 2 FMUs of the other models (fmus = "
+        '"pil-TARGET" in a scenario; needs the native FMUs, the cross toolchain and QEMU: docs/embedded.md)',
+    )
 
 
 def add_fmus_option(p) -> None:
@@ -60,6 +67,7 @@ def build(
     native_out: Path,
     echo: Callable[[str], None] = print,
     target: str | None = None,
+    pil: str | None = None,
 ) -> int:
     """Build the FMUs of `models` (all if empty) of `kind` (KINDS), one line per FMU, or (`target`) the embedded build
     of the controllers among them; returns the exit status."""
@@ -68,6 +76,8 @@ def build(
         raise UsageError(f"unknown FMU(s) {', '.join(unknown)}; known: {', '.join(MODELS)}")
     if target is not None:
         return build_embedded(models, target, echo)
+    if pil is not None:
+        return build_pil_fmus(pil, native_out, out, echo)
     failed = 0
     chosen = models or list(MODELS)
     if kind in ("all", "python"):
@@ -130,5 +140,25 @@ def build_embedded(models: list[str], target: str, echo: Callable[[str], None] =
     return 0
 
 
+def build_pil_fmus(target: str, native_out: Path, python_out: Path, echo: Callable[[str], None] = print) -> int:
+    """The PIL controller FMUs of `target` and the native FMI 2 FMUs beside them, a line per FMU."""
+    from ..fmus.python import validate_fmu
+    from ..fmus.target.build import TargetBuildError
+    from ..fmus.target.pil import PIL_DIR, build_pil_kind
+    from ..fmus.target.targets import TARGETS
+
+    if target not in TARGETS:
+        raise UsageError(f"--pil {target!r}: must be one of {', '.join(TARGETS)}")
+    try:
+        built = build_pil_kind(target, PIL_DIR, native_out / "fmi2", python_out)
+    except (TargetBuildError, BuildError) as exc:
+        print(f"FAILED {exc}", file=sys.stderr)
+        return 1
+    for path in built:
+        problems = validate_fmu(path)
+        echo(f"built {path}  (fmpy validate: {len(problems)} problems)")
+    return 0
+
+
 def handle(args) -> int:
-    return build(args.models, args.kind, args.out, args.native_out, target=args.target)
+    return build(args.models, args.kind, args.out, args.native_out, target=args.target, pil=args.pil)

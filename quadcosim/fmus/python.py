@@ -110,13 +110,16 @@ def slave_script(model: str, root: Path = ROOT) -> str:
     return CONTROLLER_SLAVE.format(model=model, title=kind.title, reference=kind.reference, description=kind.fmu_description)
 
 
-def _stage(model: str, stage: Path, root: Path = ROOT) -> tuple[str, str, str]:
+def _stage(model: str, stage: Path, root: Path = ROOT, variant: Variant | None = None) -> tuple[str, str, str]:
     """Copy the slave and the core from `root` into `stage`; return (module name, package name, content hash)."""
     script = f"{model}.py"  # the slave's name in the content hash (the Python FMU's identity)
-    bundle = bundled(root)
+    bundle = [*bundled(root), *(variant.modules if variant else ())]
     sources = {rel: (root / rel).read_bytes() for rel in bundle}
-    sources[script] = slave_script(model, root).encode()
-    digest = _content_hash(model, sources)
+    sources[script] = (variant.script if variant else slave_script(model, root)).encode()
+    extra = dict(variant.resources) if variant else {}
+    digest = _content_hash(model, {**sources, **{f"resources/{k}": v for k, v in extra.items()}})
+    for name, data in extra.items():
+        (stage / name).write_bytes(data)
     pkg = f"qc_{digest[:16]}"
     module = f"{model}_{digest[:16]}"
     (stage / pkg).mkdir(parents=True)
@@ -150,9 +153,10 @@ def _fmt(x: float) -> str:
     return repr(float(x)) if not float(x).is_integer() else f"{float(x):.1f}"
 
 
-def model_description(slave, digest: str) -> bytes:
-    """modelDescription.xml: pythonfmu's, completed (units, ranges, structure, experiment, GUID)."""
-    options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, "canHandleVariableCommunicationStepSize": True}
+def model_description(slave, digest: str, state: bool = True) -> bytes:
+    """modelDescription.xml: pythonfmu's, completed (units, ranges, structure, experiment, GUID); `state`: whether
+    it can get, set and serialize its FMU state."""
+    options = {"canGetAndSetFMUstate": state, "canSerializeFMUstate": state, "canHandleVariableCommunicationStepSize": True}
     root = slave.to_xml(options)
     root.attrib.pop("generationDateAndTime", None)
     root.set("version", type(slave).version)
@@ -300,8 +304,22 @@ input.</p>
     return page.encode()
 
 
-def build_one(model: str, out_dir: Path = FMU_DIR, validate: bool = True, source_root: Path | None = None) -> BuiltFMU:
-    """Build `model` into `out_dir`/<model>.fmu from the sources under `source_root` (default: this repository)."""
+@dataclass(frozen=True)
+class Variant:
+    """Another FMU of a model with the same interface (the processor-in-the-loop controllers, quadcosim/fmus/target/
+    pil.py): its slave script, the project modules it bundles beyond the cores, and files for resources/."""
+
+    script: str
+    modules: tuple[str, ...] = ()
+    resources: tuple[tuple[str, bytes], ...] = ()
+    state: bool = True  # whether it can get, set and serialize its FMU state
+
+
+def build_one(
+    model: str, out_dir: Path = FMU_DIR, validate: bool = True, source_root: Path | None = None, variant: Variant | None = None
+) -> BuiltFMU:
+    """Build `model` into `out_dir`/<model>.fmu from the sources under `source_root` (default: this repository), or
+    its `variant`."""
     if model not in MODELS:
         raise BuildError(f"unknown FMU {model!r}; known: {', '.join(MODELS)}")
     root = Path(source_root) if source_root is not None else ROOT
@@ -310,13 +328,13 @@ def build_one(model: str, out_dir: Path = FMU_DIR, validate: bool = True, source
     with tempfile.TemporaryDirectory(prefix=f"build_{model}_") as tmp:
         stage = Path(tmp) / "resources"
         stage.mkdir()
-        module, pkg, digest = _stage(model, stage, root)
+        module, pkg, digest = _stage(model, stage, root, variant)
         try:
             slave = _slave_instance(stage, module, pkg, model)
         except Exception as exc:  # a broken slave script: report it as this FMU's failure
             raise BuildError(f"{model}: the slave script does not load: {type(exc).__name__}: {exc}") from exc
         identity = digest[:16]
-        md = model_description(slave, digest)
+        md = model_description(slave, digest, variant.state if variant else True)
         doc = documentation(slave, model, identity, root)
         files: dict[str, tuple[bytes, bool]] = {"modelDescription.xml": (md, False), "documentation/index.html": (doc, False)}
         for f in sorted(stage.rglob("*")):

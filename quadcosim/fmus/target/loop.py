@@ -7,11 +7,12 @@ from __future__ import annotations
 import statistics
 import subprocess
 import tempfile
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from fmu_src import pil
 from fmu_src.control.controllers import CONTROLLERS, ControllerKind
 from plant_models.quadrotor import PlantParams, QuadrotorCore
 from plant_models.reference import ReferenceCore, ReferenceParams
@@ -32,15 +33,8 @@ SIGNALS = (
 
 
 def param_vector(kind: ControllerKind) -> list[float]:
-    """The controller's default parameters in the order of its C params struct (qc_ctrl_<key>_params): its groups in
-    registry order, their fields in declaration order, arrays element by element."""
-    out: list[float] = []
-    for group in kind.parameter_groups:
-        default = group()
-        for f in fields(group):
-            value = getattr(default, f.name)
-            out += [float(x) for x in value] if isinstance(value, tuple) else [float(value)]
-    return out
+    """The controller's default parameters in the order of its C params struct (qc_ctrl_<key>_params)."""
+    return pil.param_vector(kind.parameter_groups, {})
 
 
 def run_loop(step, steps: int, h: float = 0.001) -> np.ndarray:
