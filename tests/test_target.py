@@ -1,6 +1,7 @@
 """The embedded build (docs/embedded.md): the controllers' C API cross-compiled for Cortex-M7, Cortex-M4F and aarch64
 Linux with the test firmware, run under QEMU: sizes, one estimator per image, messages optional, the closed loop bit
-for bit against the Python core, exact and repeatable instruction counts, and clear errors from the emulator.
+for bit against the Python core, exact and repeatable instruction counts, clear errors from the emulator; and the
+processor-in-the-loop FMU in our master.
 
 Without the toolchains and QEMU (Debian: gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm qemu-user
 gcc-aarch64-linux-gnu libc6-dev-arm64-cross) these tests skip with the reason; in CI (.ci/run installs them and sets
@@ -9,15 +10,22 @@ QUADCOSIM_CI=1) they never skip."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
+import shutil
 import subprocess
+import zipfile
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fmu_src.control.controllers import CONTROLLERS
+from quadcosim.cosim import scenario as S
 from quadcosim.fmus.target.build import build_firmware
 from quadcosim.fmus.target.firmware import FirmwareProcess, TargetError
 from quadcosim.fmus.target.loop import compare, param_vector, python_controller, run_loop, run_on_target
+from quadcosim.fmus.target.pil import build_pil
 from quadcosim.fmus.target.targets import TARGETS
 
 pytestmark = pytest.mark.integration
@@ -133,3 +141,98 @@ def test_a_missing_emulator_a_stall_and_a_crash_are_clear_errors(firmware) -> No
         proc._send(b"?", "an unknown command")  # the firmware answers an unknown command by exiting with status 4
         with pytest.raises(TargetError, match="ended during the step at t = 0.0 s with status 4"):
             proc.step(0.0, 0.001, [0.0] * 18)
+
+
+# -- processor-in-the-loop FMUs ---------------------------------------------------------------------------------
+
+PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper.toml"
+
+
+@pytest.fixture(scope="module")
+def pil_dir(native_dir: Path, fmu_dir: Path, tmp_path_factory) -> Path:
+    """A complete kind folder for the Cortex-M7: the PIL FMU of the paper's controller beside the native FMI 2 plant
+    and reference."""
+    require("cortex-m7")
+    out = tmp_path_factory.mktemp("pil")
+    build_pil("AdaptiveUSDEController", "cortex-m7", out)
+    for model in ("QuadrotorPlant", "AttitudeReference"):
+        shutil.copyfile(native_dir / "fmi2" / f"{model}.fmu", out / f"{model}.fmu")
+    return out
+
+
+def _paper(fmu_dir: Path, stop: float) -> S.Scenario:
+    return S.load(PAPER, fmu_dir).with_settings(stop=stop)
+
+
+def test_pil_fmu_validates_and_declares_no_fmu_state(pil_dir: Path) -> None:
+    """The PIL FMU passes fmpy validate with zero problems, carries its firmware and command line in resources/, and
+    its model description says it cannot get or set its FMU state (that lives in the emulated target)."""
+    from fmpy.validation import validate_fmu
+
+    fmu = pil_dir / "AdaptiveUSDEController.fmu"
+    assert validate_fmu(str(fmu)) == []
+    with zipfile.ZipFile(fmu) as zf:
+        names = set(zf.namelist())
+        md = zf.read("modelDescription.xml").decode()
+        spec = json.loads(zf.read("resources/pil.json"))
+    assert {"resources/firmware.elf", "resources/pil.json"} <= names
+    assert spec["emulator"][0] == "qemu-system-arm" and spec["target"] == "cortex-m7"
+    assert 'canGetAndSetFMUstate="false"' in md
+
+
+def test_pil_closed_loop_equals_the_native_one_bit_for_bit(pil_dir: Path, native_dir: Path) -> None:
+    """The paper scenario through our master with the controller's PIL FMU (Cortex-M7 under QEMU) records the same
+    doubles in every column and row as with the native FMI 2 controller."""
+    pil = _paper(pil_dir, 1.0).master().run()
+    native = _paper(native_dir / "fmi2", 1.0).master().run()
+    assert pil.error is None and native.error is None, (pil.error, native.error)
+    assert [c.name for c in pil.columns] == [c.name for c in native.columns]
+    assert pil.rows == native.rows == 1000
+    assert np.array_equal(pil.data.view(np.uint64), native.data.view(np.uint64))
+
+
+def _with_spec(src: Path, dest: Path, **changes) -> None:
+    """A copy of the PIL FMU at `src` whose resources/pil.json has `changes`."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "resources/pil.json":
+                data = json.dumps({**json.loads(data), **changes}).encode()
+            zout.writestr(item, data)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"emulator": ["qemu-system-none"]}, "the emulator qemu-system-none is not installed"),
+        ({"firmware": "missing.elf"}, "no firmware at"),
+        ({"emulator": ["qemu-system-arm", "-M", "mps2-an500", "-S", "-display", "none"], "timeout_s": 1.0}, "within 1.0 s"),
+    ],
+)
+def test_pil_fmu_start_up_failures_are_clear_fmi_errors(pil_dir: Path, tmp_path: Path, changes: dict, message: str) -> None:
+    """A missing emulator, a missing firmware and an emulator that never answers (started halted) each fail the run at
+    initialization with a message naming the cause, within the timeout: never a hang."""
+    folder = tmp_path / "kind"
+    shutil.copytree(pil_dir, folder)
+    _with_spec(pil_dir / "AdaptiveUSDEController.fmu", folder / "AdaptiveUSDEController.fmu", **changes)
+    result = _paper(folder, 0.01).master().run()
+    assert result.error is not None
+    assert message in (str(result.error) + "\n".join(result.log)), (result.error, result.log)
+
+
+def test_cost_verdict_follows_the_instruction_counts_per_target() -> None:
+    """The report's cost verdict is read from the instruction counts of each target: the USDE cheaper than both on
+    one target holds, dearer than the ESO on the other holds only against the RBF network."""
+    from quadcosim.study.findings import instruction_verdict
+
+    counts = {
+        "cortex-m7": {"USDEController": {"mean": 700.0}, "ESOController": {"mean": 750.0}, "RBFNNController": {"mean": 2000.0}},
+        "cortex-m4f": {
+            "USDEController": {"mean": 13000.0},
+            "ESOController": {"mean": 12500.0},
+            "RBFNNController": {"mean": 27000.0},
+        },
+    }
+    text = instruction_verdict(counts, "counted")
+    assert "on the cortex-m7 it holds (700 vs 750 and 2000 instructions)" in text
+    assert "on the cortex-m4f it holds against RBFNN but not ESO (13000 vs 12500 and 27000 instructions)" in text

@@ -183,14 +183,19 @@ def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = Fals
 
 
 def build_target(name: str, out_root: Path = TARGET_DIR, models: list[str] | None = None) -> list[Firmware]:
-    """Every controller (or `models`) for target `name`, without and with messages, into `out_root`/<name>/, and the
-    sizes into `out_root`/<name>/sizes.json."""
+    """Every controller (or `models`) for target `name`, without and with messages, into `out_root`/<name>/, and their
+    sizes into `out_root`/<name>/sizes.json (one entry per image, kept across builds)."""
     try:
         tgt = target(name)
     except ValueError as exc:
         raise TargetBuildError(str(exc)) from None
     out = out_root / name
     built = [build_firmware(m, tgt, out, msg) for m in (models or list(CONTROLLERS)) for msg in (False, True)]
-    table = {f"{fw.model}{'-messages' if fw.messages else ''}": asdict(fw.sizes) for fw in built}
-    (out / "sizes.json").write_text(json.dumps(table, indent=1) + "\n")
+    path = out / "sizes.json"
+    try:
+        table = json.loads(path.read_text())  # the images built before, updated with these
+    except (OSError, ValueError):
+        table = {}
+    table.update({f"{fw.model}{'-messages' if fw.messages else ''}": asdict(fw.sizes) for fw in built})
+    path.write_text(json.dumps(table, indent=1) + "\n")
     return built
