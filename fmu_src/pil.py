@@ -60,7 +60,13 @@ class Emulator:
         self._dir = tempfile.TemporaryDirectory(prefix="qc_fw_")
         cwd = Path(self._dir.name)
         argv = [*tgt.emulator, *(["-plugin", ",".join(plugin)] if plugin else [])]
-        argv += [tgt.kernel_flag, str(self.elf.resolve())] if tgt.kernel_flag else [str(self.elf.resolve())]
+        if tgt.kernel_flag:
+            argv += [tgt.kernel_flag, str(self.elf.resolve())]
+        else:  # user mode runs the program itself, which must be executable (an unzipped FMU's files are not)
+            program = cwd / self.elf.name
+            shutil.copyfile(self.elf, program)
+            program.chmod(0o755)
+            argv.append(str(program))
         self._rd = self._wr = -1
         if tgt.fifo_channel:
             os.mkfifo(cwd / "qc_in")

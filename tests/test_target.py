@@ -149,15 +149,28 @@ PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper.toml"
 
 
 @pytest.fixture(scope="module")
-def pil_dir(native_dir: Path, fmu_dir: Path, tmp_path_factory) -> Path:
-    """A complete kind folder for the Cortex-M7: the PIL FMU of the paper's controller beside the native FMI 2 plant
-    and reference."""
-    require("cortex-m7")
-    out = tmp_path_factory.mktemp("pil")
-    build_pil("AdaptiveUSDEController", "cortex-m7", out)
-    for model in ("QuadrotorPlant", "AttitudeReference"):
-        shutil.copyfile(native_dir / "fmi2" / f"{model}.fmu", out / f"{model}.fmu")
-    return out
+def pil_kind(native_dir: Path, tmp_path_factory):
+    """A complete kind folder per target (built once per module): the PIL FMU of the paper's controller beside the
+    native FMI 2 plant and reference."""
+    cache: dict[str, Path] = {}
+
+    def get(tgt_name: str) -> Path:
+        require(tgt_name)
+        if tgt_name not in cache:
+            out = tmp_path_factory.mktemp(f"pil-{tgt_name}")
+            build_pil("AdaptiveUSDEController", tgt_name, out)
+            for model in ("QuadrotorPlant", "AttitudeReference"):
+                shutil.copyfile(native_dir / "fmi2" / f"{model}.fmu", out / f"{model}.fmu")
+            cache[tgt_name] = out
+        return cache[tgt_name]
+
+    return get
+
+
+@pytest.fixture
+def pil_dir(pil_kind) -> Path:
+    """The Cortex-M7's kind folder."""
+    return pil_kind("cortex-m7")
 
 
 def _paper(fmu_dir: Path, stop: float) -> S.Scenario:
@@ -180,10 +193,11 @@ def test_pil_fmu_validates_and_declares_no_fmu_state(pil_dir: Path) -> None:
     assert 'canGetAndSetFMUstate="false"' in md
 
 
-def test_pil_closed_loop_equals_the_native_one_bit_for_bit(pil_dir: Path, native_dir: Path) -> None:
-    """The paper scenario through our master with the controller's PIL FMU (Cortex-M7 under QEMU) records the same
+@pytest.mark.parametrize("tgt_name", list(TARGETS))
+def test_pil_closed_loop_equals_the_native_one_bit_for_bit(pil_kind, native_dir: Path, tgt_name: str) -> None:
+    """The paper scenario through our master with the controller's PIL FMU (the target under QEMU) records the same
     doubles in every column and row as with the native FMI 2 controller."""
-    pil = _paper(pil_dir, 1.0).master().run()
+    pil = _paper(pil_kind(tgt_name), 1.0).master().run()
     native = _paper(native_dir / "fmi2", 1.0).master().run()
     assert pil.error is None and native.error is None, (pil.error, native.error)
     assert [c.name for c in pil.columns] == [c.name for c in native.columns]
