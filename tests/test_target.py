@@ -22,6 +22,7 @@ import pytest
 
 from fmu_src.control.controllers import CONTROLLERS
 from quadcosim.cosim import scenario as S
+from quadcosim.errors import InitializationError
 from quadcosim.fmus.target.build import build_firmware
 from quadcosim.fmus.target.firmware import FirmwareProcess, TargetError
 from quadcosim.fmus.target.loop import compare, param_vector, python_controller, run_loop, run_on_target
@@ -229,9 +230,10 @@ def test_pil_fmu_start_up_failures_are_clear_fmi_errors(pil_dir: Path, tmp_path:
     folder = tmp_path / "kind"
     shutil.copytree(pil_dir, folder)
     _with_spec(pil_dir / "AdaptiveUSDEController.fmu", folder / "AdaptiveUSDEController.fmu", **changes)
-    result = _paper(folder, 0.01).master().run()
-    assert result.error is not None
-    assert message in (str(result.error) + "\n".join(result.log)), (result.error, result.log)
+    with pytest.raises(InitializationError) as refused:
+        _paper(folder, 0.01).master().run()
+    assert "fmi2ExitInitializationMode failed: PilError" in str(refused.value)
+    assert message in str(refused.value)
 
 
 def test_cost_verdict_follows_the_instruction_counts_per_target() -> None:
