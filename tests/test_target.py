@@ -25,7 +25,14 @@ from quadcosim.cosim import scenario as S
 from quadcosim.errors import InitializationError
 from quadcosim.fmus.target.build import build_firmware
 from quadcosim.fmus.target.firmware import FirmwareProcess, TargetError
-from quadcosim.fmus.target.loop import compare, param_vector, python_controller, run_loop, run_on_target
+from quadcosim.fmus.target.loop import (
+    compare,
+    float32_effect,
+    param_vector,
+    python_controller,
+    run_loop,
+    run_on_target,
+)
 from quadcosim.fmus.target.pil import build_pil
 from quadcosim.fmus.target.targets import TARGETS
 
@@ -53,11 +60,11 @@ def firmware(tmp_path_factory):
     out = tmp_path_factory.mktemp("target")
     cache: dict[tuple[str, str, bool], object] = {}
 
-    def get(model: str, tgt_name: str, messages: bool = False):
+    def get(model: str, tgt_name: str, messages: bool = False, float32: bool = False):
         require(tgt_name)
-        key = (model, tgt_name, messages)
+        key = (model, tgt_name, messages, float32)
         if key not in cache:
-            cache[key] = build_firmware(model, TARGETS[tgt_name], out / tgt_name, messages)
+            cache[key] = build_firmware(model, TARGETS[tgt_name], out / tgt_name, messages, float32)
         return cache[key]
 
     return get
@@ -252,3 +259,18 @@ def test_cost_verdict_follows_the_instruction_counts_per_target() -> None:
     text = instruction_verdict(counts, "counted")
     assert "on the cortex-m7 it holds (700 vs 750 and 2000 instructions)" in text
     assert "on the cortex-m4f it holds against RBFNN but not ESO (13000 vs 12500 and 27000 instructions)" in text
+
+
+def test_float32_build_stays_close_to_double_and_runs_far_fewer_instructions_on_the_m4f(firmware) -> None:
+    """The float32 build (qc_real = float, the same sources) of the paper's controller on the Cortex-M4F: no double
+    arithmetic left in its step (only conversions at the API), a closed loop within 1e-3 N.m of the double one over
+    2 s, and at most a fifth of the double build's instructions per step."""
+    m4f = TARGETS["cortex-m4f"]
+    f32 = firmware("AdaptiveUSDEController", "cortex-m4f", float32=True)
+    dump = subprocess.run(["arm-none-eabi-objdump", "-d", str(f32.elf)], capture_output=True, text=True, check=True).stdout
+    called = {line.split("<")[-1].rstrip(">") for line in dump.splitlines() if "bl\t" in line and "<__aeabi_d" in line}
+    assert called <= {"__aeabi_d2f"}, called
+    effect = float32_effect("AdaptiveUSDEController", m4f, f32.elf, STEPS)
+    assert effect["max_abs_tau_difference_Nm"] < 1e-3
+    double = run_on_target("AdaptiveUSDEController", m4f, firmware("AdaptiveUSDEController", "cortex-m4f").elf, 200)
+    assert effect["instructions_per_step"]["mean"] * 5 < double.count_summary()["mean"]

@@ -23,6 +23,8 @@
 
 #include <stddef.h>
 
+#include "qc_real.h" /* the cores' real type: double, or float in the float32 embedded build */
+
 #define QC_OK 0
 #define QC_FAIL (-1)
 /* init only: the parameters are valid but the initial outputs cannot be computed (an overflow at the

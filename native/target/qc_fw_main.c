@@ -5,7 +5,8 @@
  *
  * Protocol (little-endian; the host side is quadcosim/target/firmware.py):
  *   at start    -> "QCFW", u32 protocol, u32 n_params, u32 n_in, u32 n_out, u32 messages (1: texts compiled in)
- *   'D'         -> n_params doubles: the defaults (_defaults), in the order of the params struct
+ *   'D'         -> n_params doubles: the defaults (_defaults), in the order of the params struct (params are sent as
+ *                  doubles whatever the cores' real type, qc_real.h)
  *   'I' params  -> reply (init)
  *   'R' params applied[3] -> reply (the pending update with the applied torque, then the retune: as the FMU does)
  *   'S' t h in  -> reply (step)         'M'        -> u32 sizeof(controller), u32 sizeof(params), u32 stack used
@@ -26,13 +27,34 @@
 
 typedef QC_CTRL controller;
 typedef API(_params) params;
-#define N_PARAMS (sizeof(params) / sizeof(double))
-/* The params struct is doubles only (generated from the parameter dataclasses): sent as they lie in memory. */
-typedef char params_are_doubles[sizeof(params) % sizeof(double) == 0 ? 1 : -1];
+#define N_PARAMS (sizeof(params) / sizeof(qc_real))
+/* The params struct holds reals only (generated from the parameter dataclasses, qc_real.h): sent as doubles, member
+ * by member in memory order. */
+typedef char params_are_reals[sizeof(params) % sizeof(qc_real) == 0 ? 1 : -1];
 
 static controller ctrl;
 static params par;
 static qc_msg msg;
+
+static int read_params(void)
+{
+    double buf[N_PARAMS];
+    qc_real *p = (qc_real *)&par;
+    if (qc_io_read(buf, sizeof buf) != 0)
+        return -1;
+    for (size_t i = 0; i < N_PARAMS; i++)
+        p[i] = (qc_real)buf[i];
+    return 0;
+}
+
+static int write_params(void)
+{
+    double buf[N_PARAMS];
+    const qc_real *p = (const qc_real *)&par;
+    for (size_t i = 0; i < N_PARAMS; i++)
+        buf[i] = p[i];
+    return qc_io_write(buf, sizeof buf);
+}
 
 static int reply(int status)
 {
@@ -58,14 +80,14 @@ static int serve(void)
     switch (cmd) {
     case 'D':
         API(_defaults)(&par);
-        return qc_io_write(&par, sizeof par);
+        return write_params();
     case 'I':
-        if (qc_io_read(&par, sizeof par) != 0)
+        if (read_params() != 0)
             return -1;
         return reply(API(_init)(&ctrl, &par, &msg));
     case 'R': {
         double applied[3];
-        if (qc_io_read(&par, sizeof par) != 0 || qc_io_read(applied, sizeof applied) != 0)
+        if (read_params() != 0 || qc_io_read(applied, sizeof applied) != 0)
             return -1;
         API(_catch_up)(&ctrl, applied);
         return reply(API(_retune)(&ctrl, &par, &msg));

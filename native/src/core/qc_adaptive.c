@@ -18,7 +18,7 @@ static const char AXES[3] = {'x', 'y', 'z'};
 
 /* The per-axis fields of AdaptiveParams (theta_hat0_x, ...) as arrays indexed by axis. */
 typedef struct {
-    double theta_hat0[3], theta_min[3], theta_max[3];
+    qc_real theta_hat0[3], theta_min[3], theta_max[3];
 } axes;
 
 static axes by_axis(const qc_adaptive_params *p)
@@ -38,8 +38,8 @@ int qc_adaptive_params_validate(const qc_adaptive_params *p, qc_msg *err)
         return qc_fail(err, "Gamma = %s (1): must be finite and > 0", a);
     }
     for (int i = 0; i < 3; i++) {
-        double lo = ax.theta_min[i], hi = ax.theta_max[i], th0 = ax.theta_hat0[i];
-        const double values[3] = {lo, hi, th0};
+        qc_real lo = ax.theta_min[i], hi = ax.theta_max[i], th0 = ax.theta_hat0[i];
+        const qc_real values[3] = {lo, hi, th0};
         static const char *const names[3] = {"theta_min", "theta_max", "theta_hat0"};
         for (int j = 0; j < 3; j++)
             if (!isfinite(values[j])) {
@@ -64,9 +64,9 @@ int qc_adaptive_params_validate(const qc_adaptive_params *p, qc_msg *err)
 
 /* Python's min(max(n, lo), hi): max keeps n unless lo > n, min keeps that unless hi < it (NaN and
  * signed zeros as Python has them, which fmin/fmax do not). */
-static double clamp(double n, double lo, double hi)
+static qc_real clamp(qc_real n, qc_real lo, qc_real hi)
 {
-    double m = lo > n ? lo : n;
+    qc_real m = lo > n ? lo : n;
     return hi < m ? hi : m;
 }
 
@@ -85,17 +85,17 @@ void qc_adaptive_law_retune(qc_adaptive_law *law, const qc_adaptive_params *p)
         law->theta_hat[i] = clamp(law->theta_hat[i], ax.theta_min[i], ax.theta_max[i]);
 }
 
-void qc_adaptive_law_advance(qc_adaptive_law *law, double h, const double r[3][3], const double tau[3],
-                             const double e_omega[3])
+void qc_adaptive_law_advance(qc_adaptive_law *law, qc_real h, const qc_real r[3][3], const qc_real tau[3],
+                             const qc_real e_omega[3])
 {
     const qc_adaptive_params *p = &law->p;
     /* sigma = phi^T e_Omega = diag(tau) R^T e_Omega */
-    double e0 = e_omega[0], e1 = e_omega[1], e2 = e_omega[2];
-    double g = h * p->Gamma;
-    const double *th = law->theta_hat;
-    double n0 = th[0] + g * tau[0] * (r[0][0] * e0 + r[1][0] * e1 + r[2][0] * e2);
-    double n1 = th[1] + g * tau[1] * (r[0][1] * e0 + r[1][1] * e1 + r[2][1] * e2);
-    double n2 = th[2] + g * tau[2] * (r[0][2] * e0 + r[1][2] * e1 + r[2][2] * e2);
+    qc_real e0 = e_omega[0], e1 = e_omega[1], e2 = e_omega[2];
+    qc_real g = h * p->Gamma;
+    const qc_real *th = law->theta_hat;
+    qc_real n0 = th[0] + g * tau[0] * (r[0][0] * e0 + r[1][0] * e1 + r[2][0] * e2);
+    qc_real n1 = th[1] + g * tau[1] * (r[0][1] * e0 + r[1][1] * e1 + r[2][1] * e2);
+    qc_real n2 = th[2] + g * tau[2] * (r[0][2] * e0 + r[1][2] * e1 + r[2][2] * e2);
     law->theta_hat[0] = clamp(n0, p->theta_min_x, p->theta_max_x);
     law->theta_hat[1] = clamp(n1, p->theta_min_y, p->theta_max_y);
     law->theta_hat[2] = clamp(n2, p->theta_min_z, p->theta_max_z);
@@ -127,20 +127,20 @@ void qc_adaptive_only_estimator_retune(qc_adaptive_only_estimator *e, const qc_a
     qc_adaptive_law_retune(&e->law, a);
 }
 
-int qc_adaptive_only_estimator_lumped(qc_adaptive_only_estimator *e, const double x2[3], double out[3], qc_msg *err)
+int qc_adaptive_only_estimator_lumped(qc_adaptive_only_estimator *e, const qc_real x2[3], qc_real out[3], qc_msg *err)
 {
     (void)e, (void)x2, (void)err;
     out[0] = 0.0, out[1] = 0.0, out[2] = 0.0;
     return QC_OK;
 }
 
-void qc_adaptive_only_estimator_theta_hat(const qc_adaptive_only_estimator *e, double th[3])
+void qc_adaptive_only_estimator_theta_hat(const qc_adaptive_only_estimator *e, qc_real th[3])
 {
     memcpy(th, e->law.theta_hat, sizeof e->law.theta_hat);
 }
 
-void qc_adaptive_only_estimator_advance(qc_adaptive_only_estimator *e, double h, const double r[3][3], const double x2[3],
-                                        const double tau[3], const double e_omega[3])
+void qc_adaptive_only_estimator_advance(qc_adaptive_only_estimator *e, qc_real h, const qc_real r[3][3], const qc_real x2[3],
+                                        const qc_real tau[3], const qc_real e_omega[3])
 {
     (void)x2;
     qc_adaptive_law_advance(&e->law, h, r, tau, e_omega);

@@ -50,7 +50,7 @@ int qc_torque_feed_validate(const qc_torque_feed *f, qc_msg *err)
     return QC_OK;
 }
 
-void qc_backstepping_init(qc_backstepping *c, const qc_backstepping_gains *g, const qc_torque_feed *f, const double theta_hat[3])
+void qc_backstepping_init(qc_backstepping *c, const qc_backstepping_gains *g, const qc_torque_feed *f, const qc_real theta_hat[3])
 {
     memset(c, 0, sizeof *c);
     c->g = *g;
@@ -65,38 +65,39 @@ void qc_backstepping_retune(qc_backstepping *c, const qc_backstepping_gains *g)
 
 void qc_backstepping_begin(const qc_backstepping *c, const double in[QC_BS_N_IN], qc_backstepping_point *pt)
 {
-    double kt = c->g.k_Theta, ko = c->g.k_Omega;
+    qc_real kt = c->g.k_Theta, ko = c->g.k_Omega;
     const double *theta = in + QC_BS_THETA, *omega = in + QC_BS_OMEGA, *ref = in + QC_BS_REF;
-    const double *dref = in + QC_BS_DREF, *ddref = in + QC_BS_DDREF;
-    double th0 = theta[0], th1 = theta[1], th2 = theta[2];
-    double w0 = omega[0], w1 = omega[1], w2 = omega[2];
-    double d0 = dref[0], d1 = dref[1], d2 = dref[2];
+    const double *dref = in + QC_BS_DREF, *ddref = in + QC_BS_DDREF; /* read into the real type as they are used */
+    qc_real th0 = theta[0], th1 = theta[1], th2 = theta[2];
+    qc_real w0 = omega[0], w1 = omega[1], w2 = omega[2];
+    qc_real d0 = dref[0], d1 = dref[1], d2 = dref[2];
+    qc_real ref0 = ref[0], ref1 = ref[1], ref2 = ref[2], dd0 = ddref[0], dd1 = ddref[1], dd2 = ddref[2];
     qc_euler_rate_matrix(th0, th1, pt->r);
-    double(*r)[3] = pt->r;
-    double *x2 = pt->x2, *e_th = pt->e_th, *e_om = pt->e_om;
+    qc_real(*r)[3] = pt->r;
+    qc_real *x2 = pt->x2, *e_th = pt->e_th, *e_om = pt->e_om;
     x2[0] = r[0][0] * w0 + r[0][1] * w1 + r[0][2] * w2; /* x2 = R(Theta) Omega */
     x2[1] = r[1][0] * w0 + r[1][1] * w1 + r[1][2] * w2;
     x2[2] = r[2][0] * w0 + r[2][1] * w1 + r[2][2] * w2;
-    e_th[0] = th0 - ref[0], e_th[1] = th1 - ref[1], e_th[2] = th2 - ref[2]; /* (24) */
+    e_th[0] = th0 - ref0, e_th[1] = th1 - ref1, e_th[2] = th2 - ref2; /* (24) */
     e_om[0] = x2[0] + kt * e_th[0] - d0;                                   /* e_Omega = x2 - xbar2, (25) */
     e_om[1] = x2[1] + kt * e_th[1] - d1;
     e_om[2] = x2[2] + kt * e_th[2] - d2;
     /* v of (29), left to right as Python's -ko*o - kt*(x2 - d) + dd - e (- lumped, in finish) */
-    pt->v[0] = -ko * e_om[0] - kt * (x2[0] - d0) + ddref[0] - e_th[0];
-    pt->v[1] = -ko * e_om[1] - kt * (x2[1] - d1) + ddref[1] - e_th[1];
-    pt->v[2] = -ko * e_om[2] - kt * (x2[2] - d2) + ddref[2] - e_th[2];
+    pt->v[0] = -ko * e_om[0] - kt * (x2[0] - d0) + dd0 - e_th[0];
+    pt->v[1] = -ko * e_om[1] - kt * (x2[1] - d1) + dd1 - e_th[1];
+    pt->v[2] = -ko * e_om[2] - kt * (x2[2] - d2) + dd2 - e_th[2];
 }
 
-int qc_backstepping_finish(qc_backstepping *c, double t, const qc_backstepping_point *pt, const double lumped[3],
-                           const double theta_hat[3], int uses_theta, qc_msg *err)
+int qc_backstepping_finish(qc_backstepping *c, qc_real t, const qc_backstepping_point *pt, const qc_real lumped[3],
+                           const qc_real theta_hat[3], int uses_theta, qc_msg *err)
 {
-    const double *l = lumped, *th = theta_hat;
-    double rhs[3] = {pt->v[0] - l[0], pt->v[1] - l[1], pt->v[2] - l[2]}; /* v - G1_hat, (29) */
-    double tau[3];
+    const qc_real *l = lumped, *th = theta_hat;
+    qc_real rhs[3] = {pt->v[0] - l[0], pt->v[1] - l[1], pt->v[2] - l[2]}; /* v - G1_hat, (29) */
+    qc_real tau[3];
     char ts[QC_REPR_LEN];
     if (uses_theta) {
         char why[160];
-        if (qc_solve_i_plus_r_diag((const double(*)[3])pt->r, th, rhs, c->g.cond_max, tau, why, sizeof why) != 0) {
+        if (qc_solve_i_plus_r_diag((const qc_real(*)[3])pt->r, th, rhs, c->g.cond_max, tau, why, sizeof why) != 0) {
             char a[QC_REPR_LEN], b[QC_REPR_LEN], d[QC_REPR_LEN];
             qc_fmt_g(t, 6, ts);
             qc_fmt_g(th[0], 6, a), qc_fmt_g(th[1], 6, b), qc_fmt_g(th[2], 6, d);
@@ -122,7 +123,7 @@ int qc_backstepping_finish(qc_backstepping *c, double t, const qc_backstepping_p
     return QC_OK;
 }
 
-void qc_backstepping_defer(qc_backstepping *c, double h, const qc_backstepping_point *pt)
+void qc_backstepping_defer(qc_backstepping *c, qc_real h, const qc_backstepping_point *pt)
 {
     c->has_pending = 1;
     c->pending_h = h;

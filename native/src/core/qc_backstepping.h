@@ -27,20 +27,20 @@
 /* BacksteppingController without its estimator: the gains and what the last step produced. */
 typedef struct {
     qc_backstepping_gains g;
-    double tau[3], e_theta[3], lumped_hat[3];
-    double theta_used[3]; /* the theta_hat that produced tau (diagnostic) */
+    qc_real tau[3], e_theta[3], lumped_hat[3];
+    qc_real theta_used[3]; /* the theta_hat that produced tau (diagnostic) */
     int applied;          /* tau_source = 1 */
     int has_pending;      /* an update of the last step waits for its applied torque (Python's pending) */
-    double pending_h, pending_r[3][3], pending_x2[3], pending_e_om[3];
+    qc_real pending_h, pending_r[3][3], pending_x2[3], pending_e_om[3];
 } qc_backstepping;
 
 /* The quantities of one step at t_k that the estimator and the law share. */
 typedef struct {
-    double r[3][3];  /* R(Theta_k), eq. (2) */
-    double x2[3];    /* x2 = R(Theta) Omega */
-    double e_th[3];  /* e_Theta, (24) */
-    double e_om[3];  /* e_Omega = x2 - xbar2, (25) */
-    double v[3];     /* v of (29) before the lumped estimate is subtracted */
+    qc_real r[3][3];  /* R(Theta_k), eq. (2) */
+    qc_real x2[3];    /* x2 = R(Theta) Omega */
+    qc_real e_th[3];  /* e_Theta, (24) */
+    qc_real e_om[3];  /* e_Omega = x2 - xbar2, (25) */
+    qc_real v[3];     /* v of (29) before the lumped estimate is subtracted */
 } qc_backstepping_point;
 
 /* The inputs of a step, in the controllers' input order: Theta, Omega, Theta_d, dTheta_d, ddTheta_d, and the torque
@@ -51,7 +51,7 @@ enum { QC_BS_TAU = 0, QC_BS_E_THETA = 3, QC_BS_THETA_HAT = 6, QC_BS_LUMPED = 9, 
 
 /* BacksteppingController.__init__ after the estimator is built: the gains and the feed (validated by the caller) and
  * theta_used = the estimator's theta_hat. */
-void qc_backstepping_init(qc_backstepping *c, const qc_backstepping_gains *g, const qc_torque_feed *f, const double theta_hat[3]);
+void qc_backstepping_init(qc_backstepping *c, const qc_backstepping_gains *g, const qc_torque_feed *f, const qc_real theta_hat[3]);
 /* BacksteppingController.retune: the gains (validated by the caller). */
 void qc_backstepping_retune(qc_backstepping *c, const qc_backstepping_gains *g);
 /* The first half of BacksteppingController.step: everything the estimate does not enter. */
@@ -59,10 +59,10 @@ void qc_backstepping_begin(const qc_backstepping *c, const double in[QC_BS_N_IN]
 /* The second half: tau from v - lumped (solving (I + R diag(theta_hat)) tau = v - lumped when uses_theta),
  * refused when not finite; then stored with e_Theta, the lumped estimate and theta_hat. QC_FAIL with the
  * ControllerError text (the core unchanged). */
-int qc_backstepping_finish(qc_backstepping *c, double t, const qc_backstepping_point *pt, const double lumped[3],
-                           const double theta_hat[3], int uses_theta, qc_msg *err);
+int qc_backstepping_finish(qc_backstepping *c, qc_real t, const qc_backstepping_point *pt, const qc_real lumped[3],
+                           const qc_real theta_hat[3], int uses_theta, qc_msg *err);
 /* After finish: keep the update of this step (h, R, x2, e_Omega) for the next (tau_source = 1). */
-void qc_backstepping_defer(qc_backstepping *c, double h, const qc_backstepping_point *pt);
+void qc_backstepping_defer(qc_backstepping *c, qc_real h, const qc_backstepping_point *pt);
 /* A restored core: the gains valid, the stored values finite (QC_FAIL naming the first that is not). */
 int qc_backstepping_check(const qc_backstepping *c, qc_msg *err);
 

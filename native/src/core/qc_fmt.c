@@ -165,7 +165,7 @@ int qc_fail(qc_msg *err, const char *fmt, ...)
 
 #endif
 
-int qc_check_finite(qc_msg *err, const char *name, const double *x, size_t n)
+int qc_check_finite(qc_msg *err, const char *name, const qc_real *x, size_t n)
 {
     for (size_t i = 0; i < n; i++)
         if (!isfinite(x[i])) {

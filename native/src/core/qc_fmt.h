@@ -69,6 +69,6 @@ static inline int qc_fail_status(qc_msg *err)
 
 /* A restored state's values: QC_OK when x[0..n) are all finite, else QC_FAIL with
  * "<name>[i] = <repr> is not finite" (the first one that is not). */
-int qc_check_finite(qc_msg *err, const char *name, const double *x, size_t n);
+int qc_check_finite(qc_msg *err, const char *name, const qc_real *x, size_t n);
 
 #endif

@@ -20,7 +20,7 @@
 #include <math.h>
 #include <stdio.h>
 
-#include "qc_math.h"
+#include "qc_real.h"
 
 enum { QC_PY_OK = 0, QC_PY_DOMAIN = 1, QC_PY_RANGE = 2 };
 
@@ -30,34 +30,34 @@ static inline void qc_pyerr_set(int *err, int code)
         *err = code;
 }
 
-static inline double qc_py_sin(double x, int *err)
+static inline qc_real qc_py_sin(qc_real x, int *err)
 {
-    double r = qc_sin(x);
+    qc_real r = qc_rsin(x);
     if (isnan(r) && !isnan(x))
         qc_pyerr_set(err, QC_PY_DOMAIN);
     return r;
 }
 
-static inline double qc_py_cos(double x, int *err)
+static inline qc_real qc_py_cos(qc_real x, int *err)
 {
-    double r = qc_cos(x);
+    qc_real r = qc_rcos(x);
     if (isnan(r) && !isnan(x))
         qc_pyerr_set(err, QC_PY_DOMAIN);
     return r;
 }
 
-static inline double qc_py_exp(double x, int *err)
+static inline qc_real qc_py_exp(qc_real x, int *err)
 {
-    double r = qc_exp(x);
+    qc_real r = qc_rexp(x);
     if (isinf(r) && isfinite(x))
         qc_pyerr_set(err, QC_PY_RANGE);
     return r;
 }
 
 /* portable_math.pow(x, 2.0): x * x, OverflowError when it overflows. */
-static inline double qc_py_square(double x, int *err)
+static inline qc_real qc_py_square(qc_real x, int *err)
 {
-    double r = qc_pow(x, 2.0);
+    qc_real r = qc_rpow(x, 2.0);
     if (isinf(r) && isfinite(x))
         qc_pyerr_set(err, QC_PY_RANGE);
     return r;

@@ -53,8 +53,8 @@ static void share_centres(qc_rbfnn_estimator *n)
     for (int j = 0; j < QC_RBF_NODES; j++) {
         n->first[j] = j;
         for (int i = 0; i < j; i++)
-            if (memcmp(&p->c_tau[i], &p->c_tau[j], sizeof(double)) == 0
-                && memcmp(&p->c_x2[i], &p->c_x2[j], sizeof(double)) == 0) {
+            if (memcmp(&p->c_tau[i], &p->c_tau[j], sizeof(qc_real)) == 0
+                && memcmp(&p->c_x2[i], &p->c_x2[j], sizeof(qc_real)) == 0) {
                 n->first[j] = i;
                 break;
             }
@@ -74,21 +74,21 @@ void qc_rbfnn_estimator_retune(qc_rbfnn_estimator *n, const qc_rbf_params *p)
     share_centres(n);
 }
 
-int qc_rbfnn_estimator_lumped(qc_rbfnn_estimator *n, const double x2[3], double out[3], qc_msg *err)
+int qc_rbfnn_estimator_lumped(qc_rbfnn_estimator *n, const qc_real x2[3], qc_real out[3], qc_msg *err)
 {
     const qc_rbf_params *p = &n->p;
-    double inv = 1.0 / (2.0 * p->b_rbf * p->b_rbf);
+    qc_real inv = 1.0 / (2.0 * p->b_rbf * p->b_rbf);
     int pyerr = QC_PY_OK;
-    double zeta[3][QC_RBF_NODES], acc[3];
+    qc_real zeta[3][QC_RBF_NODES], acc[3];
     for (int i = 0; i < 3; i++) {
-        double ti = n->tau_prev[i], xi = x2[i];
+        qc_real ti = n->tau_prev[i], xi = x2[i];
         for (int j = 0; j < QC_RBF_NODES; j++) {
             if (n->first[j] != j) {
                 zeta[i][j] = zeta[i][n->first[j]];
                 continue;
             }
-            double dt = qc_py_square(ti - p->c_tau[j], &pyerr);
-            double dx = qc_py_square(xi - p->c_x2[j], &pyerr);
+            qc_real dt = qc_py_square(ti - p->c_tau[j], &pyerr);
+            qc_real dx = qc_py_square(xi - p->c_x2[j], &pyerr);
             zeta[i][j] = qc_py_exp(-(dt + dx) * inv, &pyerr);
         }
         if (pyerr != QC_PY_OK) { /* Python raises at the first: nothing kept */
@@ -105,17 +105,17 @@ int qc_rbfnn_estimator_lumped(qc_rbfnn_estimator *n, const double x2[3], double 
     return QC_OK;
 }
 
-void qc_rbfnn_estimator_advance(qc_rbfnn_estimator *n, double h, const double r[3][3], const double x2[3],
-                                const double tau[3], const double e_omega[3])
+void qc_rbfnn_estimator_advance(qc_rbfnn_estimator *n, qc_real h, const qc_real r[3][3], const qc_real x2[3],
+                                const qc_real tau[3], const qc_real e_omega[3])
 {
     (void)r, (void)x2;
     const qc_rbf_params *p = &n->p;
-    double g = h * p->Gamma_w;
-    double s = p->sigma_w;
+    qc_real g = h * p->Gamma_w;
+    qc_real s = p->sigma_w;
     for (int i = 0; i < 3; i++) {
-        double ei = e_omega[i];
+        qc_real ei = e_omega[i];
         for (int j = 0; j < QC_RBF_NODES; j++) {
-            double w = n->w[i][j];
+            qc_real w = n->w[i][j];
             n->w[i][j] = w + g * (n->zeta[i][j] * ei - s * w);
         }
     }

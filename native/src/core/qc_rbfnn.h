@@ -14,17 +14,17 @@
 typedef struct {
     qc_rbf_params p;
     int first[QC_RBF_NODES];
-    double w[3][QC_RBF_NODES];
-    double tau_prev[3];
-    double zeta[3][QC_RBF_NODES];
+    qc_real w[3][QC_RBF_NODES];
+    qc_real tau_prev[3];
+    qc_real zeta[3][QC_RBF_NODES];
 } qc_rbfnn_estimator;
 
 void qc_rbfnn_estimator_init(qc_rbfnn_estimator *n, const qc_rbf_params *p);
 void qc_rbfnn_estimator_retune(qc_rbfnn_estimator *n, const qc_rbf_params *p);
 /* QC_FAIL with Python's OverflowError text when a squared distance overflows. */
-int qc_rbfnn_estimator_lumped(qc_rbfnn_estimator *n, const double x2[3], double out[3], qc_msg *err);
-void qc_rbfnn_estimator_advance(qc_rbfnn_estimator *n, double h, const double r[3][3], const double x2[3],
-                                const double tau[3], const double e_omega[3]);
+int qc_rbfnn_estimator_lumped(qc_rbfnn_estimator *n, const qc_real x2[3], qc_real out[3], qc_msg *err);
+void qc_rbfnn_estimator_advance(qc_rbfnn_estimator *n, qc_real h, const qc_real r[3][3], const qc_real x2[3],
+                                const qc_real tau[3], const qc_real e_omega[3]);
 /* A restored state: first[] a table of earlier nodes with the same centre bits, every value finite. */
 int qc_rbfnn_estimator_check(const qc_rbfnn_estimator *n, qc_msg *err);
 

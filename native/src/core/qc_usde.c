@@ -56,12 +56,12 @@ void qc_usde_filters_retune(qc_usde_filters *f, const qc_usde_params *p)
 }
 
 /* USDEFilters._coefficients: a = exp(-h/k), c = 1 - (k/h)(1 - a) (first-order hold) or 0 (zero-order hold). */
-static void coefficients(qc_usde_filters *f, double h, double *a, double *c)
+static void coefficients(qc_usde_filters *f, qc_real h, qc_real *a, qc_real *c)
 {
     if (h != f->h_cached) {
-        double k = f->p.k;
+        qc_real k = f->p.k;
         f->h_cached = h;
-        f->a_cached = qc_exp(-h / k); /* -h/k < 0: no math range error */
+        f->a_cached = qc_rexp(-h / k); /* -h/k < 0: no math range error */
         f->c_cached = f->p.x2_hold == 1.0 ? 1.0 - (k / h) * (1.0 - f->a_cached) : 0.0;
     }
     *a = f->a_cached;
@@ -69,43 +69,43 @@ static void coefficients(qc_usde_filters *f, double h, double *a, double *c)
 }
 
 /* USDEFilters.estimate: (x2 - x2_f)/k - tau_f - G2hat_f at t_k; brings x2_f to t_k with the new sample first. */
-void qc_usde_filters_estimate(qc_usde_filters *f, const double x2[3], double out[3])
+void qc_usde_filters_estimate(qc_usde_filters *f, const qc_real x2[3], qc_real out[3])
 {
     if (!f->has_x2_f) {
         memcpy(f->x2_f, x2, sizeof f->x2_f);
         f->has_x2_f = 1;
     } else if (f->has_x2_prev) {
-        double a, c;
+        qc_real a, c;
         coefficients(f, f->h_prev, &a, &c);
-        double b = 1.0 - a;
-        const double *xp = f->x2_prev;
-        double *xf = f->x2_f;
-        double n0 = a * xf[0] + b * xp[0] + c * (x2[0] - xp[0]);
-        double n1 = a * xf[1] + b * xp[1] + c * (x2[1] - xp[1]);
-        double n2 = a * xf[2] + b * xp[2] + c * (x2[2] - xp[2]);
+        qc_real b = 1.0 - a;
+        const qc_real *xp = f->x2_prev;
+        qc_real *xf = f->x2_f;
+        qc_real n0 = a * xf[0] + b * xp[0] + c * (x2[0] - xp[0]);
+        qc_real n1 = a * xf[1] + b * xp[1] + c * (x2[1] - xp[1]);
+        qc_real n2 = a * xf[2] + b * xp[2] + c * (x2[2] - xp[2]);
         xf[0] = n0, xf[1] = n1, xf[2] = n2;
         f->has_x2_prev = 0; /* consumed: a repeated estimate at t_k does not advance x2_f again */
     }
-    double inv_k = 1.0 / f->p.k;
-    const double *xf = f->x2_f, *tf = f->tau_f, *gf = f->g2_f;
+    qc_real inv_k = 1.0 / f->p.k;
+    const qc_real *xf = f->x2_f, *tf = f->tau_f, *gf = f->g2_f;
     out[0] = (x2[0] - xf[0]) * inv_k - tf[0] - gf[0];
     out[1] = (x2[1] - xf[1]) * inv_k - tf[1] - gf[1];
     out[2] = (x2[2] - xf[2]) * inv_k - tf[2] - gf[2];
 }
 
 /* USDEFilters.advance: remember x2_k for the first-order hold; tau_f and (g2 != NULL) G2hat_f by zero-order hold. */
-void qc_usde_filters_advance(qc_usde_filters *f, double h, const double x2[3], const double tau[3], const double *g2)
+void qc_usde_filters_advance(qc_usde_filters *f, qc_real h, const qc_real x2[3], const qc_real tau[3], const qc_real *g2)
 {
-    double a, c;
+    qc_real a, c;
     coefficients(f, h, &a, &c);
-    double b = 1.0 - a;
+    qc_real b = 1.0 - a;
     memcpy(f->x2_prev, x2, sizeof f->x2_prev);
     f->has_x2_prev = 1;
     f->h_prev = h;
-    double *tf = f->tau_f;
+    qc_real *tf = f->tau_f;
     tf[0] = a * tf[0] + b * tau[0], tf[1] = a * tf[1] + b * tau[1], tf[2] = a * tf[2] + b * tau[2];
     if (g2 != NULL) {
-        double *gf = f->g2_f;
+        qc_real *gf = f->g2_f;
         gf[0] = a * gf[0] + b * g2[0], gf[1] = a * gf[1] + b * g2[1], gf[2] = a * gf[2] + b * g2[2];
     }
 }
@@ -140,25 +140,25 @@ void qc_adaptive_usde_estimator_retune(qc_adaptive_usde_estimator *e, const qc_u
     qc_adaptive_law_retune(&e->law, a);
 }
 
-int qc_adaptive_usde_estimator_lumped(qc_adaptive_usde_estimator *e, const double x2[3], double out[3], qc_msg *err)
+int qc_adaptive_usde_estimator_lumped(qc_adaptive_usde_estimator *e, const qc_real x2[3], qc_real out[3], qc_msg *err)
 {
     (void)err;
     qc_usde_filters_estimate(&e->filters, x2, out);
     return QC_OK;
 }
 
-void qc_adaptive_usde_estimator_theta_hat(const qc_adaptive_usde_estimator *e, double th[3])
+void qc_adaptive_usde_estimator_theta_hat(const qc_adaptive_usde_estimator *e, qc_real th[3])
 {
     memcpy(th, e->law.theta_hat, sizeof e->law.theta_hat);
 }
 
-void qc_adaptive_usde_estimator_advance(qc_adaptive_usde_estimator *e, double h, const double r[3][3], const double x2[3],
-                                        const double tau[3], const double e_omega[3])
+void qc_adaptive_usde_estimator_advance(qc_adaptive_usde_estimator *e, qc_real h, const qc_real r[3][3], const qc_real x2[3],
+                                        const qc_real tau[3], const qc_real e_omega[3])
 {
     /* G2hat_k = R diag(theta_hat_k) tau_k, with the theta_hat that produced tau_k. */
-    const double *th = e->law.theta_hat;
-    double d[3] = {th[0] * tau[0], th[1] * tau[1], th[2] * tau[2]};
-    double g2[3] = {
+    const qc_real *th = e->law.theta_hat;
+    qc_real d[3] = {th[0] * tau[0], th[1] * tau[1], th[2] * tau[2]};
+    qc_real g2[3] = {
         r[0][0] * d[0] + r[0][1] * d[1] + r[0][2] * d[2],
         r[1][0] * d[0] + r[1][1] * d[1] + r[1][2] * d[2],
         r[2][0] * d[0] + r[2][1] * d[1] + r[2][2] * d[2],
@@ -184,15 +184,15 @@ void qc_lumped_usde_estimator_retune(qc_lumped_usde_estimator *e, const qc_usde_
     qc_usde_filters_retune(&e->filters, u);
 }
 
-int qc_lumped_usde_estimator_lumped(qc_lumped_usde_estimator *e, const double x2[3], double out[3], qc_msg *err)
+int qc_lumped_usde_estimator_lumped(qc_lumped_usde_estimator *e, const qc_real x2[3], qc_real out[3], qc_msg *err)
 {
     (void)err;
     qc_usde_filters_estimate(&e->filters, x2, out);
     return QC_OK;
 }
 
-void qc_lumped_usde_estimator_advance(qc_lumped_usde_estimator *e, double h, const double r[3][3], const double x2[3],
-                                      const double tau[3], const double e_omega[3])
+void qc_lumped_usde_estimator_advance(qc_lumped_usde_estimator *e, qc_real h, const qc_real r[3][3], const qc_real x2[3],
+                                      const qc_real tau[3], const qc_real e_omega[3])
 {
     (void)r, (void)e_omega;
     qc_usde_filters_advance(&e->filters, h, x2, tau, NULL);

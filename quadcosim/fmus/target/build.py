@@ -1,7 +1,7 @@
 """The embedded build: a controller's C (the same cores as its native FMU, from `core_sources`, without any FMI layer)
 with the test firmware, cross-compiled for a target, and what it occupies: flash, RAM and the linked files.
 
-    python build_fmu.py --target cortex-m7        # every controller, without and with messages: build/target/<target>/
+    python build_fmu.py --target cortex-m7        # every controller: without and with messages, float32
 
 Each controller is linked with `--gc-sections` from objects compiled with `-ffunction-sections -fdata-sections`, so
 it carries its own estimator only (checked: no function of another estimator is in its image) and no global state
@@ -27,6 +27,9 @@ from .targets import COMMON_CFLAGS, TARGET_SRC, Target, target
 
 TARGET_DIR = ROOT / "build" / "target"  # <target>/<Model>.elf (no messages), <Model>-messages.elf, sizes.json
 FIRMWARE_COMMON = ("qc_fw_main.c", "qc_fw_probe.c")
+# Double only, not compiled in the float32 build: the plant's and the reference's cores (it builds the controllers)
+# and the portable math (the float cores take the C library's sinf, cosf, expf, powf: qc_real.h).
+DOUBLE_ONLY = ("qc_quadrotor.c", "qc_reference.c", "qc_math.c")
 WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
 _MAP_LINE = re.compile(r"^\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S.*)$")
 
@@ -135,25 +138,30 @@ class Firmware:
     sizes: Sizes
 
 
-def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = False) -> Firmware:
-    """Build `out_dir`/<model>.elf (or <model>-messages.elf) for `tgt`: the controller through its C API served by
-    the test firmware (native/target/qc_fw_main.c)."""
+def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = False, float32: bool = False) -> Firmware:
+    """Build `out_dir`/<model>.elf (<model>-messages.elf, <model>-float32.elf) for `tgt`: the controller through its
+    C API served by the test firmware (native/target/qc_fw_main.c); `float32`: the cores' real type is float
+    (qc_real.h; no messages)."""
     if model not in CONTROLLERS:
         raise TargetBuildError(f"{model}: not a controller of the registry ({', '.join(CONTROLLERS)})")
-    what = f"{model} ({tgt.name}{', messages' if messages else ''})"
+    if messages and float32:
+        raise TargetBuildError(f"{model}: the float32 build has no messages (qc_real.h)")
+    what = f"{model} ({tgt.name}{', messages' if messages else ''}{', float32' if float32 else ''})"
     missing = tgt.missing_tools()
     if missing:
         raise TargetBuildError(f"{what}: {', '.join(missing)} not found; on Debian or Ubuntu: {tgt.install_hint()}")
     kind = CONTROLLERS[model]
     out_dir.mkdir(parents=True, exist_ok=True)
-    name = f"{model}{'-messages' if messages else ''}"
+    name = f"{model}{'-messages' if messages else ''}{'-float32' if float32 else ''}"
     stage = out_dir / f".{name}"
     shutil.rmtree(stage, ignore_errors=True)
-    c_files = stage_firmware(model, stage)
+    c_files = [c for c in stage_firmware(model, stage) if not (float32 and c in DOUBLE_ONLY)]
     (stage / "obj").mkdir()
     defines = [f"-DQC_CTRL=qc_ctrl_{kind.key}", f'-DQC_CTRL_HEADER="qc_ctrl_{kind.key}.h"']
     if not messages:
         defines.append("-DQC_NO_MESSAGES")
+    if float32:
+        defines += ["-DQC_FLOAT32", "-fsingle-precision-constant"]
     sources = [*c_files, *FIRMWARE_COMMON, *tgt.firmware_sources]
     for c in sources:
         _run(
@@ -183,19 +191,21 @@ def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = Fals
 
 
 def build_target(name: str, out_root: Path = TARGET_DIR, models: list[str] | None = None) -> list[Firmware]:
-    """Every controller (or `models`) for target `name`, without and with messages, into `out_root`/<name>/, and their
+    """Every controller (or `models`) for target `name`, without and with messages and as float32, into
+    `out_root`/<name>/, and their
     sizes into `out_root`/<name>/sizes.json (one entry per image, kept across builds)."""
     try:
         tgt = target(name)
     except ValueError as exc:
         raise TargetBuildError(str(exc)) from None
     out = out_root / name
-    built = [build_firmware(m, tgt, out, msg) for m in (models or list(CONTROLLERS)) for msg in (False, True)]
+    variants = ((False, False), (True, False), (False, True))  # (messages, float32)
+    built = [build_firmware(m, tgt, out, msg, f32) for m in (models or list(CONTROLLERS)) for msg, f32 in variants]
     path = out / "sizes.json"
     try:
         table = json.loads(path.read_text())  # the images built before, updated with these
     except (OSError, ValueError):
         table = {}
-    table.update({f"{fw.model}{'-messages' if fw.messages else ''}": asdict(fw.sizes) for fw in built})
+    table.update({fw.elf.stem: asdict(fw.sizes) for fw in built})
     path.write_text(json.dumps(table, indent=1) + "\n")
     return built

@@ -37,10 +37,11 @@ def param_vector(kind: ControllerKind) -> list[float]:
     return pil.param_vector(kind.parameter_groups, {})
 
 
-def run_loop(step, steps: int, h: float = 0.001) -> np.ndarray:
-    """The paper scenario's loop (plant and reference at their defaults: the Python cores) for `steps` steps of `h`
-    with `step(t, h, inputs) -> 12 outputs` as the controller; one row of SIGNALS per step."""
-    plant = QuadrotorCore(PlantParams())
+def run_loop(step, steps: int, h: float = 0.001, plant_params: PlantParams | None = None) -> np.ndarray:
+    """The paper scenario's loop (plant and reference at their defaults, or the plant's `plant_params`: the Python
+    cores) for `steps` steps of `h` with `step(t, h, inputs) -> 12 outputs` as the controller; one row of SIGNALS per
+    step."""
+    plant = QuadrotorCore(plant_params or PlantParams())
     ref = ReferenceCore(ReferenceParams())
     rows = np.empty((steps, len(SIGNALS)))
     for k in range(steps):
@@ -117,8 +118,11 @@ class TargetRun:
         return {"mean": statistics.fmean(c), "min": min(c), "max": max(c), "steps": len(c)}
 
 
-def run_on_target(model: str, tgt: Target, elf: Path, steps: int, h: float = 0.001, timeout: float = 20.0) -> TargetRun:
-    """The loop of `steps` steps with `model` in the firmware `elf` under QEMU, counting every step's instructions."""
+def run_on_target(
+    model: str, tgt: Target, elf: Path, steps: int, h: float = 0.001, timeout: float = 20.0, float32: bool = False
+) -> TargetRun:
+    """The loop of `steps` steps with `model` in the firmware `elf` under QEMU, counting every step's instructions
+    (`float32`: a float32 build, whose defaults are the Python ones rounded to float)."""
     kind = CONTROLLERS[model]
     with tempfile.TemporaryDirectory(prefix="qc_counts_") as tmp:
         counts_file = Path(tmp) / "counts.txt"
@@ -131,7 +135,7 @@ def run_on_target(model: str, tgt: Target, elf: Path, steps: int, h: float = 0.0
         with FirmwareProcess(elf, tgt, timeout=timeout, plugin=plugin) as fw:
             params = param_vector(kind)
             defaults = list(fw.defaults())
-            if defaults != params:
+            if defaults != ([float(np.float32(x)) for x in params] if float32 else params):
                 raise TargetError(f"{model} on {tgt.name}: the firmware's defaults {defaults} are not the Python ones {params}")
             r = fw.init(params)
             if r.status != 0:
@@ -163,3 +167,51 @@ def compare(rows: np.ndarray, ref: np.ndarray) -> dict[str, object]:
             "max_abs": float(np.max(np.abs(a - b))) if diff.size else 0.0,
         }
     return out
+
+
+def tracking(rows: np.ndarray, h: float, windows: tuple[tuple[float, float], ...]) -> dict[str, float]:
+    """The worst-axis RMSE of e_Theta [deg] in each window (t_from, t_to) and the largest |e_Theta| [deg] over the
+    first 2 s (the transient)."""
+    e = np.degrees(rows[:, SIGNALS.index("e_roll") : SIGNALS.index("e_yaw") + 1])
+    t = np.arange(rows.shape[0]) * h
+    out = {f"rmse_{a:g}_{b:g}_deg": float(np.sqrt(np.mean(e[(t >= a) & (t < b)] ** 2, axis=0)).max()) for a, b in windows}
+    out["transient_max_deg"] = float(np.abs(e[t < 2.0]).max())
+    return out
+
+
+def float32_effect(model: str, tgt: Target, elf: Path, steps: int, plant_params: PlantParams | None = None) -> dict:
+    """The float32 build's closed loop against the double loop (the Python core): tracking of both, the largest torque
+    difference, and the float32 step's instruction counts."""
+    kind = CONTROLLERS[model]
+    run = run_on_target(model, tgt, elf, steps, float32=True) if plant_params is None else None
+    if plant_params is not None:  # a drawn plant: the same loop, no counting needed
+        rows = _loop_on_target(model, tgt, elf, steps, plant_params)
+    else:
+        rows = run.rows
+    ref = run_loop(python_controller(kind), steps, plant_params=plant_params)
+    stop = steps * 0.001
+    windows = ((2.0, 40.0), (42.0, 80.0)) if stop >= 80.0 else ((2.0, stop),)
+    tau = slice(SIGNALS.index("tau_x"), SIGNALS.index("tau_z") + 1)
+    return {
+        "float32": tracking(rows, 0.001, windows),
+        "double": tracking(ref, 0.001, windows),
+        "max_abs_tau_difference_Nm": float(np.abs(rows[:, tau] - ref[:, tau]).max()),
+        "instructions_per_step": run.count_summary() if run is not None else None,
+    }
+
+
+def _loop_on_target(model: str, tgt: Target, elf: Path, steps: int, plant_params: PlantParams) -> np.ndarray:
+    """The loop with a float32 firmware and a given plant, without counting."""
+    kind = CONTROLLERS[model]
+    with FirmwareProcess(elf, tgt) as fw:
+        r = fw.init(param_vector(kind))
+        if r.status != 0:
+            raise TargetError(f"{model} on {tgt.name}: init failed")
+
+        def step(t: float, hh: float, u: list[float]) -> tuple[float, ...]:
+            rep = fw.step(t, hh, u)
+            if rep.status != 0:
+                raise TargetError(f"{model} on {tgt.name}: the step at t = {t!r} s failed")
+            return rep.outputs
+
+        return run_loop(step, steps, plant_params=plant_params)
