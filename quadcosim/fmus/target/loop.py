@@ -119,10 +119,19 @@ class TargetRun:
 
 
 def run_on_target(
-    model: str, tgt: Target, elf: Path, steps: int, h: float = 0.001, timeout: float = 20.0, float32: bool = False
+    model: str,
+    tgt: Target,
+    elf: Path,
+    steps: int,
+    h: float = 0.001,
+    timeout: float = 20.0,
+    float32: bool = False,
+    plant_params: PlantParams | None = None,
+    count: bool = True,
 ) -> TargetRun:
-    """The loop of `steps` steps with `model` in the firmware `elf` under QEMU, counting every step's instructions
-    (`float32`: a float32 build, whose defaults are the Python ones rounded to float)."""
+    """The loop of `steps` steps with `model` in the firmware `elf` under QEMU (the plant at `plant_params`, default
+    the paper's), counting every step's instructions unless not `count` (`float32`: a float32 build, whose defaults
+    are the Python ones rounded to float)."""
     kind = CONTROLLERS[model]
     with tempfile.TemporaryDirectory(prefix="qc_counts_") as tmp:
         counts_file = Path(tmp) / "counts.txt"
@@ -132,7 +141,7 @@ def run_on_target(
             f"end={_symbol(tgt, elf, 'qc_probe_end'):#x}",
             f"out={counts_file}",
         ]
-        with FirmwareProcess(elf, tgt, timeout=timeout, plugin=plugin) as fw:
+        with FirmwareProcess(elf, tgt, timeout=timeout, plugin=plugin if count else None) as fw:
             params = param_vector(kind)
             defaults = list(fw.defaults())
             if defaults != ([float(np.float32(x)) for x in params] if float32 else params):
@@ -147,10 +156,10 @@ def run_on_target(
                     raise TargetError(f"{model} on {tgt.name}: the step at t = {t!r} s failed: {rep.text or '(no message)'}")
                 return rep.outputs
 
-            rows = run_loop(step, steps, h)
+            rows = run_loop(step, steps, h, plant_params)
             instance, _, stack = fw.memory()
             fw.close()
-        raw = [int(x) for x in counts_file.read_text().split()]
+        raw = [int(x) for x in counts_file.read_text().split()] if count else [0]
     overhead, per_step = raw[0], raw[1:]
     return TargetRun(rows, [c - overhead for c in per_step], instance, stack)
 
@@ -174,44 +183,27 @@ def tracking(rows: np.ndarray, h: float, windows: tuple[tuple[float, float], ...
     first 2 s (the transient)."""
     e = np.degrees(rows[:, SIGNALS.index("e_roll") : SIGNALS.index("e_yaw") + 1])
     t = np.arange(rows.shape[0]) * h
-    out = {f"rmse_{a:g}_{b:g}_deg": float(np.sqrt(np.mean(e[(t >= a) & (t < b)] ** 2, axis=0)).max()) for a, b in windows}
+    out = {
+        f"rmse_{a:g}_{b:g}_deg": float(np.sqrt(np.mean(e[(t >= a) & (t < b)] ** 2, axis=0)).max())
+        for a, b in windows
+        if np.any((t >= a) & (t < b))
+    }
     out["transient_max_deg"] = float(np.abs(e[t < 2.0]).max())
     return out
 
 
 def float32_effect(model: str, tgt: Target, elf: Path, steps: int, plant_params: PlantParams | None = None) -> dict:
     """The float32 build's closed loop against the double loop (the Python core): tracking of both, the largest torque
-    difference, and the float32 step's instruction counts."""
-    kind = CONTROLLERS[model]
-    run = run_on_target(model, tgt, elf, steps, float32=True) if plant_params is None else None
-    if plant_params is not None:  # a drawn plant: the same loop, no counting needed
-        rows = _loop_on_target(model, tgt, elf, steps, plant_params)
-    else:
-        rows = run.rows
-    ref = run_loop(python_controller(kind), steps, plant_params=plant_params)
+    difference, and (on the paper's plant) the float32 step's instruction counts."""
+    count = plant_params is None
+    run = run_on_target(model, tgt, elf, steps, float32=True, plant_params=plant_params, count=count)
+    ref = run_loop(python_controller(CONTROLLERS[model]), steps, plant_params=plant_params)
     stop = steps * 0.001
     windows = ((2.0, 40.0), (42.0, 80.0)) if stop >= 80.0 else ((2.0, stop),)
     tau = slice(SIGNALS.index("tau_x"), SIGNALS.index("tau_z") + 1)
     return {
-        "float32": tracking(rows, 0.001, windows),
+        "float32": tracking(run.rows, 0.001, windows),
         "double": tracking(ref, 0.001, windows),
-        "max_abs_tau_difference_Nm": float(np.abs(rows[:, tau] - ref[:, tau]).max()),
-        "instructions_per_step": run.count_summary() if run is not None else None,
+        "max_abs_tau_difference_Nm": float(np.abs(run.rows[:, tau] - ref[:, tau]).max()),
+        "instructions_per_step": run.count_summary() if count else None,
     }
-
-
-def _loop_on_target(model: str, tgt: Target, elf: Path, steps: int, plant_params: PlantParams) -> np.ndarray:
-    """The loop with a float32 firmware and a given plant, without counting."""
-    kind = CONTROLLERS[model]
-    with FirmwareProcess(elf, tgt) as fw:
-        r = fw.init(param_vector(kind))
-        if r.status != 0:
-            raise TargetError(f"{model} on {tgt.name}: init failed")
-
-        def step(t: float, hh: float, u: list[float]) -> tuple[float, ...]:
-            rep = fw.step(t, hh, u)
-            if rep.status != 0:
-                raise TargetError(f"{model} on {tgt.name}: the step at t = {t!r} s failed")
-            return rep.outputs
-
-        return run_loop(step, steps, plant_params=plant_params)
