@@ -163,12 +163,11 @@ def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = Fals
     if float32:
         defines += ["-DQC_FLOAT32", "-fsingle-precision-constant"]
     sources = [*c_files, *FIRMWARE_COMMON, *tgt.firmware_sources]
-    for c in sources:
-        _run(
-            [tgt.cc, *COMMON_CFLAGS, *tgt.cflags, *WARNINGS, *defines, "-I.", "-c", c, "-o", f"obj/{c[:-2]}.o"],
-            stage,
-            f"{what}: {c}",
-        )
+    _run(  # one compiler run for every file (in obj/, each object named after its source)
+        [tgt.cc, *COMMON_CFLAGS, *tgt.cflags, *WARNINGS, *defines, "-I..", "-c", *[f"../{c}" for c in sources]],
+        stage / "obj",
+        f"{what}: compiling",
+    )
     extra = ["-u", "_printf_float"] if messages and "--specs=nano.specs" in tgt.ldflags else []
     elf = out_dir / f"{name}.elf"
     objs = [f"obj/{c[:-2]}.o" for c in sources]
