@@ -22,6 +22,8 @@ LAYERS: dict[str, int] = {
     "fmus": 1,  # the package; its checks of an FMU file are layer 2, its builder layer 3
     "fmus.catalog": 1,
     "fmus.archive": 1,
+    "fmus.docnotes": 2,  # what every FMU's documentation page says beyond its model
+    "engine": 1,  # the compiled loop: FMI calls as data, no scenario; cosim's master runs it
     "fmus.inspect": 2,  # reads the catalog's model names
     "fmus.python": 3,
     "fmus.native": 3,
@@ -31,8 +33,9 @@ LAYERS: dict[str, int] = {
     "sweeps": 4,
     "bench": 5,
     "study": 6,
-    "commands": 7,
-    "cli": 8,
+    "api": 7,  # the public Python API: uses every layer below, used by none
+    "commands": 8,
+    "cli": 9,
 }
 # Modules other helpers own and the reorganisation leaves where they are (not yet part of a layer).
 UNLAYERED: set[str] = set()
@@ -215,3 +218,17 @@ def test_readme_map_names_every_folder_and_only_existing_paths() -> None:
     assert folders <= named, sorted(folders - named)
     paths = {n for n in named if "/" in n or n.endswith(".py")}
     assert [p for p in sorted(paths) if not (ROOT / p).exists()] == []
+
+
+def test_citation_file_names_the_project_and_the_paper() -> None:
+    """CITATION.cff is valid YAML in the CFF 1.2 layout, with the package's version and licence and the paper's title."""
+    import tomllib
+
+    yaml = pytest.importorskip("yaml")
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    assert cff["cff-version"] == "1.2.0" and cff["type"] == "software" and cff["authors"]
+    assert str(cff["version"]) == project["version"] and cff["license"] == project["license"]["text"]
+    paper = cff["references"][0]
+    assert paper["type"] == "article" and paper["authors"]
+    assert f"*{paper['title']}*" in " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())

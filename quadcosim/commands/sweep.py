@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from pathlib import Path
 
-from ..errors import UsageError, shown
+from ..errors import Interrupted, UsageError, shown
 from .build import add_fmus_option
+from .options import add_out_option
 
 
 def add_parser(sub) -> None:
@@ -24,7 +26,7 @@ def add_parser(sub) -> None:
         help="connect to this Dask scheduler (e.g. tcp://host:8786) instead of starting a local cluster",
     )
     p.add_argument("--workers", type=int, metavar="N", help="local cluster: worker processes (default: one per core)")
-    p.add_argument("--out", metavar="DIR", help="results folder (default: results/sweeps/<sweep name>)")
+    add_out_option(p, "results folder (default: results/sweeps/<sweep name>)", metavar="DIR")
     p.add_argument("--resume", action="store_true", help="continue the sweep recorded in DIR: skip the runs already there")
     p.add_argument(
         "--fmu-dir",
@@ -38,6 +40,9 @@ def add_parser(sub) -> None:
         help="send the .fmu files to every worker's local directory (for workers without a shared filesystem)",
     )
     add_fmus_option(p)
+    from .run import add_engine_option
+
+    add_engine_option(p)
     p.add_argument("--dry-run", action="store_true", help="validate the file and list the runs; run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=handle)
@@ -81,6 +86,8 @@ def handle(args) -> int:
     if args.workers is not None and args.scheduler:
         raise UsageError("--workers sizes the local cluster only; with --scheduler the cluster's own workers run the sweep")
     sweep = SW.load(args.sweep, args.fmu_dir, args.fmus)
+    if args.engine:
+        sweep = dataclasses.replace(sweep, base=sweep.base.with_settings(engine=args.engine), _plan=None)
     if args.dry_run:
         import itertools
         import math
@@ -105,16 +112,20 @@ def handle(args) -> int:
     from ..sweeps.run import run_sweep
 
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep.name
-    res = run_sweep(
-        sweep,
-        out,
-        scheduler=args.scheduler,
-        workers=args.workers,
-        resume=args.resume,
-        upload=args.upload_fmus,
-        progress=False if args.no_progress else None,
-        echo=lambda s: print(s, file=sys.stderr, flush=True),
-    )
+    try:
+        res = run_sweep(
+            sweep,
+            out,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            resume=args.resume,
+            upload=args.upload_fmus,
+            progress=False if args.no_progress else None,
+            echo=lambda s: print(s, file=sys.stderr, flush=True),
+        )
+    except Interrupted as exc:
+        again = " ".join(["quadcosim sweep", args.sweep, *(["--out", str(args.out)] if args.out else []), "--resume"])
+        raise Interrupted(f"{exc}; `{again}` runs the rest") from None
     c = res.counts
     print(
         f"{sweep.name}: ran {res.ran} run(s) in {res.wall:.1f} s; recorded {sum(c.values())} of {res.planned}: "

@@ -39,8 +39,8 @@ from pathlib import Path
 from typing import Any
 
 from ..cosim.results import FolderLock, atomic_write_json, check_out_dir, folder_manifest, write_folder_manifest
-from ..cosim.scenario import Scenario
-from ..errors import RecordError, SweepSetupError
+from ..cosim.scenario import Scenario, native_only
+from ..errors import Interrupted, RecordError, SweepSetupError
 from .child import CHILD_IN, CHILD_OUT, run_one
 from .plan import RunSpec, SweepDef
 from .record import RunRecord, columns_for
@@ -81,29 +81,6 @@ def _localize(sc: Scenario, upload: dict[str, Any]) -> Scenario:
 def _tail(text: str, n: int = 600) -> str:
     text = " | ".join(line.strip() for line in text.strip().splitlines() if line.strip())
     return text if len(text) <= n else "..." + text[-n:]
-
-
-NATIVE_TOOL = "quadcosim native build"  # generationTool of the native FMUs (quadcosim.fmus.native)
-_NATIVE: dict[tuple[str, float], bool] = {}
-
-
-def native_only(sc: Scenario) -> bool:
-    """Every FMU of `sc` is one of this project's native (C) FMUs (its modelDescription's generationTool)."""
-    import zipfile
-    from xml.etree import ElementTree as ET
-
-    for c in sc.components.values():
-        key = (str(c.fmu), c.fmu.stat().st_mtime)
-        if key not in _NATIVE:
-            try:
-                with zipfile.ZipFile(c.fmu) as zf:
-                    tool = ET.fromstring(zf.read("modelDescription.xml")).get("generationTool") or ""
-            except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError):
-                tool = ""
-            _NATIVE[key] = tool.startswith(NATIVE_TOOL)
-        if not _NATIVE[key]:
-            return False
-    return True
 
 
 def _in_process(sc: Scenario, timeout: float | None) -> dict[str, Any]:
@@ -257,6 +234,19 @@ def _deferred_sigint() -> Iterator[None]:
                 raise KeyboardInterrupt
 
 
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored meanwhile (in the main thread only: elsewhere signals cannot be set)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def _resolved(sc: Scenario) -> Scenario:
     sc = copy.deepcopy(sc)
     for c in sc.components.values():
@@ -264,7 +254,9 @@ def _resolved(sc: Scenario) -> Scenario:
     return sc
 
 
-def _connect(scheduler: str | None, workers: int | None):
+def connect(scheduler: str | None, workers: int | None):
+    """(client, cluster) of the Dask scheduler at `scheduler`, or of a local cluster of `workers` processes (None:
+    one per core) when `scheduler` is None; SweepSetupError when Dask is missing or the scheduler unreachable."""
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -275,7 +267,10 @@ def _connect(scheduler: str | None, workers: int | None):
         except (OSError, TimeoutError) as exc:
             raise SweepSetupError(f"cannot connect to the Dask scheduler at {scheduler}: {exc}") from None
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+    with _sigint_ignored():  # the workers inherit it: Ctrl-C at the terminal reaches the client alone, which stops them
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
+        )
     try:
         return Client(cluster), cluster
     except BaseException:
@@ -402,7 +397,14 @@ def run_sweep(
             note += "; a torn last row (interrupted write) was cut off and that run is done again"
         echo(f"{sweep.name}: {len(plan)} runs; {before} already recorded, {len(todo)} to run{note}")
         if todo:
-            _execute(sweep, todo, record, out_dir, scheduler, workers, upload, progress, echo)
+            try:
+                _execute(sweep, todo, record, out_dir, scheduler, workers, upload, progress, echo)
+            except KeyboardInterrupt:
+                recorded = sum(1 for r in plan if r.id in record)
+                raise Interrupted(
+                    f"{recorded} of {len(plan)} runs recorded in {out_dir / 'runs.csv'} ({recorded - before} in this "
+                    "session); no summary written"
+                ) from None
         counts = {s: 0 for s in ("ok", "failed", "error")}
         for r in plan:
             row = record.rows.get(r.id)
@@ -431,7 +433,7 @@ def _execute(
     from distributed import as_completed
     from tqdm import tqdm
 
-    client, cluster = _connect(scheduler, workers)
+    client, cluster = connect(scheduler, workers)
     futures: dict[Any, RunSpec] = {}
     bar = None
     try:
@@ -484,15 +486,16 @@ def _execute(
     finally:
         if bar is not None:
             bar.close()
-        pending = [f for f in futures if not f.done()]
-        if pending:
+        with _sigint_ignored():  # a second Ctrl-C must not cut the shutdown short (workers and children left behind)
+            pending = [f for f in futures if not f.done()]
+            if pending:
+                with contextlib.suppress(Exception):
+                    client.cancel(pending)
             with contextlib.suppress(Exception):
-                client.cancel(pending)
-        with contextlib.suppress(Exception):
-            client.close(timeout=10)
-        if cluster is not None:
-            with contextlib.suppress(Exception):
-                cluster.close(timeout=20)
+                client.close(timeout=10)
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close(timeout=20)
 
 
 def _finite(obj: Any) -> Any:

@@ -19,13 +19,13 @@ from pathlib import Path
 
 from fmu_src.control.controllers import CONTROLLERS
 
-from ..catalog import ROOT
+from ..catalog import PROJECT
 from ..native import codegen
 from ..native.build import core_sources
 from ..native.common import NativeBuildError
 from .targets import COMMON_CFLAGS, TARGET_SRC, Target, target
 
-TARGET_DIR = ROOT / "build" / "target"  # <target>/<Model>.elf (no messages), <Model>-messages.elf, sizes.json
+TARGET_DIR = PROJECT / "build" / "target"  # <target>/<Model>.elf (no messages), <Model>-messages.elf, sizes.json
 FIRMWARE_COMMON = ("qc_fw_main.c", "qc_fw_probe.c")
 # Double only, not compiled in the float32 build: the plant's and the reference's cores (it builds the controllers)
 # and the portable math (the float cores take the C library's sinf, cosf, expf, powf: qc_real.h).

@@ -17,11 +17,11 @@ from fmu_src.control.controllers import CONTROLLERS, ControllerKind
 from plant_models.quadrotor import PlantParams, QuadrotorCore
 from plant_models.reference import ReferenceCore, ReferenceParams
 
-from ..catalog import ROOT
+from ..catalog import PROJECT
 from .firmware import FirmwareProcess, TargetError
 from .targets import Target, plugin_source
 
-PLUGIN = ROOT / "build" / "target" / "qc_count_plugin.so"
+PLUGIN = PROJECT / "build" / "target" / "qc_count_plugin.so"
 # columns of a loop's record: the plant's six states after the step, then the controller's twelve outputs
 SIGNALS = (
     *("roll", "pitch", "yaw", "p", "q", "r"),

@@ -20,12 +20,12 @@ from pathlib import Path
 
 from fmu_src.control.controllers import CONTROLLERS
 
-from ..catalog import FMU_DIR, MODELS, NATIVE_DIR, ROOT
+from ..catalog import FMU_DIR, MODELS, NATIVE_DIR, PROJECT
 from ..python import Variant, build_one
 from .build import TargetBuildError, build_firmware
 from .targets import target
 
-PIL_DIR = ROOT / "build" / "fmus-pil"
+PIL_DIR = PROJECT / "build" / "fmus-pil"
 PIL_TIMEOUT_S = 20.0  # the longest a start-up or a step may take under QEMU before the FMU reports a stall
 
 PIL_SLAVE = '''"""FMU slave of {model}, processor in the loop on {title}: its test firmware under QEMU computes every step
