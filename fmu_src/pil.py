@@ -130,6 +130,11 @@ class Emulator:
             except BlockingIOError:
                 continue
             if not chunk:  # end of file: the firmware has not opened its end yet, or it is gone
+                if self._connected:  # gone: give the emulator a moment to exit, so that its status is reported
+                    try:
+                        self.proc.wait(timeout=1.0)
+                    except subprocess.TimeoutExpired:
+                        pass
                 self._check_alive(what)
                 if self._connected:
                     self.close()
