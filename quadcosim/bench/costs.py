@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import statistics
 import subprocess
 import tempfile
@@ -172,7 +173,9 @@ def instruction_counts(targets: tuple[str, ...] = COUNT_TARGETS, steps: int = CO
             except (TargetError, RuntimeError) as exc:
                 return {"source": f"not counted: {exc}", "targets": {}}
             cache.parent.mkdir(parents=True, exist_ok=True)
-            cache.write_text(json.dumps(cached, indent=1) + "\n")
+            part = cache.with_name(f"{cache.name}.{os.getpid()}")  # renamed into place: never read half-written
+            part.write_text(json.dumps(cached, indent=1) + "\n")
+            part.replace(cache)
         counted[name] = cached["controllers"]
     return {
         "source": f"instructions per controller step, counted exactly under QEMU (the embedded build without messages, "

@@ -67,31 +67,20 @@ def python_controller(kind: ControllerKind):
 
 
 def build_plugin(dest: Path = PLUGIN) -> Path:
-    """The instruction-counting QEMU plugin, built for the host with gcc (once)."""
+    """The instruction-counting QEMU plugin, built for the host with gcc (once; written under a temporary name and
+    renamed, so that processes building it at the same time never load a half-written library)."""
     src = plugin_source()
     if dest.is_file() and dest.stat().st_mtime >= src.stat().st_mtime:
         return dest
     dest.parent.mkdir(parents=True, exist_ok=True)
-    proc = subprocess.run(
-        [
-            "gcc",
-            "-std=c99",
-            "-O2",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-fPIC",
-            "-shared",
-            "-fvisibility=hidden",
-            "-o",
-            str(dest),
-            str(src),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    with tempfile.NamedTemporaryFile(dir=dest.parent, suffix=".so", delete=False) as tmp:
+        part = Path(tmp.name)
+    cmd = ["gcc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-fPIC", "-shared", "-fvisibility=hidden"]
+    proc = subprocess.run([*cmd, "-o", str(part), str(src)], capture_output=True, text=True)
     if proc.returncode != 0:
+        part.unlink(missing_ok=True)
         raise TargetError(f"the counting plugin {src.name} does not compile: {proc.stderr.strip()}")
+    part.replace(dest)
     return dest
 
 
