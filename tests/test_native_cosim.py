@@ -93,7 +93,8 @@ def _scenario_file(tmp_path: Path, extra: str) -> Path:
     return p
 
 
-@pytest.mark.parametrize("kind", list(FMU_KINDS))
+# the kinds the session builds (the processor-in-the-loop kinds need QEMU: tests/test_target.py)
+@pytest.mark.parametrize("kind", [k for k in FMU_KINDS if not k.startswith("pil-")])
 def test_fmus_key_chooses_the_folder(tmp_path, kind, session_build):
     """scenario.fmus names the implementation; its folder holds every component's FMU, of the right FMI version."""
     sc = S.load(_scenario_file(tmp_path, f'fmus = "{kind}"'))

@@ -36,6 +36,19 @@ def add_build_arguments(p) -> None:
         help="python: the pythonfmu FMUs; native: the C FMUs (FMI 2 and FMI 3, from the Python FMUs, which must be "
         "built); all (default): both",
     )
+    p.add_argument(
+        "--target",
+        metavar="TARGET",
+        help="instead of FMUs, the embedded build of the controllers (no FMI) for cortex-m7, cortex-m4f or aarch64-linux "
+        "with its test firmware, into build/target/TARGET/ (needs the cross toolchain: docs/embedded.md)",
+    )
+    p.add_argument(
+        "--pil",
+        metavar="TARGET",
+        help="instead of FMUs, the processor-in-the-loop controller FMUs for TARGET (cortex-m7, cortex-m4f, "
+        "aarch64-linux) into build/fmus-pil/TARGET/, beside the native FMI 2 FMUs of the other models (fmus = "
+        '"pil-TARGET" in a scenario; needs the native FMUs, the cross toolchain and QEMU: docs/embedded.md)',
+    )
 
 
 def add_fmus_option(p) -> None:
@@ -49,11 +62,24 @@ def add_fmus_option(p) -> None:
     )
 
 
-def build(models: list[str], kind: str, out: Path, native_out: Path, echo: Callable[[str], None] = print) -> int:
-    """Build the FMUs of `models` (all if empty) of `kind` (KINDS), one line per FMU; returns the exit status."""
+def build(
+    models: list[str],
+    kind: str,
+    out: Path,
+    native_out: Path,
+    echo: Callable[[str], None] = print,
+    target: str | None = None,
+    pil: str | None = None,
+) -> int:
+    """Build the FMUs of `models` (all if empty) of `kind` (KINDS), one line per FMU, or (`target`) the embedded build
+    of the controllers among them; returns the exit status."""
     unknown = [m for m in models if m not in MODELS]
     if unknown:
         raise UsageError(f"unknown FMU(s) {', '.join(unknown)}; known: {', '.join(MODELS)}")
+    if target is not None:
+        return build_embedded(models, target, echo)
+    if pil is not None:
+        return build_pil_fmus(pil, native_out, out, echo)
     failed = 0
     chosen = models or list(MODELS)
     if kind in ("all", "python"):
@@ -93,6 +119,52 @@ def build(models: list[str], kind: str, out: Path, native_out: Path, echo: Calla
     return 1 if failed else 0
 
 
+def build_embedded(models: list[str], target: str, echo: Callable[[str], None] = print) -> int:
+    """The embedded build of the controllers among `models` (all if empty) for `target`, a line of sizes per image."""
+    from fmu_src.control.controllers import CONTROLLERS
+
+    from ..fmus.target.build import TARGET_DIR, TargetBuildError, build_target
+    from ..fmus.target.targets import TARGETS
+
+    if target not in TARGETS:
+        raise UsageError(f"--target {target!r}: must be one of {', '.join(TARGETS)}")
+    others = [m for m in models if m not in CONTROLLERS]
+    if others:
+        raise UsageError(f"--target builds controllers only; {', '.join(others)} is not one ({', '.join(CONTROLLERS)})")
+    try:
+        built = build_target(target, TARGET_DIR, models or None)
+    except TargetBuildError as exc:
+        print(f"FAILED {exc}", file=sys.stderr)
+        return 1
+    for fw in built:
+        z = fw.sizes
+        echo(
+            f"built {fw.elf}  (controller {z.controller_flash} B flash + {z.library_flash} B of the C library, "
+            f"{z.controller_ram} B static RAM; image text {z.image_text} B)"
+        )
+    return 0
+
+
+def build_pil_fmus(target: str, native_out: Path, python_out: Path, echo: Callable[[str], None] = print) -> int:
+    """The PIL controller FMUs of `target` and the native FMI 2 FMUs beside them, a line per FMU."""
+    from ..fmus.python import validate_fmu
+    from ..fmus.target.build import TargetBuildError
+    from ..fmus.target.pil import PIL_DIR, build_pil_kind
+    from ..fmus.target.targets import TARGETS
+
+    if target not in TARGETS:
+        raise UsageError(f"--pil {target!r}: must be one of {', '.join(TARGETS)}")
+    try:
+        built = build_pil_kind(target, PIL_DIR, native_out / "fmi2", python_out)
+    except (TargetBuildError, BuildError) as exc:
+        print(f"FAILED {exc}", file=sys.stderr)
+        return 1
+    for path in built:
+        problems = validate_fmu(path)
+        echo(f"built {path}  (fmpy validate: {len(problems)} problems)")
+    return 0
+
+
 def _compiler_found(native_out: Path) -> bool:
     """A C compiler for the native FMUs is on PATH; if not, say so (and what follows) and leave the reason in
     `native_out/NOT_BUILT.txt`, which the commands quote when they fall back to the Python FMUs."""
@@ -113,4 +185,4 @@ def _compiler_found(native_out: Path) -> bool:
 
 
 def handle(args) -> int:
-    return build(args.models, args.kind, args.out, args.native_out)
+    return build(args.models, args.kind, args.out, args.native_out, target=args.target, pil=args.pil)

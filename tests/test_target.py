@@ -1,0 +1,276 @@
+"""The embedded build (docs/embedded.md): the controllers' C API cross-compiled for Cortex-M7, Cortex-M4F and aarch64
+Linux with the test firmware, run under QEMU: sizes, one estimator per image, messages optional, the closed loop bit
+for bit against the Python core, exact and repeatable instruction counts, clear errors from the emulator; and the
+processor-in-the-loop FMU in our master.
+
+Without the toolchains and QEMU (Debian: gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm qemu-user
+gcc-aarch64-linux-gnu libc6-dev-arm64-cross) these tests skip with the reason; in CI (.ci/run installs them and sets
+QUADCOSIM_CI=1) they never skip."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmu_src.control.controllers import CONTROLLERS
+from quadcosim.cosim import scenario as S
+from quadcosim.errors import InitializationError
+from quadcosim.fmus.target.build import build_firmware
+from quadcosim.fmus.target.firmware import FirmwareProcess, TargetError
+from quadcosim.fmus.target.loop import (
+    compare,
+    float32_effect,
+    param_vector,
+    python_controller,
+    run_loop,
+    run_on_target,
+)
+from quadcosim.fmus.target.pil import build_pil
+from quadcosim.fmus.target.targets import TARGETS
+
+pytestmark = pytest.mark.integration
+
+CI = os.environ.get("QUADCOSIM_CI") == "1"
+STEPS = 2000  # 2 s of the paper scenario: the adaptive law, the USDE filters and the RBF network all active
+# the paper's controller (sin, cos, exp in the law and the estimator) and the RBF network (exp at every step)
+LOOP_MODELS = ("AdaptiveUSDEController", "RBFNNController")
+
+
+def require(tgt_name: str) -> None:
+    """Skip with the reason when a tool of the target is missing; in CI that is a failure."""
+    missing = TARGETS[tgt_name].missing_tools()
+    if missing:
+        why = f"{tgt_name}: {', '.join(missing)} not installed ({TARGETS[tgt_name].install_hint()})"
+        if CI:
+            pytest.fail(f"{why}: .ci/run should have installed it")
+        pytest.skip(why)
+
+
+@pytest.fixture(scope="module")
+def firmware(tmp_path_factory):
+    """Build (once per module) the test firmware of a controller for a target, with or without messages."""
+    out = tmp_path_factory.mktemp("target")
+    cache: dict[tuple[str, str, bool], object] = {}
+
+    def get(model: str, tgt_name: str, messages: bool = False, float32: bool = False):
+        require(tgt_name)
+        key = (model, tgt_name, messages, float32)
+        if key not in cache:
+            cache[key] = build_firmware(model, TARGETS[tgt_name], out / tgt_name, messages, float32)
+        return cache[key]
+
+    return get
+
+
+@pytest.mark.parametrize("tgt_name", list(TARGETS))
+def test_each_image_links_its_own_estimator_only_and_no_global_state(firmware, tgt_name: str) -> None:
+    """The adaptive-USDE image holds the adaptive and USDE cores and no function of the ESO or the RBF network, and
+    the cores put nothing in .data or .bss (the builder refuses otherwise; nm shows it independently)."""
+    fw = firmware("AdaptiveUSDEController", tgt_name)
+    nm = subprocess.run(
+        [TARGETS[tgt_name].cc.replace("gcc", "nm"), str(fw.elf)], capture_output=True, text=True, check=True
+    ).stdout
+    names = {line.split()[-1] for line in nm.splitlines() if line.strip()}
+    assert "qc_ctrl_adaptive_usde_step" in names and "qc_adaptive_usde_estimator_advance" in names
+    assert not [n for n in names if n.startswith(("qc_eso_", "qc_rbf_"))]
+    assert fw.sizes.controller_ram == 0
+
+
+def test_adaptive_usde_fits_16_kb_flash_and_2_kb_ram_on_the_m7(firmware) -> None:
+    """Without messages the paper's controller on the Cortex-M7 needs at most 16 KB of flash (its code and constants
+    with what it takes from the C library) and 2 KB of RAM (its instance and the deepest stack of a step)."""
+    fw = firmware("AdaptiveUSDEController", "cortex-m7")
+    assert fw.sizes.controller_flash + fw.sizes.library_flash <= 16 * 1024, fw.sizes
+    run = run_on_target("AdaptiveUSDEController", TARGETS["cortex-m7"], fw.elf, 50)
+    assert run.instance_bytes + run.stack_bytes <= 2048, (run.instance_bytes, run.stack_bytes)
+
+
+def test_messages_compiled_out_keep_the_status_and_drop_the_text(firmware) -> None:
+    """A parameter the controller refuses fails init in both builds; with messages the text is the Python core's,
+    without (QC_NO_MESSAGES) it is empty and the image is smaller."""
+    kind = CONTROLLERS["AdaptiveUSDEController"]
+    params = param_vector(kind)
+    params[0] = -1.0  # k_Theta, the first gain: must be > 0
+    with pytest.raises(ValueError) as expected:
+        kind.build({"k_Theta": -1.0})
+    texts = {}
+    for messages in (False, True):
+        fw = firmware("AdaptiveUSDEController", "cortex-m7", messages)
+        with FirmwareProcess(fw.elf, TARGETS["cortex-m7"]) as proc:
+            reply = proc.init(params)
+        assert reply.status == -1
+        texts[messages] = reply.text
+    assert texts == {False: "", True: str(expected.value)}
+    assert (
+        firmware("AdaptiveUSDEController", "cortex-m7").sizes.image_text
+        < firmware("AdaptiveUSDEController", "cortex-m7", True).sizes.image_text
+    )
+
+
+@pytest.mark.parametrize("tgt_name", list(TARGETS))
+@pytest.mark.parametrize("model", LOOP_MODELS)
+def test_closed_loop_on_the_target_equals_the_host_bit_for_bit(firmware, tgt_name: str, model: str) -> None:
+    """The paper scenario's loop with the controller in the firmware under QEMU equals the loop with its Python core
+    (which the native FMUs equal) in every signal at every step: the portable math gives the same doubles on the
+    Cortex-M7's FPU, on the Cortex-M4F's software doubles and on aarch64."""
+    fw = firmware(model, tgt_name)
+    run = run_on_target(model, TARGETS[tgt_name], fw.elf, STEPS)
+    host = run_loop(python_controller(CONTROLLERS[model]), STEPS)
+    assert {k: v for k, v in compare(run.rows, host).items() if v["differing"]} == {}
+    assert len(run.counts) == STEPS and min(run.counts) > 100
+
+
+def test_instruction_counts_are_exact_and_repeat(firmware) -> None:
+    """Two runs of the same firmware on the same inputs count the same instructions at every step."""
+    fw = firmware("AdaptiveUSDEController", "cortex-m4f")
+    a = run_on_target("AdaptiveUSDEController", TARGETS["cortex-m4f"], fw.elf, 200)
+    b = run_on_target("AdaptiveUSDEController", TARGETS["cortex-m4f"], fw.elf, 200)
+    assert a.counts == b.counts
+
+
+def test_a_missing_emulator_a_stall_and_a_crash_are_clear_errors(firmware) -> None:
+    """No emulator, an emulator that never answers (started halted) and a firmware that ends mid-exchange each raise a
+    TargetError naming what happened, within the timeout, never a hang."""
+    fw = firmware("ESOController", "cortex-m7")
+    m7 = TARGETS["cortex-m7"]
+    with pytest.raises(TargetError, match="not installed"):
+        FirmwareProcess(fw.elf, dataclasses.replace(m7, emulator=("qemu-system-none",)))
+    with pytest.raises(TargetError, match=r"did not open its channel within 1\.0 s|no answer within 1\.0 s"):
+        FirmwareProcess(fw.elf, dataclasses.replace(m7, emulator=(*m7.emulator, "-S")), timeout=1.0)
+    with FirmwareProcess(fw.elf, m7) as proc:
+        proc._send(b"?", "an unknown command")  # the firmware answers an unknown command by exiting with status 4
+        with pytest.raises(TargetError, match="ended during the step at t = 0.0 s with status 4"):
+            proc.step(0.0, 0.001, [0.0] * 18)
+
+
+# -- processor-in-the-loop FMUs ---------------------------------------------------------------------------------
+
+PAPER = Path(__file__).resolve().parent.parent / "scenarios" / "paper.toml"
+
+
+@pytest.fixture(scope="module")
+def pil_kind(native_dir: Path, tmp_path_factory):
+    """A complete kind folder per target (built once per module): the PIL FMU of the paper's controller beside the
+    native FMI 2 plant and reference."""
+    cache: dict[str, Path] = {}
+
+    def get(tgt_name: str) -> Path:
+        require(tgt_name)
+        if tgt_name not in cache:
+            out = tmp_path_factory.mktemp(f"pil-{tgt_name}")
+            build_pil("AdaptiveUSDEController", tgt_name, out)
+            for model in ("QuadrotorPlant", "AttitudeReference"):
+                shutil.copyfile(native_dir / "fmi2" / f"{model}.fmu", out / f"{model}.fmu")
+            cache[tgt_name] = out
+        return cache[tgt_name]
+
+    return get
+
+
+@pytest.fixture
+def pil_dir(pil_kind) -> Path:
+    """The Cortex-M7's kind folder."""
+    return pil_kind("cortex-m7")
+
+
+def _paper(fmu_dir: Path, stop: float) -> S.Scenario:
+    return S.load(PAPER, fmu_dir).with_settings(stop=stop)
+
+
+def test_pil_fmu_validates_and_declares_no_fmu_state(pil_dir: Path) -> None:
+    """The PIL FMU passes fmpy validate with zero problems, carries its firmware and command line in resources/, and
+    its model description says it cannot get or set its FMU state (that lives in the emulated target)."""
+    from fmpy.validation import validate_fmu
+
+    fmu = pil_dir / "AdaptiveUSDEController.fmu"
+    assert validate_fmu(str(fmu)) == []
+    with zipfile.ZipFile(fmu) as zf:
+        names = set(zf.namelist())
+        md = zf.read("modelDescription.xml").decode()
+        spec = json.loads(zf.read("resources/pil.json"))
+    assert {"resources/firmware.elf", "resources/pil.json"} <= names
+    assert spec["emulator"][0] == "qemu-system-arm" and spec["target"] == "cortex-m7"
+    assert 'canGetAndSetFMUstate="false"' in md
+
+
+@pytest.mark.parametrize("tgt_name", list(TARGETS))
+def test_pil_closed_loop_equals_the_native_one_bit_for_bit(pil_kind, native_dir: Path, tgt_name: str) -> None:
+    """The paper scenario through our master with the controller's PIL FMU (the target under QEMU) records the same
+    doubles in every column and row as with the native FMI 2 controller."""
+    pil = _paper(pil_kind(tgt_name), 1.0).master().run()
+    native = _paper(native_dir / "fmi2", 1.0).master().run()
+    assert pil.error is None and native.error is None, (pil.error, native.error)
+    assert [c.name for c in pil.columns] == [c.name for c in native.columns]
+    assert pil.rows == native.rows == 1000
+    assert np.array_equal(pil.data.view(np.uint64), native.data.view(np.uint64))
+
+
+def _with_spec(src: Path, dest: Path, **changes) -> None:
+    """A copy of the PIL FMU at `src` whose resources/pil.json has `changes`."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dest, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "resources/pil.json":
+                data = json.dumps({**json.loads(data), **changes}).encode()
+            zout.writestr(item, data)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"emulator": ["qemu-system-none"]}, "the emulator qemu-system-none is not installed"),
+        ({"firmware": "missing.elf"}, "no firmware at"),
+        ({"emulator": ["qemu-system-arm", "-M", "mps2-an500", "-S", "-display", "none"], "timeout_s": 1.0}, "within 1.0 s"),
+    ],
+)
+def test_pil_fmu_start_up_failures_are_clear_fmi_errors(pil_dir: Path, tmp_path: Path, changes: dict, message: str) -> None:
+    """A missing emulator, a missing firmware and an emulator that never answers (started halted) each fail the run at
+    initialization with a message naming the cause, within the timeout: never a hang."""
+    folder = tmp_path / "kind"
+    shutil.copytree(pil_dir, folder)
+    _with_spec(pil_dir / "AdaptiveUSDEController.fmu", folder / "AdaptiveUSDEController.fmu", **changes)
+    with pytest.raises(InitializationError) as refused:
+        _paper(folder, 0.01).master().run()
+    assert "fmi2ExitInitializationMode failed: PilError" in str(refused.value)
+    assert message in str(refused.value)
+
+
+def test_cost_verdict_follows_the_instruction_counts_per_target() -> None:
+    """The report's cost verdict is read from the instruction counts of each target: the USDE cheaper than both on
+    one target holds, dearer than the ESO on the other holds only against the RBF network."""
+    from quadcosim.study.findings import instruction_verdict
+
+    counts = {
+        "cortex-m7": {"USDEController": {"mean": 700.0}, "ESOController": {"mean": 750.0}, "RBFNNController": {"mean": 2000.0}},
+        "cortex-m4f": {
+            "USDEController": {"mean": 13000.0},
+            "ESOController": {"mean": 12500.0},
+            "RBFNNController": {"mean": 27000.0},
+        },
+    }
+    text = instruction_verdict(counts, "counted")
+    assert "on the cortex-m7 it holds (700 vs 750 and 2000 instructions)" in text
+    assert "on the cortex-m4f it holds against RBFNN but not ESO (13000 vs 12500 and 27000 instructions)" in text
+
+
+def test_float32_build_stays_close_to_double_and_runs_far_fewer_instructions_on_the_m4f(firmware) -> None:
+    """The float32 build (qc_real = float, the same sources) of the paper's controller on the Cortex-M4F: no double
+    arithmetic left in its step (only conversions at the API), a closed loop within 1e-3 N.m of the double one over
+    2 s, and at most a fifth of the double build's instructions per step."""
+    m4f = TARGETS["cortex-m4f"]
+    f32 = firmware("AdaptiveUSDEController", "cortex-m4f", float32=True)
+    dump = subprocess.run(["arm-none-eabi-objdump", "-d", str(f32.elf)], capture_output=True, text=True, check=True).stdout
+    called = {line.split("<")[-1].rstrip(">") for line in dump.splitlines() if "bl\t" in line and "<__aeabi_d" in line}
+    assert called <= {"__aeabi_d2f"}, called
+    effect = float32_effect("AdaptiveUSDEController", m4f, f32.elf, STEPS)
+    assert effect["max_abs_tau_difference_Nm"] < 1e-3
+    double = run_on_target("AdaptiveUSDEController", m4f, firmware("AdaptiveUSDEController", "cortex-m4f").elf, 200)
+    assert effect["instructions_per_step"]["mean"] * 5 < double.count_summary()["mean"]
