@@ -1,5 +1,5 @@
 """The portable math (native/src/core/qc_math.c and fmu_src/control/portable_math.py): the C and the Python
-give the same bits for every argument, the special values are C99 Annex F's with one NaN, the C needs no
+give the same bits for every argument (log: every positive normal one), the special values are C99 Annex F's with one NaN, the C needs no
 libm, and the error against mpmath stays within the stated bounds."""
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ def cmath(tmp_path_factory) -> Callable[[str, list[float], list[float] | None], 
         x = (ctypes.c_double * n)(*xs)
         y = (ctypes.c_double * n)(*(ys if ys is not None else xs))
         out = (ctypes.c_double * n)()
-        so.qc_math_map(3 if name == "pow" else FUNCTIONS[name][0], x, y, out, n)
+        so.qc_math_map(3 if name == "pow" else 4 if name == "log" else FUNCTIONS[name][0], x, y, out, n)
         return list(out)
 
     return call
@@ -78,7 +78,7 @@ def cmath(tmp_path_factory) -> Callable[[str, list[float], list[float] | None], 
 def python(name: str, xs: list[float], ys: list[float] | None = None) -> list[float | type[ArithmeticError]]:
     """The Python port's results; where it raises (as the math module does), the exception's class."""
     out: list[float | type[ArithmeticError]] = []
-    f = pm.pow if name == "pow" else FUNCTIONS[name][1]
+    f = pm.pow if name == "pow" else pm.log if name == "log" else FUNCTIONS[name][1]
     for i, x in enumerate(xs):
         try:
             out.append(f(x, ys[i]) if name == "pow" else f(x))
@@ -185,6 +185,40 @@ def test_c_and_python_agree_on_pow(cmath) -> None:
         xs.append(rng.uniform(1.0, 4.0))
         ys.append(rng.choice([1.0, -1.0]) * rng.uniform(500.0, 1100.0) / math.log(xs[-1]))
     assert_same_bits(cmath, "pow", xs, ys)
+
+
+def log_arguments(rng: random.Random, count: int) -> list[float]:
+    """Positive normal doubles (log's domain): random bit patterns, the edges, the neighbours of 1 and of powers of two,
+    and the noise's own arguments, uniforms ((n + 0.5) 2^-52 for 52-bit n, the smallest and largest among them)."""
+    out = [double(rng.getrandbits(63) % (0x7FF0000000000000 - 0x0010000000000000) + 0x0010000000000000) for _ in range(count)]
+    out += [((rng.getrandbits(64) >> 12) + 0.5) * 2.220446049250313e-16 for _ in range(count)]
+    out += [0.5 * 2.220446049250313e-16, (2.0**52 - 0.5) * 2.220446049250313e-16, 2.2250738585072014e-308, 1.7976931348623157e308]
+    for e in range(-1022, 1024, 7):
+        x = math.ldexp(1.0, e)
+        out += [x, math.nextafter(x, math.inf), *([math.nextafter(x, 0.0)] if e > -1022 else [])]
+    y = 1.0
+    for _ in range(64):  # log(1 +- a few ulp): the cancellation near 1
+        out += [y, 2.0 - y]
+        y = math.nextafter(y, 0.0)
+    return out
+
+
+def test_c_and_python_agree_on_log(cmath) -> None:
+    """log of 20 000 positive normal doubles (random bit patterns, the noise's uniforms, the edges of the domain, powers
+    of two and the neighbours of 1) is bit for bit the same in C (qc_log) and in Python (portable_math.log)."""
+    xs = log_arguments(random.Random(15), 10000)
+    got = cmath("log", xs)
+    for x, c in zip(xs, got, strict=True):
+        p = pm.log(x)
+        assert bits(c) == bits(p), f"log({x!r}): C {c!r} ({bits(c):#018x}), Python {p!r} ({bits(p):#018x})"
+
+
+def test_python_log_refuses_what_c_leaves_undefined() -> None:
+    """portable_math.log raises math's ValueError for 0, negatives, subnormals, Inf and NaN, the arguments qc_log does
+    not define (the noise's uniforms are never one of them)."""
+    for x in (0.0, -0.0, -1.0, 5e-324, 2.225073858507201e-308, math.inf, math.nan):
+        with pytest.raises(ValueError, match="math domain error"):
+            pm.log(x)
 
 
 @settings(max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -331,7 +365,7 @@ def test_no_libm_and_no_libc(tmp_path: Path) -> None:
     undefined = subprocess.run([nm, "-u", "-D", str(so)], capture_output=True, text=True, check=True).stdout.split()
     assert undefined == []
     exported = subprocess.run([nm, "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True).stdout
-    assert {line.split()[-1] for line in exported.splitlines()} >= {"qc_sin", "qc_cos", "qc_exp", "qc_pow"}
+    assert {line.split()[-1] for line in exported.splitlines()} >= {"qc_sin", "qc_cos", "qc_exp", "qc_log", "qc_pow"}
 
 
 def test_python_port_uses_no_libm_value() -> None:
@@ -351,7 +385,7 @@ def test_python_port_uses_no_libm_value() -> None:
 
 # -- accuracy against mpmath ----------------------------------------------------------------------------------------
 
-BOUNDS = {"sin": 1.0, "cos": 1.0, "exp": 0.52, "pow": 0.55}  # ulp, as qc_math.h states
+BOUNDS = {"sin": 1.0, "cos": 1.0, "exp": 0.52, "log": 0.52, "pow": 0.55}  # ulp, as qc_math.h states
 
 
 def ulp_error(got: float, exact) -> float:
@@ -365,10 +399,10 @@ def ulp_error(got: float, exact) -> float:
     return float(abs(mpmath.mpf(got) - exact) / mpmath.ldexp(1, max(e - 53, -1074)))
 
 
-@pytest.mark.parametrize("name", ["sin", "cos", "exp", "pow"])
+@pytest.mark.parametrize("name", ["sin", "cos", "exp", "log", "pow"])
 def test_error_against_mpmath_within_the_bound(name: str) -> None:
     """On 3000 random arguments (the cores' ranges, huge arguments of sin and cos, exp and pow into the subnormal
-    range) the Python port (bit-identical to the C) is within its stated ulp bound of mpmath's value at 160 bits."""
+    range, log of the noise's uniforms and of any positive normal double) the Python port (bit-identical to the C) is within its stated ulp bound of mpmath's value at 160 bits."""
     mpmath = pytest.importorskip("mpmath", reason="the test extra installs mpmath")
     mpmath.mp.prec = 160
     rng = random.Random(41)
@@ -384,6 +418,8 @@ def test_error_against_mpmath_within_the_bound(name: str) -> None:
         else:
             if name == "exp":
                 x = rng.uniform(-745.0, 709.0) if i % 2 else rng.uniform(-1.0, 1.0)
+            elif name == "log":
+                x = ((rng.getrandbits(64) >> 12) + 0.5) * 2.220446049250313e-16 if i % 2 else double(rng.getrandbits(62) + 2**52)
             else:
                 x = rng.choice(
                     [rng.uniform(-4.0, 4.0), rng.uniform(-100.0, 100.0), double(rng.getrandbits(63) & 0x7FEFFFFFFFFFFFFF)]

@@ -1,4 +1,4 @@
-/* qc_math.c: sin, cos, exp and pow of IEEE-754 binary64 in portable C, the same bits on every platform.
+/* qc_math.c: sin, cos, exp, log and pow of IEEE-754 binary64 in portable C, the same bits on every platform.
  *
  * The cores call these instead of the C library's libm, whose results differ between platforms in the
  * last bit (glibc, the Windows runtime, Apple's libm, newlib, and glibc itself with and without FMA).
@@ -15,7 +15,8 @@
  *     1.2 (src/math/sin.c, cos.c, __sin.c, __cos.c, __rem_pio2.c, __rem_pio2_large.c); error below 1 ulp.
  *   exp, pow: Arm optimized-routines (math/exp.c, pow.c, exp_data.c, pow_log_data.c, Szabolcs Nagy,
  *     2018; the same algorithm as glibc's since 2.28), as in musl 1.2, the paths without FMA and without
- *     the rounding-to-int intrinsics; error 0.511 ulp (exp) and 0.54 ulp (pow).
+ *     the rounding-to-int intrinsics; error 0.511 ulp (exp) and 0.54 ulp (pow); log is pow's log_inline rounded
+ *     once (positive normal arguments only: the logarithm of the sensor noise's uniforms).
  * What changed: the special values do not depend on the hardware's NaN rules (an x86 and an Arm FPU make
  * different NaNs from 0/0 and pick different operands of x + y when both are NaN): a NaN argument is
  * returned quieted (its payload kept), an invalid operation (sin(inf), pow(-2, 0.5)) returns the quiet NaN
@@ -917,6 +918,12 @@ static double log_inline(uint64_t ix, double *tail)
     y = hi + lo;
     *tail = hi - y + lo;
     return y;
+}
+
+double qc_log(double x)
+{
+    double tail;
+    return log_inline(asuint64(x), &tail);
 }
 
 /* 0 if iy (a non-zero finite double) is not an integer, 1 if it is odd, 2 if even. */

@@ -1,4 +1,4 @@
-/* qc_math.h: sin, cos, exp and pow computing the same doubles on every platform (qc_math.c), the math the
+/* qc_math.h: sin, cos, exp, log and pow computing the same doubles on every platform (qc_math.c), the math the
  * cores use instead of the C library's libm. sqrt, fabs and floor need no replacement: IEEE-754 defines
  * their results exactly. */
 #ifndef QC_MATH_H
@@ -13,6 +13,10 @@ double qc_cos(double x);
 /* e^x, error < 0.52 ulp; overflow gives +Inf (x > 709.78), underflow 0 (x < -745.13), subnormal results
  * rounded once. */
 double qc_exp(double x);
+
+/* log(x) of a positive normal double x (2^-1022 <= x < Inf), error < 0.52 ulp: pow's log_inline rounded once,
+ * fmu_src/control/portable_math.py's log; not defined for any other x (the sensor's noise never passes one). */
+double qc_log(double x);
 
 /* x^y, error < 0.55 ulp, with C99 Annex F's special values; a negative finite x to a non-integer y
  * gives the quiet NaN; x^2 is x * x (rounded once). */
