@@ -12,6 +12,7 @@ a failure.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import random
@@ -69,9 +70,15 @@ def _quiet_callbacks() -> fmi2CallbackFunctions:
 QUIET = _quiet_callbacks()
 
 
+@functools.cache
+def _description(fmu: Path):
+    """The model description of `fmu`, read once: thousands of instances of one FMU are made."""
+    return read_model_description(str(fmu))
+
+
 class Instance:
     def __init__(self, fmu: Path, unzip: str) -> None:
-        self.md = read_model_description(str(fmu))
+        self.md = _description(fmu)
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=unzip, modelIdentifier=self.md.coSimulation.modelIdentifier)
         self.slave.instantiate(callbacks=QUIET)
         self.slave.setupExperiment(startTime=0.0)

@@ -18,8 +18,11 @@ from fmu_src.control import portable_math as pmath
 from fmu_src.control.controllers import CONTROLLERS
 from fmu_src.control.estimator import ControllerError
 from fmu_src.control.paramspec import fmu_parameters, from_flat
+from plant_models.actuator import ActuatorCore, ActuatorParams
+from plant_models.noise import normal, stream_key
 from plant_models.quadrotor import PlantError, PlantParams, QuadrotorCore
 from plant_models.reference import ReferenceCore, ReferenceParams
+from plant_models.sensor import CHANNELS, SensorCore, SensorError, SensorParams
 from quadcosim.fmus.native import CFLAGS, WARNINGS
 from quadcosim.fmus.native.build import core_sources
 from quadcosim.fmus.native.codegen import read_model_description
@@ -29,13 +32,13 @@ pytestmark = pytest.mark.integration
 
 ROOT = Path(__file__).resolve().parent.parent
 NATIVE = ROOT / "native"
-MODELS = ["QuadrotorPlant", "AttitudeReference", *CONTROLLERS]
+MODELS = ["QuadrotorPlant", "AttitudeReference", *CONTROLLERS, "SensorModel", "ActuatorModel"]
 MSG_LEN = 512
 
 
 @pytest.fixture(scope="session")
 def shim(fmu_dir: Path, tmp_path_factory) -> ctypes.CDLL:
-    """The cores, the seven models (the controllers' generated from the registry) and the test shim compiled into one
+    """The cores, the nine models (the controllers' generated from the registry) and the test shim compiled into one
     shared library with the builder's flags (gcc)."""
     gcc = shutil.which("gcc")
     if gcc is None:
@@ -309,7 +312,7 @@ def test_reference_retune_and_refusals(shim) -> None:
 
 def step_error_text(exc: BaseException) -> str:
     """What a C hook says for a Python exception: the core's own text, or '<class>: <text>' for a math error."""
-    if isinstance(exc, (PlantError, ControllerError)):
+    if isinstance(exc, (PlantError, ControllerError, SensorError)):
         return str(exc)
     return f"{type(exc).__name__}: {exc}"
 
@@ -688,6 +691,170 @@ def test_controller_refusals(shim) -> None:
                 assert str(got.value) == expected, (model, bad, "retune")
 
 
+# -- the sensor and the actuator ---------------------------------------------------------------------------------
+
+SENSOR_SPECS, ACTUATOR_SPECS = fmu_parameters(SensorParams), fmu_parameters(ActuatorParams)
+
+
+def sensor_domain() -> st.SearchStrategy[dict]:
+    """Sensor parameters of the size a loop uses: each stage on or off per channel, a short delay, any seed."""
+    out = {}
+    for c in CHANNELS:
+        out |= {
+            f"noise_{c}": st.sampled_from([0.0, -0.0, 1e-3, 0.02]) | st.floats(0.0, 0.1),
+            f"bias_{c}": st.sampled_from([0.0, -0.0, 1e-3]) | st.floats(-0.1, 0.1),
+            f"bias_walk_{c}": st.sampled_from([0.0, 1e-3]) | st.floats(0.0, 0.5),
+            f"quantum_{c}": st.sampled_from([0.0, 1e-4, 1e-3, 0.1]) | st.floats(0.0, 0.5),
+            f"lowpass_{c}": st.sampled_from([0.0, 1e-3, 0.01]) | st.floats(0.0, 0.1),
+        }
+    return st.fixed_dictionaries({**out, "delay": st.integers(0, 12), "seed": st.integers(0, 2**31 - 1)})
+
+
+def sensor_values() -> st.SearchStrategy[dict]:
+    """Every sensor parameter from its specification, half the time with the draws of a loop's size above."""
+    return with_domain(SENSOR_SPECS, sensor_domain())
+
+
+def actuator_domain() -> st.SearchStrategy[dict]:
+    """Actuator parameters of the size a loop uses: each stage on or off per axis, a short delay."""
+    out = {}
+    for a in "xyz":
+        out |= {
+            f"tau_max_{a}": st.sampled_from([0.0, -0.0, 0.5, 2.0]) | st.floats(0.0, 3.0),
+            f"rate_max_{a}": st.sampled_from([0.0, 30.0, 500.0]) | st.floats(0.0, 1e3),
+            f"lag_{a}": st.sampled_from([0.0, 1e-3, 0.02]) | st.floats(0.0, 0.1),
+        }
+    return st.fixed_dictionaries({**out, "delay": st.integers(0, 12)})
+
+
+def actuator_values() -> st.SearchStrategy[dict]:
+    """Every actuator parameter from its specification, half the time with the draws of a loop's size above."""
+    return with_domain(ACTUATOR_SPECS, actuator_domain())
+
+
+sample = st.floats(-3.0, 3.0) | st.sampled_from([0.0, -0.0, 1e-300, 1.5e308, -1.7e308])
+io_steps = st.lists(
+    st.tuples(st.sampled_from([1e-3, 1e-3, 0.01]) | st.floats(1e-4, 0.05), st.tuples(*[sample] * 6)), min_size=1, max_size=16
+)
+
+
+def run_io_model(nat: Native, core_cls: type, params_cls: type, values: dict, steps, retune_at: int, retuned: dict) -> None:
+    """Step the C sensor (actuator) and the Python core side by side: equal outputs after every step and a retune, or
+    the same refusal with the same text."""
+    nat.set(values)
+    expected = python_error(lambda: core_cls(from_flat(params_cls, values)))
+    if expected is not None:
+        with pytest.raises(CoreError) as got:
+            nat.init(0.0)
+        assert str(got.value) == expected
+        return
+    core = core_cls(from_flat(params_cls, values))
+    nat.init(0.0)
+    assert bits(nat.out()) == bits(core.out)
+    t = 0.0
+    for k, (h, u) in enumerate(steps):
+        u = list(u[: len(nat.inputs)])
+        nat.set(dict(zip(nat.inputs, u, strict=True)))
+        if k == retune_at:
+            nat.set(retuned)
+            expected = python_error(lambda: core.retune(from_flat(params_cls, {**values, **retuned})))
+            if expected is not None:
+                with pytest.raises(CoreError) as got:
+                    nat.retune()
+                assert str(got.value) == expected
+                return
+            nat.retune()
+        try:
+            want = core.step(t, h, u) if core_cls is SensorCore else core.step(h, u)
+        except SensorError as exc:
+            with pytest.raises(CoreError) as got:
+                nat.step(t, h)
+            assert str(got.value) == step_error_text(exc)
+            return
+        nat.step(t, h)
+        assert bits(nat.out()) == bits(want), f"step {k}"
+        t += h
+
+
+def tunable_of(specs, retuned: dict) -> dict:
+    names = {p.name for p in specs if p.tunable}
+    return {k: v for k, v in retuned.items() if k in names}
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(values=sensor_values(), steps=io_steps, retune_at=st.integers(0, 20), retuned=sensor_values())
+def test_sensor_matches_python(shim, values: dict, steps, retune_at: int, retuned: dict) -> None:
+    """SensorModel: the measurement after every step (noise, bias, bias walk, quantisation, low-pass, delay, and a
+    retune) has the Python core's bits, or both refuse the parameters or the step with the same text."""
+    run_io_model(
+        Native(shim, "SensorModel"), SensorCore, SensorParams, values, steps, retune_at, tunable_of(SENSOR_SPECS, retuned)
+    )
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(values=actuator_values(), steps=io_steps, retune_at=st.integers(0, 20), retuned=actuator_values())
+def test_actuator_matches_python(shim, values: dict, steps, retune_at: int, retuned: dict) -> None:
+    """ActuatorModel: the applied torque after every step (delay, saturation, lag, rate limit, and a retune) has the
+    Python core's bits, or both refuse the parameters with the same text."""
+    run_io_model(
+        Native(shim, "ActuatorModel"), ActuatorCore, ActuatorParams, values, steps, retune_at, tunable_of(ACTUATOR_SPECS, retuned)
+    )
+
+
+def test_sensor_noise_is_the_python_generators_draw(shim) -> None:
+    """With noise on one channel only and nothing else, measurement k - x is noise times the Python generator's draw k
+    of that channel's stream (the C SplitMix64, uniforms and Box-Muller, over 2000 samples and a large seed)."""
+    seed = 2**31 - 1
+    nat = Native(shim, "SensorModel")
+    nat.set({"noise_q": 1.0, "seed": seed})
+    nat.init(0.0)
+    key = stream_key(seed, 4)
+    for k in range(2000):
+        nat.step(k * 1e-3, 1e-3)
+        assert bits([nat.v[nat.vr["q_meas"]]]) == bits([0.0 + normal(key, k)]), k
+
+
+def test_sensor_and_actuator_refusals(shim) -> None:
+    """Parameters out of range (at initialization and as a retune) and a measurement that overflows: the Python texts."""
+    for model, core_cls, params_cls, bad_values in (
+        ("SensorModel", SensorCore, SensorParams, [
+            {"noise_roll": -1.0}, {"bias_walk_r": -1e-3}, {"quantum_p": -0.5}, {"lowpass_yaw": -0.1}, {"delay": -1},
+            {"delay": 1001}, {"seed": -2}, {"seed": 2**31}, {"noise_q": -1.0, "lowpass_r": -1.0},
+        ]),
+        ("ActuatorModel", ActuatorCore, ActuatorParams, [
+            {"tau_max_x": -1.0}, {"rate_max_z": -2.0}, {"lag_y": -0.5}, {"delay": -3}, {"delay": 1001},
+            {"lag_x": -1.0, "tau_max_z": -1.0},
+        ]),
+    ):  # fmt: skip
+        specs = fmu_parameters(params_cls)
+        for bad in bad_values:
+            expected = python_error(lambda b=bad, c=core_cls, p=params_cls: c(from_flat(p, b)))
+            assert expected is not None, bad
+            nat = Native(shim, model)
+            nat.set(bad)
+            with pytest.raises(CoreError) as got:
+                nat.init(0.0)
+            assert str(got.value) == expected, bad
+            retuned = tunable_of(specs, bad)
+            if retuned == bad:
+                core, nat = core_cls(params_cls()), Native(shim, model)
+                nat.init(0.0)
+                nat.set(bad)
+                with pytest.raises(CoreError) as got:
+                    nat.retune()
+                assert str(got.value) == python_error(lambda b=bad, c=core, p=params_cls: c.retune(from_flat(p, b))), bad
+    overflowing = [
+        ({"bias_roll": 1e308}, [(1e-3, (0.1,) * 6), (1e-3, (1e308, 0.0, 0.0, 0.0, 0.0, 0.0))]),  # v = inf
+        ({"quantum_p": 1e-300}, [(1e-3, (0.0, 0.0, 0.0, 1e10, 0.0, 0.0))]),  # v / quantum = inf
+    ]
+    for values, steps in overflowing:
+        core = SensorCore(from_flat(SensorParams, values))
+        with pytest.raises(SensorError):
+            for k, (h, u) in enumerate(steps):
+                core.step(k * h, h, list(u))
+        run_io_model(Native(shim, "SensorModel"), SensorCore, SensorParams, values, steps, -1, {})
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_every_parameter_of_every_model_is_drawn(model: str) -> None:
     """The strategies of the bit-identity tests vary every parameter of the model's specification away from its
@@ -701,6 +868,10 @@ def test_every_parameter_of_every_model_is_drawn(model: str) -> None:
         strategy = plant_values()
     elif model == "AttitudeReference":
         strategy = ref_params()
+    elif model == "SensorModel":
+        strategy = sensor_values()
+    elif model == "ActuatorModel":
+        strategy = actuator_values()
     else:
         strategy = controller_values(model)
     for p in infos:

@@ -73,6 +73,19 @@ def test_native_closed_loop_equals_python_over_80_s(fmu_dir, native_dir, control
     _compare_loops(fmu_dir, native_dir, controller, algorithm, 80.0)
 
 
+def test_native_sensing_loop_equals_python_over_2_s(fmu_dir, native_dir):
+    """scenarios/sensing/realistic.toml (noise on every channel, biases, a bias walk, quantisation, gyro low-pass, one
+    sample of sensor delay; saturation, lag and rate limit; the estimator fed the applied torque), 2 s: every FMU
+    native FMI 2, then FMI 3, records every signal of the Python run with the same bits."""
+    sensing = ROOT / "scenarios" / "sensing" / "realistic.toml"
+    python = S.load(sensing, fmu_dir).with_settings(stop=2.0).master().run()
+    assert python.rows == 2000
+    for version in (2, 3):
+        sc = S.load(sensing, native_dir / f"fmi{version}").with_settings(stop=2.0)
+        assert {c.fmu.parent for c in sc.components.values()} == {native_dir / f"fmi{version}"}
+        assert_identical(sc.master().run(), python, f"realistic sensing loop, FMI {version}")
+
+
 def test_the_master_reports_fmi3_refusals_with_the_fmi3_call(native_dir):
     """A parameter an FMI 3 FMU refuses at initialization stops the run naming fmi3SetFloat64 and the instance."""
     from quadcosim.errors import InitializationError
@@ -319,7 +332,7 @@ def test_native_sweep_runs_go_in_process_and_keep_their_timeout(fmu_dir, native_
     assert done["status"] == "ok" and done["metrics"]["rows"] == 1000
 
 
-@pytest.mark.parametrize("model", ["QuadrotorPlant", "AttitudeReference", *CONTROLLERS])
+@pytest.mark.parametrize("model", ["QuadrotorPlant", "AttitudeReference", *CONTROLLERS, "SensorModel", "ActuatorModel"])
 def test_initial_unknowns_declare_their_real_dependencies(fmu_dir, native_dir, model):
     """Every InitialUnknown of the Python FMU (and the native FMI 2 one) names its dependencies: only inputs and
     parameters (FMI 2.0: the knowns at initialization), the torques for G1_true and no input for any other output."""

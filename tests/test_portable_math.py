@@ -1,6 +1,6 @@
 """The portable math (native/src/core/qc_math.c and fmu_src/control/portable_math.py): the C and the Python
-give the same bits for every argument (log: every positive normal one), the special values are C99 Annex F's with one NaN, the C needs no
-libm, and the error against mpmath stays within the stated bounds."""
+give the same bits for every argument (log: every positive normal one), the special values are C99 Annex F's with
+one NaN, the C needs no libm, and the error against mpmath stays within the stated bounds."""
 
 from __future__ import annotations
 
@@ -402,7 +402,8 @@ def ulp_error(got: float, exact) -> float:
 @pytest.mark.parametrize("name", ["sin", "cos", "exp", "log", "pow"])
 def test_error_against_mpmath_within_the_bound(name: str) -> None:
     """On 3000 random arguments (the cores' ranges, huge arguments of sin and cos, exp and pow into the subnormal
-    range, log of the noise's uniforms and of any positive normal double) the Python port (bit-identical to the C) is within its stated ulp bound of mpmath's value at 160 bits."""
+    range, log of the noise's uniforms and of any positive normal double) the Python port (bit-identical to the C) is
+    within its stated ulp bound of mpmath's value at 160 bits."""
     mpmath = pytest.importorskip("mpmath", reason="the test extra installs mpmath")
     mpmath.mp.prec = 160
     rng = random.Random(41)

@@ -1,0 +1,42 @@
+/* qc_actuator.h: the torque actuator (plant_models/actuator.py): a delay of n samples, saturation, first-order lag
+ * and rate limit per body axis (x, y, z). */
+#ifndef QC_ACTUATOR_H
+#define QC_ACTUATOR_H
+
+#include <stdint.h>
+
+#include "qc_model.h"
+
+#define QC_ACTUATOR_MAX_DELAY 1000 /* actuator.MAX_DELAY: the delay line is a fixed array of this many samples */
+
+/* ActuatorParams, per axis where the Python fields are tau_max_x, tau_max_y, tau_max_z; delay the Integer
+ * parameter, held as an exact double. */
+typedef struct {
+    double tau_max[3], rate_max[3], lag[3];
+    double delay;
+} qc_actuator_params;
+
+/* ActuatorCore: the parameters, the step counter, the applied torque and the delay line (slot k % delay holds
+ * c_k-delay), with the lag coefficients cached for one step size. */
+typedef struct {
+    qc_actuator_params p;
+    uint64_t k;
+    double out[3]; /* y_k-1 until the step, then y_k */
+    double line[QC_ACTUATOR_MAX_DELAY][3];
+    double h, a[3]; /* the coefficients for the step h (h = -1: none yet) */
+    int32_t through; /* no stage on any axis */
+} qc_actuator;
+
+/* ActuatorParams.validate(): QC_FAIL with its ValueError text. */
+int qc_actuator_validate(const qc_actuator_params *p, qc_msg *err);
+/* ActuatorCore(params) (validates). */
+int qc_actuator_init(qc_actuator *c, const qc_actuator_params *p, qc_msg *err);
+/* ActuatorCore.retune (validates; the core is unchanged on failure). */
+int qc_actuator_retune(qc_actuator *c, const qc_actuator_params *p, qc_msg *err);
+/* ActuatorCore.step: the commanded torque at t_k in, the applied torque y_k (held over [t_k, t_k + h]) into c->out. */
+void qc_actuator_step(qc_actuator *c, double h, const double cmd[3]);
+/* A restored core is one this actuator can run: valid parameters, the flag and coefficients they give, finite
+ * values. */
+int qc_actuator_check(const qc_actuator *c, qc_msg *err);
+
+#endif
