@@ -5,7 +5,8 @@ For each FMU: a state saved after 20 steps of a fixed input history, serialized,
 to a fresh instance through fmi2DeSerializeFMUstate and fmi2SetFMUstate: random byte flips (left as they are, and
 with the checksum recomputed, as a deliberate tamperer would), truncations and extensions, a NaN or Inf written over
 a variable, a format or model field changed, the state of another model; then a sweep over the core writing a huge
-int32 at every 4-byte position and a NaN at every 8-byte one (checksum recomputed). A state accepted is stepped 5
+int32 at every 4-byte position and a NaN at every 8-byte one (checksum recomputed; past its first 1024 bytes a core is
+sampled every 1000 bytes). A state accepted is stepped 5
 times and every output read: a non-finite output, a log message that is not text, or a crash or hang of the child, is
 a failure.
 """
@@ -125,15 +126,26 @@ def mutations(blob: bytes, other: bytes, rng: random.Random, n: int, n_vars: int
         yield kind, out
 
 
+# Bytes of a core swept position by position: the whole core of every model but the sensor and the actuator (at most
+# 920 bytes), and their fields before the delay line (576 and 152 bytes); past them, every STRIDE-th position.
+SWEPT = 1024
+STRIDE = 1000
+
+
 def core_sweep(blob: bytes, n_vars: int):
     """("core_int", bytes) with a huge int32 written at every 4-byte position of the core, and ("core_nan", bytes)
     with a NaN at every 8-byte one, each with the checksum recomputed: every index, count, flag and value of the core
-    is hit once (the RBF network's table of shared centres among them)."""
+    is hit once (the RBF network's table of shared centres among them). In a core longer than SWEPT bytes (the
+    sensor's and the actuator's, whose delay lines of equal slots come last) the rest is sampled every STRIDE bytes,
+    its last 8 bytes included."""
     start = HEADER + FIELDS + 8 * n_vars
-    for at in range(start, len(blob) - 3, 4):
+    positions = [*range(start, min(len(blob), start + SWEPT), 4), *range(start + SWEPT, len(blob), STRIDE), len(blob) - 8]
+    positions = sorted({at for at in positions if at <= len(blob) - 4})
+    for at in positions:
         yield "core_int", with_checksum(blob[:at] + struct.pack("<i", 0x7FFFFFF0) + blob[at + 4 :])
-    for at in range(start, len(blob) - 7, 8):
-        yield "core_nan", with_checksum(blob[:at] + struct.pack("<d", math.nan) + blob[at + 8 :])
+    for at in positions:
+        if (at - start) % 8 == 0 and at <= len(blob) - 8:
+            yield "core_nan", with_checksum(blob[:at] + struct.pack("<d", math.nan) + blob[at + 8 :])
 
 
 def fuzz(fmu: Path, other_fmu: Path, seed: int, n: int) -> dict:

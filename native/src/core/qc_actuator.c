@@ -144,7 +144,7 @@ int qc_actuator_check(const qc_actuator *c, qc_msg *err)
 {
     if (qc_actuator_validate(&c->p, err) != QC_OK)
         return QC_FAIL;
-    if (c->through != passes_through(&c->p))
+    if (c->through != passes_through(&c->p) || c->unused != 0)
         return qc_fail(err, "its pass-through flag is not that of its parameters");
     if (qc_check_finite(err, "the applied torque", c->out, 3) != QC_OK
         || qc_check_finite(err, "the delay line", &c->line[0][0], QC_ACTUATOR_MAX_DELAY * 3) != QC_OK)

@@ -21,10 +21,10 @@ typedef struct {
 typedef struct {
     qc_actuator_params p;
     uint64_t k;
-    double out[3]; /* y_k-1 until the step, then y_k */
-    double line[QC_ACTUATOR_MAX_DELAY][3];
-    double h, a[3]; /* the coefficients for the step h (h = -1: none yet) */
-    int32_t through; /* no stage on any axis */
+    double out[3];           /* y_k-1 until the step, then y_k */
+    double h, a[3];          /* the coefficients for the step h (h = -1: none yet) */
+    int32_t through, unused; /* no stage on any axis; (padding, kept 0) */
+    double line[QC_ACTUATOR_MAX_DELAY][3]; /* last: the small fields lead the FMU state's core */
 } qc_actuator;
 
 /* ActuatorParams.validate(): QC_FAIL with its ValueError text. */

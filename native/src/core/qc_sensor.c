@@ -218,7 +218,7 @@ int qc_sensor_check(const qc_sensor *s, qc_msg *err)
     keys_of((uint64_t)s->p.seed, keys);
     if (memcmp(keys, s->keys, sizeof keys) != 0)
         return qc_fail(err, "its noise stream keys are not those of seed = %.0f", s->p.seed);
-    if (s->through != passes_through(&s->p))
+    if (s->through != passes_through(&s->p) || s->unused != 0)
         return qc_fail(err, "its pass-through flag is not that of its parameters");
     if (qc_check_finite(err, "the bias walk", s->walk, QC_SENSOR_CHANNELS) != QC_OK
         || qc_check_finite(err, "the filter state", s->filt, QC_SENSOR_CHANNELS) != QC_OK

@@ -29,9 +29,9 @@ typedef struct {
     double walk[QC_SENSOR_CHANNELS];                     /* w_i,k */
     double filt[QC_SENSOR_CHANNELS];                     /* f_i,k-1 */
     double out[QC_SENSOR_CHANNELS];                      /* y_k, published */
-    double line[QC_SENSOR_MAX_DELAY][QC_SENSOR_CHANNELS];
     double h, a[QC_SENSOR_CHANNELS], sqrt_h;             /* the coefficients for the step h (h = -1: none yet) */
-    int32_t through;                                     /* no stage on any channel */
+    int32_t through, unused;                             /* no stage on any channel; (padding, kept 0) */
+    double line[QC_SENSOR_MAX_DELAY][QC_SENSOR_CHANNELS]; /* last: the small fields lead the FMU state's core */
 } qc_sensor;
 
 /* SensorParams.validate(): QC_FAIL with its ValueError text. */
