@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from fmu_src.control import portable_math as pmath
@@ -874,8 +874,10 @@ def test_every_parameter_of_every_model_is_drawn(model: str) -> None:
         strategy = actuator_values()
     else:
         strategy = controller_values(model)
+    # Only that such a draw exists matters: no shrinking (shrinking a dictionary of 30 draws took minutes per parameter).
+    quick = settings(database=None, max_examples=2000, phases=[Phase.generate])
     for p in infos:
-        find(strategy, lambda d, p=p: d[p.name] != p.default, settings=settings(database=None, max_examples=2000))
+        find(strategy, lambda d, p=p: d[p.name] != p.default, settings=quick)
 
 
 def test_core_is_plain_data(shim) -> None:
