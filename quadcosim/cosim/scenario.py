@@ -11,8 +11,10 @@ and what is allowed; the command line turns it into exit status 2 without a trac
     stop = 80.0                    # s
     step = 0.001                   # s, communication step
     algorithm = "gauss-seidel"     # or "jacobi"
-    fmus = "python"                # which FMUs: "python" (default), "native-fmi2" or "native-fmi3" (the C FMUs in
-                                   # build/fmus-native/fmi2 or fmi3: same models, same results bit for bit)
+    engine = "auto"                # which loop runs it: "auto" (default: the compiled engine when every FMU is
+                                   # native and a C compiler is there), "compiled" or "python" (the master's own loop)
+    fmus = "native-fmi2"           # which FMUs: "native-fmi2" (the default once built), "native-fmi3" (the C FMUs in
+                                   # build/fmus-native/fmi2 or fmi3) or "python" (build/fmus): the same results
     fmu_dir = "build/fmus"         # optional; overrides the folder `fmus` names; relative to the scenario file's
                                    # project, else the working folder
     unconnected = []               # inputs deliberately left at their start value, e.g. ["controller.yaw_ref_ddot"]
@@ -36,20 +38,22 @@ from __future__ import annotations
 
 import copy
 import math
-import os
 import re
 import tomllib
-from dataclasses import dataclass, field, replace
+import warnings
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from fmu_src.control.backstepping import APPLIED, APPLIED_TORQUE_INPUTS
 
-from ..errors import FmuError, ScenarioError, abbreviate, shown
-from ..fmus.catalog import DEFAULT_KIND, FMU_DIR, FMU_KINDS, MODELS, OPTIONAL_INPUTS, kind_dir
+from ..engine import ENGINES
+from ..errors import FmuError, FmuFallback, ScenarioError, abbreviate, shown
+from ..fmus.catalog import FMU_KINDS, MODELS, OPTIONAL_INPUTS, PYTHON_KIND, default_kind, kind_folder
 from ..fmus.catalog import ROLES as KNOWN_ROLES
 from ..fmus.inspect import check_fmu
-from .master import ALGORITHMS, ComponentSpec, Connection, Master
+from .master import ALGORITHMS, ComponentSpec, Connection, Master, model_description
 
 ROLES = ("plant", "controller", "reference", "sensor", "actuator")
 REQUIRED_ROLES = ("plant", "controller", "reference")  # the standard wiring: exactly one each (sensor, actuator: at most one)
@@ -61,6 +65,7 @@ SCENARIO_KEYS = {
     "stop": float,
     "step": float,
     "algorithm": str,
+    "engine": str,
     "fmu_dir": str,
     "fmus": str,
     "paper_table": str,
@@ -81,6 +86,8 @@ ANGLES = ("roll", "pitch", "yaw")
 
 @dataclass
 class ComponentDef:
+    """One FMU instance of a scenario: its name, model, FMU file, role and the parameters set on it."""
+
     name: str
     model: str
     fmu: Path
@@ -90,6 +97,10 @@ class ComponentDef:
 
 @dataclass
 class Scenario:
+    """A checked scenario: its FMUs (`components`, by instance name), their parameters, the wiring, the time grid and
+    the master algorithm. Change it through `with_parameters`, `with_settings` and `with_fmus`, which check as the
+    file is checked and return copies."""
+
     name: str
     description: str
     source: Path | None
@@ -101,44 +112,135 @@ class Scenario:
     connections: list[Connection]
     paper_table: str = ""  # which row of the paper's tables this scenario corresponds to, if any
     unconnected: tuple[str, ...] = ()  # inputs left at their start value on purpose (scenario.unconnected)
-    fmus: str = DEFAULT_KIND  # the implementation the model names resolve to (scenario.fmus, --fmus)
+    fmus: str = PYTHON_KIND  # the implementation the model names resolve to (scenario.fmus, --fmus)
+    engine: str = "auto"  # the loop that runs it (scenario.engine, --engine; quadcosim.engine.ENGINES)
 
     def role(self, role: str) -> ComponentDef | None:
+        """The first component of `role` ("plant", "controller" or "reference"), or None."""
         return next((c for c in self.components.values() if c.role == role), None)
 
     @property
     def controller(self) -> ComponentDef | None:
+        """The controller component, or None."""
         return self.role("controller")
 
     def master(self) -> Master:
+        """The co-simulation master of this scenario (cosim.master.Master), not yet run."""
         comps = [ComponentSpec(c.name, c.fmu, c.role, dict(c.parameters)) for c in self.components.values()]
-        return Master(comps, self.connections, step=self.step, start=self.start, stop=self.stop, algorithm=self.algorithm)
+        return Master(
+            comps,
+            self.connections,
+            step=self.step,
+            start=self.start,
+            stop=self.stop,
+            algorithm=self.algorithm,
+            engine=self.engine,
+        )
 
-    def with_parameters(self, overrides: dict[str, float], where: str = "override") -> Scenario:
-        """A copy with `instance.parameter = value` overrides applied and validated."""
+    def with_parameters(self, overrides: Mapping[str, Any], where: str = "override") -> Scenario:
+        """A copy with `instance.parameter = value` overrides applied, each checked as the scenario file's
+        `parameters` are (name, type, range, constraints); a mistake is a ScenarioError naming `where` and the key."""
         new = copy.deepcopy(self)
         for key, value in overrides.items():
-            inst, _, pname = key.partition(".")
+            inst, _, pname = str(key).partition(".")
             if inst not in new.components or not pname:
-                raise ScenarioError(where, key, f"expected 'instance.parameter' with instance one of {sorted(new.components)}")
+                raise ScenarioError(
+                    where, str(key), f"expected 'instance.parameter' with instance one of {', '.join(sorted(new.components))}"
+                )
             comp = new.components[inst]
-            comp.parameters[pname] = value
-            _check_parameters(where, f"{key}", comp, {pname: value})
+            checked = {pname: value}
+            _check_parameters(where, str(key), comp, checked)
+            comp.parameters[pname] = checked[pname]
             _check_torque_source(where, comp, {c.dst for c in new.connections})
         return new
 
-    def with_settings(self, **kw: Any) -> Scenario:
-        return replace(copy.deepcopy(self), **kw)
+    def with_settings(self, **settings: Any) -> Scenario:
+        """A copy with [scenario] settings replaced (`stop`, `start`, `step`, `algorithm`, `name`, `description`, ...),
+        checked as in a scenario file; an unknown setting or a wrong value is a ScenarioError."""
+        allowed = {f.name for f in fields(self)} - {"components", "connections", "source", "unconnected"}
+        where = str(self.source) if self.source else "settings"
+        for key in settings:
+            if key not in allowed:
+                raise ScenarioError(where, key, f"not a setting; settings: {', '.join(sorted(allowed))}")
+        new = replace(copy.deepcopy(self), **settings)
+        for key in ("start", "stop", "step"):
+            setattr(new, key, _expect(where, key, getattr(new, key), float))
+        check_grid(where, new.start, new.stop, new.step, ", ".join(k for k in ("start", "stop", "step") if k in settings))
+        if new.algorithm not in ALGORITHMS:
+            raise ScenarioError(where, "algorithm", f"{new.algorithm!r}: must be one of {', '.join(ALGORITHMS)}")
+        check_engine(where, "engine", new.engine)
+        if not isinstance(new.name, str) or not NAME_RE.fullmatch(new.name):
+            raise ScenarioError(where, "name", f"{new.name!r}: 1 to 128 of A-Z a-z 0-9 . _ -, not starting with '.'")
+        return new
+
+    def with_fmus(self, kind: str | None = None, fmu_dir: Path | None = None) -> Scenario:
+        """A copy whose components of this project's models use the FMUs of `kind` (FMU_KINDS; None: the default,
+        native once built) or those in `fmu_dir`; every parameter is checked again against the new FMUs."""
+        where = str(self.source) if self.source else "fmus"
+        if kind is not None:
+            check_kind(where, "fmus", kind)
+        if fmu_dir is None:
+            kind = kind or resolve_default_kind()
+            fmu_dir = kind_folder(kind)
+        new = copy.deepcopy(self)
+        new.fmus = kind or new.fmus
+        for comp in new.components.values():
+            if comp.model not in MODELS:
+                continue
+            path = Path(fmu_dir) / f"{comp.model}.fmu"
+            if not path.is_file():
+                raise ScenarioError(
+                    where, f"components.{comp.name}.fmu", f"{path} not found; build the FMUs first: python build_fmu.py"
+                )
+            comp.fmu = path
+            _check_parameters(where, f"components.{comp.name}.parameters", comp, dict(comp.parameters))
+        return new
 
 
-def fmu_dir_default(kind: str = DEFAULT_KIND) -> Path:
-    """The folder of the FMUs of `kind` (FMU_KINDS): the working folder's build/..., else this repository's
-    (QUADCOSIM_FMU_DIR overrides the Python FMUs' folder)."""
-    env = os.environ.get("QUADCOSIM_FMU_DIR")
-    if env and kind == DEFAULT_KIND:
-        return Path(env)
-    local = Path.cwd() / FMU_KINDS[kind]
-    return local if local.is_dir() else (FMU_DIR if kind == DEFAULT_KIND else kind_dir(kind))
+NATIVE_TOOL = "quadcosim native build"  # generationTool of this project's native FMUs (quadcosim.fmus.native)
+
+
+def native_only(sc: Scenario) -> bool:
+    """Every FMU of `sc` is one of this project's native (C) FMUs: no Python in them, nothing kept between runs of
+    one process (sweep workers and the study's workers run them in their own process)."""
+    try:
+        return all((model_description(c.fmu).generationTool or "").startswith(NATIVE_TOOL) for c in sc.components.values())
+    except Exception:  # an FMU that cannot be read now: not one to run in process (its run reports the problem)
+        return False
+
+
+def parse_assignments(items: Iterable[str], option: str = "--set") -> dict[str, Any]:
+    """`NAME=VALUE` strings (the command line's --set) as {name: value}: an integer, a number, or the text itself
+    (the parameter check then names what it expected); a malformed item is a ScenarioError naming the option."""
+    out: dict[str, Any] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name, text = name.strip(), text.strip()
+        if not sep or not name or not text:
+            raise ScenarioError(option, item, "expected NAME=VALUE with NAME as instance.parameter, e.g. controller.Gamma=5")
+        value: Any = text
+        if re.fullmatch(r"[+-]?\d+", text):
+            value = int(text)
+        else:
+            try:
+                value = float(text)
+            except ValueError:
+                pass
+        out[name] = value
+    return out
+
+
+def resolve_default_kind() -> str:
+    """The FMU kind of a scenario that names none: native once built, else Python (with one FmuFallback warning)."""
+    kind, note = default_kind()
+    if note:
+        warnings.warn(note, FmuFallback, stacklevel=3)
+    return kind
+
+
+def fmu_dir_default(kind: str | None = None) -> Path:
+    """The folder of the FMUs of `kind` (FMU_KINDS; None: the default kind, native once built): catalog.kind_folder."""
+    return kind_folder(kind or resolve_default_kind())
 
 
 def check_kind(source, key: str, kind: Any) -> str:
@@ -146,6 +248,13 @@ def check_kind(source, key: str, kind: Any) -> str:
     if not isinstance(kind, str) or kind not in FMU_KINDS:
         raise ScenarioError(source, key, f"{shown(kind)}: must be one of {', '.join(FMU_KINDS)}")
     return kind
+
+
+def check_engine(source, key: str, engine: Any) -> str:
+    """`engine` is one of quadcosim.engine.ENGINES (else a ScenarioError naming `key`)."""
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise ScenarioError(source, key, f"{engine!r}: must be one of {', '.join(ENGINES)}")
+    return engine
 
 
 def standard_connections(
@@ -198,15 +307,14 @@ def _unknown(source, prefix, table: dict, allowed) -> None:
 
 
 def _model_variables(fmu: Path):
-    from fmpy import read_model_description
-
-    return {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+    return {v.name: v for v in model_description(fmu).modelVariables}
 
 
 _MD_CACHE: dict[tuple[str, float], dict] = {}
 
 
-def _variables(fmu: Path) -> dict:
+def fmu_variables(fmu: Path) -> dict:
+    """{name: FMPy ScalarVariable} of an FMU file, read once per file version (path and modification time)."""
     key = (str(fmu.resolve()), fmu.stat().st_mtime)
     if key not in _MD_CACHE:
         _MD_CACHE[key] = _model_variables(fmu)
@@ -216,7 +324,7 @@ def _variables(fmu: Path) -> dict:
 def _check_parameters(source, prefix, comp: ComponentDef, params: dict[str, Any]) -> None:
     """Each value of `params` (converted in place to the variable's type) exists, has the right type and lies in
     the FMU's range; then the cross-parameter constraints over the component's merged parameters."""
-    variables = _variables(comp.fmu)
+    variables = fmu_variables(comp.fmu)
     for pname, value in params.items():
         key = f"{prefix}" if prefix.endswith(pname) else f"{prefix}.{pname}"
         v = variables.get(pname)
@@ -316,7 +424,29 @@ def parse(
         paper_table=vals.get("paper_table", ""),
         unconnected=unconnected,
         fmus=vals["fmus"],
+        engine=check_engine(source, "scenario.engine", vals.get("engine", "auto")),
     )
+
+
+def check_grid(source, start: float, stop: float, step: float, key: str = "") -> None:
+    """The time grid: step > 0, stop > start, a whole number of steps, at most MAX_STEPS; `key` names what was
+    set (default: the file's scenario.step or scenario.stop)."""
+    if step <= 0:
+        raise ScenarioError(source, key or "scenario.step", f"step = {step!r}: must be > 0")
+    if stop <= start:
+        raise ScenarioError(source, key or "scenario.stop", f"stop = {stop!r}: must be greater than start = {start!r}")
+    if (stop - start) / step > MAX_STEPS:
+        raise ScenarioError(
+            source,
+            key or "scenario.step",
+            f"(stop - start) / step = {(stop - start) / step:.3g} steps; at most {MAX_STEPS:,} steps per run "
+            "(a longer step or a shorter run)",
+        )
+    n = round((stop - start) / step)
+    if not math.isclose(n * step, stop - start, rel_tol=1e-9, abs_tol=1e-12):
+        raise ScenarioError(
+            source, key or "scenario.step", f"stop - start = {stop - start:g} s is not a whole number of steps of {step:g} s"
+        )
 
 
 def _settings(
@@ -333,34 +463,22 @@ def _settings(
     start = vals.get("start", 0.0)
     stop = vals.get("stop", 80.0)
     step = vals.get("step", 0.001)
-    if step <= 0:
-        raise ScenarioError(source, "scenario.step", f"{shown(step)}: must be > 0")
-    if stop <= start:
-        raise ScenarioError(source, "scenario.stop", f"{shown(stop)}: must be greater than start = {shown(start)}")
-    if (stop - start) / step > MAX_STEPS:
-        raise ScenarioError(
-            source,
-            "scenario.step",
-            f"(stop - start) / step = {(stop - start) / step:.3g} steps; at most {MAX_STEPS:,} steps per run "
-            "(a longer step or a shorter run)",
-        )
-    n = round((stop - start) / step)
-    if not math.isclose(n * step, stop - start, rel_tol=1e-9, abs_tol=1e-12):
-        raise ScenarioError(
-            source, "scenario.step", f"stop - start = {stop - start} s is not a whole number of steps of {step} s"
-        )
+    check_grid(source, start, stop, step)
     algorithm = vals.get("algorithm", "gauss-seidel")
     if algorithm not in ALGORITHMS:
         raise ScenarioError(source, "scenario.algorithm", f"{shown(algorithm)}: must be one of {', '.join(ALGORITHMS)}")
     if fmus is not None:
         vals["fmus"] = check_kind(source, "--fmus", fmus)
-    kind = vals["fmus"] = check_kind(source, "scenario.fmus", vals.get("fmus", DEFAULT_KIND))
+    if "fmus" in vals:
+        check_kind(source, "scenario.fmus", vals["fmus"])
     if "fmu_dir" in vals and fmu_dir is None and fmus is None:
         d = Path(vals["fmu_dir"])
         fmu_dir = d if d.is_absolute() else ((base_dir or Path.cwd()) / d)
         if not fmu_dir.is_dir() and not d.is_absolute():
             fmu_dir = Path.cwd() / d
-    return vals, (start, stop, step), algorithm, fmu_dir or fmu_dir_default(kind)
+    if "fmus" not in vals:  # a folder given names its FMUs; else the default kind, native once built
+        vals["fmus"] = PYTHON_KIND if fmu_dir is not None else resolve_default_kind()
+    return vals, (start, stop, step), algorithm, fmu_dir or kind_folder(vals["fmus"])
 
 
 def _components(comps_raw: Any, source, fmu_dir: Path, base_dir: Path | None) -> dict[str, ComponentDef]:
@@ -397,7 +515,7 @@ def _component(cname: str, craw: Any, source, fmu_dir: Path, base_dir: Path | No
     if not path.is_file():
         raise ScenarioError(source, prefix + ".fmu", f"{path} not found; build the FMUs first: python build_fmu.py")
     try:
-        _variables(path)
+        fmu_variables(path)
     except Exception as exc:  # a corrupt zip, no modelDescription.xml, bad XML: FMPy's many exception types
         raise ScenarioError(source, prefix + ".fmu", f"{path}: not a valid FMU ({_fmu_problem(exc)})") from None
     try:
@@ -430,7 +548,7 @@ def _connections(conns_raw: Any, source, components: dict[str, ComponentDef]) ->
             )
         ctrl = components[roles["controller"][0]]
         sensor, actuator = (roles[r][0] if roles[r] else None for r in ("sensor", "actuator"))
-        ctrl_inputs = {n for n, v in _variables(ctrl.fmu).items() if v.causality == "input"}
+        ctrl_inputs = {n for n, v in fmu_variables(ctrl.fmu).items() if v.causality == "input"}
         applied = actuator is not None and set(APPLIED_TORQUE_INPUTS) <= ctrl_inputs
         return standard_connections(ctrl.name, roles["plant"][0], roles["reference"][0], sensor, actuator, applied)
     if not isinstance(conns_raw, list):
@@ -457,9 +575,9 @@ def _check_connections(connections: list[Connection], source, components: dict[s
             key = f"connections[{i}].{side}"
             if inst not in components:
                 raise ScenarioError(source, key, f"{shown(ref)}: no component {shown(inst)}; components: {', '.join(components)}")
-            v = _variables(components[inst].fmu).get(var)
+            v = fmu_variables(components[inst].fmu).get(var)
             if v is None or v.causality != causality:
-                names = sorted(n for n, x in _variables(components[inst].fmu).items() if x.causality == causality)
+                names = sorted(n for n, x in fmu_variables(components[inst].fmu).items() if x.causality == causality)
                 raise ScenarioError(
                     source,
                     key,
@@ -485,9 +603,7 @@ def _fmu_problem(exc: BaseException) -> str:
 
 def _dependencies(fmu: Path) -> dict[str, set[str]]:
     """Output name -> the inputs it depends on directly (ModelStructure; no dependencies attribute: every input)."""
-    from fmpy import read_model_description
-
-    md = read_model_description(str(fmu))
+    md = model_description(fmu)
     inputs = {v.name for v in md.modelVariables if v.causality == "input"}
     out: dict[str, set[str]] = {}
     for u in md.outputs:
@@ -509,7 +625,7 @@ def _check_wiring(
             raise ScenarioError(source, key, f"expected a string 'instance.input', got {shown(ref)}")
         inst, _, var = ref.partition(".")
         comp = components.get(inst)
-        if comp is None or getattr(_variables(comp.fmu).get(var), "causality", None) != "input":
+        if comp is None or getattr(fmu_variables(comp.fmu).get(var), "causality", None) != "input":
             raise ScenarioError(source, key, f"{shown(ref)} is not an input of a component")
         if ref in connected:
             raise ScenarioError(source, key, f"{shown(ref)} is connected; list only inputs left at their start value")
@@ -518,7 +634,7 @@ def _check_wiring(
         if comp.role not in ROLES:
             continue
         optional = OPTIONAL_INPUTS.get(comp.model, ())
-        for var, v in _variables(comp.fmu).items():
+        for var, v in fmu_variables(comp.fmu).items():
             ref = f"{comp.name}.{var}"
             if v.causality == "input" and ref not in connected and ref not in left and var not in optional:
                 raise ScenarioError(
