@@ -992,9 +992,10 @@ def test_a_tampered_fmu_state_cannot_crash_the_host_or_make_nan(native_dir):
     """A fixed-seed fuzzer (tests/native_state_fuzz.py, in a child process) hands every native FMI 2 FMU 270 mutated states
     (byte flips with and without the checksum recomputed, truncations, extensions, NaN and Inf over a variable, a
     changed format, another model's state) and a sweep of its core (a huge int32 at every 4-byte position, a NaN at
-    every 8-byte one, re-checksummed). The child never crashes or hangs, an accepted state never gives a non-finite
-    output or a log message that is not text, and everything but the re-checksummed flips and core values (padding
-    and values that stay in range are taken) is refused."""
+    every 8-byte one, re-checksummed; the delay lines of the sensor and the actuator sampled every 1000 bytes). The
+    child never crashes or hangs, an accepted state never gives a non-finite output or a log message that is not
+    text, and everything but the re-checksummed flips and core values (padding and values that stay in range are
+    taken) is refused."""
     fmus = [str(native_dir / "fmi2" / f"{m}.fmu") for m in native_models()]
     run = subprocess.run(
         [sys.executable, "-m", "tests.native_state_fuzz", "20261217", "270", *fmus],
