@@ -7,6 +7,10 @@ With e = Theta - Theta_d (plant attitude minus reference, both at t_k) and h the
     IAE     = sum |e_k| h,   ITAE = sum t_k |e_k| h                     (left Riemann sums)
     effort  = sum ||tau_k||^2 h  (exact for the held torque),  peak = max |tau|,
     TV      = sum |tau_{k+1} - tau_k| over consecutive samples inside the window (chattering)
+    dtau_rms = sqrt(mean((tau_{k+1} - tau_k)^2)) over the same increments: the torque chatter of
+              docs/benchmark.md (an RMS, so that it does not grow with the window's length)
+    band entry = the first sample time from which |e| stays below BAND_DEG (1 deg) to the window's end: the
+              window's start when |e| never leaves the band, None when it is outside at the window's end
     estimation: RMSE of theta_hat - theta_true and of G1_hat - (its truth)
 
 The truth of G1_hat is the controller's registry entry's (fmu_src/control/controllers.py, `lumped_truth`): G1_true
@@ -36,6 +40,7 @@ WINDOWS: dict[str, tuple[float, float]] = {
     "all": (0.0, 80.0),
 }
 AXES = ("roll", "pitch", "yaw")
+BAND_DEG = 1.0  # the tracking band whose entry time the transient figures report (docs/benchmark.md)
 VEC = ("x", "y", "z")
 
 
@@ -123,6 +128,11 @@ class _Win:
         self.effort = np.zeros(3)
         self.peak = np.zeros(3)
         self.tv = np.zeros(3)
+        self.dtau_sq = np.zeros(3)
+        self.n_dtau = 0
+        self.last_out = np.full(3, -np.inf)  # time of the last sample with |e| >= BAND_DEG (-inf: none yet)
+        self.t_first = np.nan
+        self.t_last = np.nan
         self.last_tau: np.ndarray | None = None
         self.th_sq = np.zeros(3)
         self.g1_sq = np.zeros(3)
@@ -145,6 +155,7 @@ class MetricsAccumulator:
         sm, h = self.sm, self.h
         e = data[:, sm.angle] - data[:, sm.ref]
         ae = np.abs(e)
+        band = math.radians(BAND_DEG)
         tau = data[:, sm.tau]
         th_err = (data[:, sm.theta_hat] - data[:, sm.theta_true]) if (sm.theta_hat and sm.theta_true) else None
         truth = lumped_truth(data, sm, self.model)
@@ -169,7 +180,17 @@ class MetricsAccumulator:
             w.effort += (tauw * tauw).sum(axis=0) * h
             w.peak = np.maximum(w.peak, np.abs(tauw).max(axis=0))
             seq = tauw if w.last_tau is None else np.vstack([w.last_tau[None, :], tauw])
-            w.tv += np.abs(np.diff(seq, axis=0)).sum(axis=0)
+            dtau = np.diff(seq, axis=0)
+            w.tv += np.abs(dtau).sum(axis=0)
+            w.dtau_sq += (dtau * dtau).sum(axis=0)
+            w.n_dtau += len(dtau)
+            outside = aew >= band
+            if outside.any():
+                last = len(tw) - 1 - np.argmax(outside[::-1], axis=0)  # per axis, the last row outside the band
+                w.last_out = np.where(outside.any(axis=0), tw[last], w.last_out)
+            if np.isnan(w.t_first):
+                w.t_first = float(tw[0])
+            w.t_last = float(tw[-1])
             w.last_tau = tauw[-1].copy()
             if th_err is not None:
                 w.th_sq += (th_err[mask] ** 2).sum(axis=0)
@@ -197,15 +218,26 @@ class MetricsAccumulator:
                     "iae": float(w.iae[i]),
                     "itae": float(w.itae[i]),
                     "max_abs_deg": float(math.degrees(w.emax[i])),
+                    "band_entry_s": _band_entry(w, i, self.h),
                 }
                 for i, ax in enumerate(AXES)
             }
             out["effort"][name] = {
                 **{
-                    f"tau_{v}": {"effort": float(w.effort[i]), "peak": float(w.peak[i]), "tv": float(w.tv[i])}
+                    f"tau_{v}": {
+                        "effort": float(w.effort[i]),
+                        "peak": float(w.peak[i]),
+                        "tv": float(w.tv[i]),
+                        "dtau_rms": float(math.sqrt(w.dtau_sq[i] / w.n_dtau)) if w.n_dtau else 0.0,
+                    }
                     for i, v in enumerate(VEC)
                 },
-                "total": {"effort": float(w.effort.sum()), "peak": float(w.peak.max()), "tv": float(w.tv.sum())},
+                "total": {
+                    "effort": float(w.effort.sum()),
+                    "peak": float(w.peak.max()),
+                    "tv": float(w.tv.sum()),
+                    "dtau_rms": float(math.sqrt(w.dtau_sq.max() / w.n_dtau)) if w.n_dtau else 0.0,
+                },
             }
             est = {}
             if w.last_theta_hat is not None:
@@ -218,6 +250,15 @@ class MetricsAccumulator:
             out["samples"] = out.get("samples", {})
             out["samples"][name] = n
         return out
+
+
+def _band_entry(w: _Win, i: int, h: float) -> float | None:
+    """When axis i entered the band for good (module docstring): None if its last sample is outside."""
+    if w.last_out[i] == -np.inf:
+        return w.t_first
+    if w.last_out[i] >= w.t_last:
+        return None
+    return float(w.last_out[i] + h)
 
 
 def compute(

@@ -1,0 +1,417 @@
+"""The robustness battery: what one controller FMU survives on the nonlinear paper loop, measured by simulation.
+
+Every figure is defined once, here and in docs/benchmark.md (docs/design.md section 9 gives the decisions):
+
+- *steady RMSE*: the worst-axis steady RMSE, the largest RMSE of roll, pitch and yaw (true attitude minus
+  reference, deg) over the steady windows 2-40 s and 42-80 s (as far as the run reaches);
+- *tracks*: a run tracks when it completes, its attitude error stays below DIVERGED_DEG in the steady windows, and
+  its steady RMSE is at most FACTOR times the controller's nominal steady RMSE (the same loop with nothing added);
+- *delay margin*: the largest loop delay, in whole samples of an ActuatorModel's `delay` (the estimator fed the
+  commanded torque), for which the loop tracks; found by bisection on the grid 0 .. max_delay samples;
+- *gain margin*: the largest and the smallest common scale of the plant's six true inertias (all axes, before and
+  after the switch) that still tracks, on the grid 2^(i/4); the control effectiveness 1/J scales by its inverse;
+- *torque limit*: the smallest symmetric saturation of an ActuatorModel (`tau_max_x/y/z`) that still tracks, on the
+  grid 2^(i/4) N.m below TORQUE_TOP;
+- *noise sensitivity*: steady RMSE and *torque chatter* (the largest over the steady windows and axes of the RMS of
+  the commanded torque's increment tau_k+1 - tau_k, N.m) with white SensorModel noise at three levels;
+- *transient*: the peak |tau| over 0-2 s and the time from which every axis stays inside 1 deg (nominal run);
+- *Monte Carlo*: the draws of scenarios/sweeps/monte_carlo.toml (inertia +-30 % per axis, disturbance amplitude and
+  frequency), how many complete and track, and the worst and median steady RMSE over them.
+
+A bisection assumes that tracking is monotone along its grid (a longer delay, a heavier or lighter plant, a tighter
+limit never helps); every probe is recorded, so a reader can see the bracket: the margin passes, the next grid point
+fails. The probes of all controllers and figures advance in lockstep, one batch per round, through
+`quadcosim.sweeps.batch` (the sweep machinery on Dask), so that a round keeps every worker busy.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import statistics
+from collections.abc import Callable, Generator
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fmu_src.control.controllers import CONTROLLERS
+
+from ..cosim import scenario as S
+from ..cosim.scenario import Scenario
+from ..fmus.catalog import ACTUATOR, PLANT, REFERENCE, SENSOR
+from ..sweeps.batch import Batches
+from ..sweeps.plan import Distribution, draw
+
+VERSION = 1  # of the battery's definitions: part of every cache key
+STEADY_WINDOWS = ("2-40", "42-80")
+AXES = ("roll", "pitch", "yaw")
+FACTOR = 10.0  # a run tracks when its steady RMSE is at most FACTOR x the nominal one
+DIVERGED_DEG = 11.46  # attitude error bound of the steady windows (the reference's amplitude, 0.2 rad)
+TORQUE_TOP = 64.0  # N.m: the torque-limit grid starts here (above every controller's transient peak)
+INERTIAS = tuple(f"J_{a}{phase}" for a in "xyz" for phase in "01")
+MC_SEED = 20250601  # scenarios/sweeps/monte_carlo.toml's seed and distributions: the same draws
+MC_RANDOM: dict[str, Distribution] = {
+    "inertia_scale_x": Distribution("uniform", {"low": 0.7, "high": 1.3}),
+    "inertia_scale_y": Distribution("uniform", {"low": 0.7, "high": 1.3}),
+    "inertia_scale_z": Distribution("uniform", {"low": 0.7, "high": 1.3}),
+    "plant.dist_amp": Distribution("uniform", {"low": 0.1, "high": 0.4}),
+    "plant.dist_freq": Distribution("uniform", {"low": 0.5, "high": 2.0}),
+}
+# White measurement noise: (name, angle std [rad], rate std [rad/s]); "mid" is scenarios/sensing/noise.toml.
+NOISE_LEVELS: tuple[tuple[str, float, float], ...] = (("low", 1e-4, 4e-4), ("mid", 5e-4, 2e-3), ("high", 2e-3, 8e-3))
+NOISE_SEED = 1
+
+
+@dataclass(frozen=True)
+class Config:
+    """How much of the battery to run: the full one (the defaults) or the quick look (`QUICK`)."""
+
+    stop: float = 80.0  # s, the paper scenario
+    step: float = 0.001
+    draws: int = 20
+    max_delay: int = 64  # samples: the delay grid is 0 .. max_delay
+    octave_steps: int = 4  # grid points per factor 2 of the inertia scale and the torque limit
+    max_scale: float = 16.0  # inertia scales 1/max_scale .. max_scale
+    min_torque: float = 1.0 / 16.0  # N.m, the torque-limit grid's lowest point
+    timeout: float = 900.0  # s of wall time per run; a run past it is stopped and recorded as stalled
+
+    def key(self) -> dict[str, Any]:
+        return {"version": VERSION, **asdict(self), "factor": FACTOR, "noise": NOISE_LEVELS, "mc_seed": MC_SEED}
+
+
+QUICK = Config(stop=3.0, draws=2, max_delay=16, octave_steps=1, max_scale=8.0, min_torque=0.25, timeout=60.0)
+
+
+@dataclass
+class Subject:
+    """A controller under test: its FMU file, its label, and the FMUs of the loop around it."""
+
+    label: str
+    controller: Path
+    plant: Path
+    reference: Path
+    sensor: Path
+    actuator: Path
+    parameters: dict[str, float] = field(default_factory=dict)
+
+    def identity(self, config: Config) -> str:
+        """The cache key: sha256 of every FMU file of the loop, the controller's parameters and the battery's config."""
+        h = hashlib.sha256()
+        for p in (self.controller, self.plant, self.reference, self.sensor, self.actuator):
+            h.update(sha256_file(p).encode())
+        h.update(json.dumps([sorted(self.parameters.items()), config.key()], sort_keys=True).encode())
+        return h.hexdigest()[:32]
+
+
+def loop_fmus(kind: str) -> dict[str, Path]:
+    """The plant, reference, sensor and actuator FMUs of implementation `kind` (cosim.scenario's folders); the Python
+    form of a model that has no FMU of that kind yet."""
+    out = {}
+    for role, model in (("plant", PLANT), ("reference", REFERENCE), ("sensor", SENSOR), ("actuator", ACTUATOR)):
+        path = S.fmu_dir_default(kind) / f"{model}.fmu"
+        out[role] = path if path.is_file() else S.fmu_dir_default() / f"{model}.fmu"
+    return out
+
+
+def builtin(model: str, kind: str) -> Subject:
+    """A registered controller (fmu_src/control/controllers.py) at its defaults, in implementation `kind`."""
+    fmus = loop_fmus(kind)
+    return Subject(CONTROLLERS[model].label, S.fmu_dir_default(kind) / f"{model}.fmu", **fmus)
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+# ------------------------------------------------------------------------------------------- the loop in code
+
+REQUIRED_INPUTS = (
+    "roll",
+    "pitch",
+    "yaw",
+    "p",
+    "q",
+    "r",
+    *(f"{a}_ref{s}" for s in ("", "_dot", "_ddot") for a in AXES),
+)
+
+
+def loop(
+    subject: Subject,
+    config: Config,
+    *,
+    plant: dict[str, float] | None = None,
+    sensor: dict[str, float] | None = None,
+    actuator: dict[str, float] | None = None,
+    name: str = "battery",
+) -> Scenario:
+    """The paper scenario around the subject (Gauss-Seidel), with a SensorModel / ActuatorModel of these parameters
+    when given; validated like a scenario file (cosim.scenario.parse)."""
+    comps: dict[str, Any] = {
+        "plant": {"fmu": str(subject.plant), "role": "plant", "parameters": dict(plant or {})},
+        "reference": {"fmu": str(subject.reference), "role": "reference"},
+        "controller": {"fmu": str(subject.controller), "role": "controller", "parameters": dict(subject.parameters)},
+    }
+    if sensor is not None:
+        comps["sensor"] = {"fmu": str(subject.sensor), "role": "sensor", "parameters": dict(sensor)}
+    if actuator is not None:
+        comps["actuator"] = {"fmu": str(subject.actuator), "role": "actuator", "parameters": dict(actuator)}
+    inputs = {n for n, v in S._variables(subject.controller).items() if v.causality == "input"}
+    fed = set(REQUIRED_INPUTS) | ({f"tau_applied_{a}" for a in "xyz"} if actuator is not None else set())
+    data = {
+        "scenario": {
+            "name": name,
+            "stop": config.stop,
+            "step": config.step,
+            "algorithm": "gauss-seidel",
+            "unconnected": sorted(f"controller.{n}" for n in inputs - fed),
+        },
+        "components": comps,
+    }
+    return S.parse(data, f"<robustness battery: {subject.label}>")
+
+
+def inertias(subject: Subject, scales: dict[str, float]) -> dict[str, float]:
+    """The plant's J_a0, J_a1 times the scale of axis a (scales keyed "x", "y", "z")."""
+    variables = S._variables(subject.plant)
+    return {j: scales[j[2]] * float(variables[j].start) for j in INERTIAS}
+
+
+# ------------------------------------------------------------------------------------------------- reading a run
+
+
+def steady_rmse(res: dict[str, Any]) -> float | None:
+    """The worst-axis steady RMSE [deg] of a run's result, None if it did not complete."""
+    windows = _steady(res)
+    if windows is None:
+        return None
+    return max(w[a]["rmse_deg"] for w in windows for a in AXES)
+
+
+def _steady(res: dict[str, Any]) -> list[dict[str, Any]] | None:
+    if res.get("status") != "ok" or not res.get("metrics"):
+        return None
+    tracking = res["metrics"].get("tracking", {})
+    windows = [tracking[w] for w in STEADY_WINDOWS if w in tracking]
+    return windows or None
+
+
+def diverged(res: dict[str, Any]) -> bool:
+    windows = _steady(res)
+    return windows is not None and any(w[a]["max_abs_deg"] > DIVERGED_DEG for w in windows for a in AXES)
+
+
+def chatter(res: dict[str, Any]) -> float | None:
+    """The torque chatter [N.m]: the largest over the steady windows and axes of the RMS torque increment."""
+    if _steady(res) is None:
+        return None
+    effort = res["metrics"]["effort"]
+    return max(effort[w]["total"]["dtau_rms"] for w in STEADY_WINDOWS if w in effort)
+
+
+def tracks(res: dict[str, Any], nominal: float) -> bool:
+    """The criterion of every margin (module docstring)."""
+    e = steady_rmse(res)
+    return e is not None and not diverged(res) and e <= FACTOR * nominal
+
+
+def outcome(res: dict[str, Any]) -> dict[str, Any]:
+    """What the report keeps of one run."""
+    return {
+        "status": res.get("status"),
+        "error": res.get("error"),
+        "fail_time_s": res.get("fail_time_s"),
+        "steady_rmse_deg": steady_rmse(res),
+        "diverged": diverged(res),
+        "chatter_Nm": chatter(res),
+    }
+
+
+# -------------------------------------------------------------------------------------------------- the figures
+
+Probe = Generator[list[Scenario], list[dict[str, Any]], dict[str, Any]]
+
+
+def bisect(grid: list[float], make: Callable[[float], Scenario], nominal: float, *, unit: str) -> Probe:
+    """The last grid index that tracks, grid[0] being the nominal loop (which tracks by definition): the last point
+    is tried first (margin beyond the grid), then the bracket halves. Returns the margin, the first failing point
+    and every probe."""
+    probes: list[dict[str, Any]] = []
+
+    def probe(i: int) -> Generator[list[Scenario], list[dict[str, Any]], bool]:
+        (res,) = yield [make(grid[i])]
+        ok = tracks(res, nominal)
+        probes.append({"value": grid[i], "tracks": ok, **outcome(res)})
+        return ok
+
+    lo, hi = 0, len(grid) - 1
+    if (yield from probe(hi)):
+        return {"value": grid[hi], "first_failing": None, "beyond_grid": True, "grid": _grid_text(grid, unit), "probes": probes}
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if (yield from probe(mid)):
+            lo = mid
+        else:
+            hi = mid
+    return {"value": grid[lo], "first_failing": grid[hi], "beyond_grid": False, "grid": _grid_text(grid, unit), "probes": probes}
+
+
+def _grid_text(grid: list[float], unit: str) -> str:
+    return f"{len(grid)} points, {grid[0]:g} to {grid[-1]:g} {unit}"
+
+
+def geometric(top: float, bottom: float, per_octave: int) -> list[float]:
+    """top, top 2^(-1/n), ... down to bottom (inclusive, as far as the steps reach)."""
+    n = round(math.log2(top / bottom) * per_octave)
+    return [top * 2.0 ** (-i / per_octave) for i in range(n + 1)]
+
+
+def delay_margin(subject: Subject, config: Config, nominal: float) -> Probe:
+    grid = [float(n) for n in range(config.max_delay + 1)]
+    out = yield from bisect(
+        grid, lambda n: loop(subject, config, actuator={"delay": int(n)}, name="delay"), nominal, unit="samples"
+    )
+    out["samples"] = int(out["value"])
+    out["ms"] = out["samples"] * config.step * 1000.0
+    return out
+
+
+def gain_margin(subject: Subject, config: Config, nominal: float) -> Probe:
+    def make(s: float) -> Scenario:
+        return loop(subject, config, plant=inertias(subject, {a: s for a in "xyz"}), name="gain")
+
+    up = yield from bisect(geometric(1.0, 1.0 / config.max_scale, config.octave_steps)[::-1], make, nominal, unit="x J")
+    down = yield from bisect(geometric(1.0, 1.0 / config.max_scale, config.octave_steps), make, nominal, unit="x J")
+    return {"scale_max": up["value"], "scale_min": down["value"], "up": up, "down": down}
+
+
+def torque_limit(subject: Subject, config: Config, nominal: float) -> Probe:
+    grid = [math.inf, *geometric(TORQUE_TOP, config.min_torque, config.octave_steps)]
+
+    def make(limit: float) -> Scenario:
+        return loop(subject, config, actuator={f"tau_max_{a}": limit for a in "xyz"}, name="torque")
+
+    out = yield from bisect(grid, make, nominal, unit="N.m")
+    out["grid"] = f"no limit, then {_grid_text(grid[1:], 'N.m')}"
+    out["tau_max_Nm"] = None if math.isinf(out["value"]) else out["value"]
+    return out
+
+
+def noise(subject: Subject, config: Config) -> Probe:
+    scs = [
+        loop(
+            subject,
+            config,
+            sensor={**{f"noise_{c}": sa for c in AXES}, **{f"noise_{c}": sr for c in "pqr"}, "seed": NOISE_SEED},
+            name=f"noise_{lvl}",
+        )
+        for lvl, sa, sr in NOISE_LEVELS
+    ]
+    results = yield scs
+    return {
+        "levels": [
+            {"level": lvl, "angle_std_rad": sa, "rate_std_rad_s": sr, **outcome(res)}
+            for (lvl, sa, sr), res in zip(NOISE_LEVELS, results, strict=True)
+        ]
+    }
+
+
+def monte_carlo(subject: Subject, config: Config, nominal: float) -> Probe:
+    scs = []
+    for i in range(config.draws):
+        d = {k: draw(MC_SEED, k, i, dist) for k, dist in MC_RANDOM.items()}
+        plant = inertias(subject, {a: d[f"inertia_scale_{a}"] for a in "xyz"})
+        plant |= {"dist_amp": d["plant.dist_amp"], "dist_freq": d["plant.dist_freq"]}
+        scs.append(loop(subject, config, plant=plant, name=f"draw_{i}"))
+    results = yield scs
+    errs = [steady_rmse(r) for r in results]
+    done = [e for e in errs if e is not None]
+    return {
+        "draws": config.draws,
+        "completed": len(done),
+        "tracked": sum(tracks(r, nominal) for r in results),
+        "diverged": sum(diverged(r) for r in results),
+        "worst_rmse_deg": max(done) if len(done) == len(errs) and done else None,
+        "median_rmse_deg": statistics.median(done) if done else None,
+        "failures": [
+            {"draw": i, "status": r.get("status"), "error": r.get("error")}
+            for i, r in enumerate(results)
+            if r.get("status") != "ok"
+        ],
+    }
+
+
+def transient(res: dict[str, Any]) -> dict[str, Any]:
+    """Peak |tau| over 0-2 s and the time every axis has entered the 1 deg band for good (nominal run)."""
+    m = res.get("metrics") or {}
+    peak = m.get("effort", {}).get("0-2", {}).get("total", {}).get("peak")
+    entries = [m.get("tracking", {}).get("all", {}).get(a, {}).get("band_entry_s") for a in AXES]
+    return {"peak_torque_Nm": peak, "band_entry_s": None if None in entries or not entries else max(entries)}
+
+
+# ------------------------------------------------------------------------------------------------- the battery
+
+
+def battery(subject: Subject, config: Config) -> Generator[list[Scenario], list[dict[str, Any]], dict[str, Any]]:
+    """The whole battery of one subject as a coroutine: it yields batches of scenarios, receives their results and
+    returns the figures. The nominal run comes first; a subject whose nominal run fails gets no other run."""
+    (res,) = yield [loop(subject, config, name="nominal")]
+    out: dict[str, Any] = {"label": subject.label, "fmu": str(subject.controller), "nominal": outcome(res)}
+    out["transient"] = transient(res)
+    nominal = steady_rmse(res)
+    if nominal is None or diverged(res):
+        out["complete"] = False
+        return out
+    parts: dict[str, Probe] = {
+        "monte_carlo": monte_carlo(subject, config, nominal),
+        "delay_margin": delay_margin(subject, config, nominal),
+        "gain_margin": gain_margin(subject, config, nominal),
+        "torque_limit": torque_limit(subject, config, nominal),
+        "noise": noise(subject, config),
+    }
+    out |= yield from lockstep(parts)
+    out["complete"] = True
+    return out
+
+
+def lockstep(coroutines: dict[str, Probe]) -> Generator[list[Scenario], list[dict[str, Any]], dict[str, Any]]:
+    """Advance several coroutines together: each round runs the batches every unfinished one asks for as one batch."""
+    done: dict[str, Any] = {}
+    pending: dict[str, list[Scenario]] = {}
+    for name, co in coroutines.items():
+        try:
+            pending[name] = next(co)
+        except StopIteration as stop:
+            done[name] = stop.value
+    while pending:
+        asked = pending
+        results = yield [sc for batch in asked.values() for sc in batch]
+        pending, at = {}, 0
+        for name, batch in asked.items():
+            part, at = results[at : at + len(batch)], at + len(batch)
+            try:
+                pending[name] = coroutines[name].send(part)
+            except StopIteration as stop:
+                done[name] = stop.value
+    return {n: done[n] for n in coroutines}
+
+
+def run_batteries(subjects: list[Subject], config: Config, batches: Batches) -> list[dict[str, Any]]:
+    """The battery of every subject, all advanced in lockstep on `batches`, in the order given."""
+    results = drive(lockstep({str(i): battery(s, config) for i, s in enumerate(subjects)}), batches)
+    return [results[str(i)] for i in range(len(subjects))]
+
+
+def drive(co: Generator[list[Scenario], list[dict[str, Any]], Any], batches: Batches) -> Any:
+    """Run a coroutine of batches to its end on `batches`; its return value."""
+    try:
+        batch = next(co)
+        while True:
+            batch = co.send(batches.run(batch))
+    except StopIteration as stop:
+        return stop.value
