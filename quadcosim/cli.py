@@ -20,6 +20,7 @@ COMMANDS = {
     "export-ssp": "quadcosim.commands.export_ssp",
     "reproduce": "quadcosim.commands.reproduce",
     "bench": "quadcosim.commands.bench",
+    "compare": "quadcosim.commands.compare",
 }
 
 

@@ -85,6 +85,11 @@ class FmuError(UsageError):
     the message names the file and what is wrong (exit status 2)."""
 
 
+class InterfaceError(UsageError):
+    """A controller FMU that lacks part of the controllers' interface: the message lists what is missing or wrong and
+    what is expected (exit status 2)."""
+
+
 class FolderBusy(UsageError):
     """Another live process holds the lock of this result folder (exit status 2); the message names both."""
 

@@ -62,6 +62,24 @@ def test_bisection_reports_the_last_tracking_point_and_the_first_failing_one(bou
     assert len(out["probes"]) <= 1 + math.ceil(math.log2(16))
 
 
+def test_the_gain_margin_probes_heavier_plants_up_and_lighter_ones_down():
+    """With a loop that tracks for inertia scales in [0.5, 2] only (told by the plant's J_x0 in each scenario), the
+    gain margin is 2x up and 0.5x down, every upward probe is heavier than the plant and every downward one lighter,
+    and all six inertias carry the same scale."""
+    sub = R.builtin("USDEController", "python")
+    config = R.Config(octave_steps=1, max_scale=8.0)
+
+    def scale(sc) -> float:
+        p = sc.components["plant"].parameters
+        assert p["J_y1"] / 0.8 == pytest.approx(p["J_x0"] / 0.16)
+        return p["J_x0"] / 0.16
+
+    out, _ = answer(R.gain_margin(sub, config, 1.0), lambda sc: 1.0 if 0.5 <= scale(sc) * (1 + 1e-12) <= 2.0 + 1e-9 else 50.0)
+    assert out["scale_max"] == pytest.approx(2.0) and out["scale_min"] == pytest.approx(0.5)
+    assert all(p["value"] > 1 for p in out["up"]["probes"]) and all(p["value"] < 1 for p in out["down"]["probes"])
+    assert out["up"]["first_failing"] == pytest.approx(4.0) and out["down"]["first_failing"] == pytest.approx(0.25)
+
+
 def test_a_run_that_stops_or_diverges_does_not_track():
     """A stopped run, and a completed run whose attitude error passes DIVERGED_DEG, fail the criterion even when their
     RMSE is small."""

@@ -51,7 +51,7 @@ MANIFEST = "manifest.json"
 # ("study"), a sweep's folder ("sweep"), or a folder being written ("stage", with the writer's pid).
 MARKER = "quadcosim"
 FOLDER_FORMAT = 1
-KINDS = ("run", "study", "sweep", "stage")
+KINDS = ("run", "study", "sweep", "stage", "compare", "cache")
 _MAX_LISTED = 12  # foreign entries named in a refusal (the walk stops after a few more)
 
 
@@ -173,6 +173,8 @@ _WHAT = {
     "run": "a run replaces its folder as a whole and would delete them",
     "study": "the study writes and replaces its runs, figures and report there",
     "sweep": "the sweep writes its record and summary there",
+    "compare": "compare writes and replaces its results, figures and report there",
+    "cache": "compare keeps the built-in controllers' results there",
 }
 
 

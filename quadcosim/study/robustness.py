@@ -285,8 +285,9 @@ def gain_margin(subject: Subject, config: Config, nominal: float) -> Probe:
     def make(s: float) -> Scenario:
         return loop(subject, config, plant=inertias(subject, {a: s for a in "xyz"}), name="gain")
 
-    up = yield from bisect(geometric(1.0, 1.0 / config.max_scale, config.octave_steps)[::-1], make, nominal, unit="x J")
-    down = yield from bisect(geometric(1.0, 1.0 / config.max_scale, config.octave_steps), make, nominal, unit="x J")
+    down_grid = geometric(1.0, 1.0 / config.max_scale, config.octave_steps)  # 1, 2^(-1/n), ... 1/max_scale
+    up = yield from bisect([1.0 / s for s in down_grid], make, nominal, unit="x J")
+    down = yield from bisect(down_grid, make, nominal, unit="x J")
     return {"scale_max": up["value"], "scale_min": down["value"], "up": up, "down": down}
 
 
