@@ -14,7 +14,7 @@ from typing import Any
 
 from ..cosim.scenario import Scenario
 from .plan import run_id
-from .run import _connect, _resolved, run_task
+from .run import _connect, _resolved, native_only, run_task
 
 
 class Batches:
@@ -27,6 +27,7 @@ class Batches:
         self.client: Any = None
         self.cluster: Any = None
         self.runs = 0
+        self.walls: list[tuple[float, bool]] = []  # (wall time of each run, whether it ran in process: native FMUs only)
 
     def __enter__(self) -> Batches:
         if self.workers != 0:
@@ -47,7 +48,7 @@ class Batches:
         self.runs += len(scenarios)
         specs = [(run_id(sc), _resolved(sc)) for sc in scenarios]
         if self.client is None:
-            return [run_task(i, sc, None, self.timeout) for i, sc in specs]
+            return self._timed(specs, [run_task(i, sc, None, self.timeout) for i, sc in specs])
         futures = [
             self.client.submit(run_task, i, sc, None, self.timeout, key=f"quadcosim-batch-{i}-{n}-{self.runs}")
             for n, (i, sc) in enumerate(specs)
@@ -58,4 +59,9 @@ class Batches:
                 out.append(fut.result())
             except Exception as exc:  # a worker lost, a cancellation: this run's result, never the battery's end
                 out.append({"status": "error", "error": f"{type(exc).__name__}: {exc}", "metrics": None})
-        return out
+        return self._timed(specs, out)
+
+    def _timed(self, specs: list[tuple[str, Scenario]], results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        for (_, sc), res in zip(specs, results, strict=True):
+            self.walls.append((float(res.get("wall_s") or 0.0), native_only(sc)))
+        return results
