@@ -8,9 +8,9 @@ import importlib
 import signal
 import sys
 import threading
+import warnings
 
-from . import __version__
-from .errors import RUN_ERRORS, USER_ERRORS, Interrupted, abbreviate
+from .errors import RUN_ERRORS, USER_ERRORS, FmuFallback, Interrupted, abbreviate
 
 # Subcommand name -> module that defines `add_parser(subparsers)`; each module's handler returns an exit code.
 COMMANDS = {
@@ -30,23 +30,48 @@ def _sigterm_as_interrupt() -> None:
         signal.signal(signal.SIGTERM, signal.default_int_handler)
 
 
+class _Version(argparse.Action):
+    """--version: the installed version, looked up only when asked for."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        import quadcosim
+
+        print(f"quadcosim {quadcosim.__version__}")
+        parser.exit()
+
+
 def _one_line(exc: BaseException) -> str:
     """The exception's text on one line, long values abbreviated (errors.abbreviate)."""
     lines = [ln for ln in str(exc).splitlines() if ln.strip()]
     return abbreviate(" ".join(ln.strip() for ln in lines)) if lines else type(exc).__name__
 
 
+def _notes_as_one_line(name: str) -> None:
+    """The FMU fallback note (native FMUs not built) as one line `quadcosim <command>: note: ...`, once."""
+    show = warnings.showwarning
+
+    def showwarning(message, category, filename, lineno, file=None, line=None) -> None:
+        if issubclass(category, FmuFallback):
+            print(f"{name}: note: {message}", file=sys.stderr, flush=True)
+        else:
+            show(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = showwarning
+    warnings.simplefilter("once", FmuFallback)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="quadcosim", description="Adaptive-USDE quadrotor attitude control: FMUs and co-simulation bench"
     )
-    ap.add_argument("--version", action="version", version=f"quadcosim {__version__}")
+    ap.add_argument("--version", action=_Version, nargs=0, help="print the version and exit")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in COMMANDS.values():
         importlib.import_module(module).add_parser(sub)
     args = ap.parse_args(argv)
     _sigterm_as_interrupt()
     name = f"quadcosim {args.command}"
+    _notes_as_one_line(name)
     try:
         return int(args.handler(args) or 0)
     except USER_ERRORS as exc:

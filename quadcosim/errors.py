@@ -90,6 +90,11 @@ class InterfaceError(UsageError):
     what is expected (exit status 2)."""
 
 
+class EngineError(Exception):
+    """The compiled engine cannot run here (no C compiler, a compiler that fails, a Python FMU): the message says
+    what to do instead (exit status 2)."""
+
+
 class FolderBusy(UsageError):
     """Another live process holds the lock of this result folder (exit status 2); the message names both."""
 
@@ -102,7 +107,18 @@ class Interrupted(Exception):
     """Ctrl-C, SIGINT or SIGTERM stopped a command; the message says what is left (exit status 130)."""
 
 
+class FmuFallback(UserWarning):
+    """The native FMUs (the default) are not built: the Python FMUs run instead; the message says why and what to do."""
+
+
 # What the command line reports as a user mistake (exit status 2) rather than a failed run.
-USER_ERRORS: tuple[type[Exception], ...] = (UsageError, ScenarioError, RecordError, SweepSetupError, InitializationError)
+USER_ERRORS: tuple[type[Exception], ...] = (
+    UsageError,
+    ScenarioError,
+    RecordError,
+    SweepSetupError,
+    InitializationError,
+    EngineError,
+)
 # What it reports as a failed run (exit status 1), in one line.
 RUN_ERRORS: tuple[type[Exception], ...] = (ResultWriteError, SimulationError, BuildError)

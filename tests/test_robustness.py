@@ -24,7 +24,8 @@ SHORT = R.Config(stop=3.0, draws=1, max_delay=8, octave_steps=1, max_scale=4.0, 
 def fake_result(rmse: float) -> dict:
     """A completed run whose every steady error is `rmse` deg."""
     axes = {a: {"rmse_deg": rmse, "max_abs_deg": rmse} for a in R.AXES}
-    return {"status": "ok", "metrics": {"tracking": {"2-40": axes}, "effort": {"2-40": {"total": {"dtau_rms": 0.0}}}}}
+    metrics = {"windows": {"2-40": [2.0, 40.0]}, "tracking": {"2-40": axes}, "effort": {"2-40": {"total": {"dtau_rms": 0.0}}}}
+    return {"status": "ok", "metrics": metrics}
 
 
 def answer(co, rmse_of):
@@ -100,6 +101,14 @@ def test_lockstep_runs_every_coroutine_s_next_probe_in_one_batch():
     assert rounds == max(alone[0][1], alone[1][1])
 
 
+def test_the_steady_windows_leave_out_the_switch_transient():
+    """Of an 80 s run's windows the steady ones are 2-40 and 42-80 s; of a 41 s run 2-40 s only (40-41 s is the
+    switch's transient)."""
+    full = {"windows": {"0-2": [0, 2], "2-40": [2, 40], "40-42": [40, 42], "42-80": [42, 80], "all": [0, 80]}}
+    assert R.steady_windows(full) == ["2-40", "42-80"]
+    assert R.steady_windows({"windows": {"0-2": [0, 2], "2-40": [2, 40], "40-41": [40, 41], "all": [0, 41]}}) == ["2-40"]
+
+
 def test_the_monte_carlo_draws_are_those_of_the_sweep_file():
     """The battery's distributions and seed are scenarios/sweeps/monte_carlo.toml's, so its draw i is the sweep's draw i."""
     sweep = sweep_parse.load(ROOT / "scenarios/sweeps/monte_carlo.toml", fmus="python")
@@ -127,14 +136,15 @@ def test_chatter_and_band_entry_equal_a_recomputation_from_the_time_series():
         tau = res.data[:, names.index(f"controller.tau_{v}")]
         w = (t >= 2.0) & (t <= 2.5)
         want = math.sqrt(np.mean(np.diff(tau[w]) ** 2))
-        assert m["effort"]["2-40"][f"tau_{v}"]["dtau_rms"] == pytest.approx(want, rel=1e-12)
+        assert m["effort"]["2-2.5"][f"tau_{v}"]["dtau_rms"] == pytest.approx(want, rel=1e-12)
         axis = R.AXES[i]
         e = res.data[:, names.index(f"plant.{axis}")] - res.data[:, names.index(f"reference.{axis}_ref")]
         out = np.nonzero(np.abs(e) >= math.radians(1.0))[0]
         want_entry = t[out[-1]] + 0.001 if out.size else t[0]  # yaw starts inside the band (0.005 rad)
         assert m["tracking"]["all"][axis]["band_entry_s"] == pytest.approx(want_entry, abs=1e-12)
         assert (out.size > 0) == (axis != "yaw")
-    assert m["effort"]["2-40"]["total"]["dtau_rms"] == max(m["effort"]["2-40"][f"tau_{v}"]["dtau_rms"] for v in "xyz")
+    assert m["effort"]["2-2.5"]["total"]["dtau_rms"] == max(m["effort"]["2-2.5"][f"tau_{v}"]["dtau_rms"] for v in "xyz")
+    assert R.steady_windows(m) == ["2-2.5"]
 
 
 def test_a_delay_margin_found_on_the_loop_tracks_and_one_more_sample_does_not():

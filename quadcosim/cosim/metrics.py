@@ -7,10 +7,10 @@ With e = Theta - Theta_d (plant attitude minus reference, both at t_k) and h the
     IAE     = sum |e_k| h,   ITAE = sum t_k |e_k| h                     (left Riemann sums)
     effort  = sum ||tau_k||^2 h  (exact for the held torque),  peak = max |tau|,
     TV      = sum |tau_{k+1} - tau_k| over consecutive samples inside the window (chattering)
-    dtau_rms = sqrt(mean((tau_{k+1} - tau_k)^2)) over the same increments: the torque chatter of
-              docs/benchmark.md (an RMS, so that it does not grow with the window's length)
-    band entry = the first sample time from which |e| stays below BAND_DEG (1 deg) to the window's end: the
-              window's start when |e| never leaves the band, None when it is outside at the window's end
+    dtau_rms = sqrt(mean((tau_{k+1} - tau_k)^2)) over the same increments: the torque chatter of docs/benchmark.md
+               (an RMS, so that it does not grow with the window's length); `total` is the largest axis
+    band_entry_s = the first sample time from which |e| stays below BAND_DEG (1 deg) to the window's end: the
+               window's first sample when |e| never leaves the band, None when it is outside at the window's end
     estimation: RMSE of theta_hat - theta_true and of G1_hat - (its truth)
 
 The truth of G1_hat is the controller's registry entry's (fmu_src/control/controllers.py, `lumped_truth`): G1_true
@@ -44,8 +44,15 @@ BAND_DEG = 1.0  # the tracking band whose entry time the transient figures repor
 VEC = ("x", "y", "z")
 
 
+def window_label(a: float, b: float) -> str:
+    """The name of the window [a, b) s: "2-40", "2-10.5"."""
+    return f"{a:g}-{b:g}"
+
+
 def windows_for(start: float, stop: float) -> dict[str, tuple[float, float]]:
-    """The paper's windows clipped to the run; windows outside it are left out."""
+    """The paper's windows within the run, each named by the span it covers: a window the run cuts short is
+    named by the part it keeps ("2-10" for the 2-40 s window of a 10 s run); windows outside the run are left
+    out. "all" is the whole run."""
     out = {}
     for name, (a, b) in WINDOWS.items():
         if name == "all":
@@ -53,8 +60,48 @@ def windows_for(start: float, stop: float) -> dict[str, tuple[float, float]]:
             continue
         a2, b2 = max(a, start), min(b, stop)
         if b2 > a2:
-            out[name] = (a2, b2)
+            out[name if (a2, b2) == (a, b) else window_label(a2, b2)] = (a2, b2)
     return out
+
+
+def steady_windows(windows: dict[str, tuple[float, float]]) -> list[str]:
+    """The windows after the initial transient (those starting at 2 s or later), in time order."""
+    return [n for n, (a, _) in windows.items() if n != "all" and a >= WINDOWS["2-40"][0]]
+
+
+# What each metric of metrics.json is, and its unit, by its last path part (docs/design.md section 5).
+METRIC_NAMES: dict[str, tuple[str, str]] = {
+    "sigma_e_rad": ("sigma_e of eq. (41)", "rad"),
+    "sigma_e_deg": ("sigma_e of eq. (41)", "deg"),
+    "rmse_rad": ("RMSE", "rad"),
+    "rmse_deg": ("RMSE", "deg"),
+    "iae": ("IAE", "rad s"),
+    "itae": ("ITAE", "rad s^2"),
+    "max_abs_deg": ("largest |e|", "deg"),
+    "effort": ("control effort, integral of tau^2", "N^2 m^2 s"),
+    "peak": ("peak |tau|", "N.m"),
+    "tv": ("total variation of tau", "N.m"),
+    "dtau_rms": ("RMS of the torque increment", "N.m"),
+    "band_entry_s": ("entry into the 1 deg band for good", "s"),
+    "theta_rmse": ("RMSE of theta_hat", "1"),
+    "G1_rmse": ("RMSE of G1_hat", "rad/s^2"),
+    "theta_hat_end": ("theta_hat at the end", "1"),
+    "theta_true_end": ("theta_true at the end", "1"),
+}
+
+
+def metric_label(path: str) -> str:
+    """A metric path of metrics.json as words and its unit: "tracking.2-40.roll.rmse_deg" -> "RMSE, roll, 2-40 s [deg]"."""
+    parts = path.split(".")
+    if len(parts) != 4:
+        return path
+    _, window, middle, leaf = parts
+    where = f"{window} s" if window != "all" else "whole run"
+    if leaf in METRIC_NAMES:  # tracking and effort: the quantity is the leaf
+        name, unit = METRIC_NAMES[leaf]
+        return f"{name}, {middle.replace('_', ' ') if middle != 'total' else 'all axes'}, {where} [{unit}]"
+    name, unit = METRIC_NAMES.get(middle, (middle, ""))
+    return f"{name}, {leaf}, {where}" + (f" [{unit}]" if unit else "")
 
 
 @dataclass
@@ -131,8 +178,8 @@ class _Win:
         self.dtau_sq = np.zeros(3)
         self.n_dtau = 0
         self.last_out = np.full(3, -np.inf)  # time of the last sample with |e| >= BAND_DEG (-inf: none yet)
-        self.t_first = np.nan
-        self.t_last = np.nan
+        self.t_first = math.nan
+        self.t_last = math.nan
         self.last_tau: np.ndarray | None = None
         self.th_sq = np.zeros(3)
         self.g1_sq = np.zeros(3)
@@ -155,49 +202,88 @@ class MetricsAccumulator:
         sm, h = self.sm, self.h
         e = data[:, sm.angle] - data[:, sm.ref]
         ae = np.abs(e)
-        band = math.radians(BAND_DEG)
         tau = data[:, sm.tau]
         th_err = (data[:, sm.theta_hat] - data[:, sm.theta_true]) if (sm.theta_hat and sm.theta_true) else None
         truth = lumped_truth(data, sm, self.model)
         g_err = (data[:, sm.g1_hat] - truth) if (truth is not None and sm.g1_hat) else None
         for name, (a, b) in self.windows.items():
-            last = b >= self.stop
-            mask = (t >= a) & ((t <= b) if last else (t < b))
-            if not mask.any():
+            # The chunk's rows in [a, b) (the last window: [a, b]) are one slice, t being increasing.
+            i = int(np.searchsorted(t, a, "left"))
+            j = int(np.searchsorted(t, b, "right" if b >= self.stop else "left"))
+            if j <= i:
                 continue
             w = self.w[name]
-            aew, ew, tw, tauw = ae[mask], e[mask], t[mask], tau[mask]
-            if np.isnan(w.shift[0]):
-                w.shift = aew[0].copy()
-            d = aew - w.shift
-            w.n += len(tw)
-            w.s1 += d.sum(axis=0)
-            w.s2 += (d * d).sum(axis=0)
-            w.sq += (ew * ew).sum(axis=0)
-            w.iae += aew.sum(axis=0) * h
-            w.itae += (tw[:, None] * aew).sum(axis=0) * h
-            w.emax = np.maximum(w.emax, aew.max(axis=0))
-            w.effort += (tauw * tauw).sum(axis=0) * h
-            w.peak = np.maximum(w.peak, np.abs(tauw).max(axis=0))
-            seq = tauw if w.last_tau is None else np.vstack([w.last_tau[None, :], tauw])
-            dtau = np.diff(seq, axis=0)
-            w.tv += np.abs(dtau).sum(axis=0)
-            w.dtau_sq += (dtau * dtau).sum(axis=0)
-            w.n_dtau += len(dtau)
-            outside = aew >= band
-            if outside.any():
-                last = len(tw) - 1 - np.argmax(outside[::-1], axis=0)  # per axis, the last row outside the band
-                w.last_out = np.where(outside.any(axis=0), tw[last], w.last_out)
-            if np.isnan(w.t_first):
-                w.t_first = float(tw[0])
-            w.t_last = float(tw[-1])
-            w.last_tau = tauw[-1].copy()
+            self._window(w, t[i:j], e[i:j], ae[i:j], tau[i:j], th_err, g_err, i, j, h)
             if th_err is not None:
-                w.th_sq += (th_err[mask] ** 2).sum(axis=0)
-                w.last_theta_hat = data[mask][-1, sm.theta_hat].copy()
-                w.last_theta_true = data[mask][-1, sm.theta_true].copy()
-            if g_err is not None:
-                w.g1_sq += (g_err[mask] ** 2).sum(axis=0)
+                w.last_theta_hat = data[j - 1, sm.theta_hat]
+                w.last_theta_true = data[j - 1, sm.theta_true]
+
+    @staticmethod
+    def _window(
+        w: _Win,
+        tw: np.ndarray,
+        ew: np.ndarray,
+        aew: np.ndarray,
+        tauw: np.ndarray,
+        th_err: np.ndarray | None,
+        g_err: np.ndarray | None,
+        i: int,
+        j: int,
+        h: float,
+    ) -> None:
+        """Add rows i .. j - 1 of a chunk to window `w`. Every sum adds its terms one after the other, as numpy's
+        sum down the rows of a row-major array does (the first implementation's order, so the metrics keep their
+        bits): the terms are laid out one quantity per row of `block` and accumulated along the rows."""
+        m = j - i
+        k = 24 + (3 if th_err is not None else 0) + (3 if g_err is not None else 0)
+        block = np.empty((k, m))
+        if np.isnan(w.shift[0]):
+            w.shift = aew[0].copy()
+        d = np.subtract(aew.T, w.shift[:, None], out=block[0:3])
+        np.multiply(d, d, out=block[3:6])
+        np.multiply(ew.T, ew.T, out=block[6:9])
+        block[9:12] = aew.T
+        np.multiply(tw[None, :], aew.T, out=block[12:15])
+        np.multiply(tauw.T, tauw.T, out=block[15:18])
+        # Torque increments: the first against the last torque of the chunk before (none: 0.0, which adds exactly).
+        if w.last_tau is None:
+            block[18:21, 0] = 0.0
+        else:
+            np.subtract(tauw[0], w.last_tau, out=block[18:21, 0])
+        np.subtract(tauw[1:].T, tauw[:-1].T, out=block[18:21, 1:])
+        np.multiply(block[18:21], block[18:21], out=block[21:24])
+        np.abs(block[18:21], out=block[18:21])
+        at = 24
+        if th_err is not None:
+            np.square(th_err[i:j].T, out=block[at : at + 3])
+            at += 3
+        if g_err is not None:
+            np.square(g_err[i:j].T, out=block[at : at + 3])
+        sums = np.add.accumulate(block, axis=1, out=block)[:, -1]  # sequential: ((x0 + x1) + x2) + ...
+        w.n += m
+        w.s1 += sums[0:3]
+        w.s2 += sums[3:6]
+        w.sq += sums[6:9]
+        w.iae += sums[9:12] * h
+        w.itae += sums[12:15] * h
+        w.emax = np.maximum(w.emax, aew.max(axis=0))
+        w.effort += sums[15:18] * h
+        w.peak = np.maximum(w.peak, np.abs(tauw).max(axis=0))
+        w.tv += sums[18:21]
+        w.dtau_sq += sums[21:24]
+        w.n_dtau += m if w.last_tau is not None else m - 1
+        w.last_tau = tauw[-1].copy()
+        outside = aew >= math.radians(BAND_DEG)
+        if outside.any():
+            last = m - 1 - np.argmax(outside[::-1], axis=0)  # per axis, the last row outside the band
+            w.last_out = np.where(outside.any(axis=0), tw[last], w.last_out)
+        if math.isnan(w.t_first):
+            w.t_first = float(tw[0])
+        w.t_last = float(tw[-1])
+        if th_err is not None:
+            w.th_sq += sums[24:27]
+        if g_err is not None:
+            w.g1_sq += sums[k - 3 : k]
 
     def result(self) -> dict:
         out: dict = {"windows": {k: list(v) for k, v in self.windows.items()}, "tracking": {}, "effort": {}, "estimation": {}}
@@ -222,13 +308,14 @@ class MetricsAccumulator:
                 }
                 for i, ax in enumerate(AXES)
             }
+            dtau_rms = np.sqrt(w.dtau_sq / w.n_dtau) if w.n_dtau else np.zeros(3)
             out["effort"][name] = {
                 **{
                     f"tau_{v}": {
                         "effort": float(w.effort[i]),
                         "peak": float(w.peak[i]),
                         "tv": float(w.tv[i]),
-                        "dtau_rms": float(math.sqrt(w.dtau_sq[i] / w.n_dtau)) if w.n_dtau else 0.0,
+                        "dtau_rms": float(dtau_rms[i]),
                     }
                     for i, v in enumerate(VEC)
                 },
@@ -236,7 +323,7 @@ class MetricsAccumulator:
                     "effort": float(w.effort.sum()),
                     "peak": float(w.peak.max()),
                     "tv": float(w.tv.sum()),
-                    "dtau_rms": float(math.sqrt(w.dtau_sq.max() / w.n_dtau)) if w.n_dtau else 0.0,
+                    "dtau_rms": float(dtau_rms.max()),
                 },
             }
             est = {}
@@ -253,7 +340,7 @@ class MetricsAccumulator:
 
 
 def _band_entry(w: _Win, i: int, h: float) -> float | None:
-    """When axis i entered the band for good (module docstring): None if its last sample is outside."""
+    """When axis i entered the 1 deg band for good (module docstring): None if its last sample is outside."""
     if w.last_out[i] == -np.inf:
         return w.t_first
     if w.last_out[i] >= w.t_last:

@@ -31,6 +31,7 @@ from fmu_src.control.controllers import CONTROLLERS
 from ..errors import BuildError
 from .archive import write_fmu
 from .catalog import CORE_MODULES, FMU_DIR, MODELS, ROOT, SLAVE_SCRIPTS
+from .docnotes import design_section, equation_section, paper_paragraph
 
 # Core sources every FMU bundles besides its own slave script (plain Python, standard library only at run
 # time): the FMI runtime, the shared controller slave, every module of fmu_src/control, the plant and
@@ -250,12 +251,14 @@ def _core_modules(slave, model: str) -> list[str]:
 
 
 def documentation(slave, model: str, identity: str, root: Path = ROOT) -> bytes:
-    """documentation/index.html: equations (core docstrings), interface and parameter tables."""
+    """documentation/index.html, readable with the FMU alone: equations (core docstrings, each with the file in the
+    FMU's resources/ that implements it), the design decisions they cite (inline), interface and parameter tables."""
     sections = []
     for modname in _core_modules(slave, model):
         source = (root / (modname.replace(".", "/") + ".py")).read_text(encoding="utf-8")
-        doc = ast.get_docstring(ast.parse(source)) or ""
-        sections.append(f"<h3><code>{html.escape(modname)}</code></h3><pre>{html.escape(doc.strip())}</pre>")
+        where = f"resources/qc_{identity}/{modname.replace('.', '/')}.py"
+        sections.append(equation_section(ast.get_docstring(ast.parse(source)) or "", where))
+    design = design_section(root)
     rows = []
     for v in slave.vars.values():
         m = slave.fmi_meta[v.name]
@@ -286,6 +289,7 @@ def documentation(slave, model: str, identity: str, root: Path = ROOT) -> bytes:
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:2px 6px;font-size:90%}}pre{{background:#f6f6f6;padding:1em}}</style></head>
 <body><h1>{model}</h1><p>{html.escape(type(slave).description)}</p>
+{paper_paragraph()}
 <p>FMI 2.0 Co-Simulation, built with pythonfmu {pythonfmu.__version__}; build identity <code>{identity}</code>.
 The FMU runs Python code: the importing process needs a CPython 3 interpreter (on Linux a tool that is not
 itself Python must load <code>libpython3.x.so</code> with global symbols before loading the FMU).
@@ -295,6 +299,7 @@ input.</p>
 <h2>Equations</h2>{"".join(sections)}
 <h2>Variables</h2><table><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th><th>start</th>
 <th>range</th><th>direct dependencies</th><th>description</th></tr>{"".join(rows)}</table>
+{design}
 </body></html>
 """
     return page.encode()

@@ -37,6 +37,7 @@ from typing import Any
 
 from fmu_src.control.controllers import CONTROLLERS
 
+from ..cosim import metrics as M
 from ..cosim import scenario as S
 from ..cosim.scenario import Scenario
 from ..fmus.catalog import ACTUATOR, PLANT, REFERENCE, SENSOR
@@ -44,7 +45,6 @@ from ..sweeps.batch import Batches
 from ..sweeps.plan import Distribution, draw
 
 VERSION = 1  # of the battery's definitions: part of every cache key
-STEADY_WINDOWS = ("2-40", "42-80")
 AXES = ("roll", "pitch", "yaw")
 FACTOR = 10.0  # a run tracks when its steady RMSE is at most FACTOR x the nominal one
 DIVERGED_DEG = 11.46  # attitude error bound of the steady windows (the reference's amplitude, 0.2 rad)
@@ -110,7 +110,7 @@ def loop_fmus(kind: str) -> dict[str, Path]:
     out = {}
     for role, model in (("plant", PLANT), ("reference", REFERENCE), ("sensor", SENSOR), ("actuator", ACTUATOR)):
         path = S.fmu_dir_default(kind) / f"{model}.fmu"
-        out[role] = path if path.is_file() else S.fmu_dir_default() / f"{model}.fmu"
+        out[role] = path if path.is_file() else S.fmu_dir_default("python") / f"{model}.fmu"
     return out
 
 
@@ -190,28 +190,36 @@ def steady_rmse(res: dict[str, Any]) -> float | None:
     windows = _steady(res)
     if windows is None:
         return None
-    return max(w[a]["rmse_deg"] for w in windows for a in AXES)
+    return max(res["metrics"]["tracking"][w][a]["rmse_deg"] for w in windows for a in AXES)
 
 
-def _steady(res: dict[str, Any]) -> list[dict[str, Any]] | None:
+def steady_windows(metrics: dict[str, Any]) -> list[str]:
+    """The names of the run's steady windows: those from 2 s on, except the one the inertia switch opens (40-42 s),
+    by the names the metrics give them (a 3 s run has "2-3")."""
+    switch = M.WINDOWS["40-42"][0]
+    return [n for n in M.steady_windows(metrics.get("windows", {})) if metrics["windows"][n][0] != switch]
+
+
+def _steady(res: dict[str, Any]) -> list[str] | None:
     if res.get("status") != "ok" or not res.get("metrics"):
         return None
-    tracking = res["metrics"].get("tracking", {})
-    windows = [tracking[w] for w in STEADY_WINDOWS if w in tracking]
-    return windows or None
+    names = [n for n in steady_windows(res["metrics"]) if n in res["metrics"].get("tracking", {})]
+    return names or None
 
 
 def diverged(res: dict[str, Any]) -> bool:
     windows = _steady(res)
-    return windows is not None and any(w[a]["max_abs_deg"] > DIVERGED_DEG for w in windows for a in AXES)
+    return windows is not None and any(
+        res["metrics"]["tracking"][w][a]["max_abs_deg"] > DIVERGED_DEG for w in windows for a in AXES
+    )
 
 
 def chatter(res: dict[str, Any]) -> float | None:
     """The torque chatter [N.m]: the largest over the steady windows and axes of the RMS torque increment."""
-    if _steady(res) is None:
+    windows = _steady(res)
+    if windows is None:
         return None
-    effort = res["metrics"]["effort"]
-    return max(effort[w]["total"]["dtau_rms"] for w in STEADY_WINDOWS if w in effort)
+    return max(res["metrics"]["effort"][w]["total"]["dtau_rms"] for w in windows)
 
 
 def tracks(res: dict[str, Any], nominal: float) -> bool:

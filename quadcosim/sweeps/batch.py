@@ -12,9 +12,9 @@ from __future__ import annotations
 import contextlib
 from typing import Any
 
-from ..cosim.scenario import Scenario
+from ..cosim.scenario import Scenario, native_only
 from .plan import run_id
-from .run import _connect, _resolved, native_only, run_task
+from .run import _connect, _resolved, run_task
 
 
 class Batches:
