@@ -21,6 +21,7 @@ COMMANDS = {
     "reproduce": "quadcosim.commands.reproduce",
     "bench": "quadcosim.commands.bench",
     "compare": "quadcosim.commands.compare",
+    "robustness": "quadcosim.commands.robustness",
 }
 
 

@@ -13,7 +13,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("compare", help="a controller FMU through the robustness battery beside the built-in controllers")
     p.add_argument("fmu", type=Path, help="the controller FMU (FMI 2.0 or 3.0 Co-Simulation, the controllers' interface)")
     p.add_argument("--quick", action="store_true", help="the reduced battery: 3 s runs, 2 draws, coarse grids (a first look)")
-    p.add_argument("--out", type=Path, help="results folder (default: results/compare_<model>)")
+    p.add_argument("-o", "--out", type=Path, help="results folder (default: results/compare_<model>)")
     p.add_argument(
         "--fmus",
         default="native-fmi2",
