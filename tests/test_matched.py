@@ -50,3 +50,25 @@ def test_the_pareto_front_keeps_the_undominated_points():
     """(delay margin up, error down): a point beaten in both is dropped, ties on one axis keep the better other."""
     pts = [(1.0, 0.5), (2.0, 1.0), (2.0, 2.0), (0.5, 0.6), (3.0, 3.0)]
     assert MT.pareto(pts) == [0, 1, 4]
+
+
+def test_the_conclusions_say_which_ideal_loop_orderings_hold_at_matched_robustness():
+    """USDE only better than the paper's method on the ideal loop and at the tuned gains: holds; the ESO better on the
+    ideal loop but worse tuned: does not hold; a controller with no eligible gain: cannot be judged."""
+    from quadcosim.study.robustness_study import conclusions
+
+    nominal = {"AdaptiveUSDEController": 0.004, "USDEController": 0.001, "ESOController": 0.002, "RBFNNController": 0.003}
+    worst = {"AdaptiveUSDEController": 0.01, "USDEController": 0.005, "ESOController": 0.02, "RBFNNController": None}
+    batteries = [{"model": m, "nominal": {"steady_rmse_deg": v}} for m, v in nominal.items()]
+    matched = {
+        "controllers": {
+            m: {"best": None if w is None else 1.0, "points": {"1.0": {"monte_carlo": {"worst_rmse_deg": w}}}}
+            for m, w in worst.items()
+        }
+    }
+    lines = {line.split(" tracks ")[0]: line for line in conclusions(batteries, matched)}
+    label = {m: CONTROLLERS[m].label for m in nominal}
+    assert "this holds at matched robustness" in lines[label["USDEController"]]
+    assert "this does not hold at matched robustness" in lines[label["ESOController"]]
+    assert "cannot be judged" in lines[label["RBFNNController"]]
+    assert len(lines) == 3

@@ -175,6 +175,31 @@ def write_report(
 ) -> None:
     """compare.json, figures/, report.md and report.html into `out`, a quadcosim folder of kind "compare"."""
     from .compare_report import figures, markdown
+
+    info = {
+        "compared": iface.model,
+        "fmi_version": iface.fmi_version,
+        "unchecked_units": list(iface.unchecked_units),
+        "battery": "quick" if quick else "full",
+        "config": config.key(),
+        "fmus": kind,
+        "rule": RULE,
+        "cached": cached,
+        "runs": runs,
+        "wall_s": wall,
+    }
+
+    def build(previews: dict[str, bytes]) -> tuple[dict[str, Any], str]:
+        figs = figures(out / "figures", ranked, previews)
+        return {**info, "results": ranked, "figures": figs}, markdown(ranked, info, figs)
+
+    write_set(out, "compare.json", "Controller comparison", build)
+
+
+def write_set(out: Path, json_name: str, title: str, build: Callable[[dict[str, bytes]], tuple[dict[str, Any], str]]) -> None:
+    """Under the folder's lock: `build(previews)` draws the figures into out/figures and returns (the numbers, the
+    Markdown); then `json_name`, report.md and report.html are written, each atomically, and listed in the manifest of
+    `out` (a quadcosim folder of kind "compare")."""
     from .render import to_html
 
     out.mkdir(parents=True, exist_ok=True)
@@ -183,26 +208,11 @@ def write_report(
     try:
         if folder_manifest(out) is None:
             write_folder_manifest(out, "compare", folders=["figures"], files=[])
-        info = {
-            "compared": iface.model,
-            "fmi_version": iface.fmi_version,
-            "unchecked_units": list(iface.unchecked_units),
-            "battery": "quick" if quick else "full",
-            "config": config.key(),
-            "fmus": kind,
-            "rule": RULE,
-            "cached": cached,
-            "runs": runs,
-            "wall_s": wall,
-        }
         previews: dict[str, bytes] = {}
-        figs = figures(out / "figures", ranked, previews)
-        md = markdown(ranked, info, figs)
-        atomic_write_json(out / "compare.json", {**info, "results": ranked, "figures": figs})
+        data, md = build(previews)
+        atomic_write_json(out / json_name, data)
         atomic_write_bytes(out / "report.md", md.encode("utf-8"))
-        atomic_write_bytes(
-            out / "report.html", to_html(md, out, title="Controller comparison", previews=previews).encode("utf-8")
-        )
-        update_folder_manifest(out, files=["compare.json", "report.md", "report.html"])
+        atomic_write_bytes(out / "report.html", to_html(md, out, title=title, previews=previews).encode("utf-8"))
+        update_folder_manifest(out, files=[json_name, "report.md", "report.html"])
     finally:
         lock.release()

@@ -235,9 +235,7 @@ def markdown(ranked: Results, info: dict[str, Any], figs: dict[str, dict]) -> st
             ],
         )
     )
-    parts.append("## Figures")
-    for f in figs.values():
-        parts.append(f"![{f['caption']}]({f['file']})\n\n*{f['caption']}*")
+    parts.extend(figure_lines(figs))
     parts.append("## How each figure is found")
     parts.append(definitions(cfg))
     parts.append("## Probes")
@@ -254,6 +252,11 @@ def markdown(ranked: Results, info: dict[str, Any], figs: dict[str, dict]) -> st
         f"in {fmt(info['wall_s'])} s of wall time."
     )
     return "\n\n".join(parts) + "\n"
+
+
+def figure_lines(figs: dict[str, dict]) -> list[str]:
+    """The figures section: a heading, then each figure with its caption."""
+    return ["## Figures", *(f"![{f['caption']}]({f['file']})\n\n*{f['caption']}*" for f in figs.values())]
 
 
 def definitions(cfg: dict[str, Any]) -> str:

@@ -43,6 +43,7 @@ from ..cosim.scenario import Scenario
 from ..fmus.catalog import ACTUATOR, PLANT, REFERENCE, SENSOR
 from ..sweeps.batch import Batches
 from ..sweeps.plan import Distribution, draw
+from .interface import INPUTS
 
 VERSION = 1  # of the battery's definitions: part of every cache key
 AXES = ("roll", "pitch", "yaw")
@@ -77,7 +78,10 @@ class Config:
     timeout: float = 900.0  # s of wall time per run; a run past it is stopped and recorded as stalled
 
     def key(self) -> dict[str, Any]:
-        return {"version": VERSION, **asdict(self), "factor": FACTOR, "noise": NOISE_LEVELS, "mc_seed": MC_SEED}
+        """What determines the battery's numbers (the cache key's part; the timeout decides only whether a run is
+        waited for)."""
+        fields = {k: v for k, v in asdict(self).items() if k != "timeout"}
+        return {"version": VERSION, **fields, "factor": FACTOR, "noise": NOISE_LEVELS, "mc_seed": MC_SEED}
 
 
 QUICK = Config(stop=3.0, draws=2, max_delay=16, octave_steps=1, max_scale=8.0, min_torque=0.25, timeout=60.0)
@@ -130,15 +134,7 @@ def sha256_file(path: Path) -> str:
 
 # ------------------------------------------------------------------------------------------- the loop in code
 
-REQUIRED_INPUTS = (
-    "roll",
-    "pitch",
-    "yaw",
-    "p",
-    "q",
-    "r",
-    *(f"{a}_ref{s}" for s in ("", "_dot", "_ddot") for a in AXES),
-)
+REQUIRED_INPUTS = tuple(INPUTS)  # the interface of study.interface
 
 
 def loop(

@@ -13,19 +13,11 @@ from typing import Any
 
 from fmu_src.control.controllers import CONTROLLERS, PAPER_METHOD
 
-from ..cosim.results import (
-    FolderLock,
-    atomic_write_bytes,
-    atomic_write_json,
-    check_out_dir,
-    folder_manifest,
-    update_folder_manifest,
-    write_folder_manifest,
-)
+from ..cosim.results import check_out_dir
 from ..sweeps.batch import Batches
 from . import matched as MT
 from . import robustness as R
-from .compare import CACHE_DEFAULT, RULE, Cache, rank_key
+from .compare import CACHE_DEFAULT, RULE, Cache, rank_key, write_set
 from .format import fmt
 
 
@@ -116,18 +108,12 @@ def _worst(c: dict[str, Any]) -> float | None:
 
 
 def _write(out: Path, batteries: list[dict[str, Any]], matched: dict[str, Any], info: dict[str, Any]) -> None:
-    from .compare_report import definitions, figures, probes_section, summary_rows
+    """robustness.json, figures/, report.md and report.html into `out` (compare.write_set)."""
+    from .compare_report import definitions, figure_lines, figures, probes_section, summary_rows
     from .format import table
     from .matched_report import pareto_figure, section
-    from .render import to_html
 
-    out.mkdir(parents=True, exist_ok=True)
-    lock = FolderLock(out)
-    lock.acquire()
-    try:
-        if folder_manifest(out) is None:
-            write_folder_manifest(out, "compare", folders=["figures"], files=[])
-        previews: dict[str, bytes] = {}
+    def build(previews: dict[str, bytes]) -> tuple[dict[str, Any], str]:
         figs = figures(out / "figures", batteries, previews)
         figs |= pareto_figure(out / "figures", matched, previews)
         cfg = info["config"]
@@ -144,19 +130,12 @@ def _write(out: Path, batteries: list[dict[str, Any]], matched: dict[str, Any], 
         parts.append(table(header, summary_rows(batteries)))
         parts.append("## At matched robustness")
         parts.extend(section(matched))
-        parts.append("## Figures")
-        for f in figs.values():
-            parts.append(f"![{f['caption']}]({f['file']})\n\n*{f['caption']}*")
+        parts.extend(figure_lines(figs))
         parts.append("## How each figure is found")
         parts.append(definitions(cfg))
         parts.append("## Probes")
         parts.append(probes_section(batteries))
         parts.append(f"FMUs: {info['fmus']}; {info['runs']} runs in {fmt(info['wall_s'])} s of wall time.")
-        md = "\n\n".join(parts) + "\n"
-        atomic_write_json(out / "robustness.json", {**info, "batteries": batteries, "matched": matched, "figures": figs})
-        atomic_write_bytes(out / "report.md", md.encode("utf-8"))
-        html = to_html(md, out, title="Robustness of the five controllers", previews=previews)
-        atomic_write_bytes(out / "report.html", html.encode("utf-8"))
-        update_folder_manifest(out, files=["robustness.json", "report.md", "report.html"])
-    finally:
-        lock.release()
+        return {**info, "batteries": batteries, "matched": matched, "figures": figs}, "\n\n".join(parts) + "\n"
+
+    write_set(out, "robustness.json", "Robustness of the five controllers", build)
