@@ -4,8 +4,13 @@ draw and is flagged at the grid's edge, and the Pareto front keeps exactly the u
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from fmu_src.control.controllers import CONTROLLERS
 from quadcosim.study import matched as MT
+
+ROOT = Path(__file__).resolve().parent.parent
+KIND = "native-fmi2" if (ROOT / "build/fmus-native/fmi2/USDEController.fmu").is_file() else "python"
 
 
 def point(delay: int, tracked: int, worst: float, chatter: float, draws: int = 4) -> dict:
@@ -72,3 +77,38 @@ def test_the_conclusions_say_which_ideal_loop_orderings_hold_at_matched_robustne
     assert "this does not hold at matched robustness" in lines[label["ESOController"]]
     assert "cannot be judged" in lines[label["RBFNNController"]]
     assert len(lines) == 3
+
+
+def test_a_matched_run_extends_a_grid_whose_best_gain_lies_on_its_edge(monkeypatch, tmp_path):
+    """USDE only on a two-point grid of k (2.5 s runs, one draw, delays 0..4): the budget is the chatter of its
+    default point, the tuned gain is eligible or none is, every grid point's reasons agree with its numbers, a tuned
+    gain on the edge was extended by a factor of 2 that way; the report's section names the tuned gain and the Pareto
+    figure is written."""
+    from quadcosim.study import matched_report
+    from quadcosim.study import robustness as R
+    from quadcosim.sweeps.batch import Batches
+
+    monkeypatch.setattr(MT, "FREE_GAINS", {"USDEController": ("k", (0.01, 0.02))})
+    monkeypatch.setattr(MT, "BUDGET_REFERENCE", "USDEController")
+    monkeypatch.setattr(MT, "MATCHED_BANDWIDTH", (("USDEController", 0.02),))
+    monkeypatch.setattr(MT, "MAX_EXTENSIONS", 1)
+    config = R.Config(stop=2.5, draws=1, max_delay=4, timeout=120.0)
+    with Batches(workers=0, timeout=config.timeout) as b:
+        out = MT.run_matched(KIND, config, b)
+    c = out["controllers"]["USDEController"]
+    assert out["budget_Nm"] == c["points"]["0.01"]["chatter_mid_Nm"]
+    for v, reasons in c["reasons"].items():
+        p = c["points"][v]
+        assert (p["delay_margin_samples"] < MT.MIN_DELAY) == any("delay margin" in r for r in reasons)
+    grid = (0.01, 0.02)
+    if c["extensions"]:
+        (ext,) = c["extensions"]
+        assert ext in (0.005, 0.04) and str(ext) in c["points"]
+    best_first = MT.tuned({"points": {v: c["points"][str(v)] for v in grid}}, out["budget_Nm"])
+    assert bool(c["extensions"]) == best_first["at_edge"]
+    assert out["matched_bandwidth"][0]["value"] == 0.02 and "delay_margin_ms" in out["matched_bandwidth"][0]
+    text = "\n".join(matched_report.section(out))
+    assert ("none eligible" in text) == (c["best"] is None) and "Matched bandwidth" in text
+    previews: dict[str, bytes] = {}
+    figs = matched_report.pareto_figure(tmp_path, out, previews)
+    assert (tmp_path / "pareto.png").stat().st_size > 1000 and previews[figs["pareto"]["file"]].startswith(b"\x89PNG")
