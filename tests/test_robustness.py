@@ -81,6 +81,15 @@ def test_the_gain_margin_probes_heavier_plants_up_and_lighter_ones_down():
     assert out["up"]["first_failing"] == pytest.approx(4.0) and out["down"]["first_failing"] == pytest.approx(0.25)
 
 
+def test_a_loop_that_tracks_only_without_a_limit_has_no_torque_limit_and_writes_no_infinity():
+    """When every finite saturation fails, the torque limit is None (not an infinity, which strict JSON refuses), and
+    finite() turns every non-finite number of a result into None."""
+    sub = R.builtin("USDEController", "python")
+    out, _ = answer(R.torque_limit(sub, R.QUICK, 1.0), lambda sc: 100.0)
+    assert out["tau_max_Nm"] is None and out["value"] is None and out["first_failing"] == R.TORQUE_TOP
+    assert R.finite({"a": [1.0, math.inf, {"b": math.nan}], "c": "x"}) == {"a": [1.0, None, {"b": None}], "c": "x"}
+
+
 def test_a_run_that_stops_or_diverges_does_not_track():
     """A stopped run, and a completed run whose attitude error passes DIVERGED_DEG, fail the criterion even when their
     RMSE is small."""

@@ -164,7 +164,7 @@ def run_matched(kind: str, config: R.Config, batches: Batches) -> dict[str, Any]
         {"controller": m, "gain": FREE_GAINS[m][0], "value": v, **out["controllers"][m]["points"].get(str(v), {})}
         for m, v in MATCHED_BANDWIDTH
     ]
-    return out
+    return R.finite(out)
 
 
 def _one(model: str, kind: str, config: R.Config, name: str, value: float) -> Batch:

@@ -303,7 +303,9 @@ def torque_limit(subject: Subject, config: Config, nominal: float) -> Probe:
 
     out = yield from bisect(grid, make, nominal, unit="N.m")
     out["grid"] = f"no limit, then {_grid_text(grid[1:], 'N.m')}"
-    out["tau_max_Nm"] = None if math.isinf(out["value"]) else out["value"]
+    if math.isinf(out["value"]):  # only the unlimited loop tracks
+        out["value"] = None
+    out["tau_max_Nm"] = out["value"]
     return out
 
 
@@ -371,7 +373,7 @@ def battery(subject: Subject, config: Config) -> Generator[list[Scenario], list[
     nominal = steady_rmse(res)
     if nominal is None or diverged(res):
         out["complete"] = False
-        return out
+        return finite(out)
     parts: dict[str, Probe] = {
         "monte_carlo": monte_carlo(subject, config, nominal),
         "delay_margin": delay_margin(subject, config, nominal),
@@ -381,7 +383,19 @@ def battery(subject: Subject, config: Config) -> Generator[list[Scenario], list[
     }
     out |= yield from lockstep(parts)
     out["complete"] = True
-    return out
+    return finite(out)
+
+
+def finite(obj: Any) -> Any:
+    """`obj` with every non-finite number as None: the results are strict JSON (a diverged run's metrics may hold
+    an infinity; none is ever written as a number)."""
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 def lockstep(coroutines: dict[str, Probe]) -> Generator[list[Scenario], list[dict[str, Any]], dict[str, Any]]:
