@@ -182,3 +182,21 @@ def test_a_user_fmu_that_crashes_or_stalls_is_recorded_and_the_others_kept(tmp_p
     md = (tmp_path / "out" / "report.md").read_text()
     assert f"Its status: {word}" in md
     shutil.rmtree(tmp_path / "out")
+
+
+def test_an_fmi3_controller_runs_in_the_battery_loop_with_the_fmi2_one_s_numbers():
+    """The native FMI 3.0 USDE controller as the subject of the battery's loop (FMI 2.0 plant and reference) gives the
+    steady RMSE of its FMI 2.0 form exactly (2.5 s runs)."""
+    from quadcosim.cosim import runner
+    from quadcosim.study import robustness as R
+
+    fmi3 = ROOT / "build/fmus-native/fmi3/USDEController.fmu"
+    if not fmi3.is_file() or KIND != "native-fmi2":
+        pytest.skip("native FMUs not built")
+    two = R.builtin(BUILTIN, KIND)
+    three = R.Subject("fmi3", fmi3, two.plant, two.reference, two.sensor, two.actuator)
+    config = R.Config(stop=2.5)
+    got = [runner.run(R.loop(s, config), None, plots=False, progress=False, keep=False) for s in (two, three)]
+    assert all(g.result.error is None for g in got)
+    e2, e3 = (R.steady_rmse({"status": "ok", "metrics": g.metrics}) for g in got)
+    assert e2 == e3 and 0 < e2 < 0.01
