@@ -157,7 +157,7 @@ def loop(
         comps["sensor"] = {"fmu": str(subject.sensor), "role": "sensor", "parameters": dict(sensor)}
     if actuator is not None:
         comps["actuator"] = {"fmu": str(subject.actuator), "role": "actuator", "parameters": dict(actuator)}
-    inputs = {n for n, v in S._variables(subject.controller).items() if v.causality == "input"}
+    inputs = {n for n, v in S.fmu_variables(subject.controller).items() if v.causality == "input"}
     fed = set(REQUIRED_INPUTS) | ({f"tau_applied_{a}" for a in "xyz"} if actuator is not None else set())
     data = {
         "scenario": {
@@ -174,7 +174,7 @@ def loop(
 
 def inertias(subject: Subject, scales: dict[str, float]) -> dict[str, float]:
     """The plant's J_a0, J_a1 times the scale of axis a (scales keyed "x", "y", "z")."""
-    variables = S._variables(subject.plant)
+    variables = S.fmu_variables(subject.plant)
     return {j: scales[j[2]] * float(variables[j].start) for j in INERTIAS}
 
 

@@ -14,7 +14,7 @@ from typing import Any
 
 from ..cosim.scenario import Scenario, native_only
 from .plan import run_id
-from .run import _connect, _resolved, run_task
+from .run import _resolved, connect, run_task
 
 
 class Batches:
@@ -31,7 +31,7 @@ class Batches:
 
     def __enter__(self) -> Batches:
         if self.workers != 0:
-            self.client, self.cluster = _connect(self.scheduler, self.workers)
+            self.client, self.cluster = connect(self.scheduler, self.workers)
         return self
 
     def __exit__(self, *exc: object) -> None:
