@@ -169,7 +169,7 @@ def _apply(sweep: SweepDef, sc: Scenario, overrides: dict[str, float], where: st
 def _start_value(sc: Scenario, comp: ComponentDef, pname: str) -> float:
     if pname in comp.parameters:
         return float(comp.parameters[pname])
-    v = S._variables(comp.fmu)[pname]
+    v = S.fmu_variables(comp.fmu)[pname]
     return float(v.start)
 
 
