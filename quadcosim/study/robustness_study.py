@@ -122,7 +122,7 @@ def _write(out: Path, batteries: list[dict[str, Any]], matched: dict[str, Any], 
             f"The {info['battery']} battery ({fmt(cfg['stop'])} s runs, {cfg['draws']} Monte Carlo draws) at the defaults, and "
             "each controller's free gain tuned under one constraint (matched robustness)."
         )
-        parts.extend(f"- {c}" for c in conclusions(batteries, matched))
+        parts.append("\n".join(f"- {c}" for c in conclusions(batteries, matched)))
         parts.append("## At the defaults")
         parts.append(f"Ranking: {RULE}.")
         header = ["rank", "controller", "nominal steady RMSE [deg]", "worst draw [deg]", "draws tracked"]
