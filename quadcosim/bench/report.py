@@ -52,6 +52,15 @@ def report(r: dict) -> str:
     lines.append("  controller compute in process [us per step]: step (estimator alone)")
     for m, v in r["controller_step_us"].items():
         lines.append(f"    {m:24s} {v:6.2f}  ({r['estimator_only_us'][m]:5.2f})")
+    counted = r.get("instructions_per_step", {})
+    if counted.get("targets"):
+        lines.append(
+            "  instructions per controller step (exact: the embedded build under QEMU): " + ", ".join(counted["targets"])
+        )
+        for m in next(iter(counted["targets"].values())):
+            lines.append(f"    {m:24s} " + "  ".join(f"{c[m]['mean']:9.1f}" for c in counted["targets"].values()))
+    elif counted:
+        lines.append(f"  instructions per controller step: {counted['source']}")
     if "run_wall_s" in r:
         rtf = f" = {r['run_rtf']:.1f}x real time" if r.get("run_rtf") else ""
         name = Path(r["run_scenario"]).name
