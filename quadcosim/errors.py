@@ -85,6 +85,11 @@ class FmuError(UsageError):
     the message names the file and what is wrong (exit status 2)."""
 
 
+class InterfaceError(UsageError):
+    """A controller FMU that lacks part of the controllers' interface: the message lists what is missing or wrong and
+    what is expected (exit status 2)."""
+
+
 class EngineError(Exception):
     """The compiled engine cannot run here (no C compiler, a compiler that fails, a Python FMU): the message says
     what to do instead (exit status 2)."""

@@ -7,6 +7,10 @@ With e = Theta - Theta_d (plant attitude minus reference, both at t_k) and h the
     IAE     = sum |e_k| h,   ITAE = sum t_k |e_k| h                     (left Riemann sums)
     effort  = sum ||tau_k||^2 h  (exact for the held torque),  peak = max |tau|,
     TV      = sum |tau_{k+1} - tau_k| over consecutive samples inside the window (chattering)
+    dtau_rms = sqrt(mean((tau_{k+1} - tau_k)^2)) over the same increments: the torque chatter of docs/benchmark.md
+               (an RMS, so that it does not grow with the window's length); `total` is the largest axis
+    band_entry_s = the first sample time from which |e| stays below BAND_DEG (1 deg) to the window's end: the
+               window's first sample when |e| never leaves the band, None when it is outside at the window's end
     estimation: RMSE of theta_hat - theta_true and of G1_hat - (its truth)
 
 The truth of G1_hat is the controller's registry entry's (fmu_src/control/controllers.py, `lumped_truth`): G1_true
@@ -36,6 +40,7 @@ WINDOWS: dict[str, tuple[float, float]] = {
     "all": (0.0, 80.0),
 }
 AXES = ("roll", "pitch", "yaw")
+BAND_DEG = 1.0  # the tracking band whose entry time the transient figures report (docs/benchmark.md)
 VEC = ("x", "y", "z")
 
 
@@ -76,6 +81,8 @@ METRIC_NAMES: dict[str, tuple[str, str]] = {
     "effort": ("control effort, integral of tau^2", "N^2 m^2 s"),
     "peak": ("peak |tau|", "N.m"),
     "tv": ("total variation of tau", "N.m"),
+    "dtau_rms": ("RMS of the torque increment", "N.m"),
+    "band_entry_s": ("entry into the 1 deg band for good", "s"),
     "theta_rmse": ("RMSE of theta_hat", "1"),
     "G1_rmse": ("RMSE of G1_hat", "rad/s^2"),
     "theta_hat_end": ("theta_hat at the end", "1"),
@@ -168,6 +175,11 @@ class _Win:
         self.effort = np.zeros(3)
         self.peak = np.zeros(3)
         self.tv = np.zeros(3)
+        self.dtau_sq = np.zeros(3)
+        self.n_dtau = 0
+        self.last_out = np.full(3, -np.inf)  # time of the last sample with |e| >= BAND_DEG (-inf: none yet)
+        self.t_first = math.nan
+        self.t_last = math.nan
         self.last_tau: np.ndarray | None = None
         self.th_sq = np.zeros(3)
         self.g1_sq = np.zeros(3)
@@ -223,7 +235,7 @@ class MetricsAccumulator:
         sum down the rows of a row-major array does (the first implementation's order, so the metrics keep their
         bits): the terms are laid out one quantity per row of `block` and accumulated along the rows."""
         m = j - i
-        k = 21 + (3 if th_err is not None else 0) + (3 if g_err is not None else 0)
+        k = 24 + (3 if th_err is not None else 0) + (3 if g_err is not None else 0)
         block = np.empty((k, m))
         if np.isnan(w.shift[0]):
             w.shift = aew[0].copy()
@@ -239,8 +251,9 @@ class MetricsAccumulator:
         else:
             np.subtract(tauw[0], w.last_tau, out=block[18:21, 0])
         np.subtract(tauw[1:].T, tauw[:-1].T, out=block[18:21, 1:])
+        np.multiply(block[18:21], block[18:21], out=block[21:24])
         np.abs(block[18:21], out=block[18:21])
-        at = 21
+        at = 24
         if th_err is not None:
             np.square(th_err[i:j].T, out=block[at : at + 3])
             at += 3
@@ -257,9 +270,18 @@ class MetricsAccumulator:
         w.effort += sums[15:18] * h
         w.peak = np.maximum(w.peak, np.abs(tauw).max(axis=0))
         w.tv += sums[18:21]
+        w.dtau_sq += sums[21:24]
+        w.n_dtau += m if w.last_tau is not None else m - 1
         w.last_tau = tauw[-1].copy()
+        outside = aew >= math.radians(BAND_DEG)
+        if outside.any():
+            last = m - 1 - np.argmax(outside[::-1], axis=0)  # per axis, the last row outside the band
+            w.last_out = np.where(outside.any(axis=0), tw[last], w.last_out)
+        if math.isnan(w.t_first):
+            w.t_first = float(tw[0])
+        w.t_last = float(tw[-1])
         if th_err is not None:
-            w.th_sq += sums[21:24]
+            w.th_sq += sums[24:27]
         if g_err is not None:
             w.g1_sq += sums[k - 3 : k]
 
@@ -282,15 +304,27 @@ class MetricsAccumulator:
                     "iae": float(w.iae[i]),
                     "itae": float(w.itae[i]),
                     "max_abs_deg": float(math.degrees(w.emax[i])),
+                    "band_entry_s": _band_entry(w, i, self.h),
                 }
                 for i, ax in enumerate(AXES)
             }
+            dtau_rms = np.sqrt(w.dtau_sq / w.n_dtau) if w.n_dtau else np.zeros(3)
             out["effort"][name] = {
                 **{
-                    f"tau_{v}": {"effort": float(w.effort[i]), "peak": float(w.peak[i]), "tv": float(w.tv[i])}
+                    f"tau_{v}": {
+                        "effort": float(w.effort[i]),
+                        "peak": float(w.peak[i]),
+                        "tv": float(w.tv[i]),
+                        "dtau_rms": float(dtau_rms[i]),
+                    }
                     for i, v in enumerate(VEC)
                 },
-                "total": {"effort": float(w.effort.sum()), "peak": float(w.peak.max()), "tv": float(w.tv.sum())},
+                "total": {
+                    "effort": float(w.effort.sum()),
+                    "peak": float(w.peak.max()),
+                    "tv": float(w.tv.sum()),
+                    "dtau_rms": float(dtau_rms.max()),
+                },
             }
             est = {}
             if w.last_theta_hat is not None:
@@ -303,6 +337,15 @@ class MetricsAccumulator:
             out["samples"] = out.get("samples", {})
             out["samples"][name] = n
         return out
+
+
+def _band_entry(w: _Win, i: int, h: float) -> float | None:
+    """When axis i entered the 1 deg band for good (module docstring): None if its last sample is outside."""
+    if w.last_out[i] == -np.inf:
+        return w.t_first
+    if w.last_out[i] >= w.t_last:
+        return None
+    return float(w.last_out[i] + h)
 
 
 def compute(

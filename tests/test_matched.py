@@ -1,0 +1,114 @@
+"""The comparison at matched robustness (quadcosim/study/matched.py): every registered controller has a free gain, the
+constraint names each reason a grid point misses it, the tuned gain is the eligible point with the smallest worst
+draw and is flagged at the grid's edge, and the Pareto front keeps exactly the undominated points."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fmu_src.control.controllers import CONTROLLERS
+from quadcosim.study import matched as MT
+
+ROOT = Path(__file__).resolve().parent.parent
+KIND = "native-fmi2" if (ROOT / "build/fmus-native/fmi2/USDEController.fmu").is_file() else "python"
+
+
+def point(delay: int, tracked: int, worst: float, chatter: float, draws: int = 4) -> dict:
+    """A grid point's result with these figures."""
+    return {
+        "nominal": {"steady_rmse_deg": worst / 2},
+        "delay_margin_samples": delay,
+        "delay_margin_ms": float(delay),
+        "monte_carlo": {"draws": draws, "tracked": tracked, "worst_rmse_deg": worst},
+        "chatter_mid_Nm": chatter,
+    }
+
+
+def test_every_registered_controller_has_a_free_gain_with_its_default_on_the_grid():
+    """FREE_GAINS covers the registry, and each grid holds the controller's default, so the defaults are one of its points."""
+    assert set(MT.FREE_GAINS) == set(CONTROLLERS)
+    for model, (name, grid) in MT.FREE_GAINS.items():
+        assert MT._default(model, name) in grid, model
+        assert list(grid) == sorted(grid)
+
+
+def test_the_constraint_names_every_reason_a_point_misses_it():
+    """A point with one sample of delay margin, a draw that does not track and chatter over the budget gets all three
+    reasons; a point within all three gets none; a point whose nominal run failed gets that one."""
+    assert MT.eligible(point(2, 4, 0.01, 0.1), budget=0.2) == []
+    why = MT.eligible(point(1, 3, 0.01, 0.3), budget=0.2)
+    assert len(why) == 3 and "delay margin 1 < 2" in why[0] and "1 of 4 draws" in why[1] and "budget" in why[2]
+    assert MT.eligible({"nominal": {"status": "failed"}}, budget=0.2) == ["the nominal run fails"]
+
+
+def test_the_tuned_gain_is_the_eligible_point_with_the_smallest_worst_draw_and_an_edge_is_flagged():
+    """Of three points the best one is ineligible (delay margin 1): the tuned gain is the best eligible one, inside the
+    grid; when the smallest eligible worst draw lies at the grid's end it is flagged at the edge."""
+    entry = {"points": {1.0: point(3, 4, 0.02, 0.1), 2.0: point(2, 4, 0.01, 0.1), 4.0: point(1, 4, 0.001, 0.1)}}
+    t = MT.tuned(entry, budget=1.0)
+    assert t["best"] == 2.0 and not t["at_edge"] and t["reasons"]["4.0"]
+    entry["points"][1.0] = point(3, 4, 0.005, 0.1)
+    assert MT.tuned(entry, budget=1.0) == {**MT.tuned(entry, budget=1.0), "best": 1.0, "at_edge": True}
+
+
+def test_the_pareto_front_keeps_the_undominated_points():
+    """(delay margin up, error down): a point beaten in both is dropped, ties on one axis keep the better other."""
+    pts = [(1.0, 0.5), (2.0, 1.0), (2.0, 2.0), (0.5, 0.6), (3.0, 3.0)]
+    assert MT.pareto(pts) == [0, 1, 4]
+
+
+def test_the_conclusions_say_which_ideal_loop_orderings_hold_at_matched_robustness():
+    """USDE only better than the paper's method on the ideal loop and at the tuned gains: holds; the ESO better on the
+    ideal loop but worse tuned: does not hold; a controller with no eligible gain: cannot be judged."""
+    from quadcosim.study.robustness_study import conclusions
+
+    nominal = {"AdaptiveUSDEController": 0.004, "USDEController": 0.001, "ESOController": 0.002, "RBFNNController": 0.003}
+    worst = {"AdaptiveUSDEController": 0.01, "USDEController": 0.005, "ESOController": 0.02, "RBFNNController": None}
+    batteries = [{"model": m, "nominal": {"steady_rmse_deg": v}} for m, v in nominal.items()]
+    matched = {
+        "controllers": {
+            m: {"best": None if w is None else 1.0, "points": {"1.0": {"monte_carlo": {"worst_rmse_deg": w}}}}
+            for m, w in worst.items()
+        }
+    }
+    lines = {line.split(" tracks ")[0]: line for line in conclusions(batteries, matched)}
+    label = {m: CONTROLLERS[m].label for m in nominal}
+    assert "this holds at matched robustness" in lines[label["USDEController"]]
+    assert "this does not hold at matched robustness" in lines[label["ESOController"]]
+    assert "cannot be judged" in lines[label["RBFNNController"]]
+    assert len(lines) == 3
+
+
+def test_a_matched_run_extends_a_grid_whose_best_gain_lies_on_its_edge(monkeypatch, tmp_path):
+    """USDE only on a two-point grid of k (2.5 s runs, one draw, delays 0..4): the budget is the chatter of its
+    default point, the tuned gain is eligible or none is, every grid point's reasons agree with its numbers, a tuned
+    gain on the edge was extended by a factor of 2 that way; the report's section names the tuned gain and the Pareto
+    figure is written."""
+    from quadcosim.study import matched_report
+    from quadcosim.study import robustness as R
+    from quadcosim.sweeps.batch import Batches
+
+    monkeypatch.setattr(MT, "FREE_GAINS", {"USDEController": ("k", (0.01, 0.02))})
+    monkeypatch.setattr(MT, "BUDGET_REFERENCE", "USDEController")
+    monkeypatch.setattr(MT, "MATCHED_BANDWIDTH", (("USDEController", 0.02),))
+    monkeypatch.setattr(MT, "MAX_EXTENSIONS", 1)
+    config = R.Config(stop=2.5, draws=1, max_delay=4, timeout=120.0)
+    with Batches(workers=0, timeout=config.timeout) as b:
+        out = MT.run_matched(KIND, config, b)
+    c = out["controllers"]["USDEController"]
+    assert out["budget_Nm"] == c["points"]["0.01"]["chatter_mid_Nm"]
+    for v, reasons in c["reasons"].items():
+        p = c["points"][v]
+        assert (p["delay_margin_samples"] < MT.MIN_DELAY) == any("delay margin" in r for r in reasons)
+    grid = (0.01, 0.02)
+    if c["extensions"]:
+        (ext,) = c["extensions"]
+        assert ext in (0.005, 0.04) and str(ext) in c["points"]
+    best_first = MT.tuned({"points": {v: c["points"][str(v)] for v in grid}}, out["budget_Nm"])
+    assert bool(c["extensions"]) == best_first["at_edge"]
+    assert out["matched_bandwidth"][0]["value"] == 0.02 and "delay_margin_ms" in out["matched_bandwidth"][0]
+    text = "\n".join(matched_report.section(out))
+    assert ("none eligible" in text) == (c["best"] is None) and "Matched bandwidth" in text
+    previews: dict[str, bytes] = {}
+    figs = matched_report.pareto_figure(tmp_path, out, previews)
+    assert (tmp_path / "pareto.png").stat().st_size > 1000 and previews[figs["pareto"]["file"]].startswith(b"\x89PNG")
