@@ -23,6 +23,7 @@ API = (
     "sweep",
     "reproduce",
     "export_ssp",
+    "compare",
     "ScenarioError",
     "SimulationError",
     "InitializationError",

@@ -154,3 +154,12 @@ def test_plot_overlays_runs_with_the_legend_outside_the_data(native_dir: Path, m
     fig.canvas.draw()
     legend = ax.get_legend().get_window_extent(fig.canvas.get_renderer())
     assert legend.x0 >= ax.get_window_extent().x1
+
+
+def test_compare_checks_the_interface_first(native_dir: Path, tmp_path: Path) -> None:
+    """qc.compare of an FMU without the controllers' interface raises the CLI's one message (a UsageError listing
+    what is missing) before any run, and writes no folder."""
+    with pytest.raises(qc.UsageError, match="tau_x") as info:
+        qc.compare(native_dir / "fmi2" / "QuadrotorPlant.fmu", tmp_path / "cmp", quick=True)
+    assert "missing" in str(info.value) or "expected" in str(info.value)
+    assert not (tmp_path / "cmp").exists()

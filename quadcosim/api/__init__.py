@@ -18,7 +18,7 @@ from .. import API
 from ..cosim.scenario import Scenario  # noqa: F401
 from ..errors import InitializationError, ScenarioError, SimulationError, UsageError  # noqa: F401
 from .result import Result  # noqa: F401
-from .running import SweepResult, export_ssp, reproduce, run, run_many, sweep  # noqa: F401
+from .running import SweepResult, compare, export_ssp, reproduce, run, run_many, sweep  # noqa: F401
 from .scenarios import controllers, fmu_path, grid, load, scenario  # noqa: F401
 
 # The stable names, listed once, in quadcosim/__init__.py (which loads this package on the first use of one).

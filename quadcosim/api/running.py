@@ -1,5 +1,5 @@
 """Running scenarios from Python: one run, many (a list or a grid, in local processes or on Dask), a sweep file,
-the paper's study, an SSP export."""
+the paper's study, an SSP export, the comparison of a controller FMU of your own."""
 
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ from .scenarios import scenario_path
 if TYPE_CHECKING:  # pragma: no cover - for the type hints only
     import pandas
 
+    from ..study.compare import Comparison
     from ..study.reproduce import StudyResult
 
 
@@ -232,3 +233,39 @@ def export_ssp(scenario: Scenario | str | Path, path: str | Path) -> Path:
         raise UsageError(f"{target}: the file name must end in .ssp")
     _export(sc, target)
     return target
+
+
+def compare(
+    fmu: str | Path,
+    out: str | Path | None = None,
+    *,
+    quick: bool = False,
+    fmus: str = "native-fmi2",
+    against: list[str] | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    cache: str | Path | None = None,
+    timeout: float | None = None,
+) -> Comparison:
+    """A controller FMU of your own through the robustness battery beside the built-in controllers, as
+    `quadcosim compare` runs it (docs/benchmark.md): the interface checked first (an InterfaceError listing what is
+    missing), then the battery (`quick`: few draws, short runs), ranked; the report in `out` (default
+    results/compare_<model>). `fmus` picks the forms of the plant, sensor, actuator and built-in controllers;
+    `cache` the folder of the built-ins' reused batteries (default results/battery_cache)."""
+    from ..study.compare import CACHE_DEFAULT
+    from ..study.compare import compare as _compare
+    from ..study.interface import check_interface
+
+    folder = Path(out) if out is not None else Path("results") / f"compare_{check_interface(Path(fmu)).model}"
+    return _compare(
+        Path(fmu),
+        folder,
+        quick=quick,
+        kind=fmus,
+        workers=workers,
+        scheduler=scheduler,
+        cache_dir=Path(cache) if cache is not None else CACHE_DEFAULT,
+        timeout=timeout,
+        against=against,
+        echo=lambda msg: None,
+    )
