@@ -290,12 +290,27 @@ def test_two_processes_building_at_once_both_get_a_whole_library(tmp_path):
 
 
 GOLDEN_MC = ROOT / "tests" / "golden" / "monte_carlo_draws_0_1.json"  # by the code before the engine (44885a7)
+METRIC_KEYS = ("rows", "completed", "error", "tracking", "effort", "estimation", "samples", "windows")
+
+
+def _close_to_golden(got, want, path: str = "") -> list[str]:
+    """Where `got` differs from the golden `want`: a key of `want` missing, or a number off by more than 1e-9
+    relative (the portable math moved every trajectory by about 1e-16 since the golden values were recorded; keys
+    added since, such as new metrics, are not compared)."""
+    if isinstance(want, dict):
+        if not isinstance(got, dict):
+            return [path]
+        return [d for k, v in want.items() for d in (_close_to_golden(got[k], v, f"{path}.{k}") if k in got else [f"{path}.{k}"])]
+    if isinstance(want, float) and isinstance(got, float):
+        return [] if abs(got - want) <= 1e-9 * max(1.0, abs(want)) else [f"{path}: {got!r} vs {want!r}"]
+    return [] if got == want else [f"{path}: {got!r} vs {want!r}"]
 
 
 def test_monte_carlo_draws_give_the_results_of_before_the_engine(native_dir):
     """Draws 0 and 1 of scenarios/sweeps/monte_carlo.toml, all five controllers, 80 s each, as a sweep worker runs
-    them (in process, the compiled engine): the same runs (ids) and every metric equal to the values recorded with
-    the Python master and the metrics code of before the compiled engine."""
+    them (in process, the compiled engine): every metric equal bit for bit to the Python master's over the same FMUs,
+    the same runs (ids) as before the compiled engine, and every metric recorded then (the Python master and the
+    metrics code of 44885a7) within 1e-9 relative (since then the portable math moved the trajectories by ~1e-16)."""
     from quadcosim.sweeps import parse as SW
     from quadcosim.sweeps.run import run_task
 
@@ -305,12 +320,14 @@ def test_monte_carlo_draws_give_the_results_of_before_the_engine(native_dir):
     assert sorted(r.id for r in runs) == sorted(golden)
     for r in runs:
         res = run_task(r.id, r.scenario, None, 600.0)
-        assert res["status"] == "ok", res["error"]
-        m = res["metrics"]
-        assert m["engine"] == "compiled"
-        got = {k: m[k] for k in ("rows", "completed", "error", "tracking", "effort", "estimation", "samples", "windows")}
+        ref = run_task(r.id, r.scenario.with_settings(engine="python"), None, 600.0)
+        assert res["status"] == "ok" and ref["status"] == "ok", (res["error"], ref["error"])
+        m, mp = res["metrics"], ref["metrics"]
+        assert m["engine"] == "compiled" and mp["engine"] == "python"
+        got = {k: m[k] for k in METRIC_KEYS}
+        assert json.dumps(got, sort_keys=True) == json.dumps({k: mp[k] for k in METRIC_KEYS}, sort_keys=True), r.id
         want = {k: v for k, v in golden[r.id].items() if k not in ("controller", "draw")}
-        assert json.dumps(got, sort_keys=True) == json.dumps(want, sort_keys=True), (r.controller, r.draw)
+        assert _close_to_golden(got, want) == [], (r.controller, r.draw)
 
 
 @pytest.mark.parametrize("name", ["paper", "jacobi_rbfnn"])

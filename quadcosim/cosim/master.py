@@ -942,7 +942,7 @@ class Master:
                     if failed is not None:
                         t = self.start + k * self.step
                         record.flush(rows, k)
-                        return k, wiring.failure(calls[failed].fail, status, t)
+                        return k, wiring.failure(calls[failed].fail, status, t, self.step)
                     if k < k1:
                         self._stop_check(k)
                 record.flush(rows, k1)
