@@ -649,7 +649,7 @@ class QuadSlave(Fmi2Slave):
             if isinstance(var, Real):
                 ok = is_number(value) and _finite(value)
             elif isinstance(var, Integer):
-                ok = isinstance(value, int) and not isinstance(value, bool) and -(2**31) <= value < 2**31
+                ok = isinstance(value, int) and not isinstance(value, bool) and -(1 << 31) <= value < (1 << 31)
             elif isinstance(var, Boolean):
                 ok = isinstance(value, bool)
             else:

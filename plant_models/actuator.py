@@ -72,9 +72,11 @@ class ActuatorCore:
         params.validate()
         self.params = params
         self.k = 0
-        self.line: list[list[float]] = []  # the last `delay` commands; slot k % delay holds c_k-delay
         self.out: list[float] = [0.0, 0.0, 0.0]  # y_k-1 until the step, then y_k
         self._take(params)
+        # the last `delay` commands, slot k % delay holding c_k-delay (0 before the run; a fixed length from the start,
+        # so that a saved state has the shape of a fresh core's)
+        self.line: list[list[float]] = [[0.0, 0.0, 0.0]] * int(params.delay)
 
     def retune(self, params: ActuatorParams) -> None:
         params.validate()

@@ -112,9 +112,11 @@ class SensorCore:
         self.k = 0  # the index of the next sample
         self.walk = [0.0] * 6  # w_i,k
         self.filt = [0.0] * 6  # f_i,k-1: the last measurement (the low-pass state)
-        self.line: list[list[float]] = []  # the last `delay` measurements; slot k % delay holds m_k-delay
         self.out: list[float] = [0.0] * 6  # y_k, published
         self._take(params)
+        # the last `delay` measurements, slot k % delay holding m_k-delay; filled with the first sample at k = 0 (its
+        # length is fixed from the start, so that a saved state has the shape of a fresh core's)
+        self.line: list[list[float]] = [[0.0] * 6] * int(params.delay)
 
     def retune(self, params: SensorParams) -> None:
         params.validate()

@@ -23,7 +23,15 @@ from quadcosim.study.interface import check_interface
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples/my_controller/MyController.py"
-KIND = "native-fmi2" if (ROOT / "build/fmus-native/fmi2/USDEController.fmu").is_file() else "python"
+KIND = "native-fmi2"  # the session's native FMUs (conftest.session_build), the default of every command
+
+
+@pytest.fixture(autouse=True)
+def _session_fmus(session_build: Path) -> Path:
+    """The session's FMUs as build/ of the working folder (a checkout in CI has no build/)."""
+    return session_build
+
+
 BUILTIN = "USDEController"
 
 
@@ -71,7 +79,7 @@ def test_an_fmu_without_the_interface_gets_one_message_listing_what_is_missing_a
         defs = root.find("UnitDefinitions")
         ET.SubElement(defs, "Unit", {"name": "deg"})
 
-    bad = rewritten(ROOT / "build/fmus/USDEController.fmu", tmp_path / "USDEController.fmu", change)
+    bad = rewritten(Path("build/fmus/USDEController.fmu"), tmp_path / "USDEController.fmu", change)
     out = tmp_path / "out"
     assert main(["compare", str(bad), "--out", str(out), "--quick"]) == 2
     err = capsys.readouterr().err.strip()
@@ -85,11 +93,11 @@ def test_the_plant_is_not_a_controller_and_fmi3_controllers_are_accepted():
     """The plant FMU (attitude as outputs, torque as input) is refused naming the swapped causalities; a native FMI 3.0
     controller passes with every unit checked."""
     with pytest.raises(InterfaceError) as info:
-        check_interface(ROOT / "build/fmus/QuadrotorPlant.fmu")
+        check_interface(Path("build/fmus/QuadrotorPlant.fmu"))
     assert "roll is an output, expected an input" in str(info.value) and "tau_x is an input, expected an output" in str(
         info.value
     )
-    fmi3 = ROOT / "build/fmus-native/fmi3/USDEController.fmu"
+    fmi3 = Path("build/fmus-native/fmi3/USDEController.fmu")
     if not fmi3.is_file():
         pytest.skip("native FMI 3 FMUs not built")
     iface = check_interface(fmi3)
@@ -190,7 +198,7 @@ def test_an_fmi3_controller_runs_in_the_battery_loop_with_the_fmi2_one_s_numbers
     from quadcosim.cosim import runner
     from quadcosim.study import robustness as R
 
-    fmi3 = ROOT / "build/fmus-native/fmi3/USDEController.fmu"
+    fmi3 = Path("build/fmus-native/fmi3/USDEController.fmu")
     if not fmi3.is_file() or KIND != "native-fmi2":
         pytest.skip("native FMUs not built")
     two = R.builtin(BUILTIN, KIND)

@@ -6,11 +6,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from fmu_src.control.controllers import CONTROLLERS
 from quadcosim.study import matched as MT
 
 ROOT = Path(__file__).resolve().parent.parent
-KIND = "native-fmi2" if (ROOT / "build/fmus-native/fmi2/USDEController.fmu").is_file() else "python"
+KIND = "native-fmi2"  # the session's native FMUs (conftest.session_build), the default of every command
+
+
+@pytest.fixture(autouse=True)
+def _session_fmus(session_build: Path) -> Path:
+    """The session's FMUs as build/ of the working folder (a checkout in CI has no build/)."""
+    return session_build
 
 
 def point(delay: int, tracked: int, worst: float, chatter: float, draws: int = 4) -> dict:

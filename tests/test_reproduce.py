@@ -71,6 +71,8 @@ def study(fmu_dir, tmp_path_factory):
 
     with pytest.MonkeyPatch.context() as mp, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
         mp.setattr(study_figures, "_save", checked_save)
+        # the figures drawn in this process, where _save is patched (the study draws them in worker processes)
+        mp.setattr(study_figures, "_in_workers", lambda d, families, jobs: [study_figures._draw(d, n, a) for n, a in families])
         # npz-exact: every bit of every run, so that the report's numbers can be recomputed exactly
         code = main(["reproduce", "--out", str(out), "--fmu-dir", str(fmu_dir), "--sweeps", str(sweep), "--format", "npz-exact"])
     tables = json.loads((out / "tables.json").read_text())

@@ -17,7 +17,15 @@ from quadcosim.sweeps import parse as sweep_parse
 from quadcosim.sweeps.batch import Batches
 
 ROOT = Path(__file__).resolve().parent.parent
-KIND = "native-fmi2" if (ROOT / "build/fmus-native/fmi2/USDEController.fmu").is_file() else "python"
+KIND = "native-fmi2"  # the session's native FMUs (conftest.session_build), the default of every command
+
+
+@pytest.fixture(autouse=True)
+def _session_fmus(session_build: Path) -> Path:
+    """The session's FMUs as build/ of the working folder (a checkout in CI has no build/)."""
+    return session_build
+
+
 SHORT = R.Config(stop=3.0, draws=1, max_delay=8, octave_steps=1, max_scale=4.0, min_torque=0.5, timeout=120.0)
 
 

@@ -240,11 +240,11 @@ def test_non_finite_input_is_refused(fmu_dir, model, name):
     ],
 )
 def test_parameter_out_of_range_fails_initialization(fmu_dir, model, params, message):
-    """A parameter outside its declared range fails fmi2ExitInitializationMode with a message naming it."""
+    """A parameter outside its declared range fails fmi2ExitInitializationMode with a message naming it and the time."""
     log: list[str] = []
     with pytest.raises(FMICallException):
         Driven(fmu_dir / f"{model}.fmu", params=params, log=log)
-    assert [m[2:] for m in log if m.startswith("3:")] == [f"inst: {message}"]
+    assert [m[2:] for m in log if m.startswith("3:")] == [f"inst: {message} (t = 0 s)"]
 
 
 def test_tunable_parameters_take_effect_and_fixed_ones_are_refused(fmu_dir):

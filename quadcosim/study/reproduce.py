@@ -393,6 +393,7 @@ def run_study(
     t_start = time.perf_counter()
     scenario_dir = scenario_dir or scenario_dir_default()
     paths = {}
+    check_out_dir(out, "--out", "study")  # a folder of someone else's is refused before anything is said or run
     if progress is not False:
         _say(f"reproduce: checking the {len(study)} scenario files of the study in {scenario_dir}")
     for entry in study:  # validate everything before any run starts: a bad file costs nothing

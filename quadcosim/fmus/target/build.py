@@ -27,9 +27,10 @@ from .targets import COMMON_CFLAGS, TARGET_SRC, Target, target
 
 TARGET_DIR = PROJECT / "build" / "target"  # <target>/<Model>.elf (no messages), <Model>-messages.elf, sizes.json
 FIRMWARE_COMMON = ("qc_fw_main.c", "qc_fw_probe.c")
-# Double only, not compiled in the float32 build: the plant's and the reference's cores (it builds the controllers)
-# and the portable math (the float cores take the C library's sinf, cosf, expf, powf: qc_real.h).
-DOUBLE_ONLY = ("qc_quadrotor.c", "qc_reference.c", "qc_math.c")
+# Double only, not compiled in the float32 build: the plant's, the reference's, the sensor's and the actuator's cores
+# (it builds the controllers) and the portable math (the float cores take the C library's sinf, cosf, expf, powf:
+# qc_real.h).
+DOUBLE_ONLY = ("qc_quadrotor.c", "qc_reference.c", "qc_sensor.c", "qc_noise.c", "qc_actuator.c", "qc_math.c")
 WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
 _MAP_LINE = re.compile(r"^\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S.*)$")
 
