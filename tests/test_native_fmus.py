@@ -28,18 +28,18 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 
+from fmu_src.control.backstepping import APPLIED_TORQUE_INPUTS
 from quadcosim.fmus.native import (
     CFLAGS,
-    CROSS_TARGETS,
     WARNINGS,
     NativeBuildError,
     build_native,
+    check_binary,
     check_elf,
+    cross_platforms,
     expected_exports,
     fmi_headers_dir,
-    macho_exports,
     native_models,
-    pe_exports,
     zig_cc,
 )
 from tests.fmi_helpers import named_times
@@ -324,24 +324,24 @@ def test_build_errors_name_the_model_and_the_reason(fmu_dir, tmp_path):
 
 @pytest.mark.parametrize("version", VERSIONS)
 def test_cross_built_binaries(fmu_dir, native_dir, version, tmp_path):
-    """With zig installed: Windows and macOS binaries beside the Linux one, each exporting exactly the FMI
-    functions, the archive still valid and deterministic, the Linux binary the same as without them."""
+    """With zig installed: the Windows, aarch64 Linux (FMI 3) and macOS binaries beside the Linux one, each for its
+    platform's CPUs with exactly the FMI exports, the archive still valid and deterministic, the Linux binary the same
+    as without them (tests/test_platforms.py reads them further)."""
     if zig_cc() is None:
         pytest.skip("zig is not installed (pip install ziglang)")
     fmus = [build_native("AttitudeReference", version, tmp_path / d, fmu_dir / "AttitudeReference.fmu") for d in "ab"]
     assert fmus[0].read_bytes() == fmus[1].read_bytes()
     assert fmpy.validation.validate_fmu(str(fmus[0])) == []
+    linux = "linux64" if version == 2 else "x86_64-linux"
     with zipfile.ZipFile(fmus[0]) as zf, zipfile.ZipFile(native(native_dir, version, "AttitudeReference")) as plain:
-        plats = {n.split("/")[1]: zf.read(n) for n in zf.namelist() if n.startswith("binaries/")}
-        expected = {p[version] for _, p, _, _ in CROSS_TARGETS if version in p} | {"linux64" if version == 2 else "x86_64-linux"}
-        assert set(plats) == expected
-        linux = "linux64" if version == 2 else "x86_64-linux"
-        assert plats[linux] == plain.read(f"binaries/{linux}/AttitudeReference.so")
-    for plat, data in plats.items():
-        if plat in ("win64", "x86_64-windows"):
-            assert set(pe_exports(data)) == expected_exports(version), plat
-        elif "darwin" in plat:
-            assert set(macho_exports(data)) == expected_exports(version), plat
+        plats = {n.split("/")[1]: n for n in zf.namelist() if n.startswith("binaries/")}
+        assert set(plats) == {linux, *cross_platforms(version)}
+        assert zf.read(plats[linux]) == plain.read(f"binaries/{linux}/AttitudeReference.so")
+        for plat, name in plats.items():
+            (tmp_path / plat).mkdir()
+            lib = tmp_path / plat / Path(name).name
+            lib.write_bytes(zf.read(name))
+            check_binary(lib, version, plat, "AttitudeReference")
 
 
 def test_the_build_is_deterministic(fmu_dir, native_dir, tmp_path):
@@ -366,7 +366,8 @@ def test_simulate_fmu_alone_equals_the_python_fmu(fmu_dir, native_dir, model, ve
 
 
 def closed_loop(fmus: dict[str, Path], stop: float, names: dict[str, str] | None = None) -> np.ndarray:
-    """Gauss-Seidel controller -> plant -> reference, every input wired to the output of the same name; row k is
+    """Gauss-Seidel controller -> plant -> reference, every input but the optional applied torque wired to the output
+    of the same name; row k is
     taken after the plant's inputs are set at t_k (plant and reference at t_k, the torque it holds, G1_true for it)."""
     insts = {role: Instance(path, name=(names or {}).get(role, role)) for role, path in fmus.items()}
     try:
@@ -378,8 +379,9 @@ def closed_loop(fmus: dict[str, Path], stop: float, names: dict[str, str] | None
             t = k * H
             for role in ("controller", "plant", "reference"):
                 inst = insts[role]
-                if inst.inputs:
-                    assert inst.set_many(inst.inputs, [cur[n] for n in inst.inputs]) == 0, inst.errors()
+                wired = [n for n in inst.inputs if n not in APPLIED_TORQUE_INPUTS]  # optional: left at their start
+                if wired:
+                    assert inst.set_many(wired, [cur[n] for n in wired]) == 0, inst.errors()
                 if role == "plant":
                     cur.update(zip(inst.outputs, inst.get(*inst.outputs), strict=True))
                     rows.append([t, *cur.values()])
@@ -990,9 +992,10 @@ def test_a_tampered_fmu_state_cannot_crash_the_host_or_make_nan(native_dir):
     """A fixed-seed fuzzer (tests/native_state_fuzz.py, in a child process) hands every native FMI 2 FMU 270 mutated states
     (byte flips with and without the checksum recomputed, truncations, extensions, NaN and Inf over a variable, a
     changed format, another model's state) and a sweep of its core (a huge int32 at every 4-byte position, a NaN at
-    every 8-byte one, re-checksummed). The child never crashes or hangs, an accepted state never gives a non-finite
-    output or a log message that is not text, and everything but the re-checksummed flips and core values (padding
-    and values that stay in range are taken) is refused."""
+    every 8-byte one, re-checksummed; the delay lines of the sensor and the actuator sampled every 1000 bytes). The
+    child never crashes or hangs, an accepted state never gives a non-finite output or a log message that is not
+    text, and everything but the re-checksummed flips and core values (padding and values that stay in range are
+    taken) is refused."""
     fmus = [str(native_dir / "fmi2" / f"{m}.fmu") for m in native_models()]
     run = subprocess.run(
         [sys.executable, "-m", "tests.native_state_fuzz", "20261217", "270", *fmus],

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .adaptive import AdaptiveOnlyEstimator, AdaptiveParams
-from .backstepping import BacksteppingController, BacksteppingGains
+from .backstepping import BacksteppingController, BacksteppingGains, TorqueFeed
 from .eso import ESOEstimator, ESOParams
 from .paramspec import ParamInfo, fmu_parameters, from_flat
 from .rbfnn import RBFNNEstimator, RBFParams
@@ -62,8 +62,9 @@ class ControllerKind:
 
     @property
     def parameter_groups(self) -> tuple[type, ...]:
-        """Every parameter dataclass of the controller in FMU order: the backstepping gains, then the estimator's."""
-        return (BacksteppingGains, *self.groups)
+        """Every parameter dataclass of the controller in FMU order: the backstepping gains, the estimator's, then
+        which torque the estimator is fed (last, so that adding it kept every other value reference)."""
+        return (BacksteppingGains, *self.groups, TorqueFeed)
 
     def parameters(self) -> list[ParamInfo]:
         return [p for g in self.parameter_groups for p in fmu_parameters(g)]
@@ -76,7 +77,7 @@ class ControllerKind:
         gains, groups = self.split(values or {})
         for g in groups:
             g.validate()
-        return BacksteppingController(gains, self.make(*groups))
+        return BacksteppingController(gains, self.make(*groups), from_flat(TorqueFeed, values or {}))
 
     def retune(self, ctrl: BacksteppingController, values: dict[str, float]) -> None:
         gains, groups = self.split(values)

@@ -36,9 +36,13 @@ class RunSummary:
 
 
 def signal_map(sc: Scenario, columns: list[Column]) -> M.SignalMap:
-    ctrl = sc.controller
+    ctrl, actuator = sc.controller, sc.role("actuator")
     return M.SignalMap.from_columns(
-        [c.name for c in columns], sc.role("plant").name, sc.role("reference").name, ctrl.name if ctrl else None
+        [c.name for c in columns],
+        sc.role("plant").name,
+        sc.role("reference").name,
+        ctrl.name if ctrl else None,
+        actuator.name if actuator else None,
     )
 
 
@@ -55,6 +59,7 @@ def scenario_info(sc: Scenario) -> dict:
         "source": str(sc.source) if sc.source else None,
         "controller": ctrl.model if ctrl else None,
         "algorithm": sc.algorithm,
+        "engine": sc.engine,
         "start": sc.start,
         "stop": sc.stop,
         "step": sc.step,
@@ -114,19 +119,24 @@ class _RunSink:
         return self.acc.result() if self.acc is not None else {}
 
 
-def _file_sink(out_dir: Path | None, keep_rows: int, draw: bool, fmt: str = DEFAULT_FORMAT, rows: int = 0) -> FileSink | None:
+def _file_sink(out_dir: Path | None, keep_rows: int, draw: bool, fmt: str = DEFAULT_FORMAT) -> FileSink | None:
     """The time series in `out_dir` in format `fmt` (sink.FORMATS), written by a forked helper where that is safe
     (and there the figures drawn too)."""
     if out_dir is None:
         return None
-    file = timeseries_format(fmt).sink(out_dir, rows)  # rows expected: compressed while they arrive
+    file = timeseries_format(fmt).sink(out_dir)
     if not can_fork():
         return file
     return ForkedSink(file, keep_rows=keep_rows, preload=("quadcosim.cosim.plots",) if draw else ())
 
 
-def _progress_bar(sc: Scenario, n: int, progress: bool | None) -> tuple[Callable[[int], None] | None, Any]:
-    """(callback for the master, the bar to close) for a progress bar on a terminal; (None, None) without one."""
+def _progress_bar(
+    sc: Scenario, n: int, progress: bool | None | Callable[[int], None]
+) -> tuple[Callable[[int], None] | None, Any]:
+    """(callback for the master, the bar to close) for a progress bar on a terminal; (None, None) without one; a
+    callable `progress` is the callback itself (it gets the number of steps done)."""
+    if callable(progress):
+        return progress, None
     if progress is None:
         progress = sys.stderr.isatty()
     if not progress:
@@ -148,13 +158,16 @@ def run(
     out_dir: Path | None = None,
     *,
     plots: bool = True,
-    progress: bool | None = None,
+    progress: bool | None | Callable[[int], None] = None,
     keep: bool = True,
     timeseries: str = DEFAULT_FORMAT,
+    extra: Callable[[Path, RunResult], None] | None = None,
 ) -> RunSummary:
     """Run `sc`; with `out_dir`, write the time series (format `timeseries`, one of sink.FORMATS), metrics.json
-    (+ figures) into a fresh sibling folder that replaces `out_dir` as a whole at the end
-    (cosim.results.ResultFolder): never a mix of two runs."""
+    (+ figures) into a fresh sibling folder (progress: a bar on a terminal, True/False to force it, or a callback
+    given the steps done) that replaces `out_dir` as a whole at the end (cosim.results.ResultFolder): never a mix of
+    two runs. `extra(folder, result)` may write more files into the run's folder before it is committed (the study
+    keeps its analysis of the run there)."""
     fmt = timeseries_format(timeseries, "timeseries")
     master = sc.master()
     if keep:
@@ -164,7 +177,7 @@ def run(
     out_dir = Path(out_dir)
     with ResultFolder(out_dir) as folder:
         try:
-            summary = _run(sc, master, folder, out_dir, plots, progress, keep, fmt.key)
+            summary = _run(sc, master, folder, out_dir, plots, progress, keep, fmt.key, extra)
         except OSError as exc:
             raise ResultWriteError(_write_failure(out_dir, exc)) from None
         except RuntimeError as exc:
@@ -176,9 +189,9 @@ def run(
 
 def _check_memory(sc: Scenario, n_steps: int, copies: int) -> None:
     """Refuse, before anything is allocated, a record kept in memory that is larger than this machine's memory."""
-    from .scenario import _variables
+    from .scenario import fmu_variables
 
-    cols = 1 + sum(sum(1 for v in _variables(c.fmu).values() if v.causality == "output") for c in sc.components.values())
+    cols = 1 + sum(sum(1 for v in fmu_variables(c.fmu).values() if v.causality == "output") for c in sc.components.values())
     need = n_steps * cols * 8 * copies
     try:
         have = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
@@ -206,14 +219,15 @@ def _run(
     folder: ResultFolder | None,
     out_dir: Path | None,
     plots: bool,
-    progress: bool | None,
+    progress: bool | None | Callable[[int], None],
     keep: bool,
     fmt: str = DEFAULT_FORMAT,
+    extra: Callable[[Path, RunResult], None] | None = None,
 ) -> RunSummary:
     draw = plots and keep
     # The CSV writer (and, at the end, the figures) in a helper process on another core; forked first,
     # before any FMU is loaded or a progress thread runs.
-    file = _file_sink(folder.path if folder else None, master.n_steps if draw else 0, draw, fmt, master.n_steps)
+    file = _file_sink(folder.path if folder else None, master.n_steps if draw else 0, draw, fmt)
     bar = None
     try:
         cb, bar = _progress_bar(sc, master.n_steps, progress)
@@ -226,6 +240,7 @@ def _run(
             "run_id": folder.run_id if folder else None,
             "rows": result.rows,
             "wall_time_s": wall,
+            "engine": result.engine,
             "completed": result.error is None,
             "error": str(result.error) if result.error else None,
             "error_time": getattr(result.error, "time", None),
@@ -238,8 +253,15 @@ def _run(
             mets["timeseries"] = {"file": f.file, "format": f.key, "description": f.description}
             mets["provenance"] = provenance({c.name: c.fmu for c in sc.components.values()})
         if file is not None and folder is not None:
+            if bar is not None:  # the bar stays while the files are written, saying so
+                bar.set_description(
+                    f"{sc.name}: writing {timeseries_format(fmt).file}, metrics.json" + (", figures" if draw else "")
+                )
+                bar.refresh()
             _write_files(sc, folder.path, file, result, draw, mets)
             file = None
+            if extra is not None:
+                extra(folder.path, result)
             folder.commit({"scenario": sc.name, "identity": run_identity(sc), "completed": result.error is None})
         return RunSummary(sc, result, mets, out_dir, wall)
     finally:

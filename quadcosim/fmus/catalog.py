@@ -6,42 +6,125 @@ The controllers come from the registry, fmu_src/control/controllers.py.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
+from fmu_src.control.backstepping import APPLIED_TORQUE_INPUTS
 from fmu_src.control.controllers import CONTROLLERS
+from plant_models.actuator import ActuatorParams
 from plant_models.quadrotor import PlantParams
 from plant_models.reference import ReferenceParams
+from plant_models.sensor import SensorParams
 
-ROOT = Path(__file__).resolve().parent.parent.parent  # the repository (source checkout)
-FMU_DIR = ROOT / "build" / "fmus"  # where `python build_fmu.py` puts them
-NATIVE_DIR = ROOT / "build" / "fmus-native"  # the native (C) FMUs: fmi2/<Model>.fmu and fmi3/<Model>.fmu
+ROOT = Path(__file__).resolve().parent.parent.parent  # the sources: a checkout, or site-packages after `pip install .`
+# The project folder (scenarios/, build/): the checkout these sources are in, else (an installed copy) the working folder.
+PROJECT = ROOT if (ROOT / "scenarios" / "paper.toml").is_file() else Path.cwd()
+FMU_DIR = PROJECT / "build" / "fmus"  # where `python build_fmu.py` puts them
+NATIVE_DIR = PROJECT / "build" / "fmus-native"  # the native (C) FMUs: fmi2/<Model>.fmu and fmi3/<Model>.fmu
+# Written by the build when the native FMUs could not be built (no C compiler): the reason, for the commands' note.
+NOT_BUILT = "NOT_BUILT.txt"
+# Environment variables naming the folders of the built FMUs (the tests, a shared installation).
+FMU_DIR_ENV, NATIVE_DIR_ENV = "QUADCOSIM_FMU_DIR", "QUADCOSIM_NATIVE_DIR"
 
 # The implementations a scenario can run (`[scenario] fmus`, `--fmus`): kind -> folder under the project.
 FMU_KINDS: dict[str, str] = {
     "python": "build/fmus",
     "native-fmi2": "build/fmus-native/fmi2",
     "native-fmi3": "build/fmus-native/fmi3",
+    # processor in the loop (fmus/target/pil.py): the controllers computed by their firmware under QEMU, the other
+    # models native FMI 2 (python build_fmu.py --pil TARGET)
+    "pil-cortex-m7": "build/fmus-pil/cortex-m7",
+    "pil-cortex-m4f": "build/fmus-pil/cortex-m4f",
+    "pil-aarch64-linux": "build/fmus-pil/aarch64-linux",
 }
-DEFAULT_KIND = "python"
+PYTHON_KIND, NATIVE_KIND = "python", "native-fmi2"
+# The kind a scenario without an `fmus` key runs: the native FMI 2 FMUs once they are built, else the Python ones.
+DEFAULT_KIND = NATIVE_KIND
 
 PLANT, REFERENCE = "QuadrotorPlant", "AttitudeReference"
+SENSOR, ACTUATOR = "SensorModel", "ActuatorModel"
 
 # The hand-written slave scripts (relative to the repository root). A controller's is written from its registry
 # entry at build time (fmus/python.py: the shared fmu_src/controller_slave.py under the model's name).
-SLAVE_SCRIPTS: dict[str, str] = {PLANT: "plant_models/QuadrotorPlant.py", REFERENCE: "plant_models/AttitudeReference.py"}
+SLAVE_SCRIPTS: dict[str, str] = {
+    PLANT: "plant_models/QuadrotorPlant.py",
+    REFERENCE: "plant_models/AttitudeReference.py",
+    SENSOR: "plant_models/SensorModel.py",
+    ACTUATOR: "plant_models/ActuatorModel.py",
+}
 
-# Every model, in build order: the plant, the reference, the registered controllers.
-MODELS: tuple[str, ...] = (*SLAVE_SCRIPTS, *CONTROLLERS)
+# Every model, in build order: the plant, the reference, the registered controllers, the sensor, the actuator.
+MODELS: tuple[str, ...] = (PLANT, REFERENCE, *CONTROLLERS, SENSOR, ACTUATOR)
 
-# Model name -> its role in a scenario (plant, controller or reference).
-ROLES: dict[str, str] = {PLANT: "plant", REFERENCE: "reference", **{model: "controller" for model in CONTROLLERS}}
+# Model name -> its role in a scenario (plant, controller, reference, sensor or actuator).
+ROLES: dict[str, str] = {
+    PLANT: "plant",
+    REFERENCE: "reference",
+    **{model: "controller" for model in CONTROLLERS},
+    SENSOR: "sensor",
+    ACTUATOR: "actuator",
+}
+
+# Model name -> the core modules whose docstrings state its equations (a controller's come from its registry entry).
+CORE_MODULES: dict[str, tuple[str, ...]] = {
+    PLANT: ("plant_models.quadrotor",),
+    REFERENCE: ("plant_models.reference",),
+    SENSOR: ("plant_models.sensor", "plant_models.noise"),
+    ACTUATOR: ("plant_models.actuator",),
+}
+
+# Model name -> inputs a scenario may leave unconnected: a controller's applied torque, read only when its
+# parameter tau_source is 1 (fmu_src/control/backstepping.py).
+OPTIONAL_INPUTS: dict[str, tuple[str, ...]] = {model: APPLIED_TORQUE_INPUTS for model in CONTROLLERS}
 
 
 def kind_dir(kind: str, root: Path | None = None) -> Path:
-    """The folder of the FMUs of implementation `kind` (one of FMU_KINDS) under `root` (default: this repository)."""
+    """The folder of the FMUs of implementation `kind` (one of FMU_KINDS) under `root` (default: the project)."""
     if kind not in FMU_KINDS:
         raise ValueError(f"FMU kind {kind!r}: must be one of {', '.join(FMU_KINDS)}")
-    return (root or ROOT) / FMU_KINDS[kind]
+    return (root or PROJECT) / FMU_KINDS[kind]
+
+
+def kind_folder(kind: str) -> Path:
+    """Where the FMUs of `kind` are looked for: $QUADCOSIM_FMU_DIR (Python) or $QUADCOSIM_NATIVE_DIR/fmi2|fmi3
+    (native), else the working folder's build/..., else the project's."""
+    if kind not in FMU_KINDS:
+        raise ValueError(f"FMU kind {kind!r}: must be one of {', '.join(FMU_KINDS)}")
+    if kind == PYTHON_KIND and os.environ.get(FMU_DIR_ENV):
+        return Path(os.environ[FMU_DIR_ENV])
+    if kind != PYTHON_KIND and os.environ.get(NATIVE_DIR_ENV):
+        return Path(os.environ[NATIVE_DIR_ENV]) / FMU_KINDS[kind].rsplit("/", 1)[1]
+    local = Path.cwd() / FMU_KINDS[kind]
+    return local if local.is_dir() else kind_dir(kind)
+
+
+def native_models() -> list[str]:
+    """The models with a native implementation: a hand-written `native/src/models/<Model>.c` (the plant, the
+    reference) or a controller of the registry (its model file is generated)."""
+    written = [p.stem for p in (ROOT / "native" / "src" / "models").glob("*.c") if not p.stem.startswith("qc_")]
+    return sorted({*written, *CONTROLLERS})
+
+
+def is_built(folder: Path, models: tuple[str, ...] | list[str] | None = None) -> bool:
+    """`folder` holds an FMU of every one of `models` (default: every model of the catalog)."""
+    return all((folder / f"{m}.fmu").is_file() for m in (MODELS if models is None else models))
+
+
+def default_kind() -> tuple[str, str | None]:
+    """(the kind a scenario without an `fmus` key runs, None) when the native FMUs are built; else
+    ("python", why the native ones are not there: the build's own reason, or that they were never built)."""
+    folder = kind_folder(DEFAULT_KIND)
+    if is_built(folder, native_models()):
+        return DEFAULT_KIND, None
+    reason = f"{folder} holds no complete build"
+    for note in (folder / NOT_BUILT, folder.parent / NOT_BUILT):
+        if note.is_file():
+            reason = note.read_text(encoding="utf-8", errors="replace").strip() or reason
+            break
+    return PYTHON_KIND, (
+        f"the native FMUs are not built ({reason}); running the Python FMUs (the same results, about 6x slower); "
+        "`python build_fmu.py --kind native` builds them"
+    )
 
 
 def fmu_path(model: str, fmu_dir: Path | None = None) -> Path:
@@ -53,4 +136,6 @@ def parameter_groups(model: str) -> tuple[type, ...]:
     """The parameter dataclasses of a model, in FMU order (a controller's: ControllerKind.parameter_groups)."""
     if model in CONTROLLERS:
         return CONTROLLERS[model].parameter_groups
-    return {PLANT: (PlantParams,), REFERENCE: (ReferenceParams,)}.get(model, ())
+    return {PLANT: (PlantParams,), REFERENCE: (ReferenceParams,), SENSOR: (SensorParams,), ACTUATOR: (ActuatorParams,)}.get(
+        model, ()
+    )

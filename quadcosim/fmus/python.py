@@ -30,13 +30,21 @@ from fmu_src.control.controllers import CONTROLLERS
 
 from ..errors import BuildError
 from .archive import write_fmu
-from .catalog import FMU_DIR, MODELS, PLANT, REFERENCE, ROOT, SLAVE_SCRIPTS
+from .catalog import CORE_MODULES, FMU_DIR, MODELS, ROOT, SLAVE_SCRIPTS
+from .docnotes import design_section, equation_section, paper_paragraph
 
 # Core sources every FMU bundles besides its own slave script (plain Python, standard library only at run
 # time): the FMI runtime, the shared controller slave, every module of fmu_src/control, the plant and
 # reference cores.
-RUNTIME = ["fmu_src/__init__.py", "fmu_src/fmi_runtime.py", "fmu_src/controller_slave.py"]
-PLANT_CORES = ["plant_models/__init__.py", "plant_models/quadrotor.py", "plant_models/reference.py"]
+RUNTIME = ["fmu_src/__init__.py", "fmu_src/fmi_runtime.py", "fmu_src/fmu_state.py", "fmu_src/controller_slave.py"]
+PLANT_CORES = [
+    "plant_models/__init__.py",
+    "plant_models/quadrotor.py",
+    "plant_models/reference.py",
+    "plant_models/noise.py",
+    "plant_models/sensor.py",
+    "plant_models/actuator.py",
+]
 
 
 def bundled(root: Path = ROOT) -> list[str]:
@@ -45,12 +53,16 @@ def bundled(root: Path = ROOT) -> list[str]:
     return [*RUNTIME, *control, *PLANT_CORES]
 
 
-# SI decomposition of every unit used (FMI 2.0 BaseUnit exponents).
+# SI decomposition of every unit used (FMI 2.0 BaseUnit exponents). The sensor's bias-walk densities, rad/s0.5
+# and rad/s1.5 (rad s^-1/2, rad s^-3/2), have no BaseUnit: FMI 2.0 exponents are integers.
 UNITS: dict[str, dict[str, str]] = {
     "rad": {"rad": "1"},
     "rad/s": {"rad": "1", "s": "-1"},
     "rad/s2": {"rad": "1", "s": "-2"},
+    "rad/s0.5": {},
+    "rad/s1.5": {},
     "N.m": {"kg": "1", "m": "2", "s": "-2"},
+    "N.m/s": {"kg": "1", "m": "2", "s": "-3"},
     "kg.m2": {"kg": "1", "m": "2"},
     "s": {"s": "1"},
     "1/s": {"s": "-1"},
@@ -99,13 +111,16 @@ def slave_script(model: str, root: Path = ROOT) -> str:
     return CONTROLLER_SLAVE.format(model=model, title=kind.title, reference=kind.reference, description=kind.fmu_description)
 
 
-def _stage(model: str, stage: Path, root: Path = ROOT) -> tuple[str, str, str]:
+def _stage(model: str, stage: Path, root: Path = ROOT, variant: Variant | None = None) -> tuple[str, str, str]:
     """Copy the slave and the core from `root` into `stage`; return (module name, package name, content hash)."""
     script = f"{model}.py"  # the slave's name in the content hash (the Python FMU's identity)
-    bundle = bundled(root)
+    bundle = [*bundled(root), *(variant.modules if variant else ())]
     sources = {rel: (root / rel).read_bytes() for rel in bundle}
-    sources[script] = slave_script(model, root).encode()
-    digest = _content_hash(model, sources)
+    sources[script] = (variant.script if variant else slave_script(model, root)).encode()
+    extra = dict(variant.resources) if variant else {}
+    digest = _content_hash(model, {**sources, **{f"resources/{k}": v for k, v in extra.items()}})
+    for name, data in extra.items():
+        (stage / name).write_bytes(data)
     pkg = f"qc_{digest[:16]}"
     module = f"{model}_{digest[:16]}"
     (stage / pkg).mkdir(parents=True)
@@ -139,9 +154,10 @@ def _fmt(x: float) -> str:
     return repr(float(x)) if not float(x).is_integer() else f"{float(x):.1f}"
 
 
-def model_description(slave, digest: str) -> bytes:
-    """modelDescription.xml: pythonfmu's, completed (units, ranges, structure, experiment, GUID)."""
-    options = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True, "canHandleVariableCommunicationStepSize": True}
+def model_description(slave, digest: str, state: bool = True) -> bytes:
+    """modelDescription.xml: pythonfmu's, completed (units, ranges, structure, experiment, GUID); `state`: whether
+    it can get, set and serialize its FMU state."""
+    options = {"canGetAndSetFMUstate": state, "canSerializeFMUstate": state, "canHandleVariableCommunicationStepSize": True}
     root = slave.to_xml(options)
     root.attrib.pop("generationDateAndTime", None)
     root.set("version", type(slave).version)
@@ -225,9 +241,8 @@ def model_description(slave, digest: str) -> bytes:
 
 def _core_modules(slave, model: str) -> list[str]:
     """The core modules whose docstrings state this FMU's equations."""
-    fixed = {PLANT: ["plant_models.quadrotor"], REFERENCE: ["plant_models.reference"]}
-    if model in fixed:
-        return fixed[model]
+    if model in CORE_MODULES:
+        return list(CORE_MODULES[model])
     # The staged slave's own registry entry: the backstepping law, the estimator and its parameter groups,
     # each module named qc_<hash>.fmu_src.control.<name> in the stage: strip the package.
     kind = slave.kind
@@ -240,12 +255,14 @@ def _core_modules(slave, model: str) -> list[str]:
 
 
 def documentation(slave, model: str, identity: str, root: Path = ROOT) -> bytes:
-    """documentation/index.html: equations (core docstrings), interface and parameter tables."""
+    """documentation/index.html, readable with the FMU alone: equations (core docstrings, each with the file in the
+    FMU's resources/ that implements it), the design decisions they cite (inline), interface and parameter tables."""
     sections = []
     for modname in _core_modules(slave, model):
         source = (root / (modname.replace(".", "/") + ".py")).read_text(encoding="utf-8")
-        doc = ast.get_docstring(ast.parse(source)) or ""
-        sections.append(f"<h3><code>{html.escape(modname)}</code></h3><pre>{html.escape(doc.strip())}</pre>")
+        where = f"resources/qc_{identity}/{modname.replace('.', '/')}.py"
+        sections.append(equation_section(ast.get_docstring(ast.parse(source)) or "", where))
+    design = design_section(root)
     rows = []
     for v in slave.vars.values():
         m = slave.fmi_meta[v.name]
@@ -276,21 +293,38 @@ def documentation(slave, model: str, identity: str, root: Path = ROOT) -> bytes:
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}}table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:2px 6px;font-size:90%}}pre{{background:#f6f6f6;padding:1em}}</style></head>
 <body><h1>{model}</h1><p>{html.escape(type(slave).description)}</p>
+{paper_paragraph()}
 <p>FMI 2.0 Co-Simulation, built with pythonfmu {pythonfmu.__version__}; build identity <code>{identity}</code>.
 The FMU runs Python code: the importing process needs a CPython 3 interpreter (on Linux a tool that is not
 itself Python must load <code>libpython3.x.so</code> with global symbols before loading the FMU).
-Controller outputs are computed in fmi2DoStep from the inputs set at the start of the step (sampled-data,
-no direct feedthrough); the plant's outputs are states, except G1_true, which depends on the torque input.</p>
+Controller, sensor and actuator outputs are computed in fmi2DoStep from the inputs set at the start of the step
+(sampled-data, no direct feedthrough); the plant's outputs are states, except G1_true, which depends on the torque
+input.</p>
 <h2>Equations</h2>{"".join(sections)}
 <h2>Variables</h2><table><tr><th>name</th><th>causality</th><th>variability</th><th>unit</th><th>start</th>
 <th>range</th><th>direct dependencies</th><th>description</th></tr>{"".join(rows)}</table>
+{design}
 </body></html>
 """
     return page.encode()
 
 
-def build_one(model: str, out_dir: Path = FMU_DIR, validate: bool = True, source_root: Path | None = None) -> BuiltFMU:
-    """Build `model` into `out_dir`/<model>.fmu from the sources under `source_root` (default: this repository)."""
+@dataclass(frozen=True)
+class Variant:
+    """Another FMU of a model with the same interface (the processor-in-the-loop controllers, quadcosim/fmus/target/
+    pil.py): its slave script, the project modules it bundles beyond the cores, and files for resources/."""
+
+    script: str
+    modules: tuple[str, ...] = ()
+    resources: tuple[tuple[str, bytes], ...] = ()
+    state: bool = True  # whether it can get, set and serialize its FMU state
+
+
+def build_one(
+    model: str, out_dir: Path = FMU_DIR, validate: bool = True, source_root: Path | None = None, variant: Variant | None = None
+) -> BuiltFMU:
+    """Build `model` into `out_dir`/<model>.fmu from the sources under `source_root` (default: this repository), or
+    its `variant`."""
     if model not in MODELS:
         raise BuildError(f"unknown FMU {model!r}; known: {', '.join(MODELS)}")
     root = Path(source_root) if source_root is not None else ROOT
@@ -299,13 +333,13 @@ def build_one(model: str, out_dir: Path = FMU_DIR, validate: bool = True, source
     with tempfile.TemporaryDirectory(prefix=f"build_{model}_") as tmp:
         stage = Path(tmp) / "resources"
         stage.mkdir()
-        module, pkg, digest = _stage(model, stage, root)
+        module, pkg, digest = _stage(model, stage, root, variant)
         try:
             slave = _slave_instance(stage, module, pkg, model)
         except Exception as exc:  # a broken slave script: report it as this FMU's failure
             raise BuildError(f"{model}: the slave script does not load: {type(exc).__name__}: {exc}") from exc
         identity = digest[:16]
-        md = model_description(slave, digest)
+        md = model_description(slave, digest, variant.state if variant else True)
         doc = documentation(slave, model, identity, root)
         files: dict[str, tuple[bytes, bool]] = {"modelDescription.xml": (md, False), "documentation/index.html": (doc, False)}
         for f in sorted(stage.rglob("*")):

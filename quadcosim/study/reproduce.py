@@ -29,7 +29,18 @@ from pathlib import Path
 from ..cosim import scenario as S
 from ..cosim.metrics import AXES, WINDOWS
 from ..cosim.provenance import provenance
-from ..cosim.results import atomic_write_json
+from ..cosim.results import (
+    FolderLock,
+    atomic_write_bytes,
+    atomic_write_json,
+    check_out_dir,
+    clean_leftovers,
+    folder_manifest,
+    remove_tree,
+    stage_folder,
+    update_folder_manifest,
+    write_folder_manifest,
+)
 from ..cosim.sink import DEFAULT_FORMAT
 from ..errors import Interrupted, ScenarioError, UsageError
 from ..fmus.catalog import ROOT
@@ -67,8 +78,18 @@ def find_sweeps(dirs: list[Path] | None) -> list[dict]:
 # -- worker side -------------------------------------------------------------------------------------------
 
 
-def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFAULT_FORMAT) -> dict:
-    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run; return its metrics, log and traces."""
+def run_one(
+    path: str,
+    fmu_dir: str | None,
+    out_dir: str,
+    timeseries: str = DEFAULT_FORMAT,
+    engine: str | None = None,
+    slot: int | None = None,
+) -> dict:
+    """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run (`engine`, if given, overriding the
+    scenario's); return its metrics, log and traces (the steps done go to the shared progress counters, slot `slot`,
+    for the main process's bar). The run's folder keeps the analysis in full precision (ANALYSIS_FILES), so that
+    --resume reads back exactly this."""
     from ..cosim.runner import run
 
     t0 = time.perf_counter()
@@ -76,34 +97,41 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
     _IN_RUN.append(True)
     try:
         sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
+        if engine:
+            sc = sc.with_settings(engine=engine)
         name = sc.name
         out = Path(out_dir)
-        # the folder is replaced as a whole: no stale figure
-        summary = run(sc, out, plots=True, progress=False, timeseries=timeseries)
-        res = summary.result
         params = effective_parameters(sc)
-        events, traces = ({}, {"t": [], "head_t": []})
-        if res.time is not None and res.rows > 0:
-            events, traces = analyse(sc, res.time[: res.rows], res.data[: res.rows], res.columns, params)
-        err = res.error
+        analysed: dict = {}
+
+        def keep_analysis(folder: Path, res) -> None:
+            events, traces = ({}, {"t": [], "head_t": []})
+            if res.time is not None and res.rows > 0:
+                events, traces = analyse(sc, res.time[: res.rows], res.data[: res.rows], res.columns, params)
+            analysed.update(events=events, traces=traces)
+            save_analysis(folder, events, traces, list(res.log))
+
+        # the folder is replaced as a whole: no stale figure
+        summary = run(sc, out, plots=True, progress=_counter(slot), timeseries=timeseries, extra=keep_analysis)
+        err = summary.result.error
         return {
             "name": name,
             "metrics": summary.metrics,
-            "log": list(res.log),
+            "log": list(summary.result.log),
             "params": params,
             "stop_time": (None if err is None else getattr(err, "time", None)),
             "failed_instance": (None if err is None else getattr(err, "instance", None)),
-            "events": events,
-            "traces": traces,
+            "events": analysed["events"],
+            "traces": analysed["traces"],
             "wall": time.perf_counter() - t0,
         }
     except ScenarioError:
         raise
     except KeyboardInterrupt:  # SIGTERM from the main process (see _worker_init): the run's folder is cleaned up
-        from ..cosim.master import _Extracted
+        from ..cosim.master import ExtractedFmus
 
         _IN_RUN.clear()
-        _Extracted.cleanup()
+        ExtractedFmus.cleanup()
         os._exit(130)  # at once: the pool sees a broken worker and starts no other run
     except Exception as exc:  # a crash (not a simulation stop): reported, the study goes on
         return {
@@ -113,37 +141,56 @@ def run_one(path: str, fmu_dir: str | None, out_dir: str, timeseries: str = DEFA
             "wall": time.perf_counter() - t0,
         }
     finally:
-        from ..cosim.master import _Extracted
+        from ..cosim.master import ExtractedFmus
 
         _IN_RUN.clear()
-        _Extracted.cleanup()  # a pool worker ends with os._exit: no atexit handler removes the unpacked FMUs
+        ExtractedFmus.cleanup()  # a pool worker ends with os._exit: no atexit handler removes the unpacked FMUs
+
+
+# What the study keeps of each run in its folder besides the runner's files: the events and the FMU log (JSON) and
+# the figure traces (float64 arrays), as run_one computed them.
+ANALYSIS_FILES = ("study_analysis.json", "study_analysis.npz")
+
+
+def save_analysis(folder: Path, events: dict, traces: dict, log: list[str]) -> None:
+    """Write a run's analysis into its (staging) folder, every number in full precision."""
+    import io
+
+    import numpy as np
+
+    atomic_write_bytes(folder / ANALYSIS_FILES[0], json.dumps({"events": events, "log": log}).encode("utf-8"))
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **{k: np.asarray(v, dtype=np.float64) for k, v in traces.items()})
+    atomic_write_bytes(folder / ANALYSIS_FILES[1], buf.getvalue())
+
+
+def load_analysis(folder: Path) -> tuple[dict, dict, list[str]]:
+    """(events, traces, log) as save_analysis wrote them; OSError or ValueError when they are missing or unreadable."""
+    import numpy as np
+
+    kept = json.loads((folder / ANALYSIS_FILES[0]).read_text(encoding="utf-8"))
+    with np.load(folder / ANALYSIS_FILES[1]) as z:
+        traces = {k: z[k] for k in z.files}
+    return kept["events"], traces, list(kept["log"])
 
 
 def load_one(path: str, fmu_dir: str | None, out_dir: str) -> dict:
-    """Worker, for --resume: the result of a complete run folder, read back (metrics.json, the time series) and
-    analysed as run_one would; {"missing": reason} when the folder cannot be read (the run is then done again)."""
-    from ..cosim import sink as _sink
-    from ..cosim.results import read_csv
-
+    """Worker, for --resume: the result of a complete run folder, read back (metrics.json and the analysis run_one
+    kept, every number as run_one had it); {"missing": reason} when the folder cannot be read (the run is then done
+    again)."""
     t0 = time.perf_counter()
     sc = S.load(path, Path(fmu_dir) if fmu_dir else None)
     out = Path(out_dir)
     try:
         mets = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
-        reader = getattr(_sink, "read_timeseries", read_csv)
-        names, units, data = reader(out / mets.get("timeseries", {}).get("file", "timeseries.csv"))
-    except (OSError, ValueError, KeyError) as exc:
-        return {"name": sc.name, "missing": f"{out}: {exc}"}
-    columns = [_sink.Column(n, u, *n.split(".", 1)) for n, u in zip(names[1:], units[1:], strict=True)]
-    params = effective_parameters(sc)
-    events, traces = ({}, {"t": [], "head_t": []})
-    if len(data) > 0:
-        events, traces = analyse(sc, data[:, 0], data[:, 1:], columns, params)
+        events, traces, log = load_analysis(out)
+    except (OSError, ValueError, KeyError, TypeError, RecursionError) as exc:
+        return {"name": sc.name, "missing": f"{out}: {type(exc).__name__}: {exc}"}
     return {
         "name": sc.name,
         "metrics": mets,
-        "log": list(mets.get("fmu_log", [])),
-        "params": params,
+        "log": log,
+        "params": effective_parameters(sc),
         "stop_time": mets.get("error_time"),
         "failed_instance": mets.get("error_instance"),
         "events": events,
@@ -174,19 +221,43 @@ def _worker_term(signum: int, frame: object) -> None:
     otherwise (idle, starting, exiting) leave at once, removing the unpacked FMUs."""
     if _IN_RUN:
         raise KeyboardInterrupt
-    from ..cosim.master import _Extracted
+    from ..cosim.master import ExtractedFmus
 
-    _Extracted.cleanup()
+    ExtractedFmus.cleanup()
     os._exit(130)
 
 
-def _worker_init() -> None:
+_STEPS: list = []  # in a worker: the shared array of steps done per run (the main process reads it for its bar)
+
+
+def _counter(slot: int | None) -> Callable[[int], None] | bool:
+    """The master's progress callback writing the steps done into the shared slot; False without counters."""
+    if slot is None or not _STEPS:
+        return False
+    steps = _STEPS[0]
+
+    def done(k: int) -> None:
+        steps[slot] = k
+
+    return done
+
+
+def _worker_init(steps=None, reused: bool = False) -> None:
     """Worker processes: Ctrl-C at the terminal reaches the whole group, but the main process decides (it
-    terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed)."""
+    terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed). `steps`: the shared
+    counters of steps done, one per run. A worker that serves several runs (`reused`) loads the plotting module
+    once, so that every run's forked writer has it already."""
     import signal
+
+    if steps is not None:
+        _STEPS[:] = [steps]
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_term)
+    if reused:
+        import importlib
+
+        importlib.import_module("quadcosim.cosim.plots")
 
 
 def _stop_pool(pool: ProcessPoolExecutor, run_dirs: list[Path], grace: float = 0.8, limit: float = 3.0) -> None:
@@ -208,8 +279,6 @@ def _stop_pool(pool: ProcessPoolExecutor, run_dirs: list[Path], grace: float = 0
     from ..cosim.master import clean_stale_extractions
 
     clean_stale_extractions()  # the FMUs unpacked by workers killed before they could remove them
-    from ..cosim.results import clean_leftovers
-
     for d in run_dirs:  # and the temporary run folders of workers killed before they could remove them
         clean_leftovers(d)
 
@@ -229,14 +298,17 @@ def _interrupted_message(out: Path, study: tuple[StudyRun, ...], paths: dict, fi
 
 
 def controller_costs() -> dict:
-    """Per-step costs of every registered controller, measured in process by quadcosim.bench.costs."""
+    """Per-step costs of every registered controller: instructions counted on the embedded targets (deterministic, the
+    verdict's basis) and host timings in process (secondary), by quadcosim.bench.costs."""
     try:
         from ..bench import costs as _costs  # imported lazily: the study runs without it
 
         full, own = _costs.estimator_costs(), _costs.estimator_only_costs()
+        counts = _costs.instruction_counts()
     except (ImportError, AttributeError) as exc:
         return {"source": f"not measured: quadcosim.bench.costs unavailable ({exc})", "controllers": {}}
     return {
+        "instructions": counts,
         "source": "quadcosim.bench.costs: estimator_costs() and estimator_only_costs(), median of interleaved rounds "
         "on a recorded closed-loop input trajectory, in process",
         "controllers": {m: {"step_us": float(full[m]), "estimator_us": float(own[m])} for m in full if m in own},
@@ -255,29 +327,45 @@ class StudyResult:
     wall: float
 
 
-def _progress(total: int, enabled: bool) -> tuple[Callable[..., None], Callable[[], None]]:
-    """(note(msg, counted=True), close): a bar or `[k/total]` lines counting the runs; an uncounted note has no number."""
-    if enabled:
-        from tqdm import tqdm
+class _Progress:
+    """The study's progress: on a terminal one bar counting the steps of every run (the running ones as they go),
+    else one `[k/N]` line per finished run; `note(msg)` prints a line above the bar (counted: a run finished)."""
 
-        bar = tqdm(total=total, unit="run", desc="reproduce", leave=False)
+    def __init__(self, runs: int, steps: list[int], enabled: bool) -> None:
+        self.runs, self.steps, self.finished = runs, steps, 0
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
 
-        def note(msg: str, counted: bool = True) -> None:
-            if counted:
-                bar.update(1)
-            bar.write(msg, file=sys.stderr)
+            self.bar = tqdm(total=sum(steps), unit="step", unit_scale=True, desc="reproduce", leave=False, mininterval=0.5)
+            self.bar.set_postfix_str(f"0/{runs} runs")
 
-        return note, bar.close
-    done = [0]
-
-    def note(msg: str, counted: bool = True) -> None:
-        if not counted:
+    def note(self, msg: str, counted: bool = True) -> None:
+        if counted:
+            self.finished += 1
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"{self.finished}/{self.runs} runs", refresh=False)
+            self.bar.write(msg, file=sys.stderr)
+        elif counted:
+            print(f"[{self.finished}/{self.runs}] {msg}", file=sys.stderr, flush=True)
+        else:
             print(f"      {msg}", file=sys.stderr, flush=True)
-            return
-        done[0] += 1
-        print(f"[{done[0]}/{total}] {msg}", file=sys.stderr, flush=True)
 
-    return note, lambda: None
+    def update(self, done: int) -> None:
+        if self.bar is not None:
+            self.bar.update(max(0, min(done, self.bar.total) - self.bar.n))
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def stop_span(t: float | None, h: float | None) -> str:
+    """When a run stopped, as the FMU's log says it: in the step from t to t + h (the FMU names the time it reached)."""
+    if t is None:
+        return "before its first step"
+    return f"in the step from t = {t:.6g} s to {t + h:.6g} s" if h else f"at t = {t:.6g} s"
 
 
 def _study_fmus(paths: dict) -> dict[str, Path]:
@@ -295,28 +383,27 @@ def run_study(
     study: tuple[StudyRun, ...] = STUDY,
     resume: bool = False,
     timeseries: str = DEFAULT_FORMAT,
+    engine: str | None = None,
 ) -> StudyResult:
-    """Run every study scenario (in parallel), the in-process checks and the cost measurement; write
-    tables.json, the figures and the report into `out`. With `resume`, a run whose folder is complete and
-    matches (manifest identity: scenario and FMU files) is read back instead of run again. Ctrl-C, SIGINT or
-    SIGTERM stop every worker at once and raise `Interrupted` (its message says what is left)."""
-    from ..cosim.results import FolderLock, check_out_dir
-
+    """Run every study scenario (in parallel; `engine`, if given, overriding the scenarios' engine key), the in-process
+    checks and the cost measurement; write tables.json, the figures and the report into `out`. With `resume`, a run
+    whose folder is complete and matches (manifest identity: scenario and FMU files) is read back instead of run
+    again. Ctrl-C, SIGINT or SIGTERM stop every worker at once and raise `Interrupted` (its message says what is
+    left)."""
     t_start = time.perf_counter()
     scenario_dir = scenario_dir or scenario_dir_default()
     paths = {}
+    check_out_dir(out, "--out", "study")  # a folder of someone else's is refused before anything is said or run
+    if progress is not False:
+        _say(f"reproduce: checking the {len(study)} scenario files of the study in {scenario_dir}")
     for entry in study:  # validate everything before any run starts: a bad file costs nothing
         p = scenario_dir / f"{entry.scenario}.toml"
         sc = S.load(p, fmu_dir)
         paths[entry.scenario] = (p, sc)
-    if not out.is_dir():
-        check_out_dir(out, "--out")  # a file, under a file, read-only: one message
-    out.mkdir(parents=True, exist_ok=True)
-    lock = FolderLock(out)
-    lock.acquire()
+    lock = open_study_folder(out)
     try:
         clean_incomplete_report(out)
-        return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries)
+        return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries, engine)
     finally:
         lock.release()
 
@@ -332,30 +419,50 @@ def _run_study(
     resume: bool,
     t_start: float,
     timeseries: str = DEFAULT_FORMAT,
+    engine: str | None = None,
 ) -> StudyResult:
     if not jobs:
         jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if progress is None:
         progress = sys.stderr.isatty()
-    note, close = _progress(len(study), progress)  # the runs; the delay check is noted without a number
-    results: dict[str, dict] = {}
-    check: dict = {}
     # Long runs first; the short ones (expected to stop early) and the in-process check fill in.
     order = sorted(study, key=lambda e: e.expect != "complete")
+    slot = {e.scenario: i for i, e in enumerate(order)}
+    n_steps = [round((paths[e.scenario][1].stop - paths[e.scenario][1].start) / paths[e.scenario][1].step) for e in order]
     ctx = get_context("spawn")
+    steps = ctx.RawArray("q", len(order))  # steps done per run, written by the workers
+    bar = _Progress(len(study), n_steps, progress)  # the runs; the delay check is noted without a number
+    note, close = bar.note, bar.close
+    results: dict[str, dict] = {}
+    check: dict = {}
     reuse = completed_runs(out, paths) if resume else set()
     finished: set[str] = set()
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, max_tasks_per_child=1, initializer=_worker_init)
+    # A fresh interpreter per run, as `quadcosim run` would, for Python FMUs (pythonfmu keeps interpreter state
+    # between runs); runs whose FMUs are all native share their workers: no start-up per run.
+    share = all(S.native_only(sc) for _, sc in paths.values())
+    pool = ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=ctx,
+        max_tasks_per_child=None if share else 1,
+        initializer=_worker_init,
+        initargs=(steps, share),
+    )
     futures: dict[Future, str] = {}
     try:
         for e in order:
             p, sc = paths[e.scenario]
-            job = load_one if e.scenario in reuse else partial(run_one, timeseries=timeseries)
+            job = (
+                load_one if e.scenario in reuse else partial(run_one, timeseries=timeseries, engine=engine, slot=slot[e.scenario])
+            )
             futures[pool.submit(job, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))] = e.scenario
         futures[pool.submit(delay_check)] = ""
         pending = set(futures)
         while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            for f in done:
+                if futures[f]:  # a run ended (completed, stopped early, read back or crashed): all its steps are done
+                    steps[slot[futures[f]]] = n_steps[slot[futures[f]]]
+            bar.update(sum(steps))
             for f in done:
                 key = futures[f]
                 res = f.result()
@@ -365,7 +472,7 @@ def _run_study(
                     continue
                 if "missing" in res:  # a resumed folder that cannot be read back: run it again
                     p, sc = paths[key]
-                    rerun = partial(run_one, timeseries=timeseries)
+                    rerun = partial(run_one, timeseries=timeseries, engine=engine, slot=slot[key])
                     retry = pool.submit(rerun, str(p), str(fmu_dir) if fmu_dir else None, str(out / "runs" / sc.name))
                     futures[retry] = key
                     pending.add(retry)
@@ -376,7 +483,7 @@ def _run_study(
                     note(f"{key}: CRASHED: {res['crash']}")
                 else:
                     m = res["metrics"]
-                    state = "completed" if m["completed"] else f"stopped at t = {res['stop_time']:.4g} s"
+                    state = "completed" if m["completed"] else f"stopped {stop_span(res['stop_time'], m['scenario']['step'])}"
                     how = "kept from the previous run" if res.get("resumed") else f"{res['wall']:.1f} s"
                     note(f"{key}: {state} ({m['rows']} steps, {how})")
         pool.shutdown(wait=True)
@@ -387,50 +494,95 @@ def _run_study(
     finally:
         close()
         pool.shutdown(wait=False, cancel_futures=True)
+    say = _say if progress is not False else (lambda msg: None)
+    say("measuring each controller's compute cost (quadcosim.bench.costs)")
     costs = controller_costs()
     tables = build_tables(study, paths, results, check, costs, find_sweeps(sweeps), time.perf_counter() - t_start)
     tables |= full_tables(out)  # the tuning and sensitivity tables of `reproduce --full` (study/full.py), if run
     traces = {k: v.get("traces", {}) for k, v in results.items()}
-    _write_report(out, tables, traces, t_start)
+    _write_report(out, tables, traces, t_start, jobs, say)
     crashed = [k for k, v in results.items() if "crash" in v]
     return StudyResult(tables, traces, out, crashed, tables["wall_time_s"])
 
 
 # What the report is made of in the study folder; tables.json is moved in last (a report without it is incomplete).
 REPORT_FILES = ("figures", "report.html", "report.md", "tables.json")
+# The study folder's own subfolders: the runs (each a run's result folder with its manifest) and `--full`'s.
+STUDY_FOLDERS = ("runs", "full")
 
 
-def _write_report(out: Path, tables: dict, traces: dict[str, dict], t_start: float) -> None:
-    """The figures, report.md, report.html and tables.json written into a sibling `<out>.tmp-<pid>-<random>/` (same
-    folder depth: the report's relative links hold), then moved into `out`: the old set removed first (tables.json
-    first of all), the new one moved in with tables.json last. A kill in between leaves a set without tables.json,
-    which the next start removes; never files of two reports."""
-    import secrets
+def _say(msg: str) -> None:
+    """One line of the writing phase on stderr, indented under the runs' lines."""
+    print(f"      {msg}", file=sys.stderr, flush=True)
 
-    from ..cosim.results import _rmtree
 
-    stage = out.with_name(f"{out.name}.tmp-{os.getpid()}-{secrets.token_hex(8)}")
-    stage.mkdir()
+def open_study_folder(out: Path) -> FolderLock:
+    """Check `out` (new, empty, or a study folder of quadcosim's holding only what its manifest lists: UsageError
+    naming what else is there), create and mark it, and return its lock, taken."""
+    check_out_dir(out, "--out", "study")
+    out.mkdir(parents=True, exist_ok=True)
+    lock = FolderLock(out)
+    lock.acquire()
     try:
-        write(stage, tables, traces)
+        if folder_manifest(out) is None:
+            write_folder_manifest(out, "study", folders=list(STUDY_FOLDERS), files=[])
+    except BaseException:
+        lock.release()
+        raise
+    return lock
+
+
+def _report_set(folder: Path) -> list[str]:
+    """The files of the report set in `folder` (relative paths), as the manifest lists them."""
+    found = []
+    for name in REPORT_FILES:
+        p = folder / name
+        if p.is_dir() and not p.is_symlink():
+            found += sorted(q.relative_to(folder).as_posix() for q in p.rglob("*") if q.is_file())
+        elif p.is_file():
+            found.append(name)
+    return found
+
+
+def _write_report(
+    out: Path,
+    tables: dict,
+    traces: dict[str, dict],
+    t_start: float,
+    jobs: int = 1,
+    say: Callable[[str], None] = lambda msg: None,
+) -> None:
+    """The figures, report.md, report.html and tables.json written into a sibling staging folder (same folder depth:
+    the report's relative links hold), then moved into `out`: the old set removed first (tables.json first of all),
+    the new one moved in with tables.json last. A kill in between leaves a set without tables.json, which the next
+    start removes; never files of two reports. The study's manifest lists the old and the new set while they change
+    places, then the new one."""
+    stage = stage_folder(out)
+    try:
+        write(stage, tables, traces, jobs, say)
+        say(f"writing {out / 'tables.json'} and moving the report into {out}")
         atomic_write_json(stage / "tables.json", tables)
+        new = _report_set(stage)
+        update_folder_manifest(out, files=sorted(set(new) | set(_report_set(out))))
         for name in reversed(REPORT_FILES):  # tables.json first
-            _rmtree(out / name)
+            remove_tree(out / name)
         for name in REPORT_FILES:  # tables.json last
             if (stage / name).exists():
                 os.replace(stage / name, out / name)
+        update_folder_manifest(out, files=new)
     finally:
-        _rmtree(stage)
+        remove_tree(stage)
 
 
 def clean_incomplete_report(out: Path) -> None:
-    """A report set without tables.json (a kill while the report was moved in): removed."""
-    from ..cosim.results import _rmtree, clean_leftovers
-
+    """A report set without tables.json (a kill while the report was moved in): removed; so are the staging
+    folders of dead processes beside `out`."""
     clean_leftovers(out)
     if out.is_dir() and not (out / "tables.json").is_file():
         for name in REPORT_FILES:
-            _rmtree(out / name)
+            remove_tree(out / name)
+        if folder_manifest(out) is not None:
+            update_folder_manifest(out, files=[])
 
 
 def _fmu_errors(log: list[str]) -> list[str]:
@@ -452,6 +604,7 @@ def build_tables(
             "expect": e.expect,
             "controller": sc.controller.model,
             "algorithm": sc.algorithm,
+            "step_s": sc.step,
             "file": f"scenarios/{e.scenario}.toml",
             "overrides": dict(sc.controller.parameters),
             "paper_table": sc.paper_table,

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..cosim import metrics as M
 from ..cosim.results import atomic_write_bytes, atomic_write_json
 from .plan import RunSpec, SweepDef
 from .record import parse_float
@@ -205,7 +206,7 @@ def _box_plot(summary: dict[str, Any], sweep: SweepDef, rows: dict[str, dict[str
         if lo > 0 and hi / lo > 50:
             ax.set_yscale("log")
     ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
-    ax.set_ylabel(metric)
+    ax.set_ylabel(M.metric_label(metric))
     ax.set_title(f"{sweep.name}: {metric}", fontsize=10)
     ax.grid(True, axis="y", alpha=0.3)
     png = _png(fig)
@@ -213,25 +214,53 @@ def _box_plot(summary: dict[str, Any], sweep: SweepDef, rows: dict[str, dict[str
     return png
 
 
+# Below this spread (max - min) / min, a colour scale from min to max would paint near-equal values dark and bright.
+SMALL_SPREAD = 0.05
+
+
+def colour_scale(values: np.ndarray) -> tuple[Any, str]:
+    """The heat map's colour norm and the words that say its range: logarithmic over more than a factor 50, from
+    zero when the values differ by less than SMALL_SPREAD (so that near-equal cells look near-equal), else linear
+    from the smallest to the largest."""
+    from matplotlib.colors import LogNorm, Normalize
+
+    if not values.size:
+        return None, "no value"
+    lo, hi = float(values.min()), float(values.max())
+    if lo > 0 and hi / lo > 50:
+        return LogNorm(lo, hi), f"log scale, {lo:.3g} to {hi:.3g}"
+    if lo > 0 and (hi - lo) / lo < SMALL_SPREAD:
+        return Normalize(0.0, hi), f"scale from 0; the values span {lo:.4g} to {hi:.4g} ({100 * (hi - lo) / lo:.2g} %)"
+    return Normalize(lo, hi), f"linear, {lo:.3g} to {hi:.3g}"
+
+
+def _parameter_label(key: str, sweep: SweepDef) -> str:
+    """A varied key with its unit from the FMU's modelDescription ("controller.k [s]"; an inertia scale is [1])."""
+    from ..cosim.scenario import fmu_variables
+
+    inst, _, name = key.partition(".")
+    comp = sweep.base.components.get(inst)
+    var = fmu_variables(comp.fmu).get(name) if comp is not None else None
+    unit = "1" if key.startswith("inertia_scale_") else (var.unit if var is not None else None)
+    return f"{key} [{unit}]" if unit else key
+
+
 def _heat_map(h: dict[str, Any], sweep: SweepDef) -> bytes:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import LogNorm
 
     z = np.array([[math.nan if v is None else v for v in row] for row in h["median"]], dtype=float)
     fig, ax = plt.subplots(figsize=(1.1 * len(h["x_values"]) + 2.5, 0.8 * len(h["y_values"]) + 2))
     finite = z[np.isfinite(z)]
-    norm = None
-    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 50:
-        norm = LogNorm(finite.min(), finite.max())
+    norm, scale = colour_scale(finite)
     im = ax.imshow(z, origin="lower", aspect="auto", cmap="viridis", norm=norm)
-    fig.colorbar(im, ax=ax, label=f"median {h['metric']}")
+    fig.colorbar(im, ax=ax, label=f"median {M.metric_label(h['metric'])}\n{scale}")
     ax.set_xticks(range(len(h["x_values"])), [f"{v:g}" for v in h["x_values"]])
     ax.set_yticks(range(len(h["y_values"])), [f"{v:g}" for v in h["y_values"]])
-    ax.set_xlabel(h["x"])
-    ax.set_ylabel(h["y"])
+    ax.set_xlabel(_parameter_label(h["x"], sweep))
+    ax.set_ylabel(_parameter_label(h["y"], sweep))
     for j in range(z.shape[0]):
         for i in range(z.shape[1]):
             text = "stopped" if not np.isfinite(z[j, i]) else f"{z[j, i]:.3g}"
@@ -361,36 +390,44 @@ def _markdown(summary: dict[str, Any], sweep: SweepDef, figures: dict[str, str])
     return "\n".join(parts)
 
 
-def _summary_files(folder: Path) -> list[Path]:
-    """The files of one summary in `folder`: the figures, summary.json, summary.md (in the order they are moved in)."""
-    figs = sorted([*folder.glob("box_*.png"), *folder.glob("heat_*.png")])
-    return [*figs, *(folder / n for n in ("summary.json", "summary.md") if (folder / n).exists())]
+def _listed_summary(out_dir: Path) -> list[Path]:
+    """The files of the summary in `out_dir` as its manifest lists them (the figures, summary.json, summary.md)."""
+    from ..cosim.results import folder_manifest
+
+    man = folder_manifest(out_dir) or {}
+    return [out_dir / n for n in man.get("summary", []) if isinstance(n, str) and "/" not in n]
+
+
+def _in_order(files: list[Path]) -> list[Path]:
+    """The figures first, summary.json, summary.md last (the order a set is moved in)."""
+    last = {"summary.json": 1, "summary.md": 2}
+    return sorted(files, key=lambda p: (last.get(p.name, 0), p.name))
 
 
 def clean_incomplete_summary(out_dir: Path) -> None:
     """Staging folders of dead processes go; a summary without summary.md (a kill while it was moved in) goes too."""
-    from ..cosim.results import _rmtree, pid_alive
+    from ..cosim.results import clean_leftovers, folder_manifest, update_folder_manifest
 
-    for stage in out_dir.glob(".summary-tmp-*"):
-        pid = stage.name.split("-")[2] if stage.name.count("-") >= 3 else ""
-        if not (pid.isdigit() and pid_alive(int(pid))):
-            _rmtree(stage)
+    clean_leftovers(out_dir / ".summary")
     if out_dir.is_dir() and not (out_dir / "summary.md").is_file():
-        for f in _summary_files(out_dir):
+        listed = _listed_summary(out_dir)
+        for f in listed:
             f.unlink(missing_ok=True)
+        if listed:
+            gone = {f.name for f in listed}
+            files = [n for n in folder_manifest(out_dir).get("files", []) if n not in gone]
+            update_folder_manifest(out_dir, summary=[], files=files)
 
 
 def write_summary(sweep: SweepDef, out_dir: Path, rows: dict[str, dict[str, str]]) -> dict[str, Any]:
     """Write summary.json, summary.md and the figures into out_dir as one set (never the figures of one summary beside
     the page of another): written into a staging folder, the old set removed (summary.md first), the new one moved
-    in (summary.md last); return the summary."""
-    import secrets
-
-    from ..cosim.results import _rmtree
+    in (summary.md last); the folder's manifest lists the old and the new set while they change places, then the new
+    one. Returns the summary."""
+    from ..cosim.results import folder_manifest, remove_tree, stage_folder, update_folder_manifest
 
     clean_incomplete_summary(out_dir)
-    stage = out_dir / f".summary-tmp-{os.getpid()}-{secrets.token_hex(6)}"
-    stage.mkdir(parents=True)
+    stage = stage_folder(out_dir / ".summary")
     try:
         summary = summarise(sweep, rows)
         figures: dict[str, str] = {}
@@ -404,10 +441,17 @@ def write_summary(sweep: SweepDef, out_dir: Path, rows: dict[str, dict[str, str]
         summary["figures"] = sorted([*figures.values(), *(h["figure"] for h in summary["heatmaps"] if figures)])
         atomic_write_json(stage / "summary.json", summary)
         atomic_write_bytes(stage / "summary.md", _markdown(summary, sweep, figures).encode())
-        for f in reversed(_summary_files(out_dir)):  # summary.md first
+        new = _in_order([stage / n for n in (*summary["figures"], "summary.json", "summary.md")])
+        old = _in_order(_listed_summary(out_dir))
+        names = [f.name for f in new]
+        base = [n for n in (folder_manifest(out_dir) or {}).get("files", []) if n not in {f.name for f in old}]
+        both = sorted({*names, *(f.name for f in old)})
+        update_folder_manifest(out_dir, summary=both, files=sorted({*base, *both}))
+        for f in reversed(old):  # summary.md first
             f.unlink(missing_ok=True)
-        for f in _summary_files(stage):  # summary.md last
+        for f in new:  # summary.md last
             os.replace(f, out_dir / f.name)
+        update_folder_manifest(out_dir, summary=names, files=sorted({*base, *names}))
     finally:
-        _rmtree(stage)
+        remove_tree(stage)
     return summary
