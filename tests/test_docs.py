@@ -139,13 +139,20 @@ def run_block(block: Block, cwd: Path, env: dict[str, str]) -> None:
     assert proc.returncode == 0, f"{block} failed ({proc.returncode}):\n{block.code}\n--- stderr:\n{proc.stderr[-3000:]}"
 
 
-@pytest.mark.parametrize("doc", DOCS, ids=[str(d.relative_to(ROOT)) for d in DOCS])
+def runnable(doc: Path) -> list[Block]:
+    """The blocks of a page that run (a runnable language, not marked `not run`), in the page's order."""
+    return [b for b in blocks(doc) if b.lang in RUNNABLE and b.not_run is None]
+
+
+# Only the pages that have a runnable block: a page of prose and output alone has nothing to run (and no skip).
+RUN_DOCS = [d for d in DOCS if runnable(d)]
+
+
+@pytest.mark.parametrize("doc", RUN_DOCS, ids=[str(d.relative_to(ROOT)) for d in RUN_DOCS])
 def test_code_blocks_of_a_page_run_in_order(doc: Path, project: Path, fmu_dir: Path, native_dir: Path) -> None:
     """Every runnable block of a page runs without error, in the page's order, in one working folder laid out
     like the project (a later block may read what an earlier one wrote)."""
-    todo = [b for b in blocks(doc) if b.lang in RUNNABLE and b.not_run is None]
-    if not todo:
-        pytest.skip(f"{doc.name}: no runnable block")
+    todo = runnable(doc)
     env = environment(fmu_dir, native_dir)
     for block in todo:
         run_block(block, project, env)
