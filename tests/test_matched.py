@@ -33,11 +33,35 @@ def point(delay: int, tracked: int, worst: float, chatter: float, draws: int = 4
 
 
 def test_every_registered_controller_has_a_free_gain_with_its_default_on_the_grid():
-    """FREE_GAINS covers the registry, and each grid holds the controller's default, so the defaults are one of its points."""
+    """The matched comparison tunes the free gain each registry entry names, on its grid, which holds the default."""
     assert set(MT.FREE_GAINS) == set(CONTROLLERS)
-    for model, (name, grid) in MT.FREE_GAINS.items():
+    for model, kind in CONTROLLERS.items():
+        name, grid = MT.FREE_GAINS[model]
+        assert (name, grid) == (kind.free_gain.name, kind.free_gain.grid)
         assert MT._default(model, name) in grid, model
         assert list(grid) == sorted(grid)
+
+
+@pytest.mark.parametrize(
+    ("gain", "needle"),
+    [
+        (("k", (0.005, 0.02)), "hold its default 0.01"),
+        (("k", (0.02, 0.01, 0.005)), "ascending"),
+        (("k", (-0.01, 0.01)), "positive"),
+        (("no_such_gain", (1.0,)), "no estimator parameter 'no_such_gain'"),
+    ],
+)
+def test_a_registry_entry_whose_free_gain_is_not_a_grid_around_its_default_is_refused(gain, needle):
+    """An entry whose free gain is no parameter of its estimator, or whose grid is not ascending and positive around the
+    default, is refused when the registry is built, by name."""
+    import dataclasses
+
+    from fmu_src.control.controllers import FreeGain
+
+    kind = CONTROLLERS["USDEController"]
+    with pytest.raises((ValueError, KeyError)) as err:
+        dataclasses.replace(kind, free_gain=FreeGain(*gain))
+    assert "USDEController" in str(err.value) and needle in str(err.value)
 
 
 def test_the_constraint_names_every_reason_a_point_misses_it():
@@ -79,12 +103,32 @@ def test_the_conclusions_say_which_ideal_loop_orderings_hold_at_matched_robustne
             for m, w in worst.items()
         }
     }
-    lines = {line.split(" tracks ")[0]: line for line in conclusions(batteries, matched)}
+    *against, ranking = conclusions(batteries, matched)
+    lines = {line.split(" tracks ")[0]: line for line in against}
     label = {m: CONTROLLERS[m].label for m in nominal}
     assert "this holds at matched robustness" in lines[label["USDEController"]]
-    assert "this does not hold at matched robustness" in lines[label["ESOController"]]
+    assert "this does not hold at matched robustness, where it tracks worse than it" in lines[label["ESOController"]]
     assert "cannot be judged" in lines[label["RBFNNController"]]
     assert len(lines) == 3
+    # the rankings over the three with both figures: the ESO passed the paper's method and is now behind it
+    assert ranking.startswith("Ranking on the ideal loop") and "2 of 3 pairwise orderings hold" in ranking
+    assert "ESO tracked better than adaptive + USDE, now worse than it" in ranking
+
+
+def test_steady_errors_within_one_percent_are_a_tie_and_a_tie_that_breaks_is_a_change():
+    """1 % apart is a tie ("as well as", joined by "=" in a ranking); an ordering that becomes a tie, or a tie that
+    becomes an ordering, is a change."""
+    from quadcosim.study.robustness_study import ranking_change, relation
+
+    assert relation(1.0, 1.0099) == relation(1.0099, 1.0) == "as well as"
+    assert relation(1.0, 1.02) == "better than" and relation(1.02, 1.0) == "worse than"
+    nominal = {"USDEController": 0.001, "ESOController": 0.002}
+    batteries = [{"model": m, "nominal": {"steady_rmse_deg": v}} for m, v in nominal.items()]
+    matched = {"controllers": {m: {"best": 1.0, "points": {"1.0": {"monte_carlo": {"worst_rmse_deg": 0.0112}}}} for m in nominal}}
+    change = ranking_change(batteries, matched)
+    assert change["pairs"] == 1 and change["held"] == 0
+    assert change["changed"] == [("USDEController", "ESOController", "better than", "as well as")]
+    assert "at matched robustness (worst draw at the tuned gains): USDE only = ESO." in change["sentence"]
 
 
 def test_a_matched_run_extends_a_grid_whose_best_gain_lies_on_its_edge(monkeypatch, tmp_path):

@@ -53,8 +53,11 @@ FIGURES = [
 
 
 @pytest.fixture(scope="session")
-def study(fmu_dir, tmp_path_factory):
-    """The whole study, run once through the command line into a temporary folder, with one sweep folder to include."""
+def study(native_dir, tmp_path_factory):
+    """The whole study, run once through the command line into a temporary folder, with one sweep folder to include,
+    on the session's native FMI 2 FMUs (the default FMUs of every command; the Python ones give the same bits, and the
+    robustness section's quick battery takes minutes on them, seconds on these)."""
+    fmu_dir = native_dir / "fmi2"
     tmp = tmp_path_factory.mktemp("reproduce")
     sweep = tmp / "sweeps" / "demo"
     sweep.mkdir(parents=True)
@@ -74,7 +77,9 @@ def study(fmu_dir, tmp_path_factory):
         # the figures drawn in this process, where _save is patched (the study draws them in worker processes)
         mp.setattr(study_figures, "_in_workers", lambda d, families, jobs: [study_figures._draw(d, n, a) for n, a in families])
         # npz-exact: every bit of every run, so that the report's numbers can be recomputed exactly
-        code = main(["reproduce", "--out", str(out), "--fmu-dir", str(fmu_dir), "--sweeps", str(sweep), "--format", "npz-exact"])
+        # the robustness section's quick battery, its batteries cached in the session's folder
+        args = ["--out", str(out), "--fmu-dir", str(fmu_dir), "--sweeps", str(sweep), "--format", "npz-exact"]
+        code = main(["reproduce", *args, "--robustness", "quick", "--cache", str(tmp / "cache")])
     tables = json.loads((out / "tables.json").read_text())
     return {
         "code": code,
@@ -84,6 +89,8 @@ def study(fmu_dir, tmp_path_factory):
         "stdout": stdout.getvalue(),
         "stderr": stderr.getvalue(),
         "figure_problems": problems,
+        "cache": tmp / "cache",
+        "fmu_dir": fmu_dir,
     }
 
 
@@ -127,7 +134,7 @@ def test_reproduce_completes_and_writes_every_promised_file(study):
         assert (out / "runs" / e.scenario / "timeseries.npz").is_file()
         assert (out / "runs" / e.scenario / "metrics.json").is_file()
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == len(figs)
+    assert html.count("data:image/png;base64,") == len(figs) + len(study["tables"]["robustness"]["figures"])
     assert not [p for p in out.rglob("*") if ".tmp" in p.name]
 
 
@@ -421,7 +428,8 @@ def test_html_is_compact_tables_collapsible_and_figures_in_a_grid(study):
     html = (study["out"] / "report.html").read_text()
     figs = study["tables"]["figures"]
     assert html.count("<details>") >= 5 and html.count("<details>") == html.count("</details>")
-    assert '<div class="grid">' in html and html.count("<figcaption>") == len(figs)
+    assert '<div class="grid">' in html
+    assert html.count("<figcaption>") == len(figs) + len(study["tables"]["robustness"]["figures"])
     for f in figs.values():
         assert f'<a href="{f["file"]}"><img' in html
 
@@ -496,10 +504,10 @@ def test_theta_hat_convergence_statement_follows_the_time_series(study):
 
 
 def test_study_figures_keep_legends_and_labels_off_the_data(study):
-    """Every study figure, as saved: no legend on an axes, the inertia-switch label above its axes and clear of the
-    title, every axis label 'quantity [unit]' (tests/figure_checks.py)."""
+    """Every study figure, the robustness section's too, as saved: no legend on an axes, the inertia-switch label
+    above its axes and clear of the title, every axis label 'quantity [unit]' (tests/figure_checks.py)."""
     problems = study["figure_problems"]
-    assert set(problems) == set(study["tables"]["figures"])
+    assert set(problems) == set(study["tables"]["figures"]) | set(study["tables"]["robustness"]["figures"])
     assert {k: v for k, v in problems.items() if v} == {}
 
 
@@ -536,3 +544,111 @@ def test_console_ranks_the_steady_windows_and_names_a_stop_as_the_fmu_log_does(s
         assert f"{name} (in the step from t = {r['stop_time_s']:.6g} s to {end:.6g} s)" in study["stdout"]
         fmu_times = {float(m) for msg in r["fmu_log_errors"] for m in re.findall(r"t = ([0-9.]+) s", msg)}
         assert not fmu_times or any(abs(x - end) < 1e-6 for x in fmu_times), (name, fmu_times, end)
+
+
+# -- the robustness section ----------------------------------------------------------------------------------------
+
+
+def test_robustness_section_has_the_battery_the_matched_ranking_and_its_figures(study):
+    """The report's robustness section and tables.json carry the five controllers' batteries at their defaults and the
+    matched comparison exactly as the section's own folder (robustness/robustness.json) holds them, each of its
+    figures as a PNG inlined in the HTML, and a link to its own report, which lists every probe."""
+    rob = study["tables"]["robustness"]
+    own = json.loads((study["out"] / "robustness" / "robustness.json").read_text())
+    assert rob["run"] and rob["battery"] == own["battery"] == "quick"
+    assert rob["batteries"] == own["batteries"] and rob["matched"] == own["matched"]
+    assert {r["model"] for r in rob["batteries"]} == set(CONTROLLERS)
+    assert set(rob["matched"]["controllers"]) == set(CONTROLLERS)
+    md = (study["out"] / "report.md").read_text()
+    section = _section(md, "Robustness: a realistic loop and matched robustness")
+    assert "](robustness/report.md)" in section and "## Probes" in (study["out"] / "robustness" / "report.md").read_text()
+    html = (study["out"] / "report.html").read_text()
+    for key, f in rob["figures"].items():
+        assert f["file"] == f"robustness/figures/{key}.png"
+        assert (study["out"] / f["file"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert f"![{f['caption']}]({f['file']})" in section
+        assert f'<a href="{f["file"]}"><img' in html
+    for r in rob["batteries"]:  # the ranking table at the defaults: every controller with its delay margin
+        dm = r["delay_margin"]
+        assert f"| {r['rank']} | {r['label']} |" in section and f"{dm['samples']} ({report_format.fmt(dm['ms'])} ms)" in section
+
+
+def test_robustness_conclusions_follow_the_ideal_loop_and_the_tuned_gains(study):
+    """Each conclusion compares a comparator with the paper's method on the ideal loop (nominal steady RMSE at the
+    defaults) and at matched robustness (worst draw at the tuned gains), and says 'holds' exactly when both orderings
+    agree; the summary counts them and ranks the tuned controllers by their worst draw, as does the console."""
+    rob = study["tables"]["robustness"]
+    nominal = {r["model"]: r["nominal"]["steady_rmse_deg"] for r in rob["batteries"]}
+    tuned = {}
+    for m, c in rob["matched"]["controllers"].items():
+        if c["best"] is not None:
+            tuned[m] = c["points"][str(c["best"])]["monte_carlo"]["worst_rmse_deg"]
+    paper = "AdaptiveUSDEController"
+    assert paper in tuned and len(rob["conclusions"]) == len(CONTROLLERS)  # one per comparator, then the rankings
+
+    def rel(a: float, b: float) -> str:  # within 1 %: a tie
+        return "as well as" if abs(a - b) <= 0.01 * min(a, b) else ("better than" if a < b else "worse than")
+
+    held = 0
+    for m in CONTROLLERS:
+        if m == paper:
+            continue
+        line = next(c for c in rob["conclusions"] if c.startswith(CONTROLLERS[m].label + " tracks"))
+        assert line.startswith(f"{CONTROLLERS[m].label} tracks {rel(nominal[m], nominal[paper])} the paper's method")
+        agree = rel(nominal[m], nominal[paper]) == rel(tuned[m], tuned[paper])
+        assert ("this holds at matched robustness" in line) == agree and ("does not hold" in line) == (not agree)
+        assert report_format.fmt(tuned[m]) in line and report_format.fmt(tuned[paper]) in line
+        held += agree
+        assert line in _section((study["out"] / "report.md").read_text(), "Robustness: a realistic loop and matched robustness")
+        assert line in study["stdout"]
+    summary = _section((study["out"] / "report.md").read_text(), "Summary")
+    order = sorted(tuned, key=tuned.get)
+    head = next(x for x in summary.splitlines() if x.startswith("- **At matched robustness**"))
+    assert f"{held} of {len(CONTROLLERS) - 1} against the paper's method hold" in head
+    pairs = [(a, b) for i, a in enumerate(CONTROLLERS) for b in list(CONTROLLERS)[i + 1 :]]
+    same = sum(rel(nominal[a], nominal[b]) == rel(tuned[a], tuned[b]) for a, b in pairs)
+    assert f"{same} of {len(pairs)} pairwise" in head
+    assert f"{same} of {len(pairs)} pairwise orderings hold" in rob["conclusions"][-1]
+    assert [head.index(CONTROLLERS[m].label + " (") for m in order] == sorted(
+        head.index(CONTROLLERS[m].label + " (") for m in order
+    )
+    lines = study["stdout"].splitlines()
+    k0 = next(i for i, x in enumerate(lines) if x.startswith("at matched robustness"))
+    for k, m in enumerate(order, 1):
+        assert lines[k0 + k].split()[0] == f"{k}." and CONTROLLERS[m].label in lines[k0 + k]
+
+
+def test_a_second_robustness_section_comes_from_the_cache_with_no_run(study, tmp_path):
+    """With the FMUs unchanged, the batteries and the matched comparison of the section come from the cache: no run,
+    the same numbers."""
+    from quadcosim.study.robustness_study import run
+
+    again = run(tmp_path / "again", quick=True, fmu_dir=study["fmu_dir"], cache_dir=study["cache"], echo=lambda m: None)
+    rob = study["tables"]["robustness"]
+    assert again.info["runs"] == 0 and again.info["cached"] == 5 and again.info["matched_cached"]
+    assert json.loads(json.dumps(again.matched)) == rob["matched"]
+    assert [r["label"] for r in again.batteries] == [r["label"] for r in rob["batteries"]]
+
+
+def test_without_the_robustness_section_the_report_says_how_to_get_it():
+    """`--robustness off`: the section says that it was not run and which command runs it; no headline."""
+    text = "\n".join(render.robustness_section({"run": False}))
+    assert "Not run" in text and "quadcosim reproduce" in text and "quadcosim robustness" in text
+    assert render.robustness_headlines({"run": False}) == []
+
+
+def test_a_missing_loop_fmu_is_named_before_any_run(fmu_dir, tmp_path, capsys):
+    """A folder of FMUs without the sensor the robustness battery needs is refused with its name, exit 2, before any
+    run or folder is made; with --robustness off the same folder is accepted for the study's check."""
+    import shutil
+
+    partial = tmp_path / "fmus"
+    partial.mkdir()
+    for f in fmu_dir.glob("*.fmu"):
+        if f.name != "SensorModel.fmu":
+            shutil.copy(f, partial / f.name)
+    out = tmp_path / "out"
+    assert main(["reproduce", "--out", str(out), "--fmu-dir", str(partial)]) == 2
+    err = capsys.readouterr().err
+    assert "SensorModel.fmu" in err and "Traceback" not in err
+    assert not out.exists()

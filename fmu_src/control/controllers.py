@@ -10,7 +10,7 @@ Adding a comparator: an estimator module, an entry here, a slave script of a few
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from .adaptive import AdaptiveOnlyEstimator, AdaptiveParams
@@ -26,6 +26,15 @@ THETA, G1, DW = "theta", "G1", "Dw"
 
 
 @dataclass(frozen=True)
+class FreeGain:
+    """The one parameter that sets how fast a controller's estimator is, and the grid on which the comparison at
+    matched robustness tunes it (the controller's default is one of its points)."""
+
+    name: str  # an FMU parameter of one of the estimator's groups
+    grid: tuple[float, ...]  # ascending, positive
+
+
+@dataclass(frozen=True)
 class ControllerKind:
     model_name: str  # FMU model name; its slave script is fmu_src/<model_name>.py
     key: str  # short name in scenario, figure and report names (paper_<key>.toml, jacobi_<key>.toml)
@@ -38,7 +47,25 @@ class ControllerKind:
     estimates: tuple[str, ...]  # THETA, G1, DW: what its estimator estimates
     groups: tuple[type, ...]  # estimator parameter dataclasses, in constructor order
     make: Callable[..., Any]
+    free_gain: FreeGain  # what the comparison at matched robustness tunes
     paper_figures: str = ""  # the paper's figure numbers of this controller's runs ("12-13"), if any
+
+    def __post_init__(self) -> None:
+        g = self.free_gain
+        default = self.default(g.name)  # KeyError naming the parameter when no group has it
+        if list(g.grid) != sorted(set(g.grid)) or not all(v > 0 for v in g.grid) or default not in g.grid:
+            raise ValueError(
+                f"{self.model_name}: the free gain {g.name}'s grid {g.grid} must be ascending, positive and hold its "
+                f"default {default}"
+            )
+
+    def default(self, name: str) -> float:
+        """The default of one of the estimator's parameters (KeyError naming it when no group has it)."""
+        for group in self.groups:
+            for f in fields(group):
+                if f.name == name:
+                    return float(f.default)
+        raise KeyError(f"{self.model_name} has no estimator parameter {name!r}")
 
     @property
     def estimates_theta(self) -> bool:
@@ -103,6 +130,7 @@ CONTROLLERS: dict[str, ControllerKind] = {
             (THETA, G1),
             (USDEParams, AdaptiveParams),
             AdaptiveUSDEEstimator,
+            FreeGain("k", (0.0025, 0.005, 0.01, 0.02, 0.04)),
             "3-10",
         ),
         ControllerKind(
@@ -117,6 +145,7 @@ CONTROLLERS: dict[str, ControllerKind] = {
             (THETA,),
             (AdaptiveParams,),
             AdaptiveOnlyEstimator,
+            FreeGain("Gamma", (5.0, 25.0, 100.0)),
             "12-13",
         ),
         ControllerKind(
@@ -131,6 +160,7 @@ CONTROLLERS: dict[str, ControllerKind] = {
             (DW,),
             (USDEParams,),
             LumpedUSDEEstimator,
+            FreeGain("k", (0.0025, 0.005, 0.01, 0.02, 0.04)),
             "14-15",
         ),
         ControllerKind(
@@ -145,6 +175,7 @@ CONTROLLERS: dict[str, ControllerKind] = {
             (DW,),
             (ESOParams,),
             ESOEstimator,
+            FreeGain("omega0", (50.0, 100.0, 200.0, 400.0, 800.0)),
         ),
         ControllerKind(
             "RBFNNController",
@@ -158,6 +189,7 @@ CONTROLLERS: dict[str, ControllerKind] = {
             (DW,),
             (RBFParams,),
             RBFNNEstimator,
+            FreeGain("Gamma_w", (2.5, 10.0, 40.0, 160.0)),
         ),
     )
 }

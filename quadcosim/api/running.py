@@ -211,14 +211,29 @@ def reproduce(
     fmu_dir: str | Path | None = None,
     resume: bool = False,
     timeseries: str = DEFAULT_FORMAT,
+    robustness: str = "full",
+    cache: str | Path | None = None,
 ) -> StudyResult:
     """The paper's study as `quadcosim reproduce` runs it; returns its tables (`tables`, as tables.json) and the
-    folder holding report.md and report.html (`out`)."""
+    folder holding report.md and report.html (`out`). `robustness`: "full", "quick" or "off", the robustness section
+    (tables["robustness"]); `cache` the folder of its reused batteries (default results/battery_cache)."""
     from ..cosim.scenario import fmu_dir_default
+    from ..study.compare import CACHE_DEFAULT
     from ..study.reproduce import run_study
 
+    if robustness not in ("full", "quick", "off"):
+        raise UsageError(f"robustness={robustness!r}: must be 'full', 'quick' or 'off'")
     folder = Path(fmu_dir) if fmu_dir is not None else fmu_dir_default(fmus)
-    return run_study(Path(out), jobs=jobs, fmu_dir=folder, resume=resume, progress=False, timeseries=timeseries)
+    return run_study(
+        Path(out),
+        jobs=jobs,
+        fmu_dir=folder,
+        resume=resume,
+        progress=False,
+        timeseries=timeseries,
+        robustness=None if robustness == "off" else robustness,
+        cache_dir=Path(cache) if cache is not None else CACHE_DEFAULT,
+    )
 
 
 def export_ssp(scenario: Scenario | str | Path, path: str | Path) -> Path:

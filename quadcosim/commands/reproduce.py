@@ -1,8 +1,11 @@
-"""`quadcosim reproduce [--out DIR] [--jobs N] [--fmu-dir DIR] [--sweeps DIR ...] [--full]`: the paper's study and its report."""
+"""`quadcosim reproduce [--out DIR] [--jobs N] [--fmu-dir DIR] [--sweeps DIR ...] [--full] [--robustness full|quick|off]`:
+the paper's study and its report."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+from fmu_src.control.controllers import CONTROLLERS
 
 from ..errors import UsageError
 from ..study.format import fmt
@@ -46,6 +49,16 @@ def add_parser(sub) -> None:
         "controllers on 20 Monte Carlo draws, and run the sensitivity to the sampling (scenarios/sensitivity/); "
         "into DIR/full/, in the report (docs/reproduce.md gives its wall time)",
     )
+    p.add_argument(
+        "--robustness",
+        choices=["full", "quick", "off"],
+        default="full",
+        help="the robustness section: the five controllers through the robustness battery at their defaults and at "
+        "matched robustness, into DIR/robustness (full: 80 s runs, 20 draws, about 90 s on 2 idle cores; quick: 3 s "
+        "runs, 2 draws; off: none); its batteries are cached (--cache)",
+    )
+    p.add_argument("--cache", type=Path, help="folder of the cached batteries (default: results/battery_cache)")
+    p.add_argument("--no-cache", action="store_true", help="run every battery of the robustness section again, cache none")
     from .run import add_engine_option, add_format_option
 
     add_format_option(p)
@@ -80,10 +93,21 @@ def summary_lines(t: dict, wall: float, out: Path) -> list[str]:
     ]
     if stopped:
         lines.append("stopped early (reported): " + ", ".join(stopped))
+    rob = t.get("robustness") or {}
+    if rob.get("run"):
+        from ..study.matched_report import ranked_tuned
+
+        lines.append(
+            f"at matched robustness ({rob['battery']} battery), worst steady RMSE over the draws at the tuned gain [deg]:"
+        )
+        for k, (model, gain, value, worst) in enumerate(ranked_tuned(rob["matched"]), 1):
+            lines.append(f"  {k}. {CONTROLLERS[model].label:38s} {fmt(worst)} ({gain} = {fmt(value)})")
+        lines += [f"  {c}" for c in rob["conclusions"]]
     return lines
 
 
 def handle(args) -> int:
+    from ..study.compare import CACHE_DEFAULT
     from ..study.reproduce import run_study
 
     if args.jobs is not None and args.jobs < 1:
@@ -116,6 +140,8 @@ def handle(args) -> int:
         resume=args.resume,
         timeseries=args.timeseries,
         engine=args.engine,
+        robustness=None if args.robustness == "off" else args.robustness,
+        cache_dir=None if args.no_cache else (args.cache or CACHE_DEFAULT),
     )
     print("\n".join(summary_lines(res.tables, res.wall, args.out)))
     lines = []

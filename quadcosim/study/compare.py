@@ -148,7 +148,7 @@ def compare(
             runs = batches.runs
         for i, res in zip(todo, fresh, strict=True):
             results[i] = res
-            if cache is not None and builtin[i] and res.get("complete"):
+            if cache is not None and builtin[i] and res.get("complete") and R.reproducible(res):
                 cache.put(keys[i], res)
     done: list[dict[str, Any]] = []
     for s, k, b, res in zip(subjects, keys, builtin, results, strict=True):
@@ -196,10 +196,12 @@ def write_report(
     write_set(out, "compare.json", "Controller comparison", build)
 
 
-def write_set(out: Path, json_name: str, title: str, build: Callable[[dict[str, bytes]], tuple[dict[str, Any], str]]) -> None:
+def write_set(
+    out: Path, json_name: str, title: str, build: Callable[[dict[str, bytes]], tuple[dict[str, Any], str]]
+) -> dict[str, bytes]:
     """Under the folder's lock: `build(previews)` draws the figures into out/figures and returns (the numbers, the
     Markdown); then `json_name`, report.md and report.html are written, each atomically, and listed in the manifest of
-    `out` (a quadcosim folder of kind "compare")."""
+    `out` (a quadcosim folder of kind "compare"). Returns the figures' screen previews (PNG bytes by file)."""
     from .render import to_html
 
     out.mkdir(parents=True, exist_ok=True)
@@ -216,3 +218,4 @@ def write_set(out: Path, json_name: str, title: str, build: Callable[[dict[str, 
         update_folder_manifest(out, files=[json_name, "report.md", "report.html"])
     finally:
         lock.release()
+    return previews

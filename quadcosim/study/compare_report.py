@@ -7,8 +7,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from . import figures as F
 from . import robustness as R
-from .figures import _plt, _save
 from .format import fmt, table
 
 Results = list[dict[str, Any]]
@@ -19,7 +19,7 @@ Results = list[dict[str, Any]]
 
 def figures(fig_dir: Path, ranked: Results, previews: dict[str, bytes]) -> dict[str, dict]:
     """Every figure of the report into fig_dir (PNG and SVG); {key: {file, caption}} in the report's order."""
-    plt = _plt()
+    plt = F._plt()
     fig_dir.mkdir(parents=True, exist_ok=True)
     out: dict[str, dict] = {}
     for key, draw, caption in (
@@ -30,7 +30,7 @@ def figures(fig_dir: Path, ranked: Results, previews: dict[str, bytes]) -> dict[
     ):
         fig = draw(plt, ranked)
         name = f"{key}.png"
-        previews[f"figures/{name}"] = _save(fig, fig_dir / name)
+        previews[f"figures/{name}"] = F._save(fig, fig_dir / name)
         out[key] = {"file": f"figures/{name}", "caption": caption}
     return out
 
@@ -56,7 +56,7 @@ def margins(plt, ranked: Results):
         axs[1].plot([lo, hi], [i, i], "-", color="C1", lw=6, solid_capstyle="butt")
     axs[1].axvline(1.0, color="k", lw=0.8)
     axs[1].set_xscale("log")
-    axs[1].set_xlabel("inertia scale that tracks")
+    axs[1].set_xlabel("inertia scale that tracks [-]")
     tl = [_value((r.get("torque_limit") or {}).get("tau_max_Nm")) for r in ranked]
     axs[2].barh(y, tl, color="C2")
     axs[2].set_xscale("log")
@@ -80,7 +80,7 @@ def noise(plt, ranked: Results):
     for ax, ylabel in zip(axs, ("steady RMSE [deg]", "torque chatter: RMS of the increment [N.m]"), strict=True):
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("attitude noise std [rad] (rate noise 4x in rad/s)")
+        ax.set_xlabel("attitude noise std, rate noise 4x in rad/s [rad]")
         ax.set_ylabel(ylabel)
         ax.grid(True, which="both", alpha=0.3)
     axs[0].legend(fontsize=9)
@@ -151,6 +151,46 @@ def _margin_text(part: dict[str, Any] | None, key: str, unit: str) -> str:
     return text
 
 
+SUMMARY_HEADER = [
+    "rank",
+    "controller",
+    "nominal steady RMSE [deg]",
+    "worst draw [deg]",
+    "draws tracked",
+    "delay margin [samples]",
+    "inertia scale",
+    "torque limit",
+    "status",
+]
+
+
+def noise_table(ranked: Results) -> str:
+    """Steady RMSE and torque chatter of every controller at each noise level."""
+    rows = []
+    for r in ranked:
+        for lv in (r.get("noise") or {}).get("levels") or []:
+            rows.append(
+                [r["label"], lv["level"], lv["angle_std_rad"], lv["rate_std_rad_s"], lv["steady_rmse_deg"], lv["chatter_Nm"]]
+            )
+    return table(["controller", "level", "attitude std [rad]", "rate std [rad/s]", "steady RMSE [deg]", "chatter [N.m]"], rows)
+
+
+def transient_table(ranked: Results) -> str:
+    """Peak torque over the first 2 s, the time from which every axis stays within 1 deg, the nominal chatter."""
+    return table(
+        ["controller", "peak torque 0-2 s [N.m]", "within 1 deg from [s]", "nominal chatter [N.m]"],
+        [
+            [
+                r["label"],
+                (r.get("transient") or {}).get("peak_torque_Nm"),
+                (r.get("transient") or {}).get("band_entry_s"),
+                (r.get("nominal") or {}).get("chatter_Nm"),
+            ]
+            for r in ranked
+        ],
+    )
+
+
 def summary_rows(ranked: Results) -> list[list[Any]]:
     rows = []
     for r in ranked:
@@ -190,51 +230,15 @@ def markdown(ranked: Results, info: dict[str, Any], figs: dict[str, dict]) -> st
         f"({fmt(cfg['stop'])} s runs of the paper scenario at {fmt(cfg['step'] * 1000)} ms, {cfg['draws']} Monte Carlo draws). "
         f"Ranking: {info['rule']}. Its status: {_status(mine)}."
     )
-    parts.append(
-        table(
-            [
-                "rank",
-                "controller",
-                "nominal steady RMSE [deg]",
-                "worst draw [deg]",
-                "draws tracked",
-                "delay margin [samples]",
-                "inertia scale",
-                "torque limit",
-                "status",
-            ],
-            summary_rows(ranked),
-        )
-    )
+    parts.append(table(SUMMARY_HEADER, summary_rows(ranked)))
     if info["unchecked_units"]:
         parts.append(
             f"{info['compared']} declares no unit for {', '.join(info['unchecked_units'])}: taken as the interface's units."
         )
     parts.append("## Noise sensitivity")
-    rows = []
-    for r in ranked:
-        for lv in (r.get("noise") or {}).get("levels") or []:
-            rows.append(
-                [r["label"], lv["level"], lv["angle_std_rad"], lv["rate_std_rad_s"], lv["steady_rmse_deg"], lv["chatter_Nm"]]
-            )
-    parts.append(
-        table(["controller", "level", "attitude std [rad]", "rate std [rad/s]", "steady RMSE [deg]", "chatter [N.m]"], rows)
-    )
+    parts.append(noise_table(ranked))
     parts.append("## Transient")
-    parts.append(
-        table(
-            ["controller", "peak torque 0-2 s [N.m]", "within 1 deg from [s]", "nominal chatter [N.m]"],
-            [
-                [
-                    r["label"],
-                    (r.get("transient") or {}).get("peak_torque_Nm"),
-                    (r.get("transient") or {}).get("band_entry_s"),
-                    (r.get("nominal") or {}).get("chatter_Nm"),
-                ]
-                for r in ranked
-            ],
-        )
-    )
+    parts.append(transient_table(ranked))
     parts.extend(figure_lines(figs))
     parts.append("## How each figure is found")
     parts.append(definitions(cfg))
@@ -254,12 +258,13 @@ def markdown(ranked: Results, info: dict[str, Any], figs: dict[str, dict]) -> st
     return "\n\n".join(parts) + "\n"
 
 
-def figure_lines(figs: dict[str, dict]) -> list[str]:
-    """The figures section: a heading, then each figure with its caption."""
-    return ["## Figures", *(f"![{f['caption']}]({f['file']})\n\n*{f['caption']}*" for f in figs.values())]
+def figure_lines(figs: dict[str, dict], level: int = 2, title: str = "Figures") -> list[str]:
+    """The figures section: a heading of this level, then each figure with its caption."""
+    return ["#" * level + " " + title, *(f"![{f['caption']}]({f['file']})\n\n*{f['caption']}*" for f in figs.values())]
 
 
-def definitions(cfg: dict[str, Any]) -> str:
+def definitions(cfg: dict[str, Any], probes: str = "below") -> str:
+    """How each figure is found, as a list; `probes`: where the report lists every probe."""
     per = cfg["octave_steps"]
     return "\n".join(
         [
@@ -278,7 +283,7 @@ def definitions(cfg: dict[str, Any]) -> str:
             "- *Transient*: peak |tau| over 0-2 s and the time from which every axis stays within 1 deg (nominal run).",
             "- *Monte Carlo*: the draws of scenarios/sweeps/monte_carlo.toml (inertia +-30 % per axis, disturbance amplitude "
             "0.1-0.4 N.m and frequency 0.5-2 rad/s).",
-            "- A bisection assumes tracking is monotone along its grid; every probe is listed below.",
+            f"- A bisection assumes tracking is monotone along its grid; every probe is listed {probes}.",
         ]
     )
 

@@ -1,9 +1,9 @@
 """The comparison at matched robustness: each built-in controller's free gain tuned under one constraint, with one
 robust objective, and the trade-off over the gain (Pareto fronts); the matched bandwidth of the USDE and the ESO.
 
-- *Free gain* (FREE_GAINS): the one gain of each controller that sets its estimator's speed, on a grid around its
-  default (k of the two USDE-based controllers, omega0 of the ESO, Gamma_w of the RBF network, Gamma of adaptive
-  only).
+- *Free gain* (the registry's `free_gain`, FREE_GAINS here): the one gain of each controller that sets its
+  estimator's speed, on a grid around its default (k of the two USDE-based controllers, omega0 of the ESO, Gamma_w of
+  the RBF network, Gamma of adaptive only).
 - *Constraint*, the same for all: delay margin >= MIN_DELAY samples (2 ms at 1 ms: the loop at that delay tracks;
   robustness.py's criterion), every Monte Carlo draw completes and tracks, and the torque chatter at the mid noise
   level within the budget. The budget is the chatter of the paper's method at its defaults at that level
@@ -21,8 +21,11 @@ robust objective, and the trade-off over the gain (Pareto fronts); the matched b
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 from collections.abc import Generator
+from pathlib import Path
 from typing import Any
 
 from fmu_src.control.controllers import CONTROLLERS
@@ -30,14 +33,11 @@ from fmu_src.control.controllers import CONTROLLERS
 from ..cosim.scenario import Scenario
 from ..sweeps.batch import Batches
 from . import robustness as R
+from .format import fmt
 
-FREE_GAINS: dict[str, tuple[str, tuple[float, ...]]] = {
-    "AdaptiveUSDEController": ("k", (0.0025, 0.005, 0.01, 0.02, 0.04)),
-    "USDEController": ("k", (0.0025, 0.005, 0.01, 0.02, 0.04)),
-    "ESOController": ("omega0", (50.0, 100.0, 200.0, 400.0, 800.0)),
-    "RBFNNController": ("Gamma_w", (2.5, 10.0, 40.0, 160.0)),
-    "AdaptiveController": ("Gamma", (5.0, 25.0, 100.0)),
-}
+# Each controller's free gain and its grid, from its registry entry (ControllerKind.free_gain).
+FREE_GAINS: dict[str, tuple[str, tuple[float, ...]]] = {m: (k.free_gain.name, k.free_gain.grid) for m, k in CONTROLLERS.items()}
+VERSION = 1  # of this module's definitions (point, eligible, tuned, the extensions): part of the cache key
 MIN_DELAY = 2  # samples
 BUDGET_REFERENCE = "AdaptiveUSDEController"
 MID = R.NOISE_LEVELS[1]
@@ -83,7 +83,7 @@ def eligible(p: dict[str, Any], budget: float | None) -> list[str]:
         why.append(f"{mc['draws'] - mc['tracked']} of {mc['draws']} draws do not track")
     chatter = p.get("chatter_mid_Nm")
     if budget is not None and (chatter is None or chatter > budget):
-        why.append(f"chatter {chatter} N.m over the budget {budget:.3g} N.m")
+        why.append(f"chatter {fmt(chatter)} N.m over the budget {fmt(budget)} N.m")
     return why
 
 
@@ -97,10 +97,10 @@ def pareto(points: list[tuple[float, float]]) -> list[int]:
     return front
 
 
-def controller(model: str, kind: str, config: R.Config) -> Batch:
+def controller(model: str, kind: str, config: R.Config, fmu_dir: Path | None = None) -> Batch:
     """The grid of one controller's free gain, every point in lockstep: {gain, points by value, extensions}."""
     name, grid = FREE_GAINS[model]
-    got = yield from R.lockstep({str(v): _one(model, kind, config, name, v) for v in grid})
+    got = yield from R.lockstep({str(v): _one(model, kind, config, name, v, fmu_dir) for v in grid})
     return {"gain": name, "points": {v: got[str(v)] for v in grid}, "extensions": []}
 
 
@@ -114,10 +114,10 @@ def tuned(entry: dict[str, Any], budget: float | None) -> dict[str, Any]:
     return {"best": best, "at_edge": edge, "reasons": {str(v): r for v, r in reasons.items()}}
 
 
-def run_matched(kind: str, config: R.Config, batches: Batches) -> dict[str, Any]:
+def run_matched(kind: str, config: R.Config, batches: Batches, fmu_dir: Path | None = None) -> dict[str, Any]:
     """Every controller's grid (in lockstep), the budget from the reference's default point, the tuned gains, the
-    edge extensions, the Pareto fronts and the matched-bandwidth pair."""
-    entries = R.drive(R.lockstep({m: controller(m, kind, config) for m in FREE_GAINS}), batches)
+    edge extensions, the Pareto fronts and the matched-bandwidth pair (the FMUs of `kind`, or from `fmu_dir`)."""
+    entries = R.drive(R.lockstep({m: controller(m, kind, config, fmu_dir) for m in FREE_GAINS}), batches)
     ref_name, _ = FREE_GAINS[BUDGET_REFERENCE]
     default = _default(BUDGET_REFERENCE, ref_name)
     budget = entries[BUDGET_REFERENCE]["points"].get(default, {}).get("chatter_mid_Nm")
@@ -132,7 +132,7 @@ def run_matched(kind: str, config: R.Config, batches: Batches) -> dict[str, Any]
         if not grow:
             break
         more = R.drive(
-            R.lockstep({m: _one(m, kind, config, entries[m]["gain"], v) for m, v in grow.items()}),
+            R.lockstep({m: _one(m, kind, config, entries[m]["gain"], v, fmu_dir) for m, v in grow.items()}),
             batches,
         )
         for m, v in grow.items():
@@ -167,16 +167,23 @@ def run_matched(kind: str, config: R.Config, batches: Batches) -> dict[str, Any]
     return R.finite(out)
 
 
-def _one(model: str, kind: str, config: R.Config, name: str, value: float) -> Batch:
+def identity(subjects: list[R.Subject], config: R.Config) -> str:
+    """The cache key of a matched comparison: the five loops' battery keys (every FMU's sha256), the battery's
+    configuration and every definition of this module."""
+    h = hashlib.sha256()
+    for s in subjects:
+        h.update(s.identity(config).encode())
+    definitions = [VERSION, FREE_GAINS, MIN_DELAY, BUDGET_REFERENCE, MID, EXTEND, MAX_EXTENSIONS, MATCHED_BANDWIDTH]
+    h.update(json.dumps(definitions, sort_keys=True).encode())
+    return "matched-" + h.hexdigest()[:32]
+
+
+def _one(model: str, kind: str, config: R.Config, name: str, value: float, fmu_dir: Path | None = None) -> Batch:
     """One grid point of a built-in controller with its free gain at `value`."""
-    sub = dataclasses.replace(R.builtin(model, kind), parameters={name: value})
+    sub = dataclasses.replace(R.builtin(model, kind, fmu_dir), parameters={name: value})
     return (yield from point(sub, config))
 
 
 def _default(model: str, name: str) -> float:
     """The registry's default of a controller's parameter."""
-    for g in CONTROLLERS[model].groups:
-        for f in dataclasses.fields(g):
-            if f.name == name:
-                return float(f.default)
-    raise KeyError(name)
+    return CONTROLLERS[model].default(name)

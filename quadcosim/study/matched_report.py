@@ -8,7 +8,7 @@ from typing import Any
 
 from fmu_src.control.controllers import CONTROLLERS
 
-from .figures import _plt, _save
+from . import figures as F
 from .format import fmt, table
 from .matched import BUDGET_REFERENCE, MID, MIN_DELAY
 
@@ -16,7 +16,7 @@ from .matched import BUDGET_REFERENCE, MID, MIN_DELAY
 def pareto_figure(fig_dir: Path, matched: dict[str, Any], previews: dict[str, bytes]) -> dict[str, dict]:
     """Nominal steady RMSE against delay margin and against chatter, one line per controller over its free gain,
     the tuned point circled; {key: {file, caption}}."""
-    plt = _plt()
+    plt = F._plt()
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.4))
     for n, (model, c) in enumerate(matched["controllers"].items()):
         vals = sorted(c["points"], key=float)
@@ -42,7 +42,7 @@ def pareto_figure(fig_dir: Path, matched: dict[str, Any], previews: dict[str, by
         ax.grid(True, which="both", alpha=0.3)
     axs[0].legend(fontsize=9)
     fig.tight_layout()
-    previews["figures/pareto.png"] = _save(fig, fig_dir / "pareto.png")
+    previews["figures/pareto.png"] = F._save(fig, fig_dir / "pareto.png")
     caption = (
         "Each controller over its free gain: steady error against delay margin and against torque chatter; circled: the "
         "tuned gain; dashed: the constraint."
@@ -126,6 +126,14 @@ def section(matched: dict[str, Any]) -> list[str]:
             )
         )
     return parts
+
+
+def ranked_tuned(matched: dict[str, Any]) -> list[tuple[str, str, float, float]]:
+    """The controllers with an eligible gain, best first: (model, gain name, tuned value, worst draw [deg])."""
+    rows = [
+        (m, c["gain"], float(c["best"]), _worst(c, c["best"])) for m, c in matched["controllers"].items() if c["best"] is not None
+    ]
+    return sorted(rows, key=lambda r: r[3])
 
 
 def _point(c: dict[str, Any], value: Any) -> dict[str, Any]:

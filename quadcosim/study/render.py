@@ -265,10 +265,65 @@ def summary_section(tables: dict) -> list[str]:
         )
     else:
         out.append("No comparison run completed: no ranking.")
-    lines = headlines(tables)
+    lines = headlines(tables) + robustness_headlines(tables.get("robustness") or {})
     if lines:
         out.append("\n".join(f"- {x}" for x in lines))
     return out
+
+
+def robustness_section(rob: dict) -> list[str]:
+    """The robustness section (tables.json "robustness", study.robustness_study): what was run, which conclusions of
+    the ideal loop hold at matched robustness, the five at their defaults, at matched robustness, its figures."""
+    from .robustness_study import body, lead
+
+    if not rob.get("run"):
+        return [
+            "Not run for this report (`--robustness off`). `quadcosim reproduce` runs it (`--robustness quick` for a first "
+            "look), and so does `quadcosim robustness` on its own; docs/benchmark.md defines every figure."
+        ]
+    parts = [
+        lead(rob)
+        + f" Its own report, with every probe of every bisection: [{rob['folder']}/report.md]({rob['folder']}/report.md).",
+        "**Which conclusions of the ideal loop hold at matched robustness:**",
+        "\n".join(f"- {c}" for c in rob["conclusions"]),
+    ]
+    parts += body(rob["batteries"], rob["matched"], rob, rob["figures"], 3, f"in {rob['folder']}/report.md")
+    cached = f"{rob['cached']} of {len(rob['batteries'])} batteries" + (
+        " and the matched comparison" if rob["matched_cached"] else ""
+    )
+    parts.append(
+        f"FMUs: {rob['fmus']}; {cached} from the cache (unchanged FMUs and definitions); {rob['runs']} runs in "
+        f"{fmt(rob['wall_s'])} s of wall time."
+    )
+    return parts
+
+
+def robustness_headlines(rob: dict) -> list[str]:
+    """The summary's line of the robustness section: the ranking at matched robustness, how many of the ideal loop's
+    orderings hold there (against the paper's method, and pairwise) and which change."""
+    if not rob.get("run"):
+        return []
+    from .matched_report import ranked_tuned
+    from .robustness_study import ranking_change
+
+    ranked = ranked_tuned(rob["matched"])
+    change = ranking_change(rob["batteries"], rob["matched"])
+    if not ranked or change is None:
+        return []
+    order = "; ".join(f"{CONTROLLERS[m].label} ({gain} = {fmt(v)}, {fmt(w)} deg)" for m, gain, v, w in ranked)
+    against = [c for c in rob["conclusions"] if " the paper's method on the ideal loop" in c]
+    held = sum("this holds at matched robustness" in c for c in against)
+    line = (
+        f"**At matched robustness** (each free gain tuned for the worst of the Monte Carlo draws, under a delay margin of "
+        f"at least {rob['matched']['min_delay_samples']} samples and the chatter budget): {order}. Of the ideal loop's "
+        f"orderings, {held} of {len(against)} against the paper's method hold, {change['held']} of {change['pairs']} "
+        "pairwise"
+    )
+    if change["changed"]:
+        line += "; changed: " + "; ".join(
+            f"{CONTROLLERS[a].label} {x} {CONTROLLERS[b].label} before, {y} it now" for a, b, x, y in change["changed"]
+        )
+    return [line + "."]
 
 
 def provenance_section(tables: dict) -> list[str]:
@@ -297,6 +352,7 @@ SECTIONS = (
     "Assumptions",
     "Main table: the paper's Tables 2 and 3 beside ours",
     "Findings",
+    "Robustness: a realistic loop and matched robustness",
     "Tables per window (paper scenario, defaults)",
     "Sweeps",
     "Figures",
@@ -335,6 +391,8 @@ def markdown(tables: dict, figs: dict[str, dict], out_dir: Path) -> str:
         )
     parts.append("## Findings")
     parts.extend(findings(tables))
+    parts.append("## Robustness: a realistic loop and matched robustness")
+    parts.extend(robustness_section(tables.get("robustness") or {}))
     parts.append("## Tables per window (paper scenario, defaults)")
     parts.extend(window_tables(tables, comp_names))
     parts.append("## Sweeps")
@@ -512,11 +570,17 @@ def to_html(md: str, base: Path, title: str = "Reproduction study", previews: di
 
 
 def write(
-    out: Path, tables: dict, traces: dict[str, dict], jobs: int = 1, say: Callable[[str], None] = lambda msg: None
+    out: Path,
+    tables: dict,
+    traces: dict[str, dict],
+    jobs: int = 1,
+    say: Callable[[str], None] = lambda msg: None,
+    previews: dict[str, bytes] | None = None,
 ) -> dict[str, dict]:
     """Figures into out/figures (drawn by `jobs` processes), then out/report.md and out/report.html; records the
-    figures in `tables`; `say` is told each file as it is written."""
-    previews: dict[str, bytes] = {}
+    figures in `tables`; `say` is told each file as it is written. `previews`: the screen previews of figures drawn
+    elsewhere (the robustness section's, by file relative to the report)."""
+    previews = dict(previews or {})
     figs = figures(out / "figures", tables, traces, previews, jobs, say)
     tables["figures"] = figs
     say("writing report.md and report.html")

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from functools import partial
 from multiprocessing import get_context
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..cosim import scenario as S
 from ..cosim.metrics import AXES, WINDOWS
@@ -48,6 +49,9 @@ from .analysis import analyse, delay_check, effective_parameters
 from .full import full_tables
 from .render import SWEEP_HINT, write
 from .runs import GAMMA_RUNS, LITERAL_RUNS, PAPER_TABLE, STUDY, StudyRun
+
+if TYPE_CHECKING:
+    from .robustness_study import RobustnessStudy
 
 
 def scenario_dir_default() -> Path:
@@ -318,6 +322,80 @@ def controller_costs() -> dict:
 # -- the study ------------------------------------------------------------------------------------------
 
 
+ROBUSTNESS = "robustness"  # out/robustness: the robustness section's own folder (study.robustness_study)
+ROBUSTNESS_KINDS = ("python", "native-fmi2", "native-fmi3")  # FMU kinds the battery runs (not PIL: hours under QEMU)
+
+
+@dataclass
+class RobustnessPlan:
+    """The robustness section of a study, checked before any run: which battery, which FMUs, where."""
+
+    battery: str  # "full" or "quick"
+    kind: str
+    fmu_dir: Path | None
+    cache_dir: Path | None
+    out: Path
+
+    def run(self, jobs: int, say: Callable[[str], None]) -> RobustnessStudy:
+        from .robustness_study import run
+
+        say(f"robustness section ({self.battery} battery, {self.fmu_dir or self.kind}) into {self.out}")
+        return run(
+            self.out,
+            quick=self.battery == "quick",
+            kind=self.kind,
+            fmu_dir=self.fmu_dir,
+            workers=jobs,
+            cache_dir=self.cache_dir,
+            echo=say,
+        )
+
+
+def robustness_plan(
+    battery: str | None, paths: dict[str, tuple[Path, S.Scenario]], fmu_dir: Path | None, cache_dir: Path | None, out: Path
+) -> RobustnessPlan | None:
+    """The section's plan (None without one): the FMUs of the study (its folder, or the kind its paper scenario
+    resolved to; the native FMI 2 ones for a processor-in-the-loop kind), each checked to exist (UsageError), the
+    output and cache folders checked."""
+    if battery is None:
+        return None
+    if battery not in ("full", "quick"):
+        raise UsageError(f"--robustness {battery}: must be full, quick or off")
+    from ..fmus.catalog import FMU_KINDS, kind_folder
+    from .robustness_study import subjects
+
+    first = next(iter(paths.values()))[1]
+    pil = {kind_folder(k).resolve() for k in FMU_KINDS if k not in ROBUSTNESS_KINDS}
+    if first.fmus not in ROBUSTNESS_KINDS or (fmu_dir is not None and fmu_dir.resolve() in pil):
+        kind, folder = "native-fmi2", None
+    else:
+        kind, folder = first.fmus, fmu_dir
+    subjects(kind, folder)
+    check_out_dir(out / ROBUSTNESS, "--out", "compare")
+    if cache_dir is not None:
+        check_out_dir(cache_dir, "--cache", "cache")
+    return RobustnessPlan(battery, kind, folder, cache_dir, out / ROBUSTNESS)
+
+
+def robustness_tables(rob: RobustnessStudy | None) -> dict:
+    """What tables.json keeps of the robustness section: the batteries at the defaults, the matched comparison, the
+    conclusions and the figures (files relative to the study folder); {"run": False} without a section."""
+    if rob is None:
+        return {"run": False}
+    from .robustness_study import conclusions
+
+    figs = {k: {**f, "file": f"{ROBUSTNESS}/{f['file']}"} for k, f in rob.figures.items()}
+    return {
+        "run": True,
+        **rob.info,
+        "folder": ROBUSTNESS,
+        "batteries": rob.batteries,
+        "matched": rob.matched,
+        "conclusions": conclusions(rob.batteries, rob.matched),
+        "figures": figs,
+    }
+
+
 @dataclass
 class StudyResult:
     tables: dict
@@ -384,12 +462,16 @@ def run_study(
     resume: bool = False,
     timeseries: str = DEFAULT_FORMAT,
     engine: str | None = None,
+    robustness: str | None = None,
+    cache_dir: Path | None = None,
 ) -> StudyResult:
     """Run every study scenario (in parallel; `engine`, if given, overriding the scenarios' engine key), the in-process
     checks and the cost measurement; write tables.json, the figures and the report into `out`. With `resume`, a run
     whose folder is complete and matches (manifest identity: scenario and FMU files) is read back instead of run
-    again. Ctrl-C, SIGINT or SIGTERM stop every worker at once and raise `Interrupted` (its message says what is
-    left)."""
+    again. `robustness` ("full" or "quick"; None: none) adds the robustness section: the five controllers through the
+    robustness battery and the comparison at matched robustness (study.robustness_study) into out/robustness, its
+    batteries cached in `cache_dir` (None: none cached). Ctrl-C, SIGINT or SIGTERM stop every worker at once and
+    raise `Interrupted` (its message says what is left)."""
     t_start = time.perf_counter()
     scenario_dir = scenario_dir or scenario_dir_default()
     paths = {}
@@ -400,10 +482,11 @@ def run_study(
         p = scenario_dir / f"{entry.scenario}.toml"
         sc = S.load(p, fmu_dir)
         paths[entry.scenario] = (p, sc)
+    section = robustness_plan(robustness, paths, fmu_dir, cache_dir, out)  # a missing FMU is named before any run
     lock = open_study_folder(out)
     try:
         clean_incomplete_report(out)
-        return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries, engine)
+        return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries, engine, section)
     finally:
         lock.release()
 
@@ -420,9 +503,11 @@ def _run_study(
     t_start: float,
     timeseries: str = DEFAULT_FORMAT,
     engine: str | None = None,
+    section: RobustnessPlan | None = None,
 ) -> StudyResult:
     if not jobs:
         jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    speak = progress is not False  # the writing phase's lines: on unless the caller asked for silence
     if progress is None:
         progress = sys.stderr.isatty()
     # Long runs first; the short ones (expected to stop early) and the in-process check fill in.
@@ -494,13 +579,24 @@ def _run_study(
     finally:
         close()
         pool.shutdown(wait=False, cancel_futures=True)
-    say = _say if progress is not False else (lambda msg: None)
+    say = _say if speak else (lambda msg: None)
+    rob = None
+    if section is not None:
+        try:
+            rob = section.run(jobs, say)
+        except KeyboardInterrupt:
+            raise Interrupted(
+                f"{_interrupted_message(out, study, paths, finished)}; the robustness section was interrupted (its "
+                "finished batteries are cached)"
+            ) from None
     say("measuring each controller's compute cost (quadcosim.bench.costs)")
     costs = controller_costs()
     tables = build_tables(study, paths, results, check, costs, find_sweeps(sweeps), time.perf_counter() - t_start)
     tables |= full_tables(out)  # the tuning and sensitivity tables of `reproduce --full` (study/full.py), if run
+    tables["robustness"] = robustness_tables(rob)
     traces = {k: v.get("traces", {}) for k, v in results.items()}
-    _write_report(out, tables, traces, t_start, jobs, say)
+    previews = {f"{ROBUSTNESS}/{k}": v for k, v in rob.previews.items()} if rob else {}
+    _write_report(out, tables, traces, t_start, jobs, say, previews)
     crashed = [k for k, v in results.items() if "crash" in v]
     return StudyResult(tables, traces, out, crashed, tables["wall_time_s"])
 
@@ -508,7 +604,7 @@ def _run_study(
 # What the report is made of in the study folder; tables.json is moved in last (a report without it is incomplete).
 REPORT_FILES = ("figures", "report.html", "report.md", "tables.json")
 # The study folder's own subfolders: the runs (each a run's result folder with its manifest) and `--full`'s.
-STUDY_FOLDERS = ("runs", "full")
+STUDY_FOLDERS = ("runs", "full", "robustness")
 
 
 def _say(msg: str) -> None:
@@ -551,6 +647,7 @@ def _write_report(
     t_start: float,
     jobs: int = 1,
     say: Callable[[str], None] = lambda msg: None,
+    previews: dict[str, bytes] | None = None,
 ) -> None:
     """The figures, report.md, report.html and tables.json written into a sibling staging folder (same folder depth:
     the report's relative links hold), then moved into `out`: the old set removed first (tables.json first of all),
@@ -559,7 +656,7 @@ def _write_report(
     places, then the new one."""
     stage = stage_folder(out)
     try:
-        write(stage, tables, traces, jobs, say)
+        write(stage, tables, traces, jobs, say, previews)
         say(f"writing {out / 'tables.json'} and moving the report into {out}")
         atomic_write_json(stage / "tables.json", tables)
         new = _report_set(stage)

@@ -40,6 +40,7 @@ from fmu_src.control.controllers import CONTROLLERS
 from ..cosim import metrics as M
 from ..cosim import scenario as S
 from ..cosim.scenario import Scenario
+from ..errors import UsageError
 from ..fmus.catalog import ACTUATOR, PLANT, REFERENCE, SENSOR
 from ..sweeps.batch import Batches
 from ..sweeps.plan import Distribution, draw
@@ -108,20 +109,33 @@ class Subject:
         return h.hexdigest()[:32]
 
 
-def loop_fmus(kind: str) -> dict[str, Path]:
+def loop_fmus(kind: str, fmu_dir: Path | None = None) -> dict[str, Path]:
     """The plant, reference, sensor and actuator FMUs of implementation `kind` (cosim.scenario's folders); the Python
-    form of a model that has no FMU of that kind yet."""
+    form of a model that has no FMU of that kind yet. With `fmu_dir`, every one from that folder (UsageError naming
+    the model it lacks)."""
     out = {}
     for role, model in (("plant", PLANT), ("reference", REFERENCE), ("sensor", SENSOR), ("actuator", ACTUATOR)):
-        path = S.fmu_dir_default(kind) / f"{model}.fmu"
-        out[role] = path if path.is_file() else S.fmu_dir_default("python") / f"{model}.fmu"
+        out[role] = _fmu(model, kind, fmu_dir)
     return out
 
 
-def builtin(model: str, kind: str) -> Subject:
-    """A registered controller (fmu_src/control/controllers.py) at its defaults, in implementation `kind`."""
-    fmus = loop_fmus(kind)
-    return Subject(CONTROLLERS[model].label, S.fmu_dir_default(kind) / f"{model}.fmu", **fmus)
+def builtin(model: str, kind: str, fmu_dir: Path | None = None) -> Subject:
+    """A registered controller (fmu_src/control/controllers.py) at its defaults, in implementation `kind` (or from
+    `fmu_dir`, with the loop's FMUs)."""
+    return Subject(CONTROLLERS[model].label, _fmu(model, kind, fmu_dir), **loop_fmus(kind, fmu_dir))
+
+
+def _fmu(model: str, kind: str, fmu_dir: Path | None) -> Path:
+    if fmu_dir is not None:
+        path = Path(fmu_dir) / f"{model}.fmu"
+        if not path.is_file():
+            raise UsageError(
+                f"{fmu_dir}: no {model}.fmu (the robustness battery needs every controller and the plant, reference, "
+                f"sensor and actuator FMUs; python build_fmu.py --out {fmu_dir} builds them all)"
+            )
+        return path
+    path = S.fmu_dir_default(kind) / f"{model}.fmu"
+    return path if path.is_file() or model in CONTROLLERS else S.fmu_dir_default("python") / f"{model}.fmu"
 
 
 def sha256_file(path: Path) -> str:
@@ -434,3 +448,13 @@ def drive(co: Generator[list[Scenario], list[dict[str, Any]], Any], batches: Bat
             batch = co.send(batches.run(batch))
     except StopIteration as stop:
         return stop.value
+
+
+def reproducible(result: Any) -> bool:
+    """Whether a result holds no run that ended by the infrastructure rather than the simulation (status "error": a
+    timeout, a lost worker, an unreadable FMU): only such results are cached, so that a stall is measured again."""
+    if isinstance(result, dict):
+        return result.get("status") != "error" and all(reproducible(v) for v in result.values())
+    if isinstance(result, list):
+        return all(reproducible(v) for v in result)
+    return True

@@ -27,6 +27,14 @@ class RobustnessStudy:
     batteries: list[dict[str, Any]]
     matched: dict[str, Any]
     wall: float
+    info: dict[str, Any]  # battery, config, fmus, runs, wall_s, cached, matched_cached
+    figures: dict[str, dict]  # {key: {file, caption}}, files relative to `out`
+    previews: dict[str, bytes]  # the figures' screen previews by file
+
+
+def subjects(kind: str, fmu_dir: Path | None = None) -> list[R.Subject]:
+    """The five built-in controllers at their defaults, each in its loop (UsageError naming a missing FMU)."""
+    return [R.builtin(m, kind, fmu_dir) for m in CONTROLLERS]
 
 
 def run(
@@ -34,71 +42,155 @@ def run(
     *,
     quick: bool = False,
     kind: str = "native-fmi2",
+    fmu_dir: Path | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
     cache_dir: Path | None = CACHE_DEFAULT,
     echo: Callable[[str], None] = print,
 ) -> RobustnessStudy:
-    """The batteries, the matched comparison and the report into `out` (a quadcosim folder of kind "compare")."""
+    """The batteries, the matched comparison and the report into `out` (a quadcosim folder of kind "compare"). The
+    FMUs are those of `kind`, or every one from `fmu_dir`. The batteries and the matched comparison come from the
+    cache when none of their FMUs and definitions changed (and go into it when no run of theirs ended by the
+    infrastructure: robustness.reproducible)."""
     t0 = time.perf_counter()
     check_out_dir(out, "--out", "compare")
+    if cache_dir is not None:
+        check_out_dir(cache_dir, "--cache", "cache")
     config = R.QUICK if quick else R.Config()
-    subjects = [R.builtin(m, kind) for m in CONTROLLERS]
-    keys = [s.identity(config) for s in subjects]
+    subs = subjects(kind, fmu_dir)
+    keys = [s.identity(config) for s in subs]
+    matched_key = MT.identity(subs, config)
     cache = Cache(cache_dir) if cache_dir is not None else None
     results: list[dict[str, Any] | None] = [cache.get(k) if cache else None for k in keys]
+    matched = cache.get(matched_key) if cache else None
+    matched_cached = matched is not None
     todo = [i for i, r in enumerate(results) if r is None]
-    echo(f"robustness: {len(subjects) - len(todo)} batteries from the cache, {len(todo)} to run, then the matched comparison")
-    with Batches(workers=workers, scheduler=scheduler, timeout=config.timeout) as batches:
-        for i, res in zip(todo, R.run_batteries([subjects[i] for i in todo], config, batches), strict=True):
-            results[i] = res
-            if cache is not None and res.get("complete"):
-                cache.put(keys[i], res)
-        matched = MT.run_matched(kind, config, batches)
-        runs = batches.runs
+    echo(
+        f"robustness: {len(subs) - len(todo)} of {len(subs)} batteries from the cache, {len(todo)} to run; the matched "
+        f"comparison {'from the cache' if matched_cached else 'to run'}"
+    )
+    runs = 0
+    if todo or matched is None:
+        with Batches(workers=workers, scheduler=scheduler, timeout=config.timeout) as batches:
+            for i, res in zip(todo, R.run_batteries([subs[i] for i in todo], config, batches), strict=True):
+                results[i] = res
+                if cache is not None and res.get("complete") and R.reproducible(res):
+                    cache.put(keys[i], res)
+            if matched is None:
+                matched = MT.run_matched(kind, config, batches, fmu_dir)
+                if cache is not None and R.reproducible(matched):
+                    cache.put(matched_key, matched)
+            runs = batches.runs
     batteries = sorted(
-        ({**r, "label": s.label, "model": m, "builtin": True} for r, s, m in zip(results, subjects, CONTROLLERS, strict=True)),
+        ({**r, "label": s.label, "model": m, "builtin": True} for r, s, m in zip(results, subs, CONTROLLERS, strict=True)),
         key=rank_key,
     )
     for place, r in enumerate(batteries, 1):
         r["rank"] = place
     wall = time.perf_counter() - t0
-    _write(
-        out,
-        batteries,
-        matched,
-        {"battery": "quick" if quick else "full", "config": config.key(), "fmus": kind, "runs": runs, "wall_s": wall},
-    )
-    return RobustnessStudy(out, batteries, matched, wall)
+    info = {
+        "battery": "quick" if quick else "full",
+        "config": config.key(),
+        "fmus": str(fmu_dir) if fmu_dir is not None else kind,
+        "runs": runs,
+        "wall_s": wall,
+        "cached": len(subs) - len(todo),
+        "matched_cached": matched_cached,
+    }
+    figs, previews = _write(out, batteries, matched, info)
+    return RobustnessStudy(out, batteries, matched, wall, info, figs, previews)
+
+
+TIE = 0.01  # two steady errors within 1 % of each other are a tie (USDE at k = 2/omega0 and the ESO differ by less)
+
+
+def relation(a: float, b: float) -> str:
+    """How a steady error `a` compares with `b` (lower is better): "better than", "worse than" or "as well as"."""
+    if abs(a - b) <= TIE * min(a, b):
+        return "as well as"
+    return "better than" if a < b else "worse than"
+
+
+def errors(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> tuple[dict[str, float], dict[str, float]]:
+    """Per controller, the ideal loop's figure (nominal steady RMSE at the defaults) and the matched one (worst draw at
+    the tuned gain), for the controllers that have it."""
+    nominal = {r["model"]: (r.get("nominal") or {}).get("steady_rmse_deg") for r in batteries}
+    tuned = {m: _worst(c) for m, c in matched["controllers"].items()}
+    return {m: v for m, v in nominal.items() if v is not None}, {m: v for m, v in tuned.items() if v is not None}
 
 
 def conclusions(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> list[str]:
     """Which orderings of the ideal loop (nominal steady RMSE at the defaults) hold at matched robustness (worst draw
-    at the tuned gains): one sentence per pair of the paper's method and each comparator."""
-    nominal = {r["model"]: (r.get("nominal") or {}).get("steady_rmse_deg") for r in batteries}
-    tuned = {m: _worst(c) for m, c in matched["controllers"].items()}
+    at the tuned gains): one sentence per comparator against the paper's method, then the two rankings and every
+    pairwise ordering that changes (ranking_change)."""
+    nominal, tuned = errors(batteries, matched)
     paper = PAPER_METHOD.model_name
     out = []
     for m, kind in CONTROLLERS.items():
-        if m == paper or nominal.get(m) is None or nominal.get(paper) is None:
+        if m == paper or m not in nominal or paper not in nominal:
             continue
-        ideal = "better" if nominal[m] < nominal[paper] else "worse"
-        if tuned.get(m) is None or tuned.get(paper) is None:
+        ideal = relation(nominal[m], nominal[paper])
+        if m not in tuned or paper not in tuned:
             holds = "cannot be judged at matched robustness (no eligible gain for " + (
-                kind.label if tuned.get(m) is None else PAPER_METHOD.label
+                kind.label if m not in tuned else PAPER_METHOD.label
             )
             holds += ")"
         else:
-            matched_word = "better" if tuned[m] < tuned[paper] else "worse"
-            verdict = "holds" if matched_word == ideal else "does not hold"
-            holds = (
-                f"{verdict} at matched robustness ({fmt(tuned[m])} against {fmt(tuned[paper])} deg worst draw at the tuned gains)"
+            now = relation(tuned[m], tuned[paper])
+            verdict = (
+                "holds at matched robustness"
+                if now == ideal
+                else f"does not hold at matched robustness, where it tracks {now} it"
             )
+            holds = f"{verdict} ({fmt(tuned[m])} against {fmt(tuned[paper])} deg worst draw at the tuned gains)"
         out.append(
-            f"{kind.label} tracks {ideal} than the paper's method on the ideal loop ({fmt(nominal[m])} against "
+            f"{kind.label} tracks {ideal} the paper's method on the ideal loop ({fmt(nominal[m])} against "
             f"{fmt(nominal[paper])} deg nominal steady RMSE at the defaults): this {holds}."
         )
+    change = ranking_change(batteries, matched)
+    if change is not None:
+        out.append(change["sentence"])
     return out
+
+
+def ranking_change(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> dict[str, Any] | None:
+    """The ranking on the ideal loop beside the ranking at matched robustness (ties within TIE joined by "="), over
+    the controllers that have both figures: {pairs, held, changed: [(a, b, ideal relation, matched relation)],
+    sentence}; None with fewer than two such controllers."""
+    nominal, tuned = errors(batteries, matched)
+    both = [m for m in CONTROLLERS if m in nominal and m in tuned]
+    if len(both) < 2:
+        return None
+    changed = []
+    pairs = 0
+    for i, a in enumerate(both):
+        for b in both[i + 1 :]:
+            pairs += 1
+            before, after = relation(nominal[a], nominal[b]), relation(tuned[a], tuned[b])
+            if before != after:
+                if before == "worse than" or (before == "as well as" and after == "worse than"):
+                    a, b = b, a  # stated from the side of the one ahead on the ideal loop (or ahead now)
+                    before, after = relation(nominal[a], nominal[b]), relation(tuned[a], tuned[b])
+                changed.append((a, b, before, after))
+
+    def ranked(values: dict[str, float]) -> str:
+        order = sorted(both, key=lambda m: values[m])
+        text = CONTROLLERS[order[0]].label
+        for prev, m in zip(order, order[1:], strict=False):
+            text += (" = " if relation(values[m], values[prev]) == "as well as" else ", ") + CONTROLLERS[m].label
+        return text
+
+    held = pairs - len(changed)
+    sentence = (
+        f"Ranking on the ideal loop (nominal steady RMSE at the defaults): {ranked(nominal)}; at matched robustness "
+        f"(worst draw at the tuned gains): {ranked(tuned)}. {held} of {pairs} pairwise orderings hold"
+    )
+    if changed:
+        sentence += "; these change: " + "; ".join(
+            f"{CONTROLLERS[a].label} tracked {x} {CONTROLLERS[b].label}, now {y} it" for a, b, x, y in changed
+        )
+    sentence += f" (a tie: within {fmt(100 * TIE)} %)."
+    return {"pairs": pairs, "held": held, "changed": changed, "sentence": sentence}
 
 
 def _worst(c: dict[str, Any]) -> float | None:
@@ -107,35 +199,72 @@ def _worst(c: dict[str, Any]) -> float | None:
     return (c["points"][str(c["best"])].get("monte_carlo") or {}).get("worst_rmse_deg")
 
 
-def _write(out: Path, batteries: list[dict[str, Any]], matched: dict[str, Any], info: dict[str, Any]) -> None:
-    """robustness.json, figures/, report.md and report.html into `out` (compare.write_set)."""
-    from .compare_report import definitions, figure_lines, figures, probes_section, summary_rows
+def body(
+    batteries: list[dict[str, Any]],
+    matched: dict[str, Any],
+    info: dict[str, Any],
+    figs: dict[str, dict],
+    level: int = 2,
+    probes: str = "below",
+) -> list[str]:
+    """The Markdown of the robustness results below a summary, headings at `level`: the five at their defaults (ranking,
+    noise, transient), at matched robustness, the figures and how each figure is found; the report of `quadcosim
+    robustness` and the robustness section of `reproduce`'s report."""
+    from .compare_report import SUMMARY_HEADER, definitions, figure_lines, noise_table, summary_rows, transient_table
     from .format import table
-    from .matched_report import pareto_figure, section
+    from .matched_report import section
+
+    h = "#" * level
+    return [
+        f"{h} At the defaults",
+        f"Ranking: {RULE}.",
+        table(SUMMARY_HEADER, summary_rows(batteries)),
+        f"{h}# Noise sensitivity",
+        noise_table(batteries),
+        f"{h}# Transient",
+        transient_table(batteries),
+        f"{h} At matched robustness",
+        *section(matched),
+        *figure_lines(figs, level, "Figures" if level == 2 else "Robustness figures"),
+        f"{h} How each figure is found",
+        definitions(info["config"], probes),
+    ]
+
+
+def lead(info: dict[str, Any]) -> str:
+    """What was run, in one sentence."""
+    cfg = info["config"]
+    return (
+        f"The {info['battery']} robustness battery ({fmt(cfg['stop'])} s runs of the paper scenario, {cfg['draws']} Monte "
+        "Carlo draws, a sensor and an actuator in the loop) on each controller at its defaults, and each controller's "
+        "free gain tuned under one constraint (matched robustness)."
+    )
+
+
+def _write(
+    out: Path, batteries: list[dict[str, Any]], matched: dict[str, Any], info: dict[str, Any]
+) -> tuple[dict[str, dict], dict[str, bytes]]:
+    """robustness.json, figures/, report.md and report.html into `out` (compare.write_set); the figures and their
+    previews."""
+    from .compare_report import figures, probes_section
+    from .matched_report import pareto_figure
+
+    figs: dict[str, dict] = {}
 
     def build(previews: dict[str, bytes]) -> tuple[dict[str, Any], str]:
-        figs = figures(out / "figures", batteries, previews)
-        figs |= pareto_figure(out / "figures", matched, previews)
-        cfg = info["config"]
-        parts = ["# Robustness of the five controllers", "## Summary"]
-        parts.append(
-            f"The {info['battery']} battery ({fmt(cfg['stop'])} s runs, {cfg['draws']} Monte Carlo draws) at the defaults, and "
-            "each controller's free gain tuned under one constraint (matched robustness)."
-        )
+        figs.update(figures(out / "figures", batteries, previews))
+        figs.update(pareto_figure(out / "figures", matched, previews))
+        parts = ["# Robustness of the five controllers", "## Summary", lead(info)]
         parts.append("\n".join(f"- {c}" for c in conclusions(batteries, matched)))
-        parts.append("## At the defaults")
-        parts.append(f"Ranking: {RULE}.")
-        header = ["rank", "controller", "nominal steady RMSE [deg]", "worst draw [deg]", "draws tracked"]
-        header += ["delay margin [samples]", "inertia scale", "torque limit", "status"]
-        parts.append(table(header, summary_rows(batteries)))
-        parts.append("## At matched robustness")
-        parts.extend(section(matched))
-        parts.extend(figure_lines(figs))
-        parts.append("## How each figure is found")
-        parts.append(definitions(cfg))
+        parts.extend(body(batteries, matched, info, figs))
         parts.append("## Probes")
         parts.append(probes_section(batteries))
-        parts.append(f"FMUs: {info['fmus']}; {info['runs']} runs in {fmt(info['wall_s'])} s of wall time.")
+        parts.append(
+            f"FMUs: {info['fmus']}; {info['cached']} batteries"
+            + (" and the matched comparison" if info["matched_cached"] else "")
+            + f" from the cache; {info['runs']} runs in {fmt(info['wall_s'])} s of wall time."
+        )
         return {**info, "batteries": batteries, "matched": matched, "figures": figs}, "\n\n".join(parts) + "\n"
 
-    write_set(out, "robustness.json", "Robustness of the five controllers", build)
+    previews = write_set(out, "robustness.json", "Robustness of the five controllers", build)
+    return figs, previews
