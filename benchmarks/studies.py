@@ -1,12 +1,14 @@
 """Whole commands over the native FMUs, timed as a user runs them: the targets of the compiled engine (issue 17).
 
-    .venv/bin/python benchmarks/studies.py [--repeat 3] [--only run,sweep,reproduce] [--json]
+    .venv/bin/python benchmarks/studies.py [--repeat 3] [--only run,sweep,reproduce,reproduce_robustness] [--json]
 
 - `run`: `quadcosim run scenarios/paper.toml --fmus native-fmi2`, with figures and with `--no-plots`, interleaved
   (targets 1.5 s and 1.0 s on an idle machine);
 - `sweep`: `quadcosim sweep scenarios/sweeps/monte_carlo.toml` (500 runs of 80 s, native FMUs, 2 local workers;
   target 60 s), once;
-- `reproduce`: `quadcosim reproduce --fmus native-fmi2` (18 runs, the report; target 60 s), once.
+- `reproduce`: `quadcosim reproduce --fmus native-fmi2 --robustness off` (18 runs, the report; target 60 s), once;
+  the robustness section that `reproduce` runs by default is timed apart (`--robustness full --no-cache`: the
+  whole command), as `reproduce_robustness`.
 
 Each command runs in a fresh process into a temporary folder; printed: wall time, CPU time of the process and
 everything it started (user + sys), and the load average before and after (the machine is shared: state it).
@@ -60,17 +62,27 @@ def sweep() -> dict:
 
 def reproduce() -> dict:
     with tempfile.TemporaryDirectory(prefix="qc_studies_repro_") as tmp:
-        return timed(["reproduce", "--fmus", "native-fmi2", "--out", str(Path(tmp) / "repro")])
+        return timed(["reproduce", "--fmus", "native-fmi2", "--robustness", "off", "--out", str(Path(tmp) / "repro")])
+
+
+def reproduce_robustness() -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = str(Path(tmp) / "repro")
+        return timed(["reproduce", "--fmus", "native-fmi2", "--robustness", "full", "--no-cache", "--out", out])
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=3, help="rounds of the whole-run pair (default 3)")
-    ap.add_argument("--only", default="run,sweep,reproduce", help="which of run, sweep, reproduce (comma separated)")
+    ap.add_argument(
+        "--only",
+        default="run,sweep,reproduce,reproduce_robustness",
+        help="which of run, sweep, reproduce, reproduce_robustness (comma separated)",
+    )
     ap.add_argument("--json", action="store_true", help="print the results as JSON")
     args = ap.parse_args(argv)
     which = [w.strip() for w in args.only.split(",") if w.strip()]
-    unknown = [w for w in which if w not in ("run", "sweep", "reproduce")]
+    unknown = [w for w in which if w not in ("run", "sweep", "reproduce", "reproduce_robustness")]
     if unknown:
         ap.error(f"--only: unknown {', '.join(unknown)}")
     out: dict = {"cores": os.cpu_count()}
@@ -80,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
         out["sweep"] = sweep()
     if "reproduce" in which:
         out["reproduce"] = reproduce()
+    if "reproduce_robustness" in which:
+        out["reproduce_robustness"] = reproduce_robustness()
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
@@ -88,11 +102,12 @@ def main(argv: list[str] | None = None) -> int:
         loads = ", ".join(f"{x['load_before']:.1f}" for x in r["runs"])
         median = r["median_wall_s"]
         print(f"quadcosim run paper.toml --fmus native-fmi2 ({key}): median {median:.2f} s (walls {walls}; load {loads})")
-    for key in ("sweep", "reproduce"):
+    names = {"sweep": "sweep", "reproduce": "reproduce --robustness off", "reproduce_robustness": "reproduce (robustness)"}
+    for key, name in names.items():
         if key in out:
             r = out[key]
             print(
-                f"quadcosim {key}: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU (load {r['load_before']:.1f} before, "
+                f"quadcosim {name}: {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU (load {r['load_before']:.1f} before, "
                 f"{r['load_after']:.1f} after)"
             )
     return 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -9,6 +10,28 @@ import pytest
 from quadcosim.fmus.catalog import MODELS
 from quadcosim.fmus.native import build_all_native
 from quadcosim.fmus.python import build_one
+
+# In CI (.ci/run sets QUADCOSIM_CI=1 and installs every package and tool the tests use) a skipped test is a failure,
+# so that a lost install step shows instead of a check that silently stops running. What no install step can give
+# may still skip there: these reasons.
+CI = os.environ.get("QUADCOSIM_CI") == "1"
+CI_MAY_SKIP = (
+    "cannot mount a tmpfs",  # a container without the mount capability
+    "not a git checkout",  # a source tree without .git
+    "forking a writer is not possible here",  # a platform without fork
+    "no shared libpython",  # a Python built without its shared library
+)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    if CI and report.skipped and not hasattr(report, "wasxfail"):
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+        if not any(allowed in reason for allowed in CI_MAY_SKIP):
+            report.outcome = "failed"
+            report.longrepr = f"skipped under QUADCOSIM_CI=1, where .ci/run installs what every test needs: {reason}"
 
 
 @pytest.fixture(scope="session")
