@@ -652,3 +652,19 @@ def test_a_missing_loop_fmu_is_named_before_any_run(fmu_dir, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "SensorModel.fmu" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_without_dask_the_robustness_section_runs_in_process_with_the_same_numbers(study, tmp_path, monkeypatch):
+    """With Dask missing (no `dist` extra), the section runs its runs in this process, says so, and gives the numbers
+    the Dask run of the study gave."""
+    import sys
+
+    from quadcosim.study.reproduce import RobustnessPlan
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # `import distributed` raises ImportError
+    said: list[str] = []
+    plan = RobustnessPlan("quick", "native-fmi2", study["fmu_dir"], None, tmp_path / "robustness")
+    rob = plan.run(2, said.append)
+    assert any("Dask is not installed" in s for s in said)
+    assert rob.info["runs"] > 0 and rob.info["cached"] == 0
+    assert json.loads(json.dumps(rob.matched)) == study["tables"]["robustness"]["matched"]

@@ -337,15 +337,24 @@ class RobustnessPlan:
     out: Path
 
     def run(self, jobs: int, say: Callable[[str], None]) -> RobustnessStudy:
+        """The section on a local Dask cluster of `jobs` workers; without Dask (the `dist` extra), in this process,
+        one run after the other (the same runs and results, on one core)."""
         from .robustness_study import run
 
+        try:
+            import distributed  # noqa: F401
+
+            workers = jobs
+        except ImportError:
+            workers = 0
+            say("note: Dask is not installed (pip install 'quadcosim[dist]'): the robustness section runs in this process")
         say(f"robustness section ({self.battery} battery, {self.fmu_dir or self.kind}) into {self.out}")
         return run(
             self.out,
             quick=self.battery == "quick",
             kind=self.kind,
             fmu_dir=self.fmu_dir,
-            workers=jobs,
+            workers=workers,
             cache_dir=self.cache_dir,
             echo=say,
         )
