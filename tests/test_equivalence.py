@@ -14,6 +14,7 @@ import argparse
 import gc
 import io
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -162,18 +163,37 @@ def test_csv_text_is_what_numpy_savetxt_writes() -> None:
     assert _savetxt_bytes(block[:1], "%.17g") == _savetxt(block[:1])
 
 
-@pytest.mark.integration
-def test_forked_writer_writes_the_same_files_as_the_in_line_one(fmu_dir: Path, tmp_path: Path, monkeypatch) -> None:
-    """The CSV and every figure written by the forked helper equal, byte for byte, those written in line."""
-    from quadcosim.cosim.runner import run
-    from quadcosim.cosim.sink import can_fork
+_FORK_CHECK = """
+import sys
+from pathlib import Path
+from quadcosim.cosim.sink import can_fork
+from quadcosim.cosim.runner import run
+from tests.test_equivalence import case_scenario
+import os
+assert can_fork(), "a fresh interpreter cannot fork its writer"
+fmu_dir, out = Path(sys.argv[1]), Path(sys.argv[2])
+sc = case_scenario("adaptive_usde_gs_80s", fmu_dir).with_settings(stop=0.5)
+run(sc, out / "forked", progress=False, timeseries="csv-exact")
+os.environ["QUADCOSIM_NO_WRITER"] = "1"
+run(sc, out / "inline", progress=False, timeseries="csv-exact")
+"""
 
-    if not can_fork():
+
+@pytest.mark.integration
+def test_forked_writer_writes_the_same_files_as_the_in_line_one(fmu_dir: Path, tmp_path: Path) -> None:
+    """The CSV and every figure written by the forked helper equal, byte for byte, those written in line. Both runs
+    are made by a fresh interpreter: the writer is forked only from a process with one thread, which a test process
+    that ran a Dask cluster before is not."""
+    import subprocess
+
+    if not hasattr(os, "fork") or sys.platform == "darwin":
         pytest.skip("forking a writer is not possible here")
-    sc = case_scenario("adaptive_usde_gs_80s", fmu_dir).with_settings(stop=0.5)
-    run(sc, tmp_path / "forked", progress=False, timeseries="csv-exact")
-    monkeypatch.setenv("QUADCOSIM_NO_WRITER", "1")
-    run(sc, tmp_path / "inline", progress=False, timeseries="csv-exact")
+    env = {k: v for k, v in os.environ.items() if k != "QUADCOSIM_NO_WRITER"}
+    root = Path(__file__).resolve().parent.parent
+    done = subprocess.run(
+        [sys.executable, "-c", _FORK_CHECK, str(fmu_dir), str(tmp_path)], cwd=root, env=env, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
     own = {"metrics.json", "manifest.json"}  # wall time, run id: each run's own
     files = sorted(p.name for p in (tmp_path / "inline").iterdir() if p.name not in own)
     assert sorted(p.name for p in (tmp_path / "forked").iterdir() if p.name not in own) == files
