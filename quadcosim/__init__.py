@@ -24,6 +24,7 @@ API = (
     "reproduce",
     "export_ssp",
     "compare",
+    "robustness",
     "ScenarioError",
     "SimulationError",
     "InitializationError",

@@ -163,3 +163,32 @@ def test_compare_checks_the_interface_first(native_dir: Path, tmp_path: Path) ->
         qc.compare(native_dir / "fmi2" / "QuadrotorPlant.fmu", tmp_path / "cmp", quick=True)
     assert "missing" in str(info.value) or "expected" in str(info.value)
     assert not (tmp_path / "cmp").exists()
+
+
+@pytest.mark.integration
+def test_robustness_gives_the_batteries_and_the_matched_comparison_and_writes_its_report(
+    native_dir: Path, tmp_path: Path
+) -> None:
+    """qc.robustness (quick, every FMU from one folder, in this process): the five batteries ranked, each controller's
+    free gain tuned on its registry grid, the report and robustness.json in `out`; a folder without the sensor FMU is
+    refused naming it."""
+    import shutil
+
+    from fmu_src.control.controllers import CONTROLLERS
+
+    rob = qc.robustness(tmp_path / "rob", quick=True, fmu_dir=native_dir / "fmi2", workers=0, cache=tmp_path / "cache")
+    assert [r["rank"] for r in rob.batteries] == [1, 2, 3, 4, 5]
+    assert {r["model"] for r in rob.batteries} == set(CONTROLLERS) == set(rob.matched["controllers"])
+    for m, c in rob.matched["controllers"].items():
+        assert c["gain"] == CONTROLLERS[m].free_gain.name and set(CONTROLLERS[m].free_gain.grid) <= {
+            float(v) for v in c["points"]
+        }
+    assert (rob.out / "report.md").read_text().startswith("# Robustness of the five controllers")
+    assert (rob.out / "robustness.json").is_file()
+    partial = tmp_path / "partial"
+    partial.mkdir()
+    for f in (native_dir / "fmi2").glob("*.fmu"):
+        if f.name != "SensorModel.fmu":
+            shutil.copy(f, partial / f.name)
+    with pytest.raises(qc.UsageError, match="SensorModel.fmu"):
+        qc.robustness(tmp_path / "rob2", quick=True, fmu_dir=partial, workers=0)

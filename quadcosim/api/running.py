@@ -23,6 +23,7 @@ if TYPE_CHECKING:  # pragma: no cover - for the type hints only
 
     from ..study.compare import Comparison
     from ..study.reproduce import StudyResult
+    from ..study.robustness_study import RobustnessStudy
 
 
 def run(
@@ -282,5 +283,35 @@ def compare(
         cache_dir=Path(cache) if cache is not None else CACHE_DEFAULT,
         timeout=timeout,
         against=against,
+        echo=lambda msg: None,
+    )
+
+
+def robustness(
+    out: str | Path = Path("results") / "robustness",
+    *,
+    quick: bool = False,
+    fmus: str = "native-fmi2",
+    fmu_dir: str | Path | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    cache: str | Path | None = None,
+) -> RobustnessStudy:
+    """The five built-in controllers through the robustness battery at their defaults and at matched robustness, as
+    `quadcosim robustness` runs it (docs/benchmark.md): `batteries` (ranked), `matched` (the tuned gains, the Pareto
+    fronts), the report in `out`. `fmus` picks the forms of every FMU of the loops, `fmu_dir` a folder holding all of
+    them instead; `cache` the folder of reused batteries (default results/battery_cache). Which conclusions of the
+    ideal loop hold: `quadcosim.study.robustness_study.conclusions(result.batteries, result.matched)`."""
+    from ..study.compare import CACHE_DEFAULT
+    from ..study.robustness_study import run as _run
+
+    return _run(
+        Path(out),
+        quick=quick,
+        kind=fmus,
+        fmu_dir=Path(fmu_dir) if fmu_dir is not None else None,
+        workers=workers,
+        scheduler=scheduler,
+        cache_dir=Path(cache) if cache is not None else CACHE_DEFAULT,
         echo=lambda msg: None,
     )

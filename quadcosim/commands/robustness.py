@@ -19,6 +19,7 @@ def add_parser(sub) -> None:
         choices=["python", "native-fmi2", "native-fmi3"],
         help="the controllers and the loop's FMUs (a model without a native FMU yet runs its Python one)",
     )
+    p.add_argument("--fmu-dir", type=Path, help="a folder holding every FMU of the loops instead (overrides --fmus)")
     p.add_argument("--cache", type=Path, help="folder of the cached batteries (default: results/battery_cache)")
     p.add_argument("--no-cache", action="store_true", help="run every battery again, and cache none")
     p.add_argument("--workers", type=int, metavar="N", help="local Dask cluster: worker processes (default: one per core)")
@@ -35,7 +36,17 @@ def handle(args) -> int:
     if args.scheduler:
         _check_scheduler(args.scheduler)
     cache = None if args.no_cache else (args.cache or CACHE_DEFAULT)
-    res = run(args.out, quick=args.quick, kind=args.fmus, workers=args.workers, scheduler=args.scheduler, cache_dir=cache)
+    if args.fmu_dir is not None and not args.fmu_dir.is_dir():
+        raise UsageError(f"--fmu-dir {args.fmu_dir}: not a folder")
+    res = run(
+        args.out,
+        quick=args.quick,
+        kind=args.fmus,
+        fmu_dir=args.fmu_dir,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        cache_dir=cache,
+    )
     print(f"report in {args.out}/report.md and report.html ({res.wall:.0f} s)")
     for line in conclusions(res.batteries, res.matched):
         print(f"  {line}")
