@@ -183,7 +183,9 @@ def loop(
         },
         "components": comps,
     }
-    return S.parse(data, f"<robustness battery: {subject.label}>")
+    # Every FMU is a file: the folder of the controller's stands for the scenario's folder, so that no default kind is
+    # resolved (which would warn of a missing native build that this loop does not use).
+    return S.parse(data, f"<robustness battery: {subject.label}>", fmu_dir=Path(subject.controller).parent)
 
 
 def inertias(subject: Subject, scales: dict[str, float]) -> dict[str, float]:
