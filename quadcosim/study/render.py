@@ -304,15 +304,15 @@ def robustness_headlines(rob: dict) -> list[str]:
     if not rob.get("run"):
         return []
     from .matched_report import ranked_tuned
-    from .robustness_study import ranking_change
+    from .robustness_study import against_paper, ranking_change
 
     ranked = ranked_tuned(rob["matched"])
     change = ranking_change(rob["batteries"], rob["matched"])
     if not ranked or change is None:
         return []
     order = "; ".join(f"{CONTROLLERS[m].label} ({gain} = {fmt(v)}, {fmt(w)} deg)" for m, gain, v, w in ranked)
-    against = [c for c in rob["conclusions"] if " the paper's method on the ideal loop" in c]
-    held = sum("this holds at matched robustness" in c for c in against)
+    against = against_paper(rob["batteries"], rob["matched"])
+    held = sum(ideal == now for _, ideal, now in against)
     line = (
         f"**At matched robustness** (each free gain tuned for the worst of the Monte Carlo draws, under a delay margin of "
         f"at least {rob['matched']['min_delay_samples']} samples and the chatter budget): {order}. Of the ideal loop's "

@@ -119,24 +119,35 @@ def errors(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> tuple[di
     return {m: v for m, v in nominal.items() if v is not None}, {m: v for m, v in tuned.items() if v is not None}
 
 
-def conclusions(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> list[str]:
-    """Which orderings of the ideal loop (nominal steady RMSE at the defaults) hold at matched robustness (worst draw
-    at the tuned gains): one sentence per comparator against the paper's method, then the two rankings and every
-    pairwise ordering that changes (ranking_change)."""
+def against_paper(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> list[tuple[str, str, str | None]]:
+    """Each comparator against the paper's method: (model, its relation on the ideal loop, its relation at matched
+    robustness, None when either has no eligible gain), in the registry's order."""
     nominal, tuned = errors(batteries, matched)
     paper = PAPER_METHOD.model_name
     out = []
-    for m, kind in CONTROLLERS.items():
+    for m in CONTROLLERS:
         if m == paper or m not in nominal or paper not in nominal:
             continue
-        ideal = relation(nominal[m], nominal[paper])
-        if m not in tuned or paper not in tuned:
+        now = relation(tuned[m], tuned[paper]) if m in tuned and paper in tuned else None
+        out.append((m, relation(nominal[m], nominal[paper]), now))
+    return out
+
+
+def conclusions(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> list[str]:
+    """Which orderings of the ideal loop (nominal steady RMSE at the defaults) hold at matched robustness (worst draw
+    at the tuned gains): one sentence per comparator against the paper's method (against_paper), then the two
+    rankings and every pairwise ordering that changes (ranking_change)."""
+    nominal, tuned = errors(batteries, matched)
+    paper = PAPER_METHOD.model_name
+    out = []
+    for m, ideal, now in against_paper(batteries, matched):
+        kind = CONTROLLERS[m]
+        if now is None:
             holds = "cannot be judged at matched robustness (no eligible gain for " + (
                 kind.label if m not in tuned else PAPER_METHOD.label
             )
             holds += ")"
         else:
-            now = relation(tuned[m], tuned[paper])
             verdict = (
                 "holds at matched robustness"
                 if now == ideal
