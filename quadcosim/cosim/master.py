@@ -92,10 +92,49 @@ FMI3_API = _Api(3, "fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep", "fmi3Termin
 
 @dataclass
 class ComponentSpec:
+    """One FMU instance of a run: its name, file, role, parameters and its own communication step (`step`: a whole
+    multiple of the master's; None: the master's)."""
+
     name: str
     fmu: Path
     role: str
     parameters: dict[str, float] = field(default_factory=dict)
+    step: float | None = None
+
+
+MAX_CYCLE = 10_000  # master steps: the least common multiple of the components' periods (the Python loop's phases)
+
+
+def period(own: float | None, step: float, span: float) -> int:
+    """How many master steps of `step` one step of a component of communication step `own` spans (1 for None): a
+    ValueError with the reason when `own` is not a whole multiple of `step` or `span` (stop - start) not a whole
+    number of its steps."""
+    if own is None:
+        return 1
+    m = round(own / step) if math.isfinite(own) and own > 0 else 0
+    if m < 1 or not math.isclose(m * step, own, rel_tol=1e-9, abs_tol=0.0):
+        raise ValueError(f"{own!r} s is not a whole multiple of the communication step {step!r} s (1, 2, 3 ... times it)")
+    n = round(span / own)
+    if not math.isclose(n * own, span, rel_tol=1e-9, abs_tol=1e-12):
+        raise ValueError(f"{own!r} s: stop - start = {span:g} s is not a whole number of its steps")
+    return m
+
+
+def periods(components: list[ComponentSpec], step: float, span: float) -> dict[str, int]:
+    """Every component's period (master steps per step of its own: `period`); a ValueError naming the component whose
+    step is wrong, or saying that the periods repeat only after more than MAX_CYCLE master steps."""
+    out = {}
+    for c in components:
+        try:
+            out[c.name] = period(c.step, step, span)
+        except ValueError as exc:
+            raise ValueError(f"{c.name}: step = {exc}") from None
+    if math.lcm(*out.values()) > MAX_CYCLE:
+        raise ValueError(
+            f"the components' steps repeat together only every {math.lcm(*out.values())} communication steps "
+            f"(at most {MAX_CYCLE}): choose steps with a smaller common multiple"
+        )
+    return out
 
 
 @dataclass(frozen=True)
@@ -431,6 +470,7 @@ class _Wired:
         self._keep: tuple = ()  # ctypes objects the argument tuples point into
         self.post: tuple[Call, ...] = ()  # the outputs read after its step
         self.direct: tuple[Call, ...] = ()  # a plant's direct-feedthrough outputs, read at the row
+        self.hc: ctypes.c_double | None = None  # its own step size, when it steps slower than the master (multi-rate)
 
     def io_args(self, vrs: Any, n: int, values: Any) -> tuple:
         """The arguments of a get/set call: (c, vr, nvr, values) in FMI 2, plus nValues (= nvr, scalars) in FMI 3."""
@@ -446,8 +486,9 @@ class _Wired:
         return [*self.gather, setter]
 
     def step_call(self, tc: ctypes.c_double, hc: ctypes.c_double) -> Call:
-        """fmi2DoStep/fmi3DoStep(t, h, ...): the time in the shared c_double `tc`, updated once per step."""
-        args = (self.comp, tc, hc, *self.step_tail)
+        """fmi2DoStep/fmi3DoStep(t, h, ...): the time in the shared c_double `tc`, updated once per step; h the
+        master's `hc`, or its own step (`self.hc`) when it steps slower."""
+        args = (self.comp, tc, hc if self.hc is None else self.hc, *self.step_tail)
         return Call("step", self.name, self.do, args, (self.name, self.api.do_step, None), self.api.version)
 
     def get_calls(self, which: tuple[Call, ...]) -> list[Call]:
@@ -496,6 +537,7 @@ class Wiring:
             if c.dst.split(".", 1)[1] not in inst.inputs:
                 raise ValueError(f"connection {c.src} -> {c.dst}: {c.dst.split('.', 1)[1]} is not an input of {inst.name}")
         self.cur = np.zeros(len(columns))
+        self.steps: dict[str, float] = {}  # the own step of each instance slower than the master (multi-rate)
         self.wired: list[_Wired] = []
         self.order: list[_Wired] = []
 
@@ -571,6 +613,7 @@ class Wiring:
         """The error of a refused call: `fail` names the instance and the call (and the status to report, if fixed);
         its time is the communication point t (the last row recorded), its message names the step [t, t + h]."""
         name, call, reported = fail
+        h = self.steps.get(name, h) if h is not None else None
         return SimulationError(self.by_name[name].failure(call, status if reported is None else reported, t, h), t, name)
 
 
@@ -740,6 +783,8 @@ class Master:
         self.n_steps = int(round((stop - start) / step))
         if not math.isclose(self.n_steps * step, stop - start, rel_tol=1e-9, abs_tol=1e-12):
             raise ValueError(f"stop - start = {stop - start} s is not a whole number of steps of {step} s")
+        self.periods = periods(components, step, stop - start)  # master steps per step of each component
+        self.cycle = math.lcm(*self.periods.values())  # after this many master steps the pattern repeats
         self._cancel = threading.Event()
         self._active: Any = None  # the compiled loop while it runs (cancel() stops it at once)
 
@@ -843,6 +888,10 @@ class Master:
                     f"{exc}; {inst.name} refused its parameters at initialization (given: {given})", self.start, inst.name
                 ) from None
         wiring.connect()
+        for w, spec in zip(wiring.wired, self.components, strict=True):
+            if self.periods[w.name] > 1:  # its doStep takes its own step, as the scenario gives it
+                w.hc = ctypes.c_double(float(spec.step))  # type: ignore[arg-type]
+                wiring.steps[w.name] = w.hc.value
         # fmi2DoStep without argtypes: the time goes in one shared c_double, updated once per step.
         tc, hc = ctypes.c_double(self.start), ctypes.c_double(self.step)
         before, after = ORDERINGS[self.algorithm](wiring.order, tc, hc)
@@ -851,7 +900,11 @@ class Master:
     @contextlib.contextmanager
     def program(self) -> Iterator[tuple[Wiring, list[Call], list[Call], ctypes.c_double]]:
         """The run's instances initialized and wired, and its calls (before the row, after it, the time they read),
-        without running them: for tools that time or translate the calls (quadcosim.perf). Freed at the end."""
+        without running them: for tools that time or translate the calls (quadcosim.perf). Freed at the end. A
+        multi-rate run (a component with a step of its own) is refused: these tools run every call at every step."""
+        if self.cycle > 1:
+            slow = next(c.name for c in self.components if self.periods[c.name] > 1)
+            raise ValueError(f"{slow} steps every {self.periods[slow]} communication steps: this tool runs single-rate loops")
         log: list[str] = []
         insts: list[Instance] = []
         try:
@@ -884,8 +937,7 @@ class Master:
         cur, buf_t, buf, chunk = wiring.cur, record.raw_time, record.raw, record.chunk
         n, h, t0 = self.n_steps, self.step, self.start
         interrupted = self._interrupted
-        calls_before = [(c.fn, c.args, c.fail) for c in before]
-        calls_after = [(c.fn, c.args, c.fail) for c in after]
+        phases, cycle = self._phases(before, after), self.cycle
         error: SimulationError | None = None
         # No cyclic garbage collection in the loop: a step allocates only acyclic objects (lists, floats),
         # which reference counting frees, while the collector's periodic full passes over every object of
@@ -899,6 +951,7 @@ class Master:
                 for k in range(k0, k1):
                     t = t0 + k * h
                     tc.value = t
+                    calls_before, calls_after = phases[k % cycle]
                     for fn, args, fail in calls_before:
                         status = fn(*args)
                         if fail is not None and status > 1:
@@ -924,6 +977,16 @@ class Master:
                 gc.enable()
         return k, error
 
+    def _phases(self, before: list[Call], after: list[Call]) -> list[tuple[list[tuple], list[tuple]]]:
+        """The calls of step k, for k % self.cycle = 0, 1, ...: those of the instances whose period divides it (every
+        call at every step in a single-rate run), as (function, arguments, failure)."""
+        per = self.periods
+
+        def at(calls: list[Call], p: int) -> list[tuple]:
+            return [(c.fn, c.args, c.fail) for c in calls if p % per[c.inst] == 0]
+
+        return [(at(before, p), at(after, p)) for p in range(self.cycle)]
+
     def _compiled_loop(
         self, wiring: Wiring, before: list[Call], after: list[Call], tc: ctypes.c_double, record: _Record
     ) -> tuple[int, SimulationError | None]:
@@ -936,7 +999,7 @@ class Master:
         in_place = record.keep_data is not None
         rec_t, rec = (record.keep_time, record.keep_data) if in_place else (record.time, record.data)
         loop = compiled.Loop(
-            [_engine_op(c) for c in calls],
+            [_engine_op(c, self.periods[c.inst]) for c in calls],
             len(before),
             wiring.cur,
             self.start,
@@ -982,16 +1045,21 @@ class Master:
 YIELD_S = 0.05  # the compiled loop hands back to Python at least this often (Ctrl-C, deadline, cancel)
 
 
-def _engine_op(call: Call) -> Any:
-    """The compiled engine's form of one call: its kind, function and arguments as addresses."""
+def _engine_op(call: Call, every: int = 1) -> Any:
+    """The compiled engine's form of one call: its kind, function and arguments as addresses; made at the steps k
+    with k % every == 0 only (its instance's period), a step of a slower instance with its own step size."""
     from ..engine import compiled
 
     if call.kind == "copy":
-        return compiled.copy_op(call.dest, call.columns)
-    comp = call.args[0].value
-    fn = ctypes.cast(call.fn, ctypes.c_void_p).value
-    if call.kind == "step":
-        return compiled.step_op(call.version, fn, comp)
-    values = call.args[3]
-    address = values.value if isinstance(values, ctypes.c_void_p) else ctypes.addressof(values)
-    return compiled.io_op(call.kind, call.version, fn, comp, ctypes.addressof(call.args[1]), address, len(call.vrs))
+        op = compiled.copy_op(call.dest, call.columns)
+    else:
+        comp = call.args[0].value
+        fn = ctypes.cast(call.fn, ctypes.c_void_p).value
+        if call.kind == "step":
+            op = compiled.step_op(call.version, fn, comp, call.args[2].value if every > 1 else 0.0)
+        else:
+            values = call.args[3]
+            address = values.value if isinstance(values, ctypes.c_void_p) else ctypes.addressof(values)
+            op = compiled.io_op(call.kind, call.version, fn, comp, ctypes.addressof(call.args[1]), address, len(call.vrs))
+    op[0].period = every
+    return op

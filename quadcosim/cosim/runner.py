@@ -56,8 +56,9 @@ def controller_model(sc: Scenario) -> str:
 
 
 def scenario_info(sc: Scenario) -> dict:
+    """What a run's metrics.json says of its scenario (a multi-rate run's also names the components' own steps)."""
     ctrl = sc.controller
-    return {
+    info = {
         "name": sc.name,
         "description": sc.description,
         "source": str(sc.source) if sc.source else None,
@@ -72,6 +73,14 @@ def scenario_info(sc: Scenario) -> dict:
         "reference_assumption": "Theta_d(t) = 0.2 sin(0.5 t) [1, 1, 1] rad unless the reference parameters say otherwise "
         "(the paper does not state its reference; docs/design.md section 4)",
     }
+    if own_steps(sc):
+        info["component_steps"] = own_steps(sc)
+    return info
+
+
+def own_steps(sc: Scenario) -> dict[str, float]:
+    """The communication steps of the components that have one of their own (multi-rate; empty for a single-rate run)."""
+    return {c.name: c.step for c in sc.components.values() if c.step is not None}
 
 
 def run_identity(sc: Scenario) -> str:
@@ -94,6 +103,8 @@ def run_identity(sc: Scenario) -> str:
         "algorithm": sc.algorithm,
         "connections": sorted((c.src, c.dst) for c in sc.connections),
     }
+    if own_steps(sc):  # only a multi-rate run's identity names them: every single-rate identity stays as it was
+        what["steps"] = own_steps(sc)
     return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:32]
 
 

@@ -24,6 +24,9 @@ and what is allowed; the command line turns it into exit status 2 without a trac
     role = "plant"                 # plant | controller | reference | sensor | actuator, or a role an entry of
                                    # plant_models/registry.py adds (inferred for this project's FMUs)
     parameters = { J_x1 = 0.5 }
+    step = 0.004                   # optional: its own communication step, a whole multiple of scenario.step that
+                                   # divides the run; it steps at t0, t0 + step, ... only and holds its outputs in
+                                   # between (multi-rate: docs/design.md section 4); default scenario.step
 
     connections = "standard"       # top level: the standard wiring, or a list of { from = "a.x", to = "b.u" }
 
@@ -66,7 +69,7 @@ from ..fmus.catalog import (
 from ..fmus.catalog import ROLE_NAMES as ROLES
 from ..fmus.catalog import ROLES as KNOWN_ROLES
 from ..fmus.inspect import check_fmu, whole_reason
-from .master import ALGORITHMS, ComponentSpec, Connection, Master, model_description
+from .master import ALGORITHMS, ComponentSpec, Connection, Master, model_description, period, periods
 from .wiring import Ports, standard_wiring
 
 # ROLES: every role a component may have (the registry's, plant_models/registry.py); REQUIRED_ROLES: those the standard wiring
@@ -92,7 +95,7 @@ NAME_RE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,127}")
 INSTANCE_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,63}")
 # The most steps a run may have (checked before anything is allocated: a kept record is 8 bytes x ~60 columns a step).
 MAX_STEPS = 100_000_000
-COMPONENT_KEYS = {"fmu": str, "role": str, "parameters": dict, "map": dict}
+COMPONENT_KEYS = {"fmu": str, "role": str, "parameters": dict, "map": dict, "step": float}
 TOP_KEYS = {"scenario", "components", "connections"}
 
 ANGLES = ("roll", "pitch", "yaw")
@@ -110,6 +113,9 @@ class ComponentDef:
     # The FMU's own names of the variables the wiring names otherwise: {"roll": "phi", ...} for an FMU exported
     # elsewhere (the `map` key; the connections carry the FMU's names, so a run's id and identity follow them).
     map: dict[str, str] = field(default_factory=dict)
+    # Its own communication step (the `step` key: a whole multiple of scenario.step, stepped every n-th communication
+    # point and holding its outputs in between); None: the scenario's.
+    step: float | None = None
 
 
 @dataclass
@@ -143,7 +149,7 @@ class Scenario:
 
     def master(self) -> Master:
         """The co-simulation master of this scenario (cosim.master.Master), not yet run."""
-        comps = [ComponentSpec(c.name, c.fmu, c.role, dict(c.parameters)) for c in self.components.values()]
+        comps = [ComponentSpec(c.name, c.fmu, c.role, dict(c.parameters), c.step) for c in self.components.values()]
         return Master(
             comps,
             self.connections,
@@ -186,6 +192,7 @@ class Scenario:
         for key in ("start", "stop", "step"):
             setattr(new, key, _expect(where, key, getattr(new, key), float))
         check_grid(where, new.start, new.stop, new.step, ", ".join(k for k in ("start", "stop", "step") if k in settings))
+        check_component_steps(where, new)
         if new.algorithm not in ALGORITHMS:
             raise ScenarioError(where, "algorithm", f"{new.algorithm!r}: must be one of {', '.join(ALGORITHMS)}")
         check_engine(where, "engine", new.engine)
@@ -470,7 +477,7 @@ def parse(
         raise ScenarioError(
             source, key, f"{shown(name)}: a name is used as a folder name: 1 to 128 of A-Z a-z 0-9 . _ -, not starting with '.'"
         )
-    return Scenario(
+    sc = Scenario(
         name=name,
         description=vals.get("description", ""),
         source=Path(source) if str(source) != "<scenario>" else None,
@@ -485,6 +492,28 @@ def parse(
         fmus=vals["fmus"],
         engine=check_engine(source, "scenario.engine", vals.get("engine", "auto")),
     )
+    check_component_steps(source, sc)
+    return sc
+
+
+def check_component_steps(source, sc: Scenario) -> None:
+    """Each component's own step (components.NAME.step): a whole multiple of scenario.step that divides the run
+    (cosim.master.periods), else a ScenarioError naming the key."""
+    specs = [ComponentSpec(c.name, c.fmu, c.role, {}, c.step) for c in sc.components.values()]
+    for spec in specs:
+        try:
+            period(spec.step, sc.step, sc.stop - sc.start)
+        except ValueError as exc:
+            raise ScenarioError(source, f"components.{spec.name}.step", f"{exc} (scenario.step = {sc.step:g} s)") from None
+    try:
+        periods(specs, sc.step, sc.stop - sc.start)
+    except ValueError as exc:
+        raise ScenarioError(source, "components", str(exc)) from None
+
+
+def multirate(sc: Scenario) -> bool:
+    """Some component of `sc` steps slower than the scenario (a step of its own, longer than scenario.step)."""
+    return any(period(c.step, sc.step, sc.stop - sc.start) > 1 for c in sc.components.values())
 
 
 def check_grid(source, start: float, stop: float, step: float, key: str = "") -> None:
@@ -593,6 +622,8 @@ def _component(cname: str, craw: Any, source, fmu_dir: Path, base_dir: Path | No
     if role not in ROLES:
         raise ScenarioError(source, prefix + ".role", f"{shown(role)}: must be one of {', '.join(ROLES)}")
     comp = ComponentDef(cname, model, path, role, {}, _variable_map(source, prefix + ".map", craw.get("map", {}), path))
+    if "step" in craw:
+        comp.step = _expect(source, prefix + ".step", craw["step"], float)
     params = dict(_expect(source, prefix + ".parameters", craw.get("parameters", {}), dict))
     _check_parameters(source, prefix + ".parameters", comp, params)
     comp.parameters = params

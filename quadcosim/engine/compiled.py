@@ -43,6 +43,8 @@ class Op(ctypes.Structure):
         ("idx", ctypes.c_void_p),
         ("values", ctypes.c_void_p),
         ("n", ctypes.c_int64),
+        ("period", ctypes.c_int64),
+        ("h", ctypes.c_double),
     ]
 
 
@@ -149,9 +151,10 @@ def io_op(kind: str, version: int, fn: int, comp: int, vrs: int, values: int, n:
     return Op(_KINDS[kind, version], fn, comp, vrs, None, values, n), None
 
 
-def step_op(version: int, fn: int, comp: int) -> tuple[Op, None]:
-    """fmi2DoStep / fmi3DoStep of the step's time."""
-    return Op(_KINDS["step", version], fn, comp, None, None, None, 0), None
+def step_op(version: int, fn: int, comp: int, h: float = 0.0) -> tuple[Op, None]:
+    """fmi2DoStep / fmi3DoStep of the step's time, over the loop's step (`h` 0) or over `h` (an instance slower than
+    the master: its op's `period` says at which steps it is made)."""
+    return Op(_KINDS["step", version], fn, comp, None, None, None, 0, 1, h), None
 
 
 def model_op(kind: str, model: Model, vrs: np.ndarray | None = None, values: int = 0) -> tuple[Op, np.ndarray | None]:

@@ -25,6 +25,10 @@
  * so that what the engine costs on top of the floor is the FMI layers and nothing else. (Built with QE_MODELS and the
  * project's native/include, which a checkout has; without them the model calls are unknown kinds.)
  *
+ * A call of an instance that steps slower than the loop (multi-rate: a communication step of m loop steps) carries
+ * period m and, for its step, its own step size: it is made at the steps k with k % m == 0 only, and its outputs
+ * stay in `cur` in between (held). A call of period <= 1 is made at every step with the loop's h.
+ *
  * Step k: t = t0 + k h; the calls before the row; the row (the recorded positions of cur, when k % every == 0);
  * the calls after it. A call returning more than fmi2Warning / fmi3Warning stops the loop at step k: the rows of
  * the steps before k are kept, row k is dropped, and `failed` names the call (its index) and `status` its status.
@@ -74,6 +78,8 @@ typedef struct {
     const int64_t *idx;    /* copy: the positions in cur */
     double *values;        /* set: the values set; get: where the outputs go; copy: the destination */
     int64_t n;
+    int64_t period;        /* made at the steps k with k % period == 0 only (a slower instance); <= 1: every step */
+    double h;              /* step: its own step size (a slower instance); <= 0: the loop's h */
 } qe_op;
 
 #if defined(QE_MODELS)
@@ -149,12 +155,15 @@ static int model_call(const qe_op *op, double t, double h)
 }
 #endif
 
-/* Run calls ops[0 .. n-1] of step time t; the index of the one that failed (status in *status), or -1. */
-static int64_t calls(const qe_op *ops, int64_t n, const double *cur, double t, double h, int64_t *status)
+/* Run calls ops[0 .. n-1] of step k, time t, that are due at k; the index of the one that failed (status in
+ * *status), or -1. */
+static int64_t calls(const qe_op *ops, int64_t n, const double *cur, int64_t k, double t, double h_loop, int64_t *status)
 {
     for (int64_t i = 0; i < n; i++) {
         const qe_op *op = &ops[i];
         int s = 0;
+        if (op->period > 1 && k % op->period != 0) continue; /* a slower instance between its steps: outputs held */
+        const double h = op->h > 0.0 ? op->h : h_loop;
         switch (op->kind) {
         case QE_COPY:
             for (int64_t j = 0; j < op->n; j++) op->values[j] = cur[op->idx[j]];
@@ -205,7 +214,7 @@ QE_EXPORT int qe_run_steps(qe_run *r)
         if (*r->cancel) break;
         if (r->yield_at > 0.0 && (k & 63) == 0 && k > r->k && monotonic_s() > r->yield_at) break;
         const double t = r->t0 + (double)k * r->h;
-        int64_t bad = calls(before, r->n_before, cur, t, r->h, &r->status);
+        int64_t bad = calls(before, r->n_before, cur, k, t, r->h, &r->status);
         if (bad >= 0) {
             r->failed = bad;
             break;
@@ -219,7 +228,7 @@ QE_EXPORT int qe_run_steps(qe_run *r)
             else
                 for (int64_t c = 0; c < r->n_cols; c++) row[c] = cur[r->cols[c]];
         }
-        bad = calls(after, r->n_after, cur, t, r->h, &r->status);
+        bad = calls(after, r->n_after, cur, k, t, r->h, &r->status);
         if (bad >= 0) {
             r->failed = r->n_before + bad;
             break; /* row k (written or not) is not counted */

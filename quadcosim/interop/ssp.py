@@ -35,8 +35,8 @@ from xml.etree import ElementTree as ET
 
 from ..cosim.master import role_rank
 from ..cosim.results import atomic_write_bytes, check_out_file
-from ..cosim.scenario import ComponentDef, Scenario
-from ..errors import UsageError
+from ..cosim.scenario import ComponentDef, Scenario, multirate
+from ..errors import ScenarioError, UsageError
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -87,6 +87,11 @@ def system_structure(sc: Scenario) -> bytes:
     """SystemStructure.ssd of `sc` (UTF-8 XML)."""
     for prefix, uri in PREFIXES.items():
         ET.register_namespace(prefix, uri)
+    if multirate(sc):
+        slow = next(c.name for c in sc.components.values() if c.step is not None and c.step != sc.step)
+        raise ScenarioError(
+            sc.source or sc.name, f"components.{slow}.step", "the SSP export writes one communication step for every component"
+        )
     sources = _resource_names(sc)
     root = ET.Element(
         _q("ssd", "SystemStructureDescription"), {"name": sc.name, "version": "1.0", "generationTool": GENERATION_TOOL}

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.master import role_rank
-from ..cosim.scenario import Scenario
+from ..cosim.scenario import Scenario, multirate
 from .engines import Trajectory
 
 
@@ -115,6 +115,8 @@ def ordering(sc: Scenario) -> str:
     """The ordering of `sc`, if the naive loop and the floor implement it (else a ValueError naming the ones they do)."""
     if sc.algorithm not in NAIVE_ORDERINGS:
         raise ValueError(f"algorithm {sc.algorithm!r}: the benchmark's engines know {', '.join(NAIVE_ORDERINGS)}")
+    if multirate(sc):
+        raise ValueError(f"{sc.name}: a component steps slower than the scenario; the benchmark's engines are single-rate")
     return sc.algorithm
 
 

@@ -132,6 +132,7 @@ def describe(sc: Scenario) -> dict[str, Any]:
         "algorithm": sc.algorithm,
         "components": {
             c.name: {"model": c.model, "role": c.role, "parameters": {k: c.parameters[k] for k in sorted(c.parameters)}}
+            | ({"step": c.step} if c.step is not None else {})  # a multi-rate run's only: single-rate ids unchanged
             for c in sorted(sc.components.values(), key=lambda c: c.name)
         },
         "connections": [[c.src, c.dst] for c in sc.connections],
