@@ -87,11 +87,13 @@ class Config:
     max_scale: float = 16.0  # inertia scales 1/max_scale .. max_scale
     min_torque: float = 1.0 / 16.0  # N.m, the torque-limit grid's lowest point
     timeout: float = 900.0  # s of wall time per run; a run past it is stopped and recorded as stalled
+    # s: the controller's own communication step (the rate dimension, benchmark/rates.py); None: `step`, as the plant
+    controller_step: float | None = None
 
     def key(self) -> dict[str, Any]:
         """What determines the battery's numbers (the cache key's part; the timeout decides only whether a run is
         waited for)."""
-        fields = {k: v for k, v in asdict(self).items() if k != "timeout"}
+        fields = {k: v for k, v in asdict(self).items() if k != "timeout" and not (k == "controller_step" and v is None)}
         return {
             "version": VERSION,
             **fields,
@@ -188,6 +190,7 @@ def loop(
             "role": "controller",
             "parameters": dict(subject.parameters),
             "map": {k: v for k, v in subject.mapping.items() if k in wired},
+            **({"step": config.controller_step} if config.controller_step is not None else {}),
         },
     }
     if sensor is not None:

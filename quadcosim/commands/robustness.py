@@ -77,9 +77,20 @@ def add_parser(sub) -> None:
         metavar="S",
         help="wall time of one run before it is stopped and counts as stalled (default: 900 s, 60 s with --quick)",
     )
+    _add_rates_option(p)
     p.add_argument("--no-progress", action="store_true", help="no progress line")
     add_figure_formats_option(p)
     p.set_defaults(handler=handle)
+
+
+def _add_rates_option(p) -> None:
+    """--controller-rates: the rate dimension (benchmark/rates.py)."""
+    p.add_argument(
+        "--controller-rates",
+        metavar="HZ,...",
+        help="run the battery, the grid and the tunings again with the controller at each of these rates (Hz, e.g. "
+        "1000,500,250) while the plant, sensor and actuator keep 1 kHz, and rank side by side (default: 1 kHz only)",
+    )
 
 
 def handle(args) -> int:
@@ -98,6 +109,12 @@ def handle(args) -> int:
     cache = None if args.no_cache else (args.cache or CACHE_DEFAULT)
     if args.fmu_dir is not None and not args.fmu_dir.is_dir():
         raise UsageError(f"--fmu-dir {args.fmu_dir}: not a folder")
+    rates = ()
+    if args.controller_rates is not None:
+        from ..benchmark.compare import battery_config
+        from ..benchmark.rates import parse_rates
+
+        rates = parse_rates(args.controller_rates, battery_config(args.quick, args.timeout))
     res = run(
         args.out,
         quick=args.quick,
@@ -110,6 +127,7 @@ def handle(args) -> int:
         flight=_flight(args),
         timeout=args.timeout,
         progress=False if args.no_progress else None,
+        rates=rates,
     )
     print(f"report in {args.out}/report.md and report.html ({time.perf_counter() - t0:.0f} s of wall time)")
     for line in conclusions(res.batteries, res.matched):
@@ -119,6 +137,8 @@ def handle(args) -> int:
 
         for r in rankings(res.matched, res.tuned)["rankings"]:
             print(f"  {r['name']}: {r['order']}")
+    for r in res.rates.get("rankings", []):
+        print(f"  {r['title']}: " + "; ".join(f"{hz} Hz: {at['order']}" for hz, at in r["by_rate"].items()))
     return 0
 
 

@@ -17,6 +17,7 @@ from typing import Any
 from fmu_src.control.controllers import CONTROLLERS, PAPER_METHOD
 
 from ..benchmark import matched as MT
+from ..benchmark import rates as RT
 from ..benchmark import robustness as R
 from ..benchmark import tuning as T
 from ..benchmark.compare import CACHE_DEFAULT, RULE, Cache, battery_config, compare_folder, missed, rank_key, write_set
@@ -36,6 +37,7 @@ class RobustnessStudy:
     previews: dict[str, bytes]  # the figures' screen previews by file
     tuned: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)  # constraint -> {Model: record}
     constraint: str = "flight"  # the one robustness.json's matched.<Model> holds
+    rates: dict[str, Any] = dataclasses.field(default_factory=dict)  # benchmark.rates.summary, with --controller-rates
 
 
 def subjects(kind: str, fmu_dir: Path | None = None) -> list[R.Subject]:
@@ -58,6 +60,7 @@ def run(
     timeout: float | None = None,
     progress: bool | None = None,
     command: str = "robustness",
+    rates: tuple[float, ...] = (),
 ) -> RobustnessStudy:
     """The batteries, the matched comparison and the report into `out` (a quadcosim folder of kind "compare", locked
     from before the first run: compare.compare_folder). The FMUs are those of `kind`, or every one from `fmu_dir`. The
@@ -66,7 +69,7 @@ def run(
     "delay-samples"), every controller is also tuned continuously under both constraints (benchmark.tuning), the named
     one in robustness.json's matched.<Model>; without, the comparison is the grid's alone (the study's section).
     `flight` replaces the flight constraint's bounds (benchmark.tuning.Constraint); `timeout`: of one run (default the
-    battery's); `progress`: the rounds' lines (sweeps.batch.RoundProgress), labelled `command`."""
+    battery's); `progress`: the rounds' lines (sweeps.batch.RoundProgress), labelled `command`; `rates`: at_rates."""
     t0 = time.perf_counter()
     check_out_dir(out, "--out", "compare")
     if cache_dir is not None:
@@ -83,23 +86,25 @@ def run(
     with compare_folder(out):
         results, matched, cached, matched_cached, runs = _batteries_and_grid(subs, config, kind, fmu_dir, cache, batches, echo)
         tuned = {}
-        if constraint is not None:
-            constraints = {**T.CONSTRAINTS, **({"flight": flight} if flight is not None else {})}
+        constraints = {**T.CONSTRAINTS, **({"flight": flight} if flight is not None else {})} if constraint else None
+        if constraints is not None:
             tuned = tunings(subs, config, kind, fmu_dir, cache, batches, echo, constraints)
             runs += tuned.pop("runs")
         batteries = ranked_batteries(results, subs)
+        args = (subs, config, kind, fmu_dir, cache, batches, echo)
+        by_rates, more = at_rates(rates, (batteries, matched, tuned), args, constraints)
         info = {
             "battery": "quick" if quick else "full",
             "config": config.key(),
             "fmus": str(fmu_dir) if fmu_dir is not None else kind,
-            "runs": runs,
+            "runs": runs + more,
             "wall_s": time.perf_counter() - t0,
             "cached": cached,
             "matched_cached": matched_cached,
             "constraint": constraint,
         }
-        figs, previews = _write(out, batteries, matched, info, tuned)
-    return RobustnessStudy(out, batteries, matched, info["wall_s"], info, figs, previews, tuned, constraint or "grid")
+        figs, previews = _write(out, batteries, matched, info, tuned, by_rates)
+    return RobustnessStudy(out, batteries, matched, info["wall_s"], info, figs, previews, tuned, constraint or "grid", by_rates)
 
 
 def _batteries_and_grid(
@@ -138,6 +143,31 @@ def _batteries_and_grid(
                     cache.put(matched_key, matched)
             runs = batches.runs
     return results, matched, len(subs) - len(todo), matched_cached, runs  # type: ignore[return-value]
+
+
+def at_rates(
+    rates: tuple[float, ...], base: tuple, args: tuple, constraints: dict[str, T.Constraint] | None
+) -> tuple[dict[str, Any], int]:
+    """The battery, the grid and the tunings again with the controller at each rate in Hz (benchmark.rates), their
+    rankings side by side (benchmark.rates.summary: the report's and robustness.json's `rates`; {} without rates).
+    The plant's rate takes `base` (its batteries, grid comparison and tunings), every other rate its own batteries,
+    grid and (with `constraints`) tunings, cached as those are; `args`: (subjects, config, kind, fmu_dir, cache,
+    batches_of, echo). Returns them and the runs made."""
+    if not rates:
+        return {}, 0
+    subs, config, kind, fmu_dir, cache, batches_of, echo = args
+    by_rate, runs = {}, 0
+    for hz in rates:
+        cfg = RT.at_rate(config, hz)
+        if cfg == config:
+            by_rate[hz] = RT.rankings_at(*base)
+            continue
+        echo(f"robustness: the controller at {hz:g} Hz")
+        results, matched, _, _, n = _batteries_and_grid(subs, cfg, kind, fmu_dir, cache, batches_of, echo)
+        tuned = tunings(subs, cfg, kind, fmu_dir, cache, batches_of, echo, constraints) if constraints else {}
+        runs += n + (tuned.pop("runs") if tuned else 0)
+        by_rate[hz] = RT.rankings_at(ranked_batteries(results, subs), matched, tuned)
+    return RT.summary(by_rate), runs
 
 
 def ranked_batteries(results: list[dict[str, Any] | None], subs: list[R.Subject]) -> list[dict[str, Any]]:
@@ -358,7 +388,12 @@ def lead(info: dict[str, Any]) -> str:
 
 
 def _write(
-    out: Path, batteries: list[dict[str, Any]], matched: dict[str, Any], info: dict[str, Any], tuned: dict | None = None
+    out: Path,
+    batteries: list[dict[str, Any]],
+    matched: dict[str, Any],
+    info: dict[str, Any],
+    tuned: dict | None = None,
+    rates: dict[str, Any] | None = None,
 ) -> tuple[dict[str, dict], dict[str, bytes]]:
     """robustness.json, figures/, report.md and report.html into `out` (compare.write_set); the figures and their
     previews."""
@@ -377,6 +412,8 @@ def _write(
         parts.append("\n".join(f"- {c}" for c in conclusions(batteries, matched)))
         if tuned:
             parts += ["## Three rankings", *TR.rankings_section(matched, tuned)]
+        if rates:
+            parts += ["## The controller's sampling rate", *RT.section(rates)]
         parts.extend(body(batteries, matched, info, figs))
         if tuned:
             for name in ("flight", "delay-samples"):
@@ -393,6 +430,8 @@ def _write(
             + f" from the cache; {info['runs']} runs in {fmt(info['wall_s'])} s of wall time."
         )
         numbers: dict[str, Any] = {**info, "batteries": batteries, "matched": matched, "figures": figs}
+        if rates:
+            numbers["rates"] = rates
         if tuned:
             chosen = info.get("constraint") or "flight"
             numbers |= {"grid": matched, "matched": tuned[chosen], "tuning": tuned, "rankings": TR.rankings(matched, tuned)}
