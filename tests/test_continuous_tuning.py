@@ -153,3 +153,19 @@ def test_the_command_lines_flight_bounds_default_to_the_constraints():
     from quadcosim.commands.robustness import FLIGHT_DEFAULT_BOUNDS
 
     assert {k: getattr(T.CONSTRAINTS["flight"], k) for k in FLIGHT_DEFAULT_BOUNDS} == FLIGHT_DEFAULT_BOUNDS
+
+
+def test_a_point_whose_nominal_run_fails_has_its_slack_by_part(monkeypatch):
+    """A point whose nominal run fails (a gain past the sampling limit) is infeasible with slack {"nominal": -1}, a
+    mapping as every other point's: the optimiser's constraint and `binding` read it (a bare number stopped both)."""
+    from pathlib import Path
+
+    monkeypatch.setattr(T.R, "loop", lambda *args, **kwargs: "the nominal scenario")
+    sub = R.Subject("x", Path("c.fmu"), Path("p.fmu"), Path("r.fmu"), Path("s.fmu"), Path("a.fmu"))
+    co = T.evaluate(sub, R.QUICK, T.CONSTRAINTS["flight"], None)
+    assert next(co) == ["the nominal scenario"]
+    with pytest.raises(StopIteration) as stop:
+        co.send([{"status": "error", "error": "diverged"}])
+    p = stop.value.value
+    assert not p["feasible"] and p["slack"] == {"nominal": -1.0} and T.binding(p) == "nominal"
+    assert T.binding({"slack": {}}, beyond=p) == "nominal"

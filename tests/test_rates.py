@@ -98,3 +98,27 @@ def test_the_rankings_side_by_side_name_each_place_and_every_ordering_that_moves
     assert any("no figure any more" in m for m in second["changed"])
     text = "\n".join(RT.section(s))
     assert "1000 Hz" in text and "250 Hz" in text and "none eligible" in text and "From 1000 Hz to 500 Hz" in text
+
+
+def test_the_study_at_two_rates_reports_both_rankings_side_by_side(_session_fmus, tmp_path):
+    """quadcosim robustness --quick --constraint grid --controller-rates 1000,250 (in this process): robustness.json's
+    `rates` holds both rates for the defaults' and the grid's rankings, the 1 kHz places are those of the study's own
+    ranking, the 250 Hz batteries are cached under their own keys, and the report has the section."""
+    import json
+
+    from quadcosim.cli import main as cli_main
+
+    out, cache = tmp_path / "rob", tmp_path / "cache"
+    argv = ["robustness", "--quick", "--constraint", "grid", "--controller-rates", "1000,250", "--workers", "0"]
+    assert cli_main([*argv, "-o", str(out), "--cache", str(cache), "--no-progress"]) == 0
+    data = json.loads((out / "robustness.json").read_text())
+    rates = data["rates"]
+    assert rates["rates_hz"] == [1000.0, 250.0]
+    assert [r["name"] for r in rates["rankings"]] == ["defaults", "grid"]
+    defaults = rates["rankings"][0]["by_rate"]
+    assert set(defaults) == {"1000", "250"}
+    rank = {b["model"]: b["rank"] for b in data["batteries"]}
+    place = defaults["1000"]["places"]
+    assert all(place[m] <= place[n] for m in rank for n in rank if rank[m] < rank[n])  # the same order, ties shared
+    assert len(list(cache.glob("*"))) >= 2 * 5
+    assert "## The controller's sampling rate" in (out / "report.md").read_text()

@@ -305,6 +305,7 @@ def robustness(
     scheduler: str | None = None,
     cache: str | Path | None = None,
     constraint: str = "flight",
+    controller_rates: str | None = None,
 ) -> RobustnessStudy:
     """The five built-in controllers through the robustness battery at their defaults and at matched robustness, as
     `quadcosim robustness` runs it (docs/benchmark.md): `batteries` (ranked), `matched` (the tuned gains, the Pareto
@@ -312,11 +313,15 @@ def robustness(
     them instead; `cache` the folder of reused batteries (default results/battery_cache). Which conclusions of the
     ideal loop hold: `quadcosim.study.robustness_study.conclusions(result.batteries, result.matched)`. `constraint`
     ("flight", "delay-samples") also tunes every controller continuously under both (`tuned`: constraint -> {Model:
-    record}; robustness.json's matched.<Model> the named one's); "grid" skips that."""
+    record}; robustness.json's matched.<Model> the named one's); "grid" skips that. `controller_rates` ("1000,500,250"):
+    all of it again with the controller at each rate, the rankings side by side (`rates`; docs/benchmark.md)."""
     if constraint not in ("flight", "delay-samples", "grid"):
         raise UsageError(f"constraint {constraint!r}: one of flight, delay-samples, grid")
-    from ..benchmark.compare import CACHE_DEFAULT
+    from ..benchmark.compare import CACHE_DEFAULT, battery_config
+    from ..benchmark.rates import parse_rates
     from ..study.robustness_study import run as _run
+
+    rates = () if controller_rates is None else parse_rates(controller_rates, battery_config(quick, None), "controller_rates")
 
     return _run(
         Path(out),
@@ -328,6 +333,7 @@ def robustness(
         cache_dir=Path(cache) if cache is not None else CACHE_DEFAULT,
         echo=lambda msg: None,
         constraint=None if constraint == "grid" else constraint,
+        rates=rates,
     )
 
 

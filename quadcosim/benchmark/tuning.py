@@ -136,7 +136,8 @@ def evaluate(subject: R.Subject, config: R.Config, constraint: Constraint, budge
     (res,) = yield [R.loop(subject, config, name="nominal")]
     nominal = R.steady_rmse(res)
     if nominal is None or R.diverged(res):
-        return {"feasible": False, "why": ["the nominal run fails"], "slack": -1.0, "objective_deg": None}
+        # slack by part, as every other point's: the optimiser's constraint and `binding` read it so
+        return {"feasible": False, "why": ["the nominal run fails"], "slack": {"nominal": -1.0}, "objective_deg": None}
     parts: dict[str, Probe] = {"mc": R.monte_carlo(subject, config, nominal)}
     if constraint.name == "flight":
         parts["margins"] = draw_margins(subject, config)
