@@ -169,3 +169,22 @@ def test_a_point_whose_nominal_run_fails_has_its_slack_by_part(monkeypatch):
     p = stop.value.value
     assert not p["feasible"] and p["slack"] == {"nominal": -1.0} and T.binding(p) == "nominal"
     assert T.binding({"slack": {}}, beyond=p) == "nominal"
+
+
+def test_from_an_infeasible_default_the_walk_goes_towards_the_neighbour_nearer_to_feasibility():
+    """USDE only past its sampling limit (as at 250 Hz, made up): below k = 0.015 the nominal run diverges, up to 0.03 a
+    draw fails (no objective either way), from 0.03 on the constraint is met; from k = 0.01 the walk goes up, towards
+    the neighbour whose nominal run completes, and the bracket closes on 0.03 to 0.5 %."""
+    s = fake_search("USDEController", lambda v: v["k"] >= 0.03, lambda v: v["k"] if v["k"] >= 0.03 else None)
+    at = s.at
+
+    def marked(values: dict[str, float]) -> dict:
+        p = at(values)
+        p["nominal_rmse_deg"] = 0.001 if values["k"] >= 0.015 else None
+        return p
+
+    s.at = marked  # type: ignore[method-assign]
+    how = T.bisection(s)
+    ok, bad = how["bracket"]
+    assert ok is not None and bad is not None and bad < 0.03 <= ok and ok / bad - 1 <= T.TOLERANCE
+    assert s.best()["gains"]["k"] == ok

@@ -35,7 +35,9 @@ from ..cosim.scenario import Scenario
 from . import margins as MG
 from . import robustness as R
 
-VERSION = 2  # of this module's definitions: part of the cache key (2: the bisection keeps to the gain's range)
+# Of this module's definitions: part of the cache key (2: the bisection keeps to the gain's range; 3: from an infeasible
+# default it walks towards the neighbour nearer to feasibility)
+VERSION = 3
 BUDGET = 24  # evaluations per controller
 TOLERANCE = 0.005  # the bracket's relative width at the end of a bisection
 MAX_DOUBLINGS = 6  # a bracket is looked for up to a factor 2^6 from the default
@@ -299,6 +301,11 @@ def _score(p: dict[str, Any]) -> float:
     return p["objective_deg"] if p["objective_deg"] is not None else math.inf
 
 
+def _nearer(p: dict[str, Any]) -> tuple[bool, bool]:
+    """How near a point is to feasibility: feasible, else its nominal run completes (a draw or a margin fails)."""
+    return bool(p["feasible"]), p.get("nominal_rmse_deg") is not None
+
+
 def bisection(s: Search) -> dict[str, Any]:
     """One gain to its constraint's boundary (module docstring), within the gain's range: {bracket, direction,
     monotone, edge (no boundary inside the range: the bracket's failing end is None)}."""
@@ -306,6 +313,10 @@ def bisection(s: Search) -> dict[str, Any]:
     g0 = default(s.model, g)
     here, up, down = (s.at({g.name: v}) for v in (g0, min(g0 * 2.0, g.hi), max(g0 / 2.0, g.lo)))
     factor = 2.0 if _score(up) <= _score(down) else 0.5
+    if not here["feasible"] and _nearer(up) != _nearer(down):
+        # From an infeasible default the walk goes against `factor`: towards the neighbour nearer to feasibility (a
+        # neighbour whose nominal run fails has no objective to say which way the objective improves).
+        factor = 0.5 if _nearer(up) > _nearer(down) else 2.0
     ok, bad = (g0, None) if here["feasible"] else (None, g0)
     v = g0
     for _ in range(MAX_DOUBLINGS):
