@@ -11,6 +11,11 @@ Orderings (docs/design.md section 4):
   applies tau_{k-1} over [t_k, t_k + h], one step of delay in the loop; a sensor adds one more (the
   controller sees Theta_{k-1}) and an actuator one more (the plant applies tau_{k-2}).
 
+Multi-rate (docs/design.md section 4): a component with a communication step of its own, m master steps
+(ComponentSpec.step), makes its calls (inputs, step over its own step size, outputs) at the steps k with k % m == 0
+only and holds its outputs in between; the orderings are otherwise the same. The Python loop runs the calls of phase
+k % cycle (the least common multiple of the periods), the compiled one checks each call's period.
+
 Row k of the record is taken after the inputs of step k are set and before the plant steps: plant
 states at t_k, the reference at t_k, the torque the plant holds over [t_k, t_k + h] and the plant's
 G1_true for it. (In Jacobi the controller's diagnostics in row k are those it computed at t_{k-1}.)
