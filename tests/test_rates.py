@@ -84,7 +84,8 @@ def test_the_rankings_side_by_side_name_each_place_and_every_ordering_that_moves
         500.0: {"defaults": {a: (0, 2.5), b: (0, 2.0), c: (0, 3.0)}, "grid": {a: (0, 1.0), b: (0, 1.5), c: (0, 2.0)}},
         250.0: {"defaults": {a: (1, 0.5), b: (0, 2.0), c: (0, 3.0)}, "grid": {b: (0, 1.5), c: (0, 2.0)}},
     }
-    s = RT.summary(by_rate)
+    gains = {r: {"grid": {b: {"omega0": 100.0 / (1000.0 / r)}}} for r in by_rate}
+    s = RT.summary(by_rate, gains)
     assert s["rates_hz"] == [1000.0, 500.0, 250.0]
     defaults, grid = s["rankings"]
     assert defaults["by_rate"]["1000"]["places"] == {a: 1, b: 2, c: 3}
@@ -98,6 +99,8 @@ def test_the_rankings_side_by_side_name_each_place_and_every_ordering_that_moves
     assert any("no figure any more" in m for m in second["changed"])
     text = "\n".join(RT.section(s))
     assert "1000 Hz" in text and "250 Hz" in text and "none eligible" in text and "From 1000 Hz to 500 Hz" in text
+    assert grid["by_rate"]["250"]["gains"] == {b: {"omega0": 25.0}} and "defaults" not in gains[250.0]
+    assert f"Tuned gains of {label[b]}: 1000 Hz: omega0 = 100; 500 Hz: omega0 = 50; 250 Hz: omega0 = 25." in text
 
 
 def test_the_study_at_two_rates_reports_both_rankings_side_by_side(_session_fmus, tmp_path):
@@ -121,4 +124,7 @@ def test_the_study_at_two_rates_reports_both_rankings_side_by_side(_session_fmus
     place = defaults["1000"]["places"]
     assert all(place[m] <= place[n] for m in rank for n in rank if rank[m] < rank[n])  # the same order, ties shared
     assert len(list(cache.glob("*"))) >= 2 * 5
+    grid = rates["rankings"][1]["by_rate"]
+    assert grid["1000"]["gains"] == {m: {c["gain"]: c["best"]} for m, c in data["matched"]["controllers"].items()}
+    assert set(grid["250"]["gains"]) <= set(grid["250"]["places"])
     assert "## The controller's sampling rate" in (out / "report.md").read_text()

@@ -81,6 +81,19 @@ def rankings_at(batteries: list[dict[str, Any]], matched: dict[str, Any], tuned:
     return out
 
 
+def tuned_gains(matched: dict[str, Any], tuned: dict[str, Any] | None) -> dict[str, dict[str, dict[str, float]]]:
+    """The gains each matched ranking tuned at one rate: {"grid": {model: {gain: value}}, "delay-samples": ...,
+    "flight": ...}; a controller without an eligible point has none."""
+    out: dict[str, dict[str, dict[str, float]]] = {"grid": {}}
+    for m, c in matched.get("controllers", {}).items():
+        if c.get("best") is not None:
+            out["grid"][m] = {c["gain"]: float(c["best"])}
+    for name in ("delay-samples", "flight"):
+        if tuned and name in tuned:
+            out[name] = {m: dict(r["gains"]) for m, r in tuned[name].items() if isinstance(r, dict) and r.get("gains")}
+    return out
+
+
 def _relation(a: Key, b: Key) -> str:
     """ "ahead of", "behind" or "tied with": by the group first, then the figure within TIE."""
     if a[0] != b[0]:
@@ -122,12 +135,14 @@ def moves(before: dict[str, Key], after: dict[str, Key]) -> list[str]:
     return out
 
 
-def summary(by_rate: dict[float, dict[str, dict[str, Key]]]) -> dict[str, Any]:
+def summary(by_rate: dict[float, dict[str, dict[str, Key]]], gains: dict[float, dict] | None = None) -> dict[str, Any]:
     """The rankings side by side over the rates (fastest first): per ranking, per rate its order, each controller's
-    place and figure; and the orderings that change from each rate to the next (robustness.json's `rates`)."""
+    place and figure, the gains it was tuned to (`gains` by rate: tuned_gains); and the orderings that change from
+    each rate to the next (robustness.json's `rates`)."""
     rates = sorted(by_rate, reverse=True)
     names = [n for n in TITLES if all(n in by_rate[r] for r in rates)]
     out: dict[str, Any] = {"rates_hz": rates, "rankings": []}
+    gains = gains or {}
     for name in names:
         per = {r: by_rate[r][name] for r in rates}
         entry = {"name": name, "title": TITLES[name], "by_rate": {}, "moves": []}
@@ -135,6 +150,8 @@ def summary(by_rate: dict[float, dict[str, dict[str, Key]]]) -> dict[str, Any]:
             keys = per[r]
             figures = {m: {"value": None if math.isinf(k[1]) else k[1], "meets": k[0] == 0} for m, k in keys.items()}
             entry["by_rate"][f"{r:g}"] = {"order": order(keys), "places": places(keys), "figures": figures}
+            if name in gains.get(r, {}):
+                entry["by_rate"][f"{r:g}"]["gains"] = gains[r][name]
         for r1, r2 in zip(rates, rates[1:], strict=False):
             entry["moves"].append({"from_hz": r1, "to_hz": r2, "changed": moves(per[r1], per[r2])})
         out["rankings"].append(entry)
@@ -161,7 +178,23 @@ def section(s: dict[str, Any]) -> list[str]:
             rows.append(row)
         parts += [f"### Ranking {entry['title']}", table(["controller", *[f"{r} Hz" for r in rates]], rows)]
         parts += [f"- {r} Hz: {entry['by_rate'][r]['order']}" for r in rates]
+        parts += _gains_lines(entry, rates)
         for mv in entry["moves"]:
             said = "; ".join(mv["changed"]) if mv["changed"] else "no ordering changes"
             parts.append(f"From {fmt(mv['from_hz'])} Hz to {fmt(mv['to_hz'])} Hz: {said}.")
     return parts
+
+
+def _gains_lines(entry: dict[str, Any], rates: list[str]) -> list[str]:
+    """The tuned gains of a matched ranking, one line per controller over the rates (none for the defaults)."""
+    if not any("gains" in entry["by_rate"][r] for r in rates):
+        return []
+
+    def text(g: dict[str, float] | None) -> str:
+        return ", ".join(f"{k} = {fmt(v)}" for k, v in g.items()) if g else "none eligible"
+
+    lines = []
+    for m in CONTROLLERS:
+        at = [f"{r} Hz: {text(entry['by_rate'][r].get('gains', {}).get(m))}" for r in rates]
+        lines.append(f"Tuned gains of {CONTROLLERS[m].label}: " + "; ".join(at) + ".")
+    return lines

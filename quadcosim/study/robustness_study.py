@@ -156,18 +156,19 @@ def at_rates(
     if not rates:
         return {}, 0
     subs, config, kind, fmu_dir, cache, batches_of, echo = args
-    by_rate, runs = {}, 0
+    by_rate, gains, runs = {}, {}, 0
     for hz in rates:
         cfg = RT.at_rate(config, hz)
         if cfg == config:
-            by_rate[hz] = RT.rankings_at(*base)
+            by_rate[hz], gains[hz] = RT.rankings_at(*base), RT.tuned_gains(*base[1:])
             continue
         echo(f"robustness: the controller at {hz:g} Hz")
         results, matched, _, _, n = _batteries_and_grid(subs, cfg, kind, fmu_dir, cache, batches_of, echo)
         tuned = tunings(subs, cfg, kind, fmu_dir, cache, batches_of, echo, constraints) if constraints else {}
         runs += n + (tuned.pop("runs") if tuned else 0)
         by_rate[hz] = RT.rankings_at(ranked_batteries(results, subs), matched, tuned)
-    return RT.summary(by_rate), runs
+        gains[hz] = RT.tuned_gains(matched, tuned)
+    return RT.summary(by_rate, gains), runs
 
 
 def ranked_batteries(results: list[dict[str, Any] | None], subs: list[R.Subject]) -> list[dict[str, Any]]:
