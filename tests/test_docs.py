@@ -170,6 +170,10 @@ def test_the_quick_start_makes_the_figure_it_names(project: Path, fmu_dir: Path,
     assert proc.returncode == 0 and (project / "results" / "paper" / "tracking.png").is_file(), proc.stderr
 
 
+# PX4's gains at its v1.13.3 defaults: its rate loop is slower than its attitude loop on this vehicle (docs/flying.md).
+UNTRACKED_AT_DEFAULTS = {"CascadePIDController"}
+
+
 def readme_loop() -> str:
     """The README's block that drives a controller FMU from a plant loop of the user's own."""
     found = [b.code for b in blocks(ROOT / "README.md") if b.lang == "python" and "FMU2Slave" in b.code]
@@ -181,20 +185,28 @@ def readme_loop() -> str:
 def test_readme_loop_example_runs_for_every_controller_from_any_folder(
     model: str, fmu_dir: Path, native_dir: Path, tmp_path: Path
 ) -> None:
-    """The README's own-loop example, with its controller replaced by each registered controller, runs in an empty
-    folder outside the project and tracks the reference to within 0.2 deg per axis after 10 s."""
+    """The README's own-loop example, with its controller replaced by each registered controller (and the parameter it
+    sets by the controller's free gain at its default where the law has no k_Omega), runs in an empty folder outside
+    the project and tracks the reference to within 0.2 deg per axis after 10 s; PX4's cascade at its published
+    defaults runs and does not (docs/flying.md: they do not fly this vehicle)."""
     code = readme_loop().replace("AdaptiveUSDEController", model)
+    kind = CONTROLLERS[model]
+    if "k_Omega" not in {p.name for p in kind.parameters()}:
+        gain = kind.free_gain.name
+        code = code.replace('vr["k_Omega"]], [10.0]', f'vr["{gain}"]], [{kind.default(gain)!r}]')
     code += "\nimport math\nprint(max(abs(math.degrees(a - 0.2 * math.sin(0.5 * 10.0))) for a in att))\n"
     env = environment(fmu_dir, native_dir)
     proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
-    assert float(proc.stdout.strip().splitlines()[-1]) < 0.2, proc.stdout
+    error = float(proc.stdout.strip().splitlines()[-1])
+    assert (error > 0.2) if model in UNTRACKED_AT_DEFAULTS else (error < 0.2), (model, error)
 
 
 @pytest.mark.parametrize("model", ["QuadrotorPlant", "AttitudeReference", *CONTROLLERS])
 def test_python_fmu_documentation_is_readable_with_the_fmu_alone(model: str, fmu_dir: Path) -> None:
     """A Python FMU's documentation/index.html names the paper, points to the files inside the FMU that implement each
-    equation (and they are there), carries the design notes it cites, and cites no path of the repository."""
+    equation (and they are there), carries the design notes (cited by the paper's models), and cites no path of the
+    repository."""
     import html
     import zipfile
 
@@ -205,7 +217,9 @@ def test_python_fmu_documentation_is_readable_with_the_fmu_alone(model: str, fmu
     assert "Adaptive Control With Unknown System Dynamics Estimator for Quadrotor Attitude Tracking" in text
     inside = re.findall(r"Implemented in\s+(resources/\S+\.py)", text)
     assert inside and all(p in names for p in inside)
-    assert "Design notes" in text and "design note 3 below" in text or model == "AttitudeReference"
+    # note 3 (the paper's gaps closed) is cited by the paper's models; a law of its own (docs/flying.md) need not
+    own_law = model in CONTROLLERS and CONTROLLERS[model].make is None
+    assert "Design notes" in text and ("design note 3 below" in text or own_law) or model == "AttitudeReference"
     # before the design notes (which name the repository's files as the notes of the project they are)
     outside = re.sub(r"resources/\S+", "", text.split("Design notes")[0])
     assert not re.findall(r"docs/\w+\.md|(?<![\w/])(?:fmu_src|plant_models)[./]\w+", outside)

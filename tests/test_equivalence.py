@@ -34,6 +34,10 @@ CASES: dict[str, tuple[str, str, float]] = {
     "eso_gs_10s": ("ESOController", "gauss-seidel", 10.0),
     "rbfnn_gs_10s": ("RBFNNController", "gauss-seidel", 10.0),
     "adaptive_usde_jacobi_10s": ("AdaptiveUSDEController", "jacobi", 10.0),
+    # The controllers that fly, recorded when they were added (not before the speed work: they came after it).
+    "cascade_pid_gs_10s": ("CascadePIDController", "gauss-seidel", 10.0),
+    "indi_gs_10s": ("INDIController", "gauss-seidel", 10.0),
+    "geometric_gs_10s": ("GeometricController", "gauss-seidel", 10.0),
 }
 
 
@@ -203,12 +207,15 @@ def test_forked_writer_writes_the_same_files_as_the_in_line_one(fmu_dir: Path, t
 
 
 def test_estimator_costs_cover_every_controller() -> None:
-    """costs.estimator_costs gives a positive finite per-step cost (microseconds) for each of the five controllers."""
+    """costs.estimator_costs gives a positive finite per-step cost (microseconds) for every controller, and
+    estimator_only_costs for every controller with an estimator (a law without one has no estimator alone)."""
     from fmu_src.control.controllers import CONTROLLERS
     from quadcosim.perf.costs import estimator_costs, estimator_only_costs
 
-    for costs in (estimator_costs(200, rounds=1), estimator_only_costs(200, rounds=1)):
-        assert sorted(costs) == sorted(CONTROLLERS)
+    with_estimator = [m for m, k in CONTROLLERS.items() if k.make is not None]
+    cases = ((estimator_costs(200, rounds=1), list(CONTROLLERS)), (estimator_only_costs(200, rounds=1), with_estimator))
+    for costs, expected in cases:
+        assert sorted(costs) == sorted(expected)
         assert all(math.isfinite(v) and v > 0 for v in costs.values())
 
 

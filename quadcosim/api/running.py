@@ -305,18 +305,22 @@ def robustness(
     scheduler: str | None = None,
     cache: str | Path | None = None,
     constraint: str = "flight",
+    loop: str = "ideal",
     controller_rates: str | None = None,
 ) -> RobustnessStudy:
-    """The five built-in controllers through the robustness battery at their defaults and at matched robustness, as
+    """The built-in controllers through the robustness battery at their defaults and at matched robustness, as
     `quadcosim robustness` runs it (docs/benchmark.md): `batteries` (ranked), `matched` (the tuned gains, the Pareto
     fronts), the report in `out`. `fmus` picks the forms of every FMU of the loops, `fmu_dir` a folder holding all of
     them instead; `cache` the folder of reused batteries (default results/battery_cache). Which conclusions of the
     ideal loop hold: `quadcosim.study.robustness_study.conclusions(result.batteries, result.matched)`. `constraint`
     ("flight", "delay-samples") also tunes every controller continuously under both (`tuned`: constraint -> {Model:
     record}; robustness.json's matched.<Model> the named one's); "grid" skips that. `controller_rates` ("1000,500,250"):
-    all of it again with the controller at each rate, the rankings side by side (`rates`; docs/benchmark.md)."""
+    all of it again with the controller at each rate, the rankings side by side (`rates`; docs/benchmark.md). `loop`:
+    "ideal", "realistic" (docs/realistic.md; at the grid only) or "both" (the realistic loop's in `other`)."""
     if constraint not in ("flight", "delay-samples", "grid"):
         raise UsageError(f"constraint {constraint!r}: one of flight, delay-samples, grid")
+    if loop not in ("ideal", "realistic", "both"):
+        raise UsageError(f"loop {loop!r}: one of ideal, realistic, both")
     from ..benchmark.compare import CACHE_DEFAULT, battery_config
     from ..benchmark.rates import parse_rates
     from ..study.robustness_study import run as _run
@@ -333,6 +337,7 @@ def robustness(
         cache_dir=Path(cache) if cache is not None else CACHE_DEFAULT,
         echo=lambda msg: None,
         constraint=None if constraint == "grid" else constraint,
+        loop=loop,
         rates=rates,
     )
 

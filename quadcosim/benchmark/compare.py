@@ -143,6 +143,7 @@ def compare(
     echo: Callable[[str], None] = print,
     progress: bool | None = None,
     mapping: dict[str, str] | None = None,
+    loop: str = "ideal",
 ) -> Comparison:
     """Check, run (or reuse) and report; the folder `out` holds compare.json, report.md, report.html and figures/.
     `against`: the built-in controllers (model names) to compare with (default: all of the registry). Everything is
@@ -155,7 +156,7 @@ def compare(
     check_out_dir(out, "--out", "compare")
     if cache_dir is not None:
         check_out_dir(cache_dir, "--cache", "cache")
-    config = battery_config(quick, timeout)
+    config = battery_config(quick, timeout, loop)
     models = builtin_models(against)
     subjects = [user_subject(fmu, iface, kind), *(R.builtin(m, kind) for m in models)]
     builtin = [False] + [True] * len(models)
@@ -169,7 +170,7 @@ def compare(
     with compare_folder(out):
         echo(
             f"compare: {iface.model} (FMI {iface.fmi_version}) against {len(models)} built-in controllers, "
-            f"{'quick' if quick else 'full'} battery; {cached} batteries from the cache, {len(todo)} to run"
+            f"{'quick' if quick else 'full'} battery on the {loop} loop; {cached} batteries from the cache, {len(todo)} to run"
         )
         runs = 0
         if todo:
@@ -186,10 +187,11 @@ def compare(
     return Comparison(out, ranked, cached, runs, wall)
 
 
-def battery_config(quick: bool, timeout: float | None) -> R.Config:
-    """The battery's configuration: the quick or the full one, with the run timeout given (if any)."""
+def battery_config(quick: bool, timeout: float | None, loop: str = "ideal") -> R.Config:
+    """The battery's configuration: the quick or the full one on `loop`, with the run timeout given (if any)."""
     config = R.QUICK if quick else R.Config()
-    return config if timeout is None else R.Config(**{**config.__dict__, "timeout": timeout})
+    config = config if timeout is None else R.Config(**{**config.__dict__, "timeout": timeout})
+    return R.Config(**{**config.__dict__, "loop": loop})
 
 
 def builtin_models(against: list[str] | None) -> list[str]:
@@ -240,6 +242,7 @@ def write_report(
         "unchecked_units": list(iface.unchecked_units),
         "mapping": dict(iface.mapping),
         "battery": "quick" if quick else "full",
+        "loop": config.loop,
         "config": config.key(),
         "fmus": kind,
         "rule": RULE,

@@ -174,7 +174,8 @@ def noise_section(batteries: list[dict[str, Any]]) -> list[str]:
             continue
         labels = list(ivs)
         ties = [f"{a} and {c}" for i, a in enumerate(labels) for c in labels[i + 1 :] if R.overlap(ivs[a], ivs[c])]
-        parts.append(f"**{lvl} noise**, {R.NOISE_SEEDS} seeds: mean [95 % interval]")
+        imu = f" (the IMU {e['imu']} x {fmt(e['factor'])})" if "imu" in e else ""
+        parts.append(f"**{lvl} noise**{imu}, {R.NOISE_SEEDS} seeds: mean [95 % interval]")
         parts.append(table(["controller", "steady RMSE [deg]", "chatter [N.m]"], rows))
         parts.append("Chatter ties (intervals overlap): " + ("; ".join(ties) if ties else "none") + ".")
     return parts
@@ -237,6 +238,12 @@ def pareto_figure(fig_dir: Path, tuned: dict[str, Any], constraint: T.Constraint
     return {"pareto_tuned": {"file": "figures/pareto_tuned.png", "caption": caption}}
 
 
+def _sensor_side(dm: dict[str, Any], key: str) -> Any:
+    """A sensor-side delay margin [samples], or "n/a: <reason>" where the loop has none (the realistic loop)."""
+    why = (dm.get("not_applicable") or {}).get(key)
+    return f"n/a: {why}" if why else (dm.get(key) or {}).get("samples")
+
+
 def battery_section(batteries: list[dict[str, Any]]) -> list[str]:
     """The battery's delay margins on both sides under both criteria, and the transient three ways."""
     rows, trans = [], []
@@ -249,14 +256,16 @@ def battery_section(batteries: list[dict[str, Any]]) -> list[str]:
                 (b.get("nominal") or {}).get("steady_rmse_deg"),
                 rel,
                 (dm.get("actuator_abs") or {}).get("samples"),
-                (dm.get("sensor") or {}).get("samples"),
-                (dm.get("sensor_abs") or {}).get("samples"),
+                _sensor_side(dm, "sensor"),
+                _sensor_side(dm, "sensor_abs"),
             ]
         )
         t = b.get("transient") or {}
         trans.append([b["label"], t.get("peak_torque_Nm"), t.get("peak_after_10ms_Nm"), t.get("torque_sq_integral_N2m2s")])
+    feed = next((b["delay_margin"].get("feed") for b in batteries if b.get("delay_margin")), "commanded")
+    side = " (the actuator side: the RotorMixer's motor commands)" if feed == "delivered" else ""
     return [
-        f"Delay margins at the defaults [samples], the estimators fed the commanded torque; relative: tracks within "
+        f"Delay margins at the defaults [samples]{side}, the estimators fed the {feed} torque; relative: tracks within "
         f"{fmt(R.FACTOR)}x the nominal steady RMSE; absolute: and at most {fmt(R.ABS_DEG)} deg:",
         table(
             ["controller", "nominal [deg]", "actuator, relative", "actuator, absolute", "sensor, relative", "sensor, absolute"],

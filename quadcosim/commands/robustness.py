@@ -25,6 +25,16 @@ FLIGHT_DEFAULT = _Bounds()
 DEFAULT_OUT = Path("results") / "robustness"
 
 
+def _add_loop_option(p) -> None:
+    p.add_argument(
+        "--loop",
+        default="ideal",
+        choices=["ideal", "realistic", "both"],
+        help="the paper's ideal loop, the realistic loop (rotors, IMU, estimator: docs/realistic.md; at the grid only, "
+        "no continuous tuning), or both side by side",
+    )
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "robustness",
@@ -46,6 +56,7 @@ def add_parser(sub) -> None:
         help="the controllers and the loop's FMUs (a model without a native FMU yet runs its Python one; default: native-fmi2)",
     )
     p.add_argument("--fmu-dir", type=Path, help="a folder holding every FMU of the loops instead (default: that of --fmus)")
+    _add_loop_option(p)
     p.add_argument("--cache", type=Path, help="folder of the cached batteries (default: results/battery_cache)")
     p.add_argument("--no-cache", action="store_true", help="run every battery again, and cache none")
     p.add_argument(
@@ -127,6 +138,7 @@ def handle(args) -> int:
         flight=_flight(args),
         timeout=args.timeout,
         progress=False if args.no_progress else None,
+        loop=args.loop,
         rates=rates,
     )
     print(f"report in {args.out}/report.md and report.html ({time.perf_counter() - t0:.0f} s of wall time)")

@@ -26,6 +26,10 @@ def report(r: dict) -> str:
             "target > 1)"
         )
     lines += _native_lines(r)
+    if r.get("realistic"):
+        from .realistic import report_line
+
+        lines.append(report_line(r["realistic"]))
     lines.append(
         "  same trajectory: max |difference| vs master: "
         + ", ".join(f"{k} {v:.3g}" for k, v in r["max_abs_difference_vs_master"].items())
@@ -37,7 +41,8 @@ def report(r: dict) -> str:
         )
     lines.append("  controller compute in process [us per step]: step (estimator alone)")
     for m, v in r["controller_step_us"].items():
-        lines.append(f"    {m:24s} {v:6.2f}  ({r['estimator_only_us'][m]:5.2f})")
+        alone = r["estimator_only_us"].get(m)  # none for a law without an estimator
+        lines.append(f"    {m:24s} {v:6.2f}  ({'none' if alone is None else f'{alone:5.2f}'})")
     lines += target_lines(r)
     lines += _run_lines(r)
     lines.append(f"  this benchmark process: peak RSS {r['bench_peak_mb']:.0f} MB")

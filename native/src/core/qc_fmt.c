@@ -173,6 +173,35 @@ int qc_check_finite_named(qc_msg *err, const char *name, const qc_real *x, size_
         }
     return QC_OK;
 }
+
+int qc_check_positive(qc_msg *err, const char *name, qc_real value, const char *unit)
+{
+    if (isfinite(value) && value > 0.0)
+        return QC_OK;
+    char a[QC_REPR_LEN];
+    qc_repr(value, a);
+    return qc_fail(err, "%s = %s %s: must be finite and > 0", name, a, unit);
+}
+
+int qc_check_nonnegative(qc_msg *err, const char *name, qc_real value, const char *unit)
+{
+    if (isfinite(value) && value >= 0.0)
+        return QC_OK;
+    char a[QC_REPR_LEN];
+    qc_repr(value, a);
+    return qc_fail(err, "%s = %s %s: must be finite and >= 0", name, a, unit);
+}
+
+int qc_check_torque(qc_msg *err, qc_real t, const qc_real tau[3])
+{
+    if (isfinite(tau[0]) && isfinite(tau[1]) && isfinite(tau[2]))
+        return QC_OK;
+    const double torque[3] = {tau[0], tau[1], tau[2]}; /* qc_repr_vec's doubles, whatever qc_real is */
+    char ts[QC_REPR_LEN], s[3 * QC_REPR_LEN + 4];
+    qc_fmt_g(t, 6, ts);
+    qc_repr_vec(torque, 3, '(', s);
+    return qc_fail(err, "t = %s s: torque became non-finite: %s", ts, s);
+}
 #else /* QC_NO_MESSAGES */
 
 int qc_check_finite_status(qc_msg *err, const qc_real *x, size_t n)
@@ -181,5 +210,20 @@ int qc_check_finite_status(qc_msg *err, const qc_real *x, size_t n)
         if (!isfinite(x[i]))
             return qc_fail_status(err);
     return QC_OK;
+}
+
+int qc_check_positive_status(qc_msg *err, qc_real value)
+{
+    return (isfinite(value) && value > 0.0) ? QC_OK : qc_fail_status(err);
+}
+
+int qc_check_nonnegative_status(qc_msg *err, qc_real value)
+{
+    return (isfinite(value) && value >= 0.0) ? QC_OK : qc_fail_status(err);
+}
+
+int qc_check_torque_status(qc_msg *err, const qc_real tau[3])
+{
+    return (isfinite(tau[0]) && isfinite(tau[1]) && isfinite(tau[2])) ? QC_OK : qc_fail_status(err);
 }
 #endif

@@ -21,6 +21,8 @@
 #ifndef QC_NO_MESSAGES
 
 #define QC_REPR_LEN 32 /* room for any qc_repr / qc_fmt_g (p <= 17) / qc_repr_value, with the NUL */
+/* A text only messages use (a parameter table's names and units): the text itself here. */
+#define QC_TEXT(s) (s)
 
 void qc_repr(double x, char *buf);
 void qc_fmt_g(double x, int precision, char *buf);
@@ -43,6 +45,8 @@ int qc_fail(qc_msg *err, const char *fmt, ...)
 #else /* QC_NO_MESSAGES: the statuses stay, the texts go (no formatting code, no format strings in the image) */
 
 #define QC_REPR_LEN 1
+/* A text only messages use: none, so that no table keeps it in the image. */
+#define QC_TEXT(s) NULL
 
 /* Never called: it only makes the dropped arguments count as used (no warning); the `0 ?` keeps them unevaluated,
  * so the compiler emits neither the call nor its format string. */
@@ -76,6 +80,25 @@ int qc_check_finite_named(qc_msg *err, const char *name, const qc_real *x, size_
 #else
 int qc_check_finite_status(qc_msg *err, const qc_real *x, size_t n);
 #define qc_check_finite(err, name, x, n) (0 ? (qc_unused_message(name), QC_FAIL) : qc_check_finite_status((err), (x), (n)))
+#endif
+
+/* fmu_src/control/estimator.py's check_positive and check_nonnegative: QC_OK, or QC_FAIL with their ValueError text
+ * "<name> = <repr> <unit>: must be finite and > 0" (">= 0"). estimator.py's check_torque: QC_OK when the torque is
+ * finite, else QC_FAIL with "t = <t> s: torque became non-finite: (<tau>)". Without messages the name, the unit and
+ * the time go (as qc_check_finite's name does). */
+#ifndef QC_NO_MESSAGES
+int qc_check_positive(qc_msg *err, const char *name, qc_real value, const char *unit);
+int qc_check_nonnegative(qc_msg *err, const char *name, qc_real value, const char *unit);
+int qc_check_torque(qc_msg *err, qc_real t, const qc_real tau[3]);
+#else
+int qc_check_positive_status(qc_msg *err, qc_real value);
+int qc_check_nonnegative_status(qc_msg *err, qc_real value);
+int qc_check_torque_status(qc_msg *err, const qc_real tau[3]);
+#define qc_check_positive(err, name, value, unit) \
+    (0 ? (qc_unused_message((name), (unit)), QC_FAIL) : qc_check_positive_status((err), (value)))
+#define qc_check_nonnegative(err, name, value, unit) \
+    (0 ? (qc_unused_message((name), (unit)), QC_FAIL) : qc_check_nonnegative_status((err), (value)))
+#define qc_check_torque(err, t, tau) ((void)(t), qc_check_torque_status((err), (tau)))
 #endif
 
 #endif

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from fmu_src.control.controllers import CONTROLLERS
+from fmu_src.control.laws import N_IN, N_OUT
 
 from ..catalog import PROJECT
 from ..native import codegen
@@ -29,9 +30,13 @@ from .targets import COMMON_CFLAGS, EXTRA_WARNINGS, TARGET_SRC, Target, target
 TARGET_DIR = PROJECT / "build" / "target"  # <target>/<Model>.elf (no messages), <Model>-messages.elf, sizes.json
 FIRMWARE_COMMON = ("qc_fw_main.c", "qc_fw_probe.c")
 # Double only, not compiled in the float32 build: the plant's, the reference's, the sensor's and the actuator's cores
-# (it builds the controllers) and the portable math (the float cores take the C library's sinf, cosf, expf, powf:
+# (it builds the controllers), the realistic loop's (docs/realistic.md: simulation models, and an attitude estimator
+# written in double, not qc_real) and the portable math (the float cores take the C library's sinf, cosf, expf, powf:
 # qc_real.h).
-DOUBLE_ONLY = ("qc_quadrotor.c", "qc_reference.c", "qc_sensor.c", "qc_noise.c", "qc_actuator.c", "qc_math.c")
+DOUBLE_ONLY = (
+    *("qc_quadrotor.c", "qc_reference.c", "qc_sensor.c", "qc_noise.c", "qc_actuator.c", "qc_math.c"),
+    *("qc_multirotor.c", "qc_rotors.c", "qc_rotation.c", "qc_mixer.c", "qc_imu.c", "qc_attitude_estimator.c"),
+)
 # The native build's warnings and the static analysis's: every one an error.
 WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror", *EXTRA_WARNINGS)
 _MAP_LINE = re.compile(r"^\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S.*)$")
@@ -181,6 +186,8 @@ def build_firmware(model: str, tgt: Target, out_dir: Path, messages: bool = Fals
     c_files = [c for c in stage_firmware(model, stage) if not (float32 and c in DOUBLE_ONLY)]
     (stage / "obj").mkdir()
     defines = [f"-DQC_CTRL=qc_ctrl_{kind.key}", f'-DQC_CTRL_HEADER="qc_ctrl_{kind.key}.h"']
+    # The sizes of its step's inputs and of its outputs (the standard ones, then its law's own: laws.py).
+    defines += [f"-DQC_CTRL_N_IN={N_IN + len(kind.law.inputs)}", f"-DQC_CTRL_N_OUT={N_OUT + len(kind.law.outputs)}"]
     if not messages:
         defines.append("-DQC_NO_MESSAGES")
     if float32:

@@ -4,7 +4,8 @@ The cores promise (docs/embedded.md) that without messages (-DQC_NO_MESSAGES) a 
 heap, no exit and no file I/O, and carries no message text. Three checks, all from the build's own outputs:
 
 - every core object (each `native/src/core/*.c` the build compiled, and the generated C API: found by listing the
-  folder, so a new core is checked the day it is added) refers, outside the cores, only to the C library and compiler
+  folder, so a new core is checked the day it is added; among them the realistic loop's attitude estimator, IMU,
+  mixer and multirotor cores, which no controller's image links) refers, outside the cores, only to the C library and compiler
   runtime functions of `ALLOWED` (nm -u of the objects);
 - no core object and no image holds a message literal of a core source in a section that is loaded (the string
   literals of the sources with a letter and at least `MIN_LITERAL` characters, searched in the objects' and the
@@ -42,11 +43,12 @@ FORBIDDEN: dict[str, re.Pattern[str]] = {
 }
 # What the cores may take from outside themselves, and why: the memory functions of C99 (struct copies and clears),
 # the functions IEEE-754 defines exactly (no platform's rounding in them), in the float32 build the C library's
-# single-precision sin, cos, exp and pow (qc_real.h), and the compiler's runtime helpers (soft double on the
-# Cortex-M4F, 64-bit integer division). Anything else a core calls is refused until it is added here with its reason.
+# single-precision sin, cos, exp, pow and atan2 (qc_real.h; atan2: the controllers that fly), and the compiler's
+# runtime helpers (soft double on the Cortex-M4F, 64-bit integer division). Anything else a core calls is refused
+# until it is added here with its reason.
 ALLOWED = frozenset(
     {"memcpy", "memset", "memcmp", "memmove", "sqrt", "fabs", "floor", "sqrtf", "fabsf", "floorf"}
-    | {"sinf", "cosf", "expf", "powf"}
+    | {"sinf", "cosf", "expf", "powf", "atan2f"}
 )
 RUNTIME_HELPER = re.compile(
     r"^__aeabi_\w+$"
