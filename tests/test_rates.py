@@ -4,6 +4,7 @@ single-rate battery with its cache key, and the rankings are set side by side wi
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -64,6 +65,17 @@ def test_a_rate_s_loop_steps_the_controller_alone_on_its_own_step(_session_fmus)
     changed = np.flatnonzero(np.diff(slow.data[:, i]) != 0.0) + 1
     assert slow.error is None and len(changed) > 300 and np.all(changed % 4 == 0)
     assert not np.array_equal(slow.data[:, i], fast.data[:, i])
+
+
+def test_a_rate_s_realistic_loop_steps_the_controller_alone_on_its_own_step(_session_fmus):
+    """On the realistic loop at 250 Hz the controller steps every 4 ms and the mixer, rotors, IMU and estimator keep
+    the scenario's 1 ms; the single-rate realistic loop has no component step of its own."""
+    sub = R.builtin("AdaptiveController", KIND)
+    real = dataclasses.replace(SHORT, loop="realistic")
+    sc = R.loop(sub, RT.at_rate(real, 250.0))
+    assert sc.components["controller"].step == 0.004 and S.multirate(sc)
+    assert all(c.step is None for n, c in sc.components.items() if n != "controller")
+    assert not S.multirate(R.loop(sub, real))
 
 
 def test_a_rate_s_battery_runs_on_the_rate(_session_fmus):

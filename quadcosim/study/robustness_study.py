@@ -65,17 +65,13 @@ def run(
     loop: str = L.IDEAL,
     rates: tuple[float, ...] = (),
 ) -> RobustnessStudy:
-    """The batteries, the matched comparison and the report into `out` (a "compare" folder, locked from before the
-    first run: compare.compare_folder), on the ideal loop, the realistic loop (benchmark/loops.py) or "both" side by
-    side; FMUs of `kind` or all from `fmu_dir`; batteries from the cache when their FMUs and definitions are unchanged.
+    """The batteries, the matched comparison and the report into a locked "compare" folder `out`, on the ideal loop,
+    the realistic loop (benchmark/loops.py) or "both"; FMUs of `kind` or all from `fmu_dir`; cached batteries reused.
     `constraint` ("flight", "delay-samples"; None: the grid alone): every controller also tuned continuously under
-    both on the ideal loop (benchmark.tuning; the realistic loop at the grid only), the named one in matched.<Model>;
-    `flight`: that constraint's bounds; `timeout` of one run; `progress` lines labelled `command`; `rates`: the
-    controller's rates in Hz (at_rates, on the first loop of `loop`)."""
+    both on the ideal loop, the named one in matched.<Model>; `flight`: its bounds; `timeout` of one run; `progress`
+    lines labelled `command`; `rates`: the controller's rates in Hz (at_rates, on the first loop of `loop`)."""
     t0 = time.perf_counter()
-    check_out_dir(out, "--out", "compare")
-    if cache_dir is not None:
-        check_out_dir(cache_dir, "--cache", "cache")
+    _check_folders(out, cache_dir)
     names = [L.IDEAL, L.REALISTIC] if loop == "both" else [loop]
     configs = {n: battery_config(quick, timeout, n) for n in names}
     subs = subjects(kind, fmu_dir)
@@ -90,8 +86,7 @@ def run(
     with compare_folder(out):
         got = {n: _batteries_and_grid(subs, configs[n], kind, fmu_dir, cache, batches, echo) for n in names}
         runs = sum(g[4] for g in got.values())
-        tuned = {}
-        constraints = {**T.CONSTRAINTS, **({"flight": flight} if flight is not None else {})} if constraint else None
+        tuned, constraints = {}, _constraints(constraint, flight)
         if constraints is not None:
             tuned = tunings(subs, configs[L.IDEAL], kind, fmu_dir, cache, batches, echo, constraints)
             runs += tuned.pop("runs")
@@ -103,9 +98,7 @@ def run(
             "loop": loop,
             "config": configs[names[0]].key(),
             "fmus": str(fmu_dir) if fmu_dir is not None else kind,
-            "runs": runs + more,
-            "wall_s": time.perf_counter() - t0,
-            **_from_cache(got),
+            **_counts(runs + more, t0, got),
             "constraint": constraint,
         }
         other = _other(got, subs) if loop == "both" else None
@@ -128,6 +121,23 @@ def _other(got: dict[str, tuple], subs: list[R.Subject]) -> dict[str, Any]:
     """The realistic loop's batteries (ranked) and matched comparison, beside the ideal loop's (loop "both")."""
     real = got[L.REALISTIC]
     return {"batteries": ranked_batteries(real[0], subs), "matched": real[1]}
+
+
+def _check_folders(out: Path, cache_dir: Path | None) -> None:
+    """UsageError unless `out` can be a "compare" folder and `cache_dir` (if any) a cache folder."""
+    check_out_dir(out, "--out", "compare")
+    if cache_dir is not None:
+        check_out_dir(cache_dir, "--cache", "cache")
+
+
+def _constraints(constraint: str | None, flight: T.Constraint | None) -> dict[str, T.Constraint] | None:
+    """The constraints every controller is tuned under (None: the grid alone), the flight one with `flight`'s bounds."""
+    return {**T.CONSTRAINTS, **({"flight": flight} if flight is not None else {})} if constraint else None
+
+
+def _counts(runs: int, t0: float, got: dict[str, tuple]) -> dict[str, Any]:
+    """The runs made, the wall time since `t0` and what came from the cache (_from_cache)."""
+    return {"runs": runs, "wall_s": time.perf_counter() - t0, **_from_cache(got)}
 
 
 def _from_cache(got: dict[str, tuple]) -> dict[str, Any]:
