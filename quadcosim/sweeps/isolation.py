@@ -83,12 +83,12 @@ def _child_tmp(label: str = "") -> str:
     )
 
 
-def fresh_child(sc: Scenario, timeout: float | None, label: str = "") -> dict[str, Any]:
+def fresh_child(sc: Scenario, timeout: float | None, label: str = "", lean: bool = False) -> dict[str, Any]:
     """One run in a new interpreter, killed at the timeout; its result (never raises for what the child does)."""
     d = _child_tmp(label)
     try:
         with open(Path(d) / CHILD_IN, "wb") as f:
-            pickle.dump((sc, timeout), f)
+            pickle.dump((sc, timeout, lean), f)
         try:
             proc = subprocess.run(
                 [sys.executable, "-m", "quadcosim.sweeps.child", d],
@@ -140,15 +140,16 @@ class RunProcess:
             os.close(up_w)
         self.down, self.up = Connection(down_w, readable=False), Connection(up_r, writable=False)
 
-    def run(self, sc: Scenario, timeout: float | None) -> dict[str, Any]:
-        """The run's result: the child's answer, or what ended it (the timeout, its signal or exit status)."""
+    def run(self, sc: Scenario, timeout: float | None, lean: bool = False) -> dict[str, Any]:
+        """The run's result (`lean`: its lean metrics, sweeps.child): the child's answer, or what ended it (the
+        timeout, its signal or exit status)."""
         if self.proc is None or self.proc.poll() is not None:
             self.close()
             self._start()
         assert self.down is not None and self.up is not None and self.proc is not None
         start = os.fstat(self.err.fileno()).st_size
         try:
-            self.down.send_bytes(pickle.dumps((sc, timeout)))
+            self.down.send_bytes(pickle.dumps((sc, timeout, lean)))
             if self.up.poll(None if timeout is None else timeout + GRACE):
                 return json.loads(self.up.recv_bytes())
         except (EOFError, OSError):  # the child died (before or while it ran this scenario)
@@ -220,10 +221,11 @@ def close_run_processes() -> None:
 atexit.register(close_run_processes)
 
 
-def isolated(sc: Scenario, timeout: float | None, shared: bool, label: str = "") -> dict[str, Any]:
+def isolated(sc: Scenario, timeout: float | None, shared: bool, label: str = "", lean: bool = False) -> dict[str, Any]:
     """Run `sc` in this thread's long-lived run process (`shared`: native FMUs this project built) or in a fresh
-    child; {status, error, fail_time_s, metrics}, never raising for what the FMUs do."""
-    return run_process().run(sc, timeout) if shared else fresh_child(sc, timeout, label)
+    child; {status, error, fail_time_s, metrics} (`lean`: the lean metrics, sweeps.child), never raising for what the
+    FMUs do."""
+    return run_process().run(sc, timeout, lean) if shared else fresh_child(sc, timeout, label, lean)
 
 
 IN_CHILD_ENV = "QUADCOSIM_IN_CHILD"  # in a command's own child process: the file its exit status goes to

@@ -82,9 +82,11 @@ def _localize(sc: Scenario, upload: dict[str, Any]) -> Scenario:
     return sc
 
 
-def run_task(run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: float | None) -> dict[str, Any]:
+def run_task(
+    run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: float | None, lean: bool = False
+) -> dict[str, Any]:
     """One run, in a child process (sweeps.isolation); returns {status, error, fail_time_s, wall_s, worker, metrics}
-    and never raises."""
+    (`lean`: the lean metrics of sweeps.child) and never raises."""
     t0 = time.perf_counter()
     out: dict[str, Any] = {
         "id": run_id,
@@ -106,7 +108,7 @@ def run_task(run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: 
             )
             return out
         shared = os.environ.get("QUADCOSIM_SWEEP_CHILD") != "1" and native_only(sc)
-        out.update(isolated(sc, timeout, shared, run_id))
+        out.update(isolated(sc, timeout, shared, run_id, lean))
         return out
     except Exception as exc:  # an infrastructure fault is this run's result, never the sweep's end
         out["error"] = f"{type(exc).__name__}: {exc}"
