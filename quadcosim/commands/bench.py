@@ -70,6 +70,11 @@ def handle(args) -> int:
         process_args=override_argv(args),
         commands=_commands(args),
     )
+    if "compiled" in result["wall_s"]:  # a sample of the battery's runs against the compiled engine's (perf/battery.py)
+        from ..benchmark.speed import battery_row
+
+        result["battery"] = battery_row(args.repeat)
+        result["battery_vs_compiled"] = result["battery"]["ratio"]
     if args.memory:
         result["stream_only_memory"] = sampler.memory_growth(path, fmu_dir=fmu_dir)
     if args.out is not None:

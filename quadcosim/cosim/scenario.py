@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import re
 import tomllib
 import warnings
@@ -365,12 +366,15 @@ def _model_variables(fmu: Path):
     return {v.name: v for v in model_description(fmu).modelVariables}
 
 
-_MD_CACHE: dict[tuple[str, float], dict] = {}
+_MD_CACHE: dict[tuple[int, int, int, int], dict] = {}
 
 
 def fmu_variables(fmu: Path) -> dict:
-    """{name: FMPy ScalarVariable} of an FMU file, read once per file version (path and modification time)."""
-    key = (str(fmu.resolve()), fmu.stat().st_mtime)
+    """{name: FMPy ScalarVariable} of an FMU file, read once per file version: the file itself (device and inode,
+    through any symbolic link), its modification time and size, from one stat (a battery parses thousands of loops:
+    resolving the path each time cost more than the rest of the parse)."""
+    st = os.stat(fmu)
+    key = (st.st_dev, st.st_ino, st.st_mtime_ns, st.st_size)
     if key not in _MD_CACHE:
         _MD_CACHE[key] = _model_variables(fmu)
     return _MD_CACHE[key]

@@ -127,8 +127,21 @@ def benchmark(
         out["peak_mb"] = out["bench_peak_mb"]
     if commands:
         out["commands"] = measure_commands(*commands, med.get("compiled"))
+        _robustness_rates(out)
     out["loads"] = {**loads, "end": load()}
     return out
+
+
+def _robustness_rates(out: dict) -> None:
+    """Into `out`: the robustness command's runs a second beside the compiled engine's and the floor's (perf.battery),
+    when it was timed."""
+    from .battery import rates
+
+    counts = out["commands"].get("counts")
+    med = out["wall_s"]
+    if counts and counts.get("runs"):
+        paper = {name: med[name] for name in ("compiled", "native_floor") if name in med}
+        out["robustness_rates"] = rates(counts, out.get("compiled_vs_native_floor"), paper)
 
 
 def _native_figures(out: dict, nat: Scenario | None) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .battery import report_lines as battery_lines
 from .targets import targets_table
 
 
@@ -26,6 +27,7 @@ def report(r: dict) -> str:
             "target > 1)"
         )
     lines += _native_lines(r)
+    lines += battery_lines(r)
     if r.get("realistic"):
         from .realistic import report_line
 

@@ -89,18 +89,21 @@ def measure_reproduce(folder: Path) -> dict[str, dict[str, float]]:
 
 
 def measure_robustness(folder: Path, compiled_run_s: float | None) -> dict[str, dict[str, float]]:
-    """`quadcosim robustness --no-cache -o FOLDER/robustness`, its runs a second, and (given the compiled engine's time
-    for one paper run, `compiled_run_s`) that rate over the rate the compiled engine runs them at."""
+    """`quadcosim robustness --no-cache --constraint grid -o FOLDER/robustness` (the battery and the grid's matched
+    comparison: the issue's "today's battery"), its runs a second against the compiled engine's for the same runs on
+    this machine's cores (perf.battery.rates; `compiled_run_s` unused, kept for the callers), and its robustness.json's
+    counts (`counts`: runs, run_s, engine_s, the command's wall_s)."""
+    from .battery import cores
+
     out = folder / "robustness"
-    got = _timed([sys.executable, "-m", "quadcosim.cli", "robustness", "--no-cache", "-o", str(out)])
-    info = json.loads((out / "robustness.json").read_text()).get("info", {})
-    result = {"robustness_s": {**got, "runs": info.get("runs", 0)}}
-    if compiled_run_s and info.get("runs") and info.get("run_s"):
-        # the compiled engine's rate on this machine's cores for runs of the mean length of the battery's
-        cores = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
-        rate = info["runs"] / got["wall_s"]
-        engine_rate = cores * info["runs"] / info["run_s"]
-        result["robustness_rate_vs_compiled"] = {**got, "wall_s": engine_rate / rate}
+    cmd = [sys.executable, "-m", "quadcosim.cli", "robustness", "--no-cache", "--constraint", "grid", "--no-progress"]
+    got = _timed([*cmd, "-o", str(out)])
+    info = json.loads((out / "robustness.json").read_text())
+    counts = {k: info.get(k) for k in ("runs", "run_s", "engine_s")} | {"wall_s": got["wall_s"], "own_wall_s": info.get("wall_s")}
+    result = {"robustness_s": {**got, "runs": info.get("runs", 0)}, "counts": counts}
+    if info.get("runs") and info.get("engine_s"):
+        # the compiled engine's rate for the same runs on these cores over the command's: cores x wall / engine_s
+        result["robustness_rate_vs_compiled"] = {**got, "wall_s": cores() * got["wall_s"] / info["engine_s"]}
     return result
 
 

@@ -24,7 +24,7 @@ from ..benchmark import tuning as T
 from ..benchmark.compare import CACHE_DEFAULT, RULE, Cache, battery_config, compare_folder, missed, rank_key, write_set
 from ..cosim.results import check_out_dir
 from ..report.format import fmt
-from ..sweeps.batch import Batches, require_dask
+from ..sweeps.batch import Batches, Spent, require_dask
 
 
 @dataclass
@@ -33,7 +33,7 @@ class RobustnessStudy:
     batteries: list[dict[str, Any]]
     matched: dict[str, Any]
     wall: float
-    info: dict[str, Any]  # battery, config, fmus, runs, wall_s, cached, matched_cached
+    info: dict[str, Any]  # battery, config, fmus, runs, run_s, engine_s, wall_s, cached, matched_cached
     figures: dict[str, dict]  # {key: {file, caption}}, files relative to `out`
     previews: dict[str, bytes]  # the figures' screen previews by file
     tuned: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)  # constraint -> {Model: record}
@@ -85,7 +85,7 @@ def run(
     constraint = _constraint_on(names, constraint, echo)
     with compare_folder(out):
         got = {n: _batteries_and_grid(subs, configs[n], kind, fmu_dir, cache, batches, echo) for n in names}
-        runs = sum(g[4] for g in got.values())
+        runs = sum((g[4] for g in got.values()), Spent())
         tuned, constraints = {}, _constraints(constraint, flight)
         if constraints is not None:
             tuned = tunings(subs, configs[L.IDEAL], kind, fmu_dir, cache, batches, echo, constraints)
@@ -135,9 +135,16 @@ def _constraints(constraint: str | None, flight: T.Constraint | None) -> dict[st
     return {**T.CONSTRAINTS, **({"flight": flight} if flight is not None else {})} if constraint else None
 
 
-def _counts(runs: int, t0: float, got: dict[str, tuple]) -> dict[str, Any]:
-    """The runs made, the wall time since `t0` and what came from the cache (_from_cache)."""
-    return {"runs": runs, "wall_s": time.perf_counter() - t0, **_from_cache(got)}
+def _counts(spent: Spent, t0: float, got: dict[str, tuple]) -> dict[str, Any]:
+    """The runs made, their wall times summed (in the workers, `run_s`) and their co-simulation loops' own
+    (`engine_s`), the command's wall time since `t0` (`wall_s`) and what came from the cache (_from_cache)."""
+    return {
+        "runs": spent.runs,
+        "run_s": spent.run_s,
+        "engine_s": spent.engine_s,
+        "wall_s": time.perf_counter() - t0,
+        **_from_cache(got),
+    }
 
 
 def _from_cache(got: dict[str, tuple]) -> dict[str, Any]:
@@ -159,10 +166,10 @@ def _batteries_and_grid(
     cache: Cache | None,
     batches_of: Callable[[], Batches],
     echo: Callable[[str], None],
-) -> tuple[list[dict[str, Any]], dict[str, Any], int, bool, int]:
+) -> tuple[list[dict[str, Any]], dict[str, Any], int, bool, Spent]:
     """The batteries and the grid's matched comparison, from the cache or run in `batches_of()` (only when something
-    is to run): (batteries, matched, how many batteries came from the cache, whether the matched comparison did, the
-    runs made)."""
+    is to run): (batteries, matched, how many batteries came from the cache, whether the matched comparison did, what
+    the runs made cost)."""
     keys = [s.identity(config) for s in subs]
     matched_key = MT.identity(subs, config)
     results: list[dict[str, Any] | None] = [cache.get(k) if cache else None for k in keys]
@@ -174,7 +181,7 @@ def _batteries_and_grid(
         f"robustness ({config.loop} loop): {len(subs) - len(todo)} of {len(subs)} batteries from the cache, {len(todo)} to "
         f"run; the matched comparison {'from the cache' if matched_cached else 'to run'}"
     )
-    runs = 0
+    runs = Spent()
     if pending is not None:
         with pending as batches:
             for i, res in zip(todo, R.run_batteries([subs[i] for i in todo], config, batches), strict=True):
@@ -185,22 +192,22 @@ def _batteries_and_grid(
                 matched = MT.run_matched(kind, config, batches, fmu_dir)
                 if cache is not None and R.reproducible(matched):
                     cache.put(matched_key, matched)
-            runs = batches.runs
+            runs = Spent.of(batches)
     return results, matched, len(subs) - len(todo), matched_cached, runs  # type: ignore[return-value]
 
 
 def at_rates(
     rates: tuple[float, ...], base: tuple, args: tuple, constraints: dict[str, T.Constraint] | None
-) -> tuple[dict[str, Any], int]:
+) -> tuple[dict[str, Any], Spent]:
     """The battery, the grid and the tunings again with the controller at each rate in Hz (benchmark.rates), their
     rankings side by side (benchmark.rates.summary: the report's and robustness.json's `rates`; {} without rates).
     The plant's rate takes `base` (its batteries, grid comparison and tunings), every other rate its own batteries,
     grid and (with `constraints`) tunings, cached as those are; `args`: (subjects, config, kind, fmu_dir, cache,
-    batches_of, echo). Returns them and the runs made."""
+    batches_of, echo). Returns them and what the runs made cost."""
     if not rates:
-        return {}, 0
+        return {}, Spent()
     subs, config, kind, fmu_dir, cache, batches_of, echo = args
-    by_rate, gains, runs = {}, {}, 0
+    by_rate, gains, runs = {}, {}, Spent()
     for hz in rates:
         cfg = RT.at_rate(config, hz)
         if cfg == config:
@@ -209,7 +216,7 @@ def at_rates(
         echo(f"robustness: the controller at {hz:g} Hz")
         results, matched, _, _, n = _batteries_and_grid(subs, cfg, kind, fmu_dir, cache, batches_of, echo)
         tuned = tunings(subs, cfg, kind, fmu_dir, cache, batches_of, echo, constraints) if constraints else {}
-        runs += n + (tuned.pop("runs") if tuned else 0)
+        runs += n + (tuned.pop("runs") if tuned else Spent())
         by_rate[hz] = RT.rankings_at(ranked_batteries(results, subs), matched, tuned)
         gains[hz] = RT.tuned_gains(matched, tuned)
     return RT.summary(by_rate, gains), runs
@@ -240,9 +247,9 @@ def tunings(
     constraints: dict[str, T.Constraint],
 ) -> dict[str, Any]:
     """Both constraints' continuous tunings, each controller's from the cache when its FMUs and the definitions are
-    unchanged (and into it as soon as it is done, so that a stopped run resumes), and the runs they took ("runs");
-    `batches_of()` is entered only when a tuning is to run."""
-    out: dict[str, Any] = {"runs": 0}
+    unchanged (and into it as soon as it is done, so that a stopped run resumes), and what their runs cost ("runs", a
+    Spent); `batches_of()` is entered only when a tuning is to run."""
+    out: dict[str, Any] = {"runs": Spent()}
     todo = []
     for name in ("delay-samples", "flight"):
         out[name] = {}
@@ -265,7 +272,7 @@ def tunings(
             if cache is not None and R.reproducible(got):
                 cache.put(key, got)
             out[name][model] = got
-        out["runs"] = batches.runs
+        out["runs"] = Spent.of(batches)
     return out
 
 

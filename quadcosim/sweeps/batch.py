@@ -1,4 +1,4 @@
-"""Runs batches of scenarios built in code through the sweep machinery (Dask, a run per task), without a record.
+"""Runs batches of scenarios built in code through the sweep machinery (Dask, several runs per task), without a record.
 
 The robustness battery probes a loop many times, and which runs it needs next depends on the last results (a
 bisection): it hands over one batch at a time and keeps one cluster for all of them. Each run is a sweep run
@@ -7,21 +7,38 @@ native FMUs this project built), so that a crash or an `exit` ends that child on
 even inside a step that never returns, and the result is a dict {status, error, fail_time_s, wall_s, metrics} that
 never raises. `workers=0` runs the batch from this process one run after the other (the same `run_task` and children,
 no Dask).
+
+A round's runs go to the cluster as a few tasks per worker thread (TASKS_PER_THREAD, the runs dealt out in turn so that
+the long and the short ones spread), not one task per run: a task costs the scheduler and the worker milliseconds that
+a battery's runs of a tenth of a second would otherwise pay each. A worker lost in a task gives each of its runs that
+error (not cached: measured again next time). The runs are lean (sweeps.child: only the metrics a battery reads, bit
+for bit the full ones) unless `lean` is False. `runs` counts the runs made, `run_s` sums their wall times (in the worker,
+child included), `engine_s` the co-simulation loops' own (instantiation and loop, in the child: what the compiled
+engine takes for the same run) and `round_s` the rounds' wall times.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+import uuid
+from dataclasses import dataclass
 from typing import Any, TextIO
 
-from ..cosim.scenario import Scenario, native_only
+from ..cosim.scenario import Scenario
 from ..lifetime import script_hidden_from_children
 from .isolation import close_run_processes
 from .plan import run_id
 from .run import _resolved, connect, require_dask, run_task, shutdown
 
-__all__ = ["Batches", "RoundProgress", "require_dask"]
+__all__ = ["Batches", "RoundProgress", "Spent", "require_dask", "run_batch"]
+
+TASKS_PER_THREAD = 4  # tasks of a round per worker thread: few enough to cost nothing, enough to balance the tail
+
+
+def run_batch(specs: list[tuple[str, Scenario]], timeout: float | None, lean: bool) -> list[dict[str, Any]]:
+    """The runs of one task, one after the other in this worker (run_task each: its child, its watchdog)."""
+    return [run_task(i, sc, None, timeout, lean) for i, sc in specs]
 
 
 class RoundProgress:
@@ -81,6 +98,23 @@ class RoundProgress:
         self.stream.flush()
 
 
+@dataclass(frozen=True)
+class Spent:
+    """What runs cost: how many, their wall times summed (in the workers) and their co-simulation loops' own."""
+
+    runs: int = 0
+    run_s: float = 0.0
+    engine_s: float = 0.0
+
+    def __add__(self, other: Spent) -> Spent:
+        return Spent(self.runs + other.runs, self.run_s + other.run_s, self.engine_s + other.engine_s)
+
+    @classmethod
+    def of(cls, batches: Batches) -> Spent:
+        """What the runs of `batches` cost so far."""
+        return cls(batches.runs, batches.run_s, batches.engine_s)
+
+
 class Batches:
     """A context that runs lists of scenarios and gives their results in the same order, one round per list."""
 
@@ -91,16 +125,25 @@ class Batches:
         timeout: float | None = None,
         progress: bool | None = False,
         label: str = "batches",
+        *,
+        lean: bool = True,
+        per_task: int | None = None,
     ) -> None:
         self.workers = workers
         self.scheduler = scheduler
         self.timeout = timeout
         self.label = label
+        self.lean = lean
+        self.per_task = per_task  # runs per task (1: one task per run); None: TASKS_PER_THREAD tasks per worker thread
         self.progress = RoundProgress(label, progress)
         self.client: Any = None
         self.cluster: Any = None
         self.runs = 0
-        self.walls: list[tuple[float, bool]] = []  # (wall time of each run, whether it ran in the long-lived run process)
+        self.run_s = 0.0
+        self.engine_s = 0.0
+        self.round_s = 0.0
+        self._rounds = 0
+        self._tag = uuid.uuid4().hex[:12]  # the tasks' keys: unique on a scheduler that other clients share
 
     def __enter__(self) -> Batches:
         self._hidden = script_hidden_from_children()  # the cluster's workers: a script without a main guard works
@@ -122,39 +165,55 @@ class Batches:
 
     def run(self, scenarios: list[Scenario]) -> list[dict[str, Any]]:
         """The result of every scenario (run_task's dict), in the order given."""
+        t0 = time.perf_counter()
         self.runs += len(scenarios)
-        specs = [(run_id(sc), _resolved(sc)) for sc in scenarios]
+        self._rounds += 1
+        memo: dict = {}
+        specs = [(run_id(sc), _resolved(sc, memo)) for sc in scenarios]
         self.progress.start(len(specs))
         if self.client is None:
             out = []
             for i, sc in specs:
-                out.append(run_task(i, sc, None, self.timeout))
+                out.append(run_task(i, sc, None, self.timeout, self.lean))
                 self.progress.done(out[-1])
         else:
             out = self._on_dask(specs)
         self.progress.end()
-        return self._timed(specs, out)
-
-    def _on_dask(self, specs: list[tuple[str, Scenario]]) -> list[dict[str, Any]]:
-        """The runs as tasks of the cluster, their results in the order given (counted as they arrive)."""
-        from distributed import as_completed
-
-        futures = [
-            self.client.submit(run_task, i, sc, None, self.timeout, key=f"quadcosim-batch-{i}-{n}-{self.runs}")
-            for n, (i, sc) in enumerate(specs)
-        ]
-        place = {f.key: n for n, f in enumerate(futures)}
-        out: list[dict[str, Any]] = [{} for _ in futures]
-        for fut in as_completed(futures):
-            try:
-                res = fut.result()
-            except Exception as exc:  # a worker lost, a cancellation: this run's result, never the battery's end
-                res = {"status": "error", "error": f"{type(exc).__name__}: {exc}", "metrics": None}
-            out[place[fut.key]] = res
-            self.progress.done(res)
+        self.run_s += sum(float(r.get("wall_s") or 0.0) for r in out)
+        self.engine_s += sum(float(r.get("engine_s") or 0.0) for r in out)
+        self.round_s += time.perf_counter() - t0
         return out
 
-    def _timed(self, specs: list[tuple[str, Scenario]], results: list[dict[str, Any]]) -> list[dict[str, Any]]:
-        for (_, sc), res in zip(specs, results, strict=True):
-            self.walls.append((float(res.get("wall_s") or 0.0), native_only(sc)))
-        return results
+    def groups(self, n: int) -> list[list[int]]:
+        """The runs 0 .. n - 1 of a round dealt out to its tasks in turn (per_task, or TASKS_PER_THREAD per thread)."""
+        if self.per_task is not None:
+            tasks = -(-n // max(1, self.per_task))
+        else:
+            threads = sum(self.client.nthreads().values()) if self.client is not None else 1
+            tasks = max(1, threads) * TASKS_PER_THREAD
+        tasks = max(1, min(n, tasks))
+        return [list(range(t, n, tasks)) for t in range(tasks)]
+
+    def _on_dask(self, specs: list[tuple[str, Scenario]]) -> list[dict[str, Any]]:
+        """The runs as tasks of the cluster (groups), their results in the order given (counted as they arrive)."""
+        from distributed import as_completed
+
+        groups = self.groups(len(specs))
+        futures = [
+            self.client.submit(
+                run_batch, [specs[n] for n in g], self.timeout, self.lean, key=f"quadcosim-batch-{self._tag}-{self._rounds}-{t}"
+            )
+            for t, g in enumerate(groups)
+        ]
+        place = {f.key: g for f, g in zip(futures, groups, strict=True)}
+        out: list[dict[str, Any]] = [{} for _ in specs]
+        for fut in as_completed(futures):
+            try:
+                got = fut.result()
+            except Exception as exc:  # a worker lost, a cancellation: its runs' result, never the battery's end
+                err = {"status": "error", "error": f"{type(exc).__name__}: {exc}", "metrics": None}
+                got = [dict(err) for _ in place[fut.key]]
+            for n, res in zip(place[fut.key], got, strict=True):
+                out[n] = res
+                self.progress.done(res)
+        return out

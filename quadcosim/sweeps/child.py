@@ -51,7 +51,7 @@ def run_one(sc, timeout: float | None = None, lean: bool = False) -> dict:
 
     try:
         with deadline(timeout):
-            err, metrics = _lean(sc) if lean else _full(sc)
+            err, metrics, engine_s = _lean(sc) if lean else _full(sc)
     except SimulationError as exc:  # refused before the first step (e.g. a parameter the FMU rejects at initialization)
         return {"status": "failed", "error": str(exc), "fail_time_s": exc.time, "metrics": None}
     if err is not None and str(err).startswith(TIMEOUT_TEXT):
@@ -61,27 +61,33 @@ def run_one(sc, timeout: float | None = None, lean: bool = False) -> dict:
         "error": str(err) if err is not None else None,
         "fail_time_s": err.time if err is not None else None,
         "metrics": metrics,
+        "engine_s": engine_s,  # the co-simulation's own wall time (the loop, with its FMUs' instantiation)
     }
 
 
 def _full(sc) -> tuple:
-    """(the error that stopped the run or None, the runner's metrics)."""
+    """(the error that stopped the run or None, the runner's metrics, the loop's wall time)."""
     from ..cosim.runner import run
 
     summary = run(sc, None, plots=False, progress=False, keep=False)
-    return summary.result.error, summary.metrics
+    return summary.result.error, summary.metrics, summary.wall
 
 
 def _lean(sc) -> tuple:
-    """(the error that stopped the run or None, the lean metrics): the record of their columns only, kept in memory;
-    the full run when the scenario lacks one of them."""
+    """(the error that stopped the run or None, the lean metrics, the loop's wall time): the record of their columns
+    only, kept in memory; the full run when the scenario lacks one of them."""
+    import time
+
     from ..cosim import metrics_lean as ML
 
     names = ML.columns(sc)
     if names is None:
         return _full(sc)
-    result = sc.master().run(sink=None, keep=True, record=names)
-    return result.error, ML.compute(result.time, result.data, ML.signal_map(sc, names), sc)
+    master = sc.master()
+    t0 = time.perf_counter()
+    result = master.run(sink=None, keep=True, record=names)
+    wall = time.perf_counter() - t0
+    return result.error, ML.compute(result.time, result.data, ML.signal_map(sc, names), sc), wall
 
 
 TIMEOUT_TEXT = "the run exceeded the sweep's timeout"  # how cosim.master's deadline message begins

@@ -203,10 +203,20 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, old)
 
 
-def _resolved(sc: Scenario) -> Scenario:
+def _resolved(sc: Scenario, memo: dict[Path, Path] | None = None) -> Scenario:
+    """The scenario with every FMU path resolved (the workers read them); `sc` itself when they are already (a battery's
+    loops: no copy of each). `memo`: paths resolved already, for a batch of scenarios of the same FMUs."""
+    memo = {} if memo is None else memo
+    real = {}
+    for name, c in sc.components.items():
+        if c.fmu not in memo:
+            memo[c.fmu] = c.fmu.resolve()
+        real[name] = memo[c.fmu]
+    if all(real[name] == c.fmu for name, c in sc.components.items()):
+        return sc
     sc = copy.deepcopy(sc)
-    for c in sc.components.values():
-        c.fmu = c.fmu.resolve()
+    for name, c in sc.components.items():
+        c.fmu = real[name]
     return sc
 
 

@@ -1,0 +1,174 @@
+"""Batteries at the machine's rate (docs/performance.md): the lean metrics of a battery run are the full metrics' numbers
+bit for bit, a round's runs go to Dask in a few batched tasks with the same results as one task per run, and
+robustness.json counts the runs, their summed run time, their loops' own time and the wall time."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from quadcosim.benchmark import margins as MG
+from quadcosim.benchmark import robustness as R
+from quadcosim.cosim import metrics as M
+from quadcosim.cosim import metrics_lean as ML
+from quadcosim.engine.sums import piece_sums
+from quadcosim.sweeps.batch import Batches
+from quadcosim.sweeps.child import run_one
+
+KIND = "native-fmi2"
+SHORT = R.Config(stop=3.0, draws=1, max_delay=8, octave_steps=1, max_scale=4.0, min_torque=0.5, timeout=120.0)
+TWENTY = R.Config(stop=20.0, draws=1, max_delay=8, octave_steps=1, max_scale=4.0, min_torque=0.5, timeout=120.0)
+
+
+@pytest.fixture(autouse=True)
+def _session_fmus(session_build: Path) -> Path:
+    """The session's FMUs as build/ of the working folder (a checkout in CI has no build/)."""
+    return session_build
+
+
+def same(lean, full, path: str = "metrics") -> None:
+    """Every value of `lean` is at the same path of `full`, equal bit for bit (a float's sign and NaN included)."""
+    if isinstance(lean, dict):
+        assert isinstance(full, dict), path
+        for k, v in lean.items():
+            assert k in full, f"{path}.{k}"
+            same(v, full[k], f"{path}.{k}")
+    elif isinstance(lean, list):
+        assert isinstance(full, list) and len(lean) == len(full), path
+        for i, (a, b) in enumerate(zip(lean, full, strict=True)):
+            same(a, b, f"{path}[{i}]")
+    elif isinstance(lean, float):
+        assert isinstance(full, float), path
+        assert np.float64(lean).tobytes() == np.float64(full).tobytes() or (math.isnan(lean) and math.isnan(full)), (
+            path,
+            lean,
+            full,
+        )
+    else:
+        assert lean == full, (path, lean, full)
+
+
+def probes(subject: R.Subject, config: R.Config) -> list:
+    """Loops of every kind a battery runs: nominal, actuator and sensor delays (one that fails), heavier and lighter
+    plants, a torque limit, noise, a Monte Carlo draw and an excited run (spectra)."""
+    return [
+        R.loop(subject, config, name="nominal"),
+        R.loop(subject, config, actuator={"delay": 1}, name="delay"),
+        R.loop(subject, config, actuator={"delay": 40}, name="delay"),
+        R.loop(subject, config, sensor={"delay": 2}, actuator={"delay": 0}, name="sensor_delay"),
+        R.loop(subject, config, plant=R.inertias(subject, dict.fromkeys("xyz", 4.0)), name="gain"),
+        R.loop(subject, config, plant=R.inertias(subject, dict.fromkeys("xyz", 0.25)), name="gain"),
+        R.loop(subject, config, actuator={"tau_max_x": 0.5, "tau_max_y": 0.5, "tau_max_z": 0.5}, name="torque"),
+        R.noise_run(subject, config, "high"),
+        R.loop(subject, config, plant=R.mc_plant(subject, 0), name="draw_0"),
+        MG.excited_loop(subject, config, "x"),
+    ]
+
+
+@pytest.mark.parametrize("model", ["AdaptiveUSDEController", "CascadePIDController", "GeometricController"])
+def test_a_lean_run_gives_the_full_metrics_numbers_bit_for_bit(model):
+    """Every number of a lean run (the record of the columns the battery reads, one vectorised pass) equals the full
+    run's at the same key, bit for bit, with the same status, error and failure time, on every kind of probe of a 20 s
+    loop (three chunks of the master's record: the sums cross its chunk boundaries)."""
+    subject = R.builtin(model, KIND)
+    kinds = set()
+    for sc in probes(subject, TWENTY):
+        full, lean = run_one(sc, 120.0), run_one(sc, 120.0, lean=True)
+        assert (lean["status"], lean["error"], lean["fail_time_s"]) == (full["status"], full["error"], full["fail_time_s"])
+        kinds.add(lean["status"])
+        if full["metrics"]:
+            same(lean["metrics"], full["metrics"])
+            assert set(lean["metrics"]["tracking"]) == set(full["metrics"]["tracking"])
+        assert ("spectra" in (lean["metrics"] or {})) == ("spectra" in (full["metrics"] or {}))
+    assert "ok" in kinds
+
+
+@pytest.mark.parametrize("chunk", [7, 1000, 4096])
+def test_the_lean_sums_follow_the_chunks_of_the_record_they_replace(chunk):
+    """Fed the same record in chunks of `chunk` rows, cosim.metrics' accumulator and the lean pass with that chunk agree
+    bit for bit on every number the lean pass gives (the sums are per chunk, then added)."""
+    subject = R.builtin("AdaptiveUSDEController", KIND)
+    sc = R.loop(subject, R.Config(stop=10.0), actuator={"delay": 0}, name="nominal")
+    res = sc.master().run(sink=None, keep=True)
+    names = [c.name for c in res.columns]
+    from quadcosim.cosim.runner import controller_model, signal_map
+
+    acc = M.MetricsAccumulator(signal_map(sc, res.columns), sc.step, sc.start, sc.stop, controller_model(sc))
+    for k0 in range(0, res.rows, chunk):
+        acc.update(res.time[k0 : k0 + chunk], res.data[k0 : k0 + chunk])
+    lean = ML.columns(sc)
+    data = res.data[:, [names.index(n) for n in lean]]
+    got = ML.compute(res.time, np.ascontiguousarray(data), ML.signal_map(sc, lean), sc, chunk)
+    same(got, acc.result())
+
+
+def test_the_compiled_piece_sums_add_in_row_order_as_numpy_accumulate():
+    """engine.sums adds each piece's columns down the rows, as numpy's accumulate does (its last row), bit for bit, on
+    a row-major block and on the transpose of one."""
+    x = np.random.default_rng(7).standard_normal((5000, 6)) * np.logspace(-12, 12, 6)
+    edges = [0, 1, 9, 4096, 4999, 5000]
+    for block in (x, np.ascontiguousarray(x.T).T):
+        assert piece_sums(block, edges).tobytes() == piece_sums(block, edges, compiled=False).tobytes()
+    expected = np.array([np.add.accumulate(x[a:b], axis=0)[-1] for a, b in zip(edges, edges[1:], strict=False)])
+    assert piece_sums(x, edges).tobytes() == expected.tobytes()
+
+
+def test_a_round_is_dealt_to_a_few_tasks_per_worker_thread_each_run_once():
+    """With two worker threads a round of 100 runs goes to 2 x TASKS_PER_THREAD tasks dealt in turn, every run in
+    exactly one; `per_task` 1 gives one task per run; a round smaller than the tasks gives one task per run."""
+    from quadcosim.sweeps.batch import TASKS_PER_THREAD
+
+    b = Batches(workers=2)
+    b.client = SimpleNamespace(nthreads=lambda: {"a": 1, "b": 1})
+    groups = b.groups(100)
+    assert len(groups) == 2 * TASKS_PER_THREAD
+    assert sorted(n for g in groups for n in g) == list(range(100))
+    assert groups[0][:3] == [0, len(groups), 2 * len(groups)]
+    assert len(b.groups(3)) == 3
+    assert len(Batches(workers=2, per_task=1).groups(100)) == 100
+
+
+def test_batched_tasks_on_dask_give_the_batteries_of_one_run_per_task_and_of_the_full_metrics():
+    """The batteries of two controllers on a local Dask cluster of two workers, the runs batched per task, equal bit for
+    bit those with one task per run, and those of full (not lean) runs in this process."""
+    subjects = [R.builtin(m, KIND) for m in ("USDEController", "INDIController")]
+    got = {}
+    for name, kw in (("batched", {"workers": 2}), ("one per task", {"workers": 2, "per_task": 1})):
+        with Batches(timeout=SHORT.timeout, **kw) as b:
+            got[name] = R.run_batteries(subjects, SHORT, b)
+            assert b.runs > 20 and b.engine_s > 0
+    with Batches(workers=0, timeout=SHORT.timeout, lean=False) as b:
+        got["full"] = R.run_batteries(subjects, SHORT, b)
+    assert all(r["complete"] for r in got["full"])
+    as_json = {k: json.dumps(v, sort_keys=True) for k, v in got.items()}
+    assert as_json["batched"] == as_json["one per task"] == as_json["full"]
+
+
+def test_robustness_json_counts_the_runs_their_run_time_and_the_wall_time(tmp_path, monkeypatch):
+    """`quadcosim robustness --quick --constraint grid --workers 0` (on a smaller quick battery) writes into
+    robustness.json the number of runs it made, their summed wall time, their loops' own time (as the runs report
+    them) and the wall time, each consistent with the others."""
+    from quadcosim.cli import main as cli_main
+    from quadcosim.sweeps import batch as B
+
+    monkeypatch.setattr(R, "QUICK", R.Config(stop=2.5, draws=1, max_delay=2, octave_steps=1, max_scale=2.0, min_torque=4.0))
+    seen = []
+    real = B.run_task
+
+    def counted(*args, **kw):
+        seen.append(real(*args, **kw))
+        return seen[-1]
+
+    monkeypatch.setattr(B, "run_task", counted)
+    out = tmp_path / "rob"
+    assert cli_main(["robustness", "--quick", "--constraint", "grid", "--workers", "0", "--no-cache", "-o", str(out)]) == 0
+    info = json.loads((out / "robustness.json").read_text())
+    assert info["runs"] == len(seen) > 8
+    assert info["run_s"] == pytest.approx(sum(r["wall_s"] for r in seen), rel=1e-9)
+    assert info["engine_s"] == pytest.approx(sum(r.get("engine_s") or 0.0 for r in seen), rel=1e-9)
+    assert 0.0 < info["engine_s"] < info["run_s"] < info["wall_s"]
