@@ -115,7 +115,13 @@ def tuned(entry: dict[str, Any], budget: float | None) -> dict[str, Any]:
 def run_matched(kind: str, config: R.Config, batches: Batches, fmu_dir: Path | None = None) -> dict[str, Any]:
     """Every controller's grid (in lockstep), the budget from the reference's default point, the tuned gains, the
     edge extensions, the Pareto fronts and the matched-bandwidth pair (the FMUs of `kind`, or from `fmu_dir`)."""
-    entries = R.drive(R.lockstep({m: controller(m, kind, config, fmu_dir) for m in FREE_GAINS}), batches)
+    return R.drive(matched(kind, config, fmu_dir), batches)
+
+
+def matched(kind: str, config: R.Config, fmu_dir: Path | None = None) -> Batch:
+    """run_matched as a coroutine of batches (robustness.battery's form), so that it can advance in lockstep with the
+    batteries: the same runs, fewer rounds."""
+    entries = yield from R.lockstep({m: controller(m, kind, config, fmu_dir) for m in FREE_GAINS})
     ref_name, _ = FREE_GAINS[BUDGET_REFERENCE]
     default = _default(BUDGET_REFERENCE, ref_name)
     budget = entries[BUDGET_REFERENCE]["points"].get(default, {}).get("chatter_mid_Nm")
@@ -129,10 +135,7 @@ def run_matched(kind: str, config: R.Config, batches: Batches, fmu_dir: Path | N
                 grow[m] = new
         if not grow:
             break
-        more = R.drive(
-            R.lockstep({m: _one(m, kind, config, entries[m]["gain"], v, fmu_dir) for m, v in grow.items()}),
-            batches,
-        )
+        more = yield from R.lockstep({m: _one(m, kind, config, entries[m]["gain"], v, fmu_dir) for m, v in grow.items()})
         for m, v in grow.items():
             entries[m]["points"][v] = more[m]
             entries[m]["extensions"].append(v)

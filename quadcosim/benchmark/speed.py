@@ -8,7 +8,7 @@ from typing import Any
 
 from ..sweeps.isolation import close_run_processes
 from ..sweeps.plan import run_id
-from ..sweeps.run import _resolved, run_task
+from ..sweeps.run import resolved, run_task
 from . import margins as MG
 from . import robustness as R
 
@@ -32,7 +32,7 @@ def probes(kind: str = "native-fmi2") -> list:
 
 def battery_row(repeat: int, kind: str = "native-fmi2") -> dict[str, Any]:
     """The sample's runs timed both ways, `repeat` interleaved rounds: the summed medians and their ratio."""
-    scs = [_resolved(sc) for sc in probes(kind)]
+    scs = [resolved(sc) for sc in probes(kind)]
     ids = [run_id(sc) for sc in scs]
     engine: list[list[float]] = [[] for _ in scs]
     battery: list[list[float]] = [[] for _ in scs]

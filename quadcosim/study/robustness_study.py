@@ -184,12 +184,16 @@ def _batteries_and_grid(
     runs = Spent()
     if pending is not None:
         with pending as batches:
-            for i, res in zip(todo, R.run_batteries([subs[i] for i in todo], config, batches), strict=True):
-                results[i] = res
-                if cache is not None and res.get("complete") and R.reproducible(res):
-                    cache.put(keys[i], res)
+            parts: dict[str, Any] = {str(i): R.battery(subs[i], config) for i in todo}
+            if matched is None:  # in lockstep with the batteries: their rounds and the grid's are one (fewer, fuller)
+                parts["matched"] = MT.matched(kind, config, fmu_dir)
+            got = R.drive(R.lockstep(parts), batches)
+            for i in todo:
+                results[i] = got[str(i)]
+                if cache is not None and results[i].get("complete") and R.reproducible(results[i]):
+                    cache.put(keys[i], results[i])
             if matched is None:
-                matched = MT.run_matched(kind, config, batches, fmu_dir)
+                matched = got["matched"]
                 if cache is not None and R.reproducible(matched):
                     cache.put(matched_key, matched)
             runs = Spent.of(batches)

@@ -29,7 +29,7 @@ from ..cosim.scenario import Scenario
 from ..lifetime import script_hidden_from_children
 from .isolation import close_run_processes
 from .plan import run_id
-from .run import _resolved, connect, require_dask, run_task, shutdown
+from .run import connect, require_dask, resolved, run_task, shutdown
 
 __all__ = ["Batches", "RoundProgress", "Spent", "require_dask", "run_batch"]
 
@@ -169,7 +169,7 @@ class Batches:
         self.runs += len(scenarios)
         self._rounds += 1
         memo: dict = {}
-        specs = [(run_id(sc), _resolved(sc, memo)) for sc in scenarios]
+        specs = [(run_id(sc), resolved(sc, memo)) for sc in scenarios]
         self.progress.start(len(specs))
         if self.client is None:
             out = []

@@ -203,7 +203,7 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, old)
 
 
-def _resolved(sc: Scenario, memo: dict[Path, Path] | None = None) -> Scenario:
+def resolved(sc: Scenario, memo: dict[Path, Path] | None = None) -> Scenario:
     """The scenario with every FMU path resolved (the workers read them); `sc` itself when they are already (a battery's
     loops: no copy of each). `memo`: paths resolved already, for a batch of scenarios of the same FMUs."""
     memo = {} if memo is None else memo
@@ -436,7 +436,7 @@ def _execute(
         echo(f"running on {where} with {n_workers} worker(s)")
         remap = _prepare_workers(client, sweep.fmu_files(), upload, echo)
         for r in todo:
-            fut = client.submit(run_task, r.id, _resolved(r.scenario), remap, sweep.timeout, key=f"quadcosim-run-{r.id}")
+            fut = client.submit(run_task, r.id, resolved(r.scenario), remap, sweep.timeout, key=f"quadcosim-run-{r.id}")
             futures[fut] = r
         bar, failed = _progress_bar(sweep, todo, record, progress)
         left = len(todo)
