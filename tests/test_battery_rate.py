@@ -172,3 +172,19 @@ def test_robustness_json_counts_the_runs_their_run_time_and_the_wall_time(tmp_pa
     assert info["run_s"] == pytest.approx(sum(r["wall_s"] for r in seen), rel=1e-9)
     assert info["engine_s"] == pytest.approx(sum(r.get("engine_s") or 0.0 for r in seen), rel=1e-9)
     assert 0.0 < info["engine_s"] < info["run_s"] < info["wall_s"]
+
+
+@pytest.mark.parametrize(("period", "lines", "top"), [(1000, 32, 200), (1000, 8, 100), (500, 16, 250), (997, 12, 100)])
+def test_the_spectra_s_table_of_phases_is_the_basis_it_replaces_bit_for_bit(period, lines, top):
+    """The spectra's basis taken from its table of exp(-2 pi i r / P) equals, element by element and bit for bit, the
+    complex exponentials the basis was computed as before, at every chunk position of an 80 s run."""
+    from plant_models.actuator import excitation_lines
+    from quadcosim.cosim.spectra import SpectrumAccumulator
+
+    m = np.asarray(excitation_lines(lines, top), dtype=np.int64)
+    acc = SpectrumAccumulator(period, list(m), [0, 1, 2], [3, 4, 5], 0.001, 0.0, {"2-40": (2.0, 40.0)})
+    for j0 in range(0, 80000, 8192):
+        j = np.arange(j0, min(j0 + 8192, 80000), dtype=np.int64)[j0 % 7 :]
+        residues = np.outer(m, j) % period
+        direct = np.exp(-2j * math.pi * residues / period)
+        assert acc.phases[residues].tobytes() == direct.tobytes()

@@ -75,6 +75,10 @@ class SpectrumAccumulator:
                 self.windows[name] = (k0, n)
         self.sums = {name: np.zeros((len(lines), 6), dtype=complex) for name in self.windows}
         self.counts = dict.fromkeys(self.windows, 0)
+        # exp(-2 pi i r / P) for every residue r = m k mod P, by the expression the basis had element by element (the
+        # same bits, tests/test_battery_rate.py), once: a run's chunks then index it instead of taking 10^5 complex
+        # exponentials each.
+        self.phases = np.exp(-2j * math.pi * np.arange(period, dtype=np.int64) / period)
 
     def update(self, t: np.ndarray, data: np.ndarray) -> None:
         """Add a chunk of rows (times t, the record's columns)."""
@@ -84,7 +88,7 @@ class SpectrumAccumulator:
             if not sel.any():
                 continue
             j = k[sel] - k0
-            basis = np.exp(-2j * math.pi * (np.outer(self.m, j) % self.period) / self.period)
+            basis = self.phases[np.outer(self.m, j) % self.period]
             basis[2 * self.m == self.period] = basis[2 * self.m == self.period].real  # the Nyquist line: exactly real
             if n // self.period >= TAPER_FROM:
                 basis *= 0.5 - 0.5 * np.cos(2.0 * math.pi * j / n)
