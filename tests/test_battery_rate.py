@@ -12,8 +12,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from quadcosim.benchmark import margins as MG
 from quadcosim.benchmark import robustness as R
+from quadcosim.benchmark import speed
 from quadcosim.cosim import metrics as M
 from quadcosim.cosim import metrics_lean as ML
 from quadcosim.engine.sums import piece_sums
@@ -54,20 +54,9 @@ def same(lean, full, path: str = "metrics") -> None:
 
 
 def probes(subject: R.Subject, config: R.Config) -> list:
-    """Loops of every kind a battery runs: nominal, actuator and sensor delays (one that fails), heavier and lighter
-    plants, a torque limit, noise, a Monte Carlo draw and an excited run (spectra)."""
-    return [
-        R.loop(subject, config, name="nominal"),
-        R.loop(subject, config, actuator={"delay": 1}, name="delay"),
-        R.loop(subject, config, actuator={"delay": 40}, name="delay"),
-        R.loop(subject, config, sensor={"delay": 2}, actuator={"delay": 0}, name="sensor_delay"),
-        R.loop(subject, config, plant=R.inertias(subject, dict.fromkeys("xyz", 4.0)), name="gain"),
-        R.loop(subject, config, plant=R.inertias(subject, dict.fromkeys("xyz", 0.25)), name="gain"),
-        R.loop(subject, config, actuator={"tau_max_x": 0.5, "tau_max_y": 0.5, "tau_max_z": 0.5}, name="torque"),
-        R.noise_run(subject, config, "high"),
-        R.loop(subject, config, plant=R.mc_plant(subject, 0), name="draw_0"),
-        MG.excited_loop(subject, config, "x"),
-    ]
+    """Loops of every kind a battery runs (benchmark/speed.py's sample: nominal, delays on both sides, heavier and
+    lighter plants, a torque limit, noise, a Monte Carlo draw, an excited run), and a delay the loop does not survive."""
+    return [*speed.probes(subject, config), R.loop(subject, config, actuator={"delay": 40}, name="delay")]
 
 
 @pytest.mark.parametrize("model", ["AdaptiveUSDEController", "CascadePIDController", "GeometricController"])

@@ -13,10 +13,8 @@ from . import margins as MG
 from . import robustness as R
 
 
-def probes(kind: str = "native-fmi2") -> list:
-    """The battery's runs of the sample (perf/battery.py's docstring), on the full battery's 80 s loop."""
-    s = R.builtin("AdaptiveUSDEController", kind)
-    c = R.Config()
+def probes(s: R.Subject, c: R.Config) -> list:
+    """The battery's runs of the sample (perf/battery.py's docstring) of subject `s` on the battery `c`'s loop."""
     return [
         R.loop(s, c, name="nominal"),
         R.loop(s, c, actuator={"delay": 1}, name="actuator_delay"),
@@ -32,7 +30,7 @@ def probes(kind: str = "native-fmi2") -> list:
 
 def battery_row(repeat: int, kind: str = "native-fmi2") -> dict[str, Any]:
     """The sample's runs timed both ways, `repeat` interleaved rounds: the summed medians and their ratio."""
-    scs = [resolved(sc) for sc in probes(kind)]
+    scs = [resolved(sc) for sc in probes(R.builtin("AdaptiveUSDEController", kind), R.Config())]
     ids = [run_id(sc) for sc in scs]
     engine: list[list[float]] = [[] for _ in scs]
     battery: list[list[float]] = [[] for _ in scs]

@@ -70,7 +70,7 @@ def handle(args) -> int:
         process_args=override_argv(args),
         commands=_commands(args),
     )
-    if "compiled" in result["wall_s"]:  # a sample of the battery's runs against the compiled engine's (perf/battery.py)
+    if "compiled" in result.get("wall_s", {}):  # a sample of the battery's runs against the compiled engine's (perf/battery.py)
         from ..benchmark.speed import battery_row
 
         result["battery"] = battery_row(args.repeat)

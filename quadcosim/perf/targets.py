@@ -41,7 +41,7 @@ TARGETS = (
     Target("python build_fmu.py --no-cross, unchanged", "build_unchanged_s", 3.0, "s"),
     Target("quadcosim reproduce (robustness section from the cache)", "reproduce_s", 30.0, "s"),
     Target("quadcosim reproduce: its folder", "reproduce_mb", 150.0, "MB"),
-    Target("quadcosim robustness --no-cache", "robustness_s", 45.0, "s"),
+    Target("quadcosim robustness --no-cache --constraint grid", "robustness_s", 45.0, "s"),
     Target("robustness runs a second / the compiled engine's", "robustness_rate_vs_compiled", 1.3, "x"),
 )
 
