@@ -10,7 +10,8 @@ compared, and the steps that differ are counted and reported (never hidden). Its
 loop's inputs. The float32 controller is given the same inputs (its own loop differs by its rounding, about
 1e-5 rad): its counts are of that trajectory.
 
-    python -m quadcosim.perf.bounds [--draws 5] [--seconds 80] [TARGET ...]   # build/target/bounds.json (cached)
+    python -m quadcosim.perf.bounds [--draws 5] [--seconds 80] [--controller MODEL ...] [TARGET ...]
+                                    # build/target/bounds.json (cached); --controller: only these (default: all)
 """
 
 from __future__ import annotations
@@ -104,22 +105,24 @@ def counted_run(kind: ControllerKind, tgt: Target, elf: Path, items: Items) -> t
     return raw[1:-3], replies, (*memory, entries)
 
 
-def _firmwares(targets: list[str], out: Path) -> dict[tuple[str, bool, str], Path]:
-    """The example firmware of every controller, target and real type, each from its library built afresh."""
+def _firmwares(targets: list[str], out: Path, models: list[str]) -> dict[tuple[str, bool, str], Path]:
+    """The example firmware of every controller of `models`, target and real type, each from its library built
+    afresh."""
     elves = {}
     for name in targets:
         tgt = TARGETS[name]
         for float32 in (False, True):
             lib = build_library(tgt, TARGET_DIR, float32)
-            for kind in CONTROLLERS.values():
+            for kind in (CONTROLLERS[m] for m in models):
                 where = out / f"{name}-{'float32' if float32 else 'double'}-{kind.key}"
                 elves[(name, float32, kind.model_name)] = build_example(tgt, lib.prefix, kind.key, where)
     return elves
 
 
-def _key(targets: list[str], steps: int, draws: int) -> str:
-    """What the counts depend on: the archives, the example firmware, the counting plugin, the emulators, the runs."""
-    h = hashlib.sha256(f"{sorted(targets)}\0{steps}\0{draws}\0".encode())
+def _key(targets: list[str], steps: int, draws: int, models: list[str]) -> str:
+    """What the counts depend on: the archives, the example firmware, the counting plugin, the emulators, the runs,
+    the controllers measured."""
+    h = hashlib.sha256(f"{sorted(targets)}\0{steps}\0{draws}\0{models}\0".encode())
     h.update(plugin_source().read_bytes() + (PROJECT / "examples" / "firmware" / "main.c").read_bytes())
     for name in sorted(targets):
         for float32 in (False, True):
@@ -159,15 +162,17 @@ def _compare(agg: dict, run: str, replies: list, host: list[list[float]]) -> Non
         agg.setdefault("first_difference", f"{run}, t = {differing[0] * H:g} s")
 
 
-def measure(targets: list[str], draws: int, seconds: float, say=print) -> dict:
+def measure(targets: list[str], draws: int, seconds: float, say=print, models: list[str] | None = None) -> dict:
     """{target: {"double"|"float32": {controller: {first_step, max, max_at, mean, steps, runs, memory, ...}}}} over the
-    paper run and `draws` Monte Carlo draws of `seconds` each; the double outputs compared bit for bit with the host's
-    (bit_identical_steps, differing_steps, first_difference, largest_difference)."""
+    paper run and `draws` Monte Carlo draws of `seconds` each, for the controllers `models` (default: all); the double
+    outputs compared bit for bit with the host's (bit_identical_steps, differing_steps, first_difference,
+    largest_difference)."""
     steps = round(seconds / H)
+    models = models or list(CONTROLLERS)
     out: dict = {name: {"double": {}, "float32": {}} for name in targets}
     with tempfile.TemporaryDirectory(prefix="qc_bounds_fw_") as tmp:
-        elves = _firmwares(targets, Path(tmp))
-        for kind in CONTROLLERS.values():
+        elves = _firmwares(targets, Path(tmp), models)
+        for kind in (CONTROLLERS[m] for m in models):
             for run, plant in runs(draws):
                 items, host = closed_loop(kind, steps, plant)
                 for (name, float32, model), elf in elves.items():
@@ -194,24 +199,29 @@ def measure(targets: list[str], draws: int, seconds: float, say=print) -> dict:
     return out
 
 
-def instruction_bounds(targets: list[str] | None = None, draws: int = 5, seconds: float = 80.0, say=print) -> dict:
-    """The bounds of `measure`, from build/target/bounds.json when it was measured on the same archives, firmware,
-    plugin, emulators and runs; measured (and cached) otherwise: {"source", "key", "targets": ...}."""
+def instruction_bounds(
+    targets: list[str] | None = None, draws: int = 5, seconds: float = 80.0, say=print, models: list[str] | None = None
+) -> dict:
+    """The bounds of `measure` (of the controllers `models`, default all), from build/target/bounds.json when it was
+    measured on the same archives, firmware, plugin, emulators, runs and controllers; measured (and cached) otherwise:
+    {"source", "key", "controllers", "targets": ...}."""
     targets = targets or list(TARGETS)
+    models = [m for m in CONTROLLERS if m in (models or CONTROLLERS)]  # the registry's order
     steps = round(seconds / H)
     elves_built = all((library_prefix(TARGETS[n], f, TARGET_DIR) / "lib").is_dir() for n in targets for f in (False, True))
     try:
         cached = json.loads(CACHE.read_text())
     except (OSError, ValueError):
         cached = {}
-    if elves_built and cached.get("key") == _key(targets, steps, draws):
+    if elves_built and cached.get("key") == _key(targets, steps, draws, models):
         return cached
-    figures = measure(targets, draws, seconds, say)
+    figures = measure(targets, draws, seconds, say, models)
     record = {
         "source": f"the flight API's step (examples/firmware on the delivered library), instructions counted exactly under "
         f"QEMU: the paper scenario and {draws} Monte Carlo draws of scenarios/sweeps/monte_carlo.toml, {seconds:g} s each "
         f"at {H * 1000:g} ms (quadcosim.perf.bounds)",
-        "key": _key(targets, steps, draws),
+        "key": _key(targets, steps, draws, models),
+        "controllers": models,
         "targets": figures,
     }
     CACHE.parent.mkdir(parents=True, exist_ok=True)
@@ -226,12 +236,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("targets", nargs="*", metavar="TARGET", help=f"targets (default: all of {', '.join(TARGETS)})")
     ap.add_argument("--draws", type=int, default=5, help="Monte Carlo draws besides the paper run (default 5)")
     ap.add_argument("--seconds", type=float, default=80.0, help="simulated time of each run (default 80, the paper's)")
+    ap.add_argument(
+        "--controller", action="append", metavar="MODEL", help="measure only this controller (repeatable; default: all)"
+    )
     args = ap.parse_args(argv)
     unknown = [t for t in args.targets if t not in TARGETS]
     if unknown:
         ap.error(f"unknown target(s) {', '.join(unknown)}; known: {', '.join(TARGETS)}")
+    strangers = [m for m in args.controller or [] if m not in CONTROLLERS]
+    if strangers:
+        ap.error(f"unknown controller(s) {', '.join(strangers)}; known: {', '.join(CONTROLLERS)}")
     try:
-        record = instruction_bounds(args.targets or None, args.draws, args.seconds)
+        record = instruction_bounds(args.targets or None, args.draws, args.seconds, models=args.controller)
     except TargetError as exc:
         print(f"bounds: {exc}", file=sys.stderr)
         return 1
