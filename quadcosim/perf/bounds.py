@@ -22,6 +22,7 @@ import hashlib
 import json
 import os
 import struct
+import subprocess
 import sys
 import tempfile
 import tomllib
@@ -204,7 +205,7 @@ def instruction_bounds(
 ) -> dict:
     """The bounds of `measure` (of the controllers `models`, default all), from build/target/bounds.json when it was
     measured on the same archives, firmware, plugin, emulators, runs and controllers; measured (and cached) otherwise:
-    {"source", "key", "controllers", "targets": ...}."""
+    {"source", "key", "controllers", "commit", "targets": ...}."""
     targets = targets or list(TARGETS)
     models = [m for m in CONTROLLERS if m in (models or CONTROLLERS)]  # the registry's order
     steps = round(seconds / H)
@@ -215,6 +216,7 @@ def instruction_bounds(
         cached = {}
     if elves_built and cached.get("key") == _key(targets, steps, draws, models):
         return cached
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=PROJECT).stdout.strip()
     figures = measure(targets, draws, seconds, say, models)
     record = {
         "source": f"the flight API's step (examples/firmware on the delivered library), instructions counted exactly under "
@@ -222,6 +224,7 @@ def instruction_bounds(
         f"at {H * 1000:g} ms (quadcosim.perf.bounds)",
         "key": _key(targets, steps, draws, models),
         "controllers": models,
+        "commit": commit,  # the commit measured (docs/embedded-figures.json records it per controller)
         "targets": figures,
     }
     CACHE.parent.mkdir(parents=True, exist_ok=True)
