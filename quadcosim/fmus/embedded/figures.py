@@ -8,11 +8,14 @@ rendered from docs/embedded-figures.json, the record of the build's own measurem
     python -m quadcosim.fmus.embedded.figures      # the tables of docs/embedded.md from the record (--check: compare)
     python -m quadcosim.fmus.embedded.figures --record sizes stack   # only these sections; the others kept as they are
 
-The record says, per section (`sections`), the commit it was measured at and the controllers it holds; a table of a
-section that lacks a controller names it as not measured. A table stands between `<!-- figures: NAME -->` and
-`<!-- /figures -->`; tests/test_docs_figures.py checks that every one is the record's rendering and that the record
-holds every controller and target in the sections that every build measures (sizes, stack, library sizes) and the
-controllers its `sections` state in the others (the instruction bounds and the float32 runs, hours of emulation).
+The record says, per section (`sections`), the commit it was last measured at, the controllers it holds and the
+commit that measured each (`commits`); a table of a section that lacks a controller names it as not measured, and one
+whose controllers were measured at different commits says which at which. The emulated runs may measure only some
+controllers (`python -m quadcosim.perf.bounds --controller MODEL`, `python -m quadcosim.fmus.embedded cortex-m4f
+--float32 MODEL ...`): recording them replaces those controllers' figures and keeps the others' with their commit.
+A table stands between `<!-- figures: NAME -->` and `<!-- /figures -->`; tests/test_docs_figures.py checks that every
+one is the record's rendering and that the record holds every controller and target in every section, each
+controller's figures with the commit that measured them.
 """
 
 from __future__ import annotations
@@ -85,13 +88,30 @@ def _builds(record: dict) -> None:
             record["library_sizes"][name] = library_sizes(name)
 
 
-def _runs(record: dict) -> None:
-    """The sections of the emulated runs: the instruction bounds and the float32 runs on the Cortex-M4F."""
-    bounds = _read(TARGET_DIR / "bounds.json", "python -m quadcosim.perf.bounds")
-    record["bounds"] = {"source": bounds["source"], "targets": bounds["targets"]}
-    record["float32"] = _read(
-        TARGET_DIR / "cortex-m4f" / "float32.json", "python -m quadcosim.fmus.embedded cortex-m4f --float32"
-    )
+def _runs(record: dict, sections: set[str], old: dict, head: str) -> dict[str, tuple[list[str], str]]:
+    """The sections of the emulated runs among `sections` (the instruction bounds, the float32 runs on the
+    Cortex-M4F), each merged into its section of `old` (the controllers measured replace theirs, the others are kept);
+    returns the controllers measured per section and the commit measured (bounds.json's, else `head`)."""
+    measured = {}
+    if "bounds" in sections:
+        bounds = _read(TARGET_DIR / "bounds.json", "python -m quadcosim.perf.bounds")
+        before = old.get("bounds") or {"source": bounds["source"], "targets": {}}
+        models = bounds.get("controllers") or list(CONTROLLERS)
+        if before["source"] != bounds["source"] and set(models) != set(CONTROLLERS):
+            raise SystemExit(
+                f"figures: bounds.json measured other runs ({bounds['source']}) than the record's ({before['source']}); "
+                "measure every controller (python -m quadcosim.perf.bounds without --controller) or the record's runs"
+            )
+        targets = {t: {real: dict(per) for real, per in v.items()} for t, v in before["targets"].items()}
+        for t, per_real in bounds["targets"].items():
+            for real, per_model in per_real.items():
+                targets.setdefault(t, {}).setdefault(real, {}).update(per_model)
+        record["bounds"] = {"source": bounds["source"], "targets": targets}
+        measured["bounds"] = (models, bounds.get("commit") or head)
+    if "float32" in sections:
+        runs = _read(TARGET_DIR / "cortex-m4f" / "float32.json", "python -m quadcosim.fmus.embedded cortex-m4f --float32")
+        record["float32"], measured["float32"] = {**old.get("float32", {}), **runs}, (list(runs), head)
+    return measured
 
 
 def covered(record: dict, section: str) -> list[str]:
@@ -114,18 +134,26 @@ def collect(sections: list[str] | None = None, old: dict | None = None) -> dict:
     """The record: the measurements of every target from build/target/ (see the module's docstring); with `sections`,
     only those measured again, the others taken from `old` (the record as it is)."""
     sections = list(SECTIONS) if not sections else sections
+    old = old or {}
     fresh: dict = {}
     if {"tools", "sizes", "stack", "library_sizes"} & set(sections):
         _builds(fresh)
-    if {"bounds", "float32"} & set(sections):
-        _runs(fresh)
-    record = dict(old or {})
-    record.update({k: fresh[k] for k in sections})
     commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=PROJECT).stdout.strip()
+    measured = {k: (list(CONTROLLERS), commit) for k in sections} | _runs(fresh, set(sections), old, commit)
+    record = dict(old)
+    record.update({k: fresh[k] for k in sections})
     before = record.get("sections") or {k: {"commit": record.get("commit", "?")} for k in SECTIONS}
-    record["sections"] = {k: {"commit": commit if k in sections else before[k]["commit"]} for k in SECTIONS}
+    record["sections"] = {}
     for k in SECTIONS:
-        record["sections"][k]["controllers"] = covered(record, k)
+        commits = before[k].get("commits") or dict.fromkeys(before[k].get("controllers", ()), before[k]["commit"])
+        models, when = measured.get(k, ((), before[k]["commit"]))
+        commits |= dict.fromkeys(models, when)
+        held = covered(record, k)
+        record["sections"][k] = {
+            "commit": when,
+            "controllers": held,
+            "commits": {m: commits[m] for m in held},
+        }
     record.pop("commit", None)
     record["controllers"] = [{"model": m, "key": k.key} for m, k in CONTROLLERS.items()]
     return record
@@ -145,7 +173,22 @@ def _missing(r: dict, section: str) -> str:
     """The line under a table of `section` naming the controllers it does not hold yet (none: nothing)."""
     left = [m for m, _ in _controllers(r) if m not in r["sections"][section]["controllers"]]
     when = r["sections"][section]["commit"][:7]
-    return f"\nNot measured yet (the record's {section}, of commit {when}): {', '.join(left)}.\n" if left else ""
+    return _commits(r, section) + (
+        f"\nNot measured yet (the record's {section}, of commit {when}): {', '.join(left)}.\n" if left else ""
+    )
+
+
+def _commits(r: dict, section: str) -> str:
+    """The line under a table of `section` whose controllers were measured at different commits: which at which."""
+    commits = r["sections"][section].get("commits", {})
+    by: dict[str, list[str]] = {}
+    for m, _ in _controllers(r, section):  # the registry's order (the record's keys are sorted)
+        by.setdefault(commits[m], []).append(m)
+    if len(by) < 2:
+        return ""
+    return (
+        f"\nMeasured (the record's {section}) " + "; ".join(f"at commit {c[:7]}: {', '.join(ms)}" for c, ms in by.items()) + ".\n"
+    )
 
 
 def n(x: float) -> str:
@@ -279,6 +322,23 @@ def claim(r: dict) -> str:
     return "The paper's cost claim, on the mean counts of the double step: " + "; ".join(out) + ".\n"
 
 
+def flying(r: dict) -> str:
+    """The mean counts of the double step of the laws that are not backstepping (the controllers that fly, whose laws
+    are their own) beside the paper's method, per target."""
+    b = r["bounds"]["targets"]
+    held = [m for m, _ in _controllers(r, "bounds")]
+    own = [m for m in held if CONTROLLERS[m].law is not CONTROLLERS["AdaptiveUSDEController"].law]
+    if not own:
+        return _missing(r, "bounds")
+    out = []
+    for t in TARGETS:
+        paper = b[t]["double"]["AdaptiveUSDEController"]["mean"]
+        cells = [f"{m} {n(b[t]['double'][m]['mean'])} ({b[t]['double'][m]['mean'] / paper:.2f}x)" for m in own]
+        out.append(f"on the {SHORT[t]} the paper's method {n(paper)}, " + ", ".join(cells))
+    head = "The controllers that fly beside the paper's method, mean instructions of the double step (and their ratio to "
+    return head + "the paper's method's): " + "; ".join(out) + ".\n" + _missing(r, "bounds")
+
+
 def float32(r: dict) -> str:
     """The float32 build on the Cortex-M4F against the double loop (python -m quadcosim.fmus.embedded --float32)."""
     rows = []
@@ -311,7 +371,7 @@ def analysis(_: dict) -> str:
 
 RENDER = {
     "sizes": sizes, "library": library, "ram": ram, "stack": stack, "chains": chains, "instructions": instructions,
-    "aim": aim, "doubles": doubles, "claim": claim, "float32": float32, "analysis": analysis,
+    "aim": aim, "doubles": doubles, "claim": claim, "flying": flying, "float32": float32, "analysis": analysis,
 }  # fmt: skip
 
 
