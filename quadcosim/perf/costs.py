@@ -214,7 +214,8 @@ def recorded_bounds() -> dict:
     except (OSError, ValueError, KeyError):
         counts, source = (
             record.get("bounds", {}).get("targets", {}),
-            f"the record {record_file.name} (commit {record.get('commit', '?')[:12]})",
+            # (the record states its bounds' commit per section since it held the controllers' at several)
+            f"the record {record_file.name} (commit {record.get('sections', {}).get('bounds', {}).get('commit', '?')[:12]})",
         )
     out: dict = {}
     for name in TARGETS:
