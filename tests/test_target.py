@@ -42,8 +42,9 @@ pytestmark = pytest.mark.integration
 
 CI = os.environ.get("QUADCOSIM_CI") == "1"
 STEPS = 2000  # 2 s of the paper scenario: the adaptive law, the USDE filters and the RBF network all active
-# the paper's controller (sin, cos, exp in the law and the estimator) and the RBF network (exp at every step)
-LOOP_MODELS = ("AdaptiveUSDEController", "RBFNNController")
+# the paper's controller (sin, cos, exp in the law and the estimator), the RBF network (exp at every step) and the
+# three laws that fly (each its own law: quaternions, atan2 and sqrt, Butterworth filters, rotation matrices)
+LOOP_MODELS = ("AdaptiveUSDEController", "RBFNNController", "CascadePIDController", "INDIController", "GeometricController")
 
 
 def require(tgt_name: str) -> None:
