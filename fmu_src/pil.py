@@ -21,7 +21,7 @@ from fmu_src.control.paramspec import from_flat
 
 HELLO = struct.Struct("<6I")
 MAGIC, PROTOCOL = 0x57464351, 1
-N_IN, N_OUT = 18, 12  # the test firmware's (native/target/qc_fw_main.c): every controller's in those sizes
+N_IN, N_OUT = 18, 12  # the test firmware's (native/target/qc_fw_main.c): its inputs, the least of its outputs
 
 
 class PilError(RuntimeError):
@@ -252,7 +252,14 @@ class PilController:
         tgt = EmulatorSpec(
             spec["target"], tuple(spec["emulator"]), spec["kernel_flag"], spec["fifo_channel"], spec["install_hint"]
         )
-        self.emulator = Emulator(Path(resources) / spec["firmware"], tgt, timeout=float(spec["timeout_s"]))
+        # the firmware's own output count: the 12 standard, then its law's own (the cascade's, INDI's, the geometric's)
+        self.emulator = Emulator(Path(resources) / spec["firmware"], tgt, timeout=float(spec["timeout_s"]), sizes=None)
+        if self.emulator.n_in != N_IN or self.emulator.n_out < N_OUT:
+            self.emulator.close()
+            raise PilError(
+                f"{spec['firmware']}: announces {self.emulator.n_in} inputs and {self.emulator.n_out} outputs; a test "
+                f"firmware has {N_IN} and at least {N_OUT}"
+            )
         self._take(self.emulator.init(param_vector(groups, values)), ValueError)
 
     def _take(self, reply: Reply, error: type[Exception]) -> None:
@@ -260,14 +267,17 @@ class PilController:
             raise error(reply.text or f"the firmware refused the call (status {reply.status})")
         y = reply.outputs
         self.tau, self.e_theta, self.theta_used, self.lumped_hat = y[0:3], y[3:6], y[6:9], y[9:12]
+        self.diagnostics = y[N_OUT:]  # the law's own outputs (none for backstepping)
 
     def step(self, t: float, h: float, theta, omega, ref, dref, ddref, applied=None) -> tuple[float, float, float]:
-        u = [*theta, *omega, *ref, *dref, *ddref, *(applied if applied is not None else (0.0, 0.0, 0.0))]
+        # a law without the applied torque (the cascade, the geometric law) takes none: its slots carry zeros
+        u = [*theta, *omega, *ref, *dref, *ddref, *(applied if applied is not None and len(applied) else (0.0, 0.0, 0.0))]
         self._take(self.emulator.step(t, h, u), ControllerError)
         return self.tau
 
     def retune(self, values: dict[str, float], applied) -> None:
-        self._take(self.emulator.retune(param_vector(self.groups, values), tuple(applied)), ValueError)
+        applied = tuple(applied) if len(applied) else (0.0, 0.0, 0.0)  # as in step: a law without it takes zeros
+        self._take(self.emulator.retune(param_vector(self.groups, values), applied), ValueError)
 
     def get_state(self) -> dict:
         raise PilError("the state of a processor-in-the-loop controller lives in the emulated target: no FMU state")

@@ -34,6 +34,7 @@ from quadcosim.fmus.embedded.loop import (
     python_controller,
     run_loop,
     run_on_target,
+    signals,
 )
 from quadcosim.fmus.embedded.pil import build_pil
 from quadcosim.fmus.embedded.targets import TARGETS
@@ -129,7 +130,9 @@ def test_closed_loop_on_the_target_equals_the_host_bit_for_bit(firmware, tgt_nam
     fw = firmware(model, tgt_name)
     run = run_on_target(model, TARGETS[tgt_name], fw.elf, STEPS)
     host = run_loop(python_controller(CONTROLLERS[model]), STEPS)
-    assert {k: v for k, v in compare(run.rows, host).items() if v["differing"]} == {}
+    names = signals(CONTROLLERS[model])  # the test firmware sends a law's own outputs after the 12 standard ones
+    assert run.rows.shape == host.shape == (STEPS, len(names))
+    assert {k: v for k, v in compare(run.rows, host, names).items() if v["differing"]} == {}
     assert len(run.counts) == STEPS and min(run.counts) > 100
 
 
@@ -217,6 +220,28 @@ def test_pil_closed_loop_equals_the_native_one_bit_for_bit(pil_kind, native_dir:
     assert [c.name for c in pil.columns] == [c.name for c in native.columns]
     assert pil.rows == native.rows == 1000
     assert np.array_equal(pil.data.view(np.uint64), native.data.view(np.uint64))
+
+
+FLYING = ("CascadePIDController", "INDIController", "GeometricController")
+
+
+def test_pil_fmus_of_the_laws_that_fly_equal_the_native_ones_bit_for_bit(native_dir: Path, tmp_path: Path) -> None:
+    """The paper scenario of each law that flies (scenarios/paper_<key>.toml) with its PIL FMU on the Cortex-M7
+    records the native FMI 2 loop's doubles in every column, the law's own outputs included (the test firmware sends
+    them after the 12 standard ones), and a law without the applied-torque inputs steps without them."""
+    require("cortex-m7")
+    for model in ("QuadrotorPlant", "AttitudeReference"):
+        shutil.copyfile(native_dir / "fmi2" / f"{model}.fmu", tmp_path / f"{model}.fmu")
+    for model in FLYING:
+        build_pil(model, "cortex-m7", tmp_path)
+        path = PAPER.with_name(f"paper_{CONTROLLERS[model].key}.toml")
+        pil = S.load(path, tmp_path).with_settings(stop=0.5).master().run()
+        native = S.load(path, native_dir / "fmi2").with_settings(stop=0.5).master().run()
+        assert pil.error is None and native.error is None, (model, pil.error, native.error)
+        own = {f"controller.{v.name}" for v in CONTROLLERS[model].law.outputs}
+        assert own and own <= {c.name for c in pil.columns}, (model, own)
+        assert [c.name for c in pil.columns] == [c.name for c in native.columns] and pil.rows == native.rows == 500
+        assert np.array_equal(pil.data.view(np.uint64), native.data.view(np.uint64)), model
 
 
 def _with_spec(src: Path, dest: Path, **changes) -> None:

@@ -5,7 +5,8 @@
  *
  * QC_CTRL_N_IN and QC_CTRL_N_OUT (set by the build) are the controller's own sizes: its step reads the 15 standard
  * inputs, then its law's own (backstepping's and INDI's: the applied torque), which take the slots of the applied torque
- * the protocol carries; it outputs the 12 standard outputs, then its law's own, which the protocol does not carry.
+ * the protocol carries; it outputs the 12 standard outputs, then its law's own (the cascade's, INDI's and the geometric
+ * law's six), all of them sent: n_out in the hello is QC_CTRL_N_OUT (the PIL FMU publishes the law's own too).
  *
  * Protocol (little-endian; the host side is fmu_src/pil.py):
  *   at start    -> "QCFW", u32 protocol, u32 n_params, u32 n_in, u32 n_out, u32 messages (1: texts compiled in)
@@ -29,7 +30,7 @@
 #define API(suffix) QC_CAT(QC_CTRL, suffix)
 #define PROTOCOL 1u
 #define N_IN 18  /* the protocol's: the 15 standard inputs and the applied torque */
-#define N_OUT 12 /* the protocol's: the 12 standard outputs */
+#define N_OUT 12 /* the protocol's least: the 12 standard outputs (a law's own follow them) */
 typedef char inputs_fit[QC_CTRL_N_IN <= N_IN ? 1 : -1];
 typedef char outputs_fit[QC_CTRL_N_OUT >= N_OUT ? 1 : -1];
 
@@ -67,7 +68,7 @@ static int write_params(void)
 static int reply(int status)
 {
     int32_t head[2] = {status, 0};
-    double out[QC_CTRL_N_OUT]; /* the first N_OUT are sent */
+    double out[QC_CTRL_N_OUT];
 #ifndef QC_NO_MESSAGES
     if (status != QC_OK)
         while (head[1] < (int32_t)sizeof msg.text - 1 && msg.text[head[1]] != '\0')
@@ -76,7 +77,7 @@ static int reply(int status)
     API(_outputs)(&ctrl, out);
     if (qc_io_write(head, sizeof head) != 0 || qc_io_write(msg.text, (size_t)head[1]) != 0)
         return -1;
-    return qc_io_write(out, N_OUT * sizeof *out);
+    return qc_io_write(out, sizeof out);
 }
 
 static int serve(void)
@@ -124,7 +125,7 @@ int main(void)
 {
     if (qc_io_open() != 0)
         return 2;
-    uint32_t hello[6] = {0x57464351u /* "QCFW" */, PROTOCOL, (uint32_t)N_PARAMS, N_IN, N_OUT,
+    uint32_t hello[6] = {0x57464351u /* "QCFW" */, PROTOCOL, (uint32_t)N_PARAMS, N_IN, (uint32_t)QC_CTRL_N_OUT,
 #ifdef QC_NO_MESSAGES
                          0u};
 #else
