@@ -18,8 +18,8 @@ def fake_search(model: str, feasible, objective) -> T.Search:
     s = T.Search(model, None, T.TUNED_GAINS[model], R.QUICK, T.CONSTRAINTS["delay-samples"], None, None)  # type: ignore[arg-type]
 
     def at(values: dict[str, float]) -> dict:
-        for p in s.points:
-            if p["gains"] == values:
+        for p in s.points:  # as Search.at: a point rescaled to its last bits is the same point
+            if all(math.isclose(p["gains"][k], v, rel_tol=1e-12) for k, v in values.items()):
                 return p
         ok = feasible(values)
         p = {"gains": dict(values), "n": len(s.points) + 1, "feasible": ok, "objective_deg": objective(values)}
@@ -188,3 +188,77 @@ def test_from_an_infeasible_default_the_walk_goes_towards_the_neighbour_nearer_t
     ok, bad = how["bracket"]
     assert ok is not None and bad is not None and bad < 0.03 <= ok and ok / bad - 1 <= T.TOLERANCE
     assert s.best()["gains"]["k"] == ok
+
+
+def test_the_flying_controllers_pairs_are_registry_parameters_on_log_ranges_around_their_defaults():
+    """The cascade's rate and attitude P scales, INDI's filter cutoff and attitude gain and the geometric law's k_R and
+    k_Omega are tuned as pairs: each a parameter of the controller, on a log range holding its default."""
+    from fmu_src.control.controllers import CONTROLLERS
+
+    pairs = {
+        "CascadePIDController": ("rate_p_scale", "att_p_scale"),
+        "INDIController": ("filt_cutoff", "k_att"),
+        "GeometricController": ("k_R", "k_W"),
+    }
+    for model, names in pairs.items():
+        gains = T.TUNED_GAINS[model]
+        assert tuple(g.name for g in gains) == names, model
+        for g in gains:
+            d = CONTROLLERS[model].default(g.name)
+            assert g.log and g.lo < d < g.hi and g.hi / g.lo >= 64.0, (model, g)
+
+
+def fake_cascade(budget_used: list[int]) -> T.Search:
+    """The cascade on a made-up problem shaped as measured: the nominal run fails below rate_p_scale 6 (slack
+    {"nominal": -1}); above it the gain margin misses unless att_p_scale >= 1.5 and rate_p_scale >= 20; the objective
+    falls with both scales."""
+    s = fake_search("CascadePIDController", lambda v: False, lambda v: None)
+
+    def at(values: dict[str, float]) -> dict:
+        for p in s.points:
+            if all(math.isclose(p["gains"][k], v, rel_tol=1e-12) for k, v in values.items()):
+                return p
+        if len(s.points) >= T.BUDGET:
+            return {"gains": dict(values), "n": None, "feasible": False, "slack": {"budget": -1.0}, "objective_deg": None}
+        r, a = values["rate_p_scale"], values["att_p_scale"]
+        p = {"gains": dict(values), "n": len(s.points) + 1}
+        if r < 6.0:
+            p |= {"feasible": False, "slack": {"nominal": -1.0}, "objective_deg": None, "nominal_rmse_deg": None}
+        else:
+            slack = min(a / 1.5 - 1.0, r / 20.0 - 1.0, 0.5)
+            p |= {"feasible": slack >= 0, "slack": {"gain margin": slack}, "objective_deg": 10.0 / (r * a)}
+            p["nominal_rmse_deg"] = p["objective_deg"]
+        s.points.append(p)
+        budget_used.append(1)
+        return p
+
+    s.at = at  # type: ignore[method-assign]
+    return s
+
+
+def test_from_defaults_whose_nominal_run_fails_the_optimiser_starts_from_a_walk_and_finds_a_feasible_pair():
+    """PX4's cascade at its defaults (the nominal run fails: the optimiser's constraint is -1 everywhere near it): the
+    rate scale is doubled up to the walk's best point, COBYQA starts there, and within the budget it ends on a
+    feasible pair, the best feasible point evaluated, with the walk and the start in its record."""
+    used: list[int] = []
+    s = fake_cascade(used)
+    how = T.optimiser(s)
+    assert len(s.points) <= T.BUDGET and how["evaluations"] == len(s.points) == len(used)
+    walk = how["walk"]
+    assert walk["gain"] == "rate_p_scale" and walk["direction"] == "up"
+    assert how["start"]["att_p_scale"] == 1.0 and how["start"]["rate_p_scale"] >= 16.0
+    best = s.best()
+    assert best is not None and best["feasible"] and best["gains"]["att_p_scale"] >= 1.5
+    assert best["objective_deg"] == min(p["objective_deg"] for p in s.points if p["feasible"])
+    assert "walk of rate_p_scale" in how["method"]
+
+
+def test_from_feasible_or_informative_defaults_the_optimiser_starts_at_the_defaults_without_a_walk():
+    """A default whose nominal run completes (the paper's method's: its constraint's slack says which way to go) starts
+    the optimiser at the defaults, and the record says so."""
+    s = fake_search(
+        "AdaptiveUSDEController", lambda v: v["k"] * v["Gamma"] >= 0.5, lambda v: v["k"] / v["Gamma"] + 0.01 * v["theta_min"]
+    )
+    how = T.optimiser(s)
+    assert how["walk"] is None and "from the defaults" in how["method"]
+    assert how["start"] == {g.name: T.default("AdaptiveUSDEController", g) for g in T.TUNED_GAINS["AdaptiveUSDEController"]}

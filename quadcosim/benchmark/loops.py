@@ -25,6 +25,8 @@ from typing import Any
 from plant_models import rotors
 from plant_models.vehicles import IMUS, VEHICLES, torque_authority
 
+from ..cosim.scenario import fmu_variables
+
 IDEAL, REALISTIC = "ideal", "realistic"
 LOOPS = (IDEAL, REALISTIC)
 REALISTIC_MODELS = {"plant": "MultirotorPlant", "mixer": "RotorMixer", "imu": "ImuModel", "estimator": "AttitudeEstimator"}
@@ -53,11 +55,10 @@ def realistic_components(fmus: dict[str, Path], controller: Path, reference: Pat
     for role in ("plant", "mixer", "imu", "estimator"):
         comps[role] = {"fmu": str(fmus[role]), "role": role, "parameters": {**base[role], **params.get(role, {})}}
     comps["reference"] = {"fmu": str(reference), "role": "reference"}
-    comps["controller"] = {
-        "fmu": str(controller),
-        "role": "controller",
-        "parameters": {"tau_source": 1, **params.get("controller", {})},
-    }
+    # the applied torque to a controller that reads it (tau_source); the cascade and the geometric law have no such input
+    var = fmu_variables(Path(controller)).get("tau_source")
+    feed = {"tau_source": 1} if var is not None and var.causality == "parameter" else {}
+    comps["controller"] = {"fmu": str(controller), "role": "controller", "parameters": {**feed, **params.get("controller", {})}}
     return comps
 
 

@@ -36,8 +36,9 @@ from . import margins as MG
 from . import robustness as R
 
 # Of this module's definitions: part of the cache key (2: the bisection keeps to the gain's range; 3: from an infeasible
-# default it walks towards the neighbour nearer to feasibility)
-VERSION = 3
+# default it walks towards the neighbour nearer to feasibility; 4: the flying controllers' pairs by the optimiser, which
+# starts from a walk of the free gain when the defaults' nominal run fails)
+VERSION = 4
 BUDGET = 24  # evaluations per controller
 TOLERANCE = 0.005  # the bracket's relative width at the end of a bisection
 MAX_DOUBLINGS = 6  # a bracket is looked for up to a factor 2^6 from the default
@@ -116,12 +117,23 @@ def _one(model: str) -> tuple[Gain, ...]:
     return (Gain(g.name, g.grid[0] / 8.0, g.grid[-1] * 8.0),)
 
 
+def _pair(model: str, other: str) -> tuple[Gain, ...]:
+    """The registry's free gain on its one-gain range and a second gain over 1/8 to 8 times its default (log scale)."""
+    d = CONTROLLERS[model].default(other)
+    return (*_one(model), Gain(other, d / 8.0, d * 8.0))
+
+
 TUNED_GAINS: dict[str, tuple[Gain, ...]] = {m: _one(m) for m in CONTROLLERS}
 TUNED_GAINS[PAPER_METHOD.model_name] = (
     Gain("k", 0.0025 / 8, 0.04 * 8),
     Gain("Gamma", 1.0, 800.0),
     Gain("theta_min", 0.0, 1.0, False),
 )
+# The controllers that fly, over the pairs of issue 26 (docs/benchmark.md, "Continuous tuning"): the cascade's rate and
+# attitude P scales, INDI's filter cutoff and attitude gain, the geometric law's k_R and k_Omega (`k_W`).
+TUNED_GAINS["CascadePIDController"] = _pair("CascadePIDController", "att_p_scale")
+TUNED_GAINS["INDIController"] = _pair("INDIController", "k_att")
+TUNED_GAINS["GeometricController"] = _pair("GeometricController", "k_W")
 
 
 def default(model: str, gain: Gain) -> float:
@@ -256,6 +268,10 @@ def binding(p: dict[str, Any], beyond: dict[str, Any] | None = None) -> str | No
 # ---------------------------------------------------------------------------------------------------- the search
 
 
+def _same(a: float, b: float) -> bool:
+    return math.isclose(a, b, rel_tol=1e-12)
+
+
 @dataclass
 class Search:
     """One controller's tuning: the subject at its defaults, the gains, and every point evaluated."""
@@ -270,9 +286,9 @@ class Search:
     points: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
     def at(self, values: dict[str, float]) -> dict[str, Any]:
-        """The evaluation at these gains (from the record when evaluated before)."""
+        """The evaluation at these gains (from the record when evaluated before, to the last bits of a rescaling)."""
         for p in self.points:
-            if p["gains"] == values:
+            if p["gains"].keys() == values.keys() and all(_same(p["gains"][k], v) for k, v in values.items()):
                 return p
         if len(self.points) >= BUDGET:  # the optimiser asks for its constraint beyond the budget: not evaluated
             return {
@@ -354,6 +370,38 @@ def monotone(s: Search, name: str) -> bool:
     return all(d <= 0 for d in diffs) or all(d >= 0 for d in diffs)
 
 
+def _slack(p: dict[str, Any]) -> float:
+    """A point's smallest slack (its constraint's value for the optimiser)."""
+    return float(min(p["slack"].values(), default=-1.0))
+
+
+def start(s: Search) -> tuple[dict[str, float], dict[str, Any] | None]:
+    """The optimiser's start: the defaults, unless their nominal run fails (every slack then is -1 and tells the
+    optimiser nothing); then a walk of the registry's free gain, the others at their defaults, from the default by
+    doubling (or halving, when that neighbour is nearer to feasibility) until a point meets the constraint, moves
+    away from it (its smallest slack below the last completed point's), or leaves the range; the start is its point
+    with the largest smallest slack (feasible first). The walk's record, or None."""
+    x = {g.name: default(s.model, g) for g in s.gains}
+    if "nominal" not in s.at(x)["slack"]:
+        return x, None
+    g = next(g for g in s.gains if g.name == CONTROLLERS[s.model].free_gain.name)
+    up, down = (s.at({**x, g.name: min(max(x[g.name] * f, g.lo), g.hi)}) for f in (2.0, 0.5))
+    factor = 0.5 if _nearer(down) > _nearer(up) else 2.0
+    v, last = x[g.name], None
+    for _ in range(MAX_DOUBLINGS):
+        if not g.lo <= v * factor <= g.hi or len(s.points) >= BUDGET:
+            break
+        v *= factor
+        p = s.at({**x, g.name: v})
+        if p["feasible"] or (last is not None and p.get("nominal_rmse_deg") is not None and _slack(p) < last):
+            break
+        last = _slack(p) if p.get("nominal_rmse_deg") is not None else last
+    walked = [p for p in s.points if all(p["gains"][k] == x[k] for k in x if k != g.name)]
+    best = max(walked, key=lambda p: (bool(p["feasible"]), _slack(p)))
+    rec = {"gain": g.name, "direction": "up" if factor > 1 else "down", "points": [p["n"] for p in walked]}
+    return dict(best["gains"]), {**rec, "from": best["n"]}
+
+
 def optimiser(s: Search) -> dict[str, Any]:
     """Several gains by scipy's COBYQA within the budget (module docstring): its record."""
     import numpy as np
@@ -367,23 +415,32 @@ def optimiser(s: Search) -> dict[str, Any]:
         return math.log10(p["objective_deg"]) if p["objective_deg"] else 3.0
 
     def c(x: Any) -> float:
-        return float(min(s.at(values(x))["slack"].values(), default=-1.0))
+        return _slack(s.at(values(x)))
 
-    x0 = np.array([g.scaled(default(s.model, g)) for g in s.gains])
+    first, walk = start(s)
+    x0 = np.array([g.scaled(first[g.name]) for g in s.gains])
+    # the start is evaluated already after a walk: COBYQA's first call reads it from the record
+    maxfev = BUDGET if walk is None else BUDGET - len(s.points) + 1
     res = minimize(
         f,
         x0,
         method="COBYQA",
         bounds=[(0.0, 1.0)] * len(s.gains),
         constraints=[NonlinearConstraint(c, 0.0, np.inf)],
-        options={"maxfev": BUDGET, "initial_tr_radius": 0.15, "final_tr_radius": 1e-3},
+        options={"maxfev": maxfev, "initial_tr_radius": 0.15, "final_tr_radius": 1e-3},
+    )
+    logs = " and ".join(g.name for g in s.gains if g.log)
+    origin = (
+        "the defaults" if walk is None else f"point {walk['from']} of a walk of {walk['gain']} (the defaults' nominal run fails)"
     )
     return {
-        "method": "scipy.optimize.minimize(method='COBYQA'), gains scaled to [0, 1] (log for k and Gamma), from the defaults",
+        "method": f"scipy.optimize.minimize(method='COBYQA'), gains scaled to [0, 1] (log for {logs}), from {origin}",
         "budget": BUDGET,
         "evaluations": len(s.points),
         "message": str(res.message),
         "ranges": {g.name: [g.lo, g.hi, "log" if g.log else "linear"] for g in s.gains},
+        "start": first,
+        "walk": walk,
     }
 
 
