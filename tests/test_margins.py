@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmu_src.control.backstepping import BACKSTEPPING
 from fmu_src.control.controllers import CONTROLLERS, PAPER_METHOD
 from quadcosim.benchmark import margins as MG
 from quadcosim.benchmark import robustness as R
@@ -29,6 +28,20 @@ EXAMPLE = ROOT / "examples" / "my_controller" / "MyController.py"
 def _session_fmus(session_build: Path) -> Path:
     """The session's FMUs as build/ of the working folder (a checkout in CI has no build/)."""
     return session_build
+
+
+def test_the_full_batterys_multisine_has_a_line_every_half_hertz_up_to_11_hz_and_the_quick_ones_from_4_hz():
+    """On the full battery's loop the excitation's period is 2 s, so its lines lie every 0.5 Hz up to 11 Hz (a lightly
+    damped crossover between two lines 1 Hz apart was misread: INDI at the second inertia, docs/margins.md), its top
+    line at the Nyquist frequency; the quick battery's 1 s window keeps its 0.25 s period (lines from 4 Hz)."""
+    from plant_models.actuator import excitation_lines
+
+    full = MG.excitation(R.Config(), "x")
+    hz = [m / (full["excite_period"] * R.Config().step) for m in excitation_lines(full["excite_lines"], full["excite_top"])]
+    low = [f for f in hz if f <= 11.0]
+    assert low == [0.5 * i for i in range(1, 23)] and hz[-1] == 500.0
+    quick = MG.excitation(R.QUICK, "y")
+    assert quick["excite_period"] == 250 and quick["excite_y"] == MG.AMPLITUDE
 
 
 def test_spectra_are_the_tapered_dft_at_the_lines_and_reject_what_lies_between():
@@ -135,8 +148,6 @@ def test_integer_and_continuous_delay_margins_agree_to_one_sample_for_every_buil
                 continue
             a = c["agreement"]
             assert a["continuous_samples"] is not None and a["continuous_samples"] > 0, m
-            if CONTROLLERS[m].law is not BACKSTEPPING:  # the laws that fly: measured, not yet explained (INDI: 5
-                continue  # whole samples against 13.8 continuous; docs/margins.md)
             if m != PAPER_METHOD.model_name:
                 assert a["agree"], (m, a)
                 continue

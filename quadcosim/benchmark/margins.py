@@ -43,6 +43,12 @@ from ..cosim import spectra as SPECTRA
 from ..cosim.scenario import Scenario
 from . import robustness as R
 
+# The multisine's period (docs/margins.md, "The excitation"): 2 s, so that lines lie every 0.5 Hz up to 6 Hz. With 1 s
+# (1 Hz apart) INDI's loop at the second inertia, whose pitch crossover (15.4 rad/s, 2.45 Hz) falls between two lines
+# with a 4.7 deg phase margin, read 14.2 deg at 14.9 rad/s from the interpolation between the lines: a continuous delay
+# margin of 16.6 ms where the loop has 5.3 (the time domain: it tracks with 5 samples and not with 6).
+PERIOD_S = 2.0
+LINES = 48  # every harmonic up to 11 Hz (then log-spaced), at least as dense up to 14 Hz as the 1 s period's 32 lines
 AMPLITUDE = 2e-3  # N.m per line of the multisine (docs/margins.md: doubling it moves L by less than 1 % near crossover)
 EXCITED = ("x", "y", "z")
 PHASES = (("J0", 2.0, 40.0), ("J1", 42.0, 80.0))  # inertia phase, and the steady window it is measured on
@@ -62,14 +68,14 @@ Probe = Generator[list[Scenario], list[dict[str, Any]], Any]
 
 
 def excitation(config: R.Config, axis: str, amplitude: float = AMPLITUDE) -> dict[str, float]:
-    """The ActuatorModel's parameters of the multisine on `axis`: a period of 1 s (1000 samples at 1 ms), halved until
-    the first steady window holds SPECTRA.TAPER_FROM periods (the quick battery's 1 s window: 0.25 s, lines from 4 Hz),
-    its top line at the Nyquist frequency."""
+    """The ActuatorModel's parameters of the multisine on `axis`: a period of PERIOD_S (2 s: 2000 samples at 1 ms,
+    48 lines: every 0.5 Hz up to 11 Hz), halved until the first steady window holds SPECTRA.TAPER_FROM periods (the
+    quick battery's 1 s window: 0.25 s, lines from 4 Hz), its top line at the Nyquist frequency."""
     window = round((min(config.stop, PHASES[0][2]) - PHASES[0][1]) / config.step)
-    period = round(1.0 / config.step)
+    period = round(PERIOD_S / config.step)
     while period > 8 and window // period < SPECTRA.TAPER_FROM:
         period //= 2
-    return {f"excite_{axis}": amplitude, "excite_period": period, "excite_top": period // 2}
+    return {f"excite_{axis}": amplitude, "excite_period": period, "excite_lines": LINES, "excite_top": period // 2}
 
 
 def excited_loop(
