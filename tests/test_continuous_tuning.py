@@ -210,8 +210,8 @@ def test_the_flying_controllers_pairs_are_registry_parameters_on_log_ranges_arou
 
 def fake_cascade(budget_used: list[int]) -> T.Search:
     """The cascade on a made-up problem shaped as measured: the nominal run fails below rate_p_scale 6 (slack
-    {"nominal": -1}); above it the gain margin misses unless att_p_scale >= 1.5 and rate_p_scale >= 20; the objective
-    falls with both scales."""
+    {"nominal": -1}); from 6 to 12 a phase margin far below zero (slack -4.9); above, the gain margin misses unless
+    att_p_scale >= 1.5 and rate_p_scale >= 20; the objective falls with both scales."""
     s = fake_search("CascadePIDController", lambda v: False, lambda v: None)
 
     def at(values: dict[str, float]) -> dict:
@@ -225,7 +225,7 @@ def fake_cascade(budget_used: list[int]) -> T.Search:
         if r < 6.0:
             p |= {"feasible": False, "slack": {"nominal": -1.0}, "objective_deg": None, "nominal_rmse_deg": None}
         else:
-            slack = min(a / 1.5 - 1.0, r / 20.0 - 1.0, 0.5)
+            slack = -4.9 if r < 12.0 else min(a / 1.5 - 1.0, r / 20.0 - 1.0, 0.5)
             p |= {"feasible": slack >= 0, "slack": {"gain margin": slack}, "objective_deg": 10.0 / (r * a)}
             p["nominal_rmse_deg"] = p["objective_deg"]
         s.points.append(p)
@@ -246,11 +246,19 @@ def test_from_defaults_whose_nominal_run_fails_the_optimiser_starts_from_a_walk_
     assert len(s.points) <= T.BUDGET and how["evaluations"] == len(s.points) == len(used)
     walk = how["walk"]
     assert walk["gain"] == "rate_p_scale" and walk["direction"] == "up"
-    assert how["start"]["att_p_scale"] == 1.0 and how["start"]["rate_p_scale"] >= 16.0
+    assert how["start"]["att_p_scale"] == 1.0 and how["start"]["rate_p_scale"] >= 16.0  # not the -4.9 points
     best = s.best()
     assert best is not None and best["feasible"] and best["gains"]["att_p_scale"] >= 1.5
     assert best["objective_deg"] == min(p["objective_deg"] for p in s.points if p["feasible"])
     assert "walk of rate_p_scale" in how["method"]
+
+
+def test_a_tuned_gain_within_the_tolerance_of_its_ranges_end_is_flagged():
+    """The geometric law's k_R at the top of its range and k_W inside it: only k_R is at the edge (the optimum may lie
+    beyond, and the record says so)."""
+    k_r, k_w = T.TUNED_GAINS["GeometricController"]
+    assert T.at_edge((k_r, k_w), {"k_R": k_r.hi * 0.999, "k_W": math.sqrt(k_w.lo * k_w.hi)}) == ["k_R"]
+    assert T.at_edge((k_r, k_w), {"k_R": k_r.lo * 1.5, "k_W": k_w.lo * 1.5}) == []
 
 
 def test_from_feasible_or_informative_defaults_the_optimiser_starts_at_the_defaults_without_a_walk():

@@ -375,29 +375,33 @@ def _slack(p: dict[str, Any]) -> float:
     return float(min(p["slack"].values(), default=-1.0))
 
 
+def _nearness(p: dict[str, Any]) -> tuple[bool, bool, float]:
+    """How near a point is to feasibility, to choose the optimiser's start: feasible, its nominal run completes, and
+    its smallest slack clipped at -1 (a negative phase margin of -177 deg is as far as "no margin measured")."""
+    return bool(p["feasible"]), p.get("nominal_rmse_deg") is not None, max(_slack(p), -1.0)
+
+
 def start(s: Search) -> tuple[dict[str, float], dict[str, Any] | None]:
     """The optimiser's start: the defaults, unless their nominal run fails (every slack then is -1 and tells the
     optimiser nothing); then a walk of the registry's free gain, the others at their defaults, from the default by
-    doubling (or halving, when that neighbour is nearer to feasibility) until a point meets the constraint, moves
-    away from it (its smallest slack below the last completed point's), or leaves the range; the start is its point
-    with the largest smallest slack (feasible first). The walk's record, or None."""
+    doubling (or halving, when that neighbour is nearer to feasibility) until a point meets the constraint or the walk
+    leaves the range (at most MAX_DOUBLINGS steps); the start is its point nearest to feasibility (`_nearness`). The
+    walk's record, or None."""
     x = {g.name: default(s.model, g) for g in s.gains}
     if "nominal" not in s.at(x)["slack"]:
         return x, None
     g = next(g for g in s.gains if g.name == CONTROLLERS[s.model].free_gain.name)
     up, down = (s.at({**x, g.name: min(max(x[g.name] * f, g.lo), g.hi)}) for f in (2.0, 0.5))
     factor = 0.5 if _nearer(down) > _nearer(up) else 2.0
-    v, last = x[g.name], None
+    v = x[g.name]
     for _ in range(MAX_DOUBLINGS):
         if not g.lo <= v * factor <= g.hi or len(s.points) >= BUDGET:
             break
         v *= factor
-        p = s.at({**x, g.name: v})
-        if p["feasible"] or (last is not None and p.get("nominal_rmse_deg") is not None and _slack(p) < last):
+        if s.at({**x, g.name: v})["feasible"]:
             break
-        last = _slack(p) if p.get("nominal_rmse_deg") is not None else last
     walked = [p for p in s.points if all(p["gains"][k] == x[k] for k in x if k != g.name)]
-    best = max(walked, key=lambda p: (bool(p["feasible"]), _slack(p)))
+    best = max(walked, key=_nearness)
     rec = {"gain": g.name, "direction": "up" if factor > 1 else "down", "points": [p["n"] for p in walked]}
     return dict(best["gains"]), {**rec, "from": best["n"]}
 
@@ -469,8 +473,14 @@ def tune(
         if how["bracket"][1] is not None and how["bracket"][0] is not None:
             beyond = s.at({s.gains[0].name: how["bracket"][1]})
     out |= {"gains": best["gains"], "objective_deg": best["objective_deg"], "tuned_point": best["n"]}
+    out["at_edge"] = at_edge(s.gains, best["gains"])
     out.setdefault("binding", binding(best, beyond))
     return out
+
+
+def at_edge(gains: tuple[Gain, ...], values: dict[str, float]) -> list[str]:
+    """The gains whose tuned value lies within TOLERANCE of an end of its range (scaled): the optimum may lie beyond."""
+    return [g.name for g in gains if min(g.scaled(values[g.name]), 1.0 - g.scaled(values[g.name])) <= TOLERANCE]
 
 
 # ------------------------------------------------------------------------------------------- at the tuned gains

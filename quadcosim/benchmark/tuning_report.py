@@ -107,7 +107,10 @@ def _how(rec: dict[str, Any]) -> str:
         return f"bisection, bracket [{fmt(lo)}, {fmt(hi)}], {rec['evaluations']} evaluations" + (
             "" if how.get("monotone") else " (objective not monotone over the points)"
         )
-    return f"COBYQA, {rec.get('evaluations')} of {how.get('budget')} evaluations ({how.get('message', '')})"
+    walk = how.get("walk")
+    start = f", from point {walk['from']} of a walk of {walk['gain']}" if walk else ""
+    edge = f"; at its range's edge: {', '.join(rec['at_edge'])}" if rec.get("at_edge") else ""
+    return f"COBYQA, {rec.get('evaluations')} of {how.get('budget')} evaluations{start} ({how.get('message', '')}){edge}"
 
 
 def tuned_section(tuned: dict[str, Any], constraint: T.Constraint) -> list[str]:
