@@ -1,7 +1,7 @@
 """Stability margins of a controller FMU, measured on the nonlinear co-simulated loop (docs/margins.md).
 
 The loop is broken at the plant input: the ActuatorModel adds its test multisine d to the commanded torque u of one
-axis (plant_models/actuator.py: AMPLITUDE per line, 32 lines from 1 to 500 Hz, period 1 s), the plant gets v = u + d,
+axis (plant_models/actuator.py: AMPLITUDE per line, LINES lines from 0.5 to 500 Hz, period PERIOD_S), the plant gets v = u + d,
 and the controller's commanded torque and the applied torque are transformed at the lines over the steady windows
 (cosim/spectra.py). With u = -L v, one run per excited axis j gives the column j of
 
@@ -48,7 +48,7 @@ from . import robustness as R
 # with a 4.7 deg phase margin, read 14.2 deg at 14.9 rad/s from the interpolation between the lines: a continuous delay
 # margin of 16.6 ms where the loop has 5.3 (the time domain: it tracks with 5 samples and not with 6).
 PERIOD_S = 2.0
-LINES = 48  # every harmonic up to 11 Hz (then log-spaced), at least as dense up to 14 Hz as the 1 s period's 32 lines
+LINES = 48  # every harmonic up to 11 Hz (twice the 1 s period's density there), then log-spaced as before
 AMPLITUDE = 2e-3  # N.m per line of the multisine (docs/margins.md: doubling it moves L by less than 1 % near crossover)
 EXCITED = ("x", "y", "z")
 PHASES = (("J0", 2.0, 40.0), ("J1", 42.0, 80.0))  # inertia phase, and the steady window it is measured on

@@ -1,7 +1,8 @@
 """Continuous tuning of the built-in controllers under one constraint (docs/benchmark.md, "Tuning").
 
-- *Gains*: each controller's free gain of its registry entry (`free_gain`), and for the paper's method its three
-  (k, Gamma and the lower projection bound theta_min, one value on all three axes): TUNED_GAINS.
+- *Gains*: each controller's free gain of its registry entry (`free_gain`), for the paper's method its three
+  (k, Gamma and the lower projection bound theta_min, one value on all three axes), and for the controllers that fly
+  a pair (the free gain and a second gain over 1/8 to 8x its default): TUNED_GAINS.
 - *Constraints* (CONSTRAINTS): `flight`, the default, a flight-control engineer's: on the nominal plant and on every
   Monte Carlo draw, at both inertias and on every axis (loop at a time), the continuous delay margin >= 2 ms, the gain
   margin >= 6 dB, the phase margin >= 45 deg and the disk margin >= 0.67 (+-6 dB together with +-36.9 deg), every
@@ -15,7 +16,8 @@
   its ends are within TOLERANCE (0.5 %); the tuned gain is the best feasible point evaluated (the boundary's side).
 - *Several gains*: scipy's COBYQA (derivative-free, bounds and a nonlinear constraint) on the gains scaled to
   [0, 1] (log scale for the positive ones) from the defaults, minimising log10 of the objective subject to the
-  constraint's smallest slack >= 0; the best feasible point it evaluated is the tuned one, with its record.
+  constraint's smallest slack >= 0; the best feasible point it evaluated is the tuned one, with its record. From
+  defaults whose nominal run fails (no slack to follow) it starts from a walk of the free gain (`start`).
 - *Budget*: every controller gets at most BUDGET evaluations of (constraint, objective), each the same set of runs;
   a bisection stops at its tolerance first.
 """
