@@ -1,7 +1,8 @@
 """The continuous tuning (quadcosim/benchmark/tuning.py) on made-up evaluations: the bisection brackets the constraint's
 boundary to 0.5 % from either side within the budget, the optimiser stays within the budget and keeps its best
-feasible point, the flight constraint names every part a point misses and which part binds, and the noise intervals
-are Student's t intervals that decide ties."""
+feasible point, the flying controllers' pairs are tuned by it (from defaults whose nominal run fails, after a walk of
+the free gain), a gain at its range's edge is flagged, the flight constraint names every part a point misses and
+which part binds, and the noise intervals are Student's t intervals that decide ties."""
 
 from __future__ import annotations
 
