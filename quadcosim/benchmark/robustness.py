@@ -88,12 +88,17 @@ class Config:
     max_scale: float = 16.0  # inertia scales 1/max_scale .. max_scale
     min_torque: float = 1.0 / 16.0  # N.m, the torque-limit grid's lowest point
     timeout: float = 900.0  # s of wall time per run; a run past it is stopped and recorded as stalled
+    # s: the controller's own communication step (the rate dimension, benchmark/rates.py); None: `step`, as the plant
+    controller_step: float | None = None
     loop: str = L.IDEAL  # the ideal loop of the paper or the realistic loop (benchmark/loops.py)
 
     def key(self) -> dict[str, Any]:
         """What determines the battery's numbers (the cache key's part; the timeout decides only whether a run is
-        waited for). The ideal loop's key is what it was before the loop was a choice (its cached batteries stay)."""
-        fields = {k: v for k, v in asdict(self).items() if k not in ("timeout", "loop")}
+        waited for). The ideal loop's key is what it was before the loop was a choice (its cached batteries stay),
+        and so is a battery's with the controller on the plant's step."""
+        fields = {
+            k: v for k, v in asdict(self).items() if k not in ("timeout", "loop") and not (k == "controller_step" and v is None)
+        }
         out = {
             "version": VERSION,
             **fields,
@@ -205,6 +210,7 @@ def loop(
             "role": "controller",
             "parameters": dict(subject.parameters),
             "map": {k: v for k, v in subject.mapping.items() if k in wired},
+            **({"step": config.controller_step} if config.controller_step is not None else {}),
         },
     }
     if sensor is not None:
@@ -238,6 +244,8 @@ def _realistic(subject: Subject, config: Config, params: dict[str, dict], name: 
     comps = L.realistic_components(subject.realistic, subject.controller, subject.reference, params)
     fed = set(REQUIRED_INPUTS) | {f"tau_applied_{a}" for a in "xyz"}
     comps["controller"]["map"] = {k: v for k, v in subject.mapping.items() if k in fed | set(OUTPUTS)}
+    if config.controller_step is not None:
+        comps["controller"]["step"] = config.controller_step
     inputs = {n for n, v in S.fmu_variables(subject.controller).items() if v.causality == "input"}
     fed = {subject.mapping.get(n, n) for n in fed}
     data = {

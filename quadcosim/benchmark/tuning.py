@@ -1,7 +1,8 @@
 """Continuous tuning of the built-in controllers under one constraint (docs/benchmark.md, "Tuning").
 
-- *Gains*: each controller's free gain of its registry entry (`free_gain`), and for the paper's method its three
-  (k, Gamma and the lower projection bound theta_min, one value on all three axes): TUNED_GAINS.
+- *Gains*: each controller's free gain of its registry entry (`free_gain`), for the paper's method its three
+  (k, Gamma and the lower projection bound theta_min, one value on all three axes), and for the controllers that fly
+  a pair (the free gain and a second gain over 1/8 to 8x its default): TUNED_GAINS.
 - *Constraints* (CONSTRAINTS): `flight`, the default, a flight-control engineer's: on the nominal plant and on every
   Monte Carlo draw, at both inertias and on every axis (loop at a time), the continuous delay margin >= 2 ms, the gain
   margin >= 6 dB, the phase margin >= 45 deg and the disk margin >= 0.67 (+-6 dB together with +-36.9 deg), every
@@ -15,7 +16,8 @@
   its ends are within TOLERANCE (0.5 %); the tuned gain is the best feasible point evaluated (the boundary's side).
 - *Several gains*: scipy's COBYQA (derivative-free, bounds and a nonlinear constraint) on the gains scaled to
   [0, 1] (log scale for the positive ones) from the defaults, minimising log10 of the objective subject to the
-  constraint's smallest slack >= 0; the best feasible point it evaluated is the tuned one, with its record.
+  constraint's smallest slack >= 0; the best feasible point it evaluated is the tuned one, with its record. From
+  defaults whose nominal run fails (no slack to follow) it starts from a walk of the free gain (`start`).
 - *Budget*: every controller gets at most BUDGET evaluations of (constraint, objective), each the same set of runs;
   a bisection stops at its tolerance first.
 """
@@ -35,7 +37,10 @@ from ..cosim.scenario import Scenario
 from . import margins as MG
 from . import robustness as R
 
-VERSION = 2  # of this module's definitions: part of the cache key (2: the bisection keeps to the gain's range)
+# Of this module's definitions: part of the cache key (2: the bisection keeps to the gain's range; 3: from an infeasible
+# default it walks towards the neighbour nearer to feasibility; 4: the flying controllers' pairs by the optimiser, which
+# starts from a walk of the free gain when the defaults' nominal run fails)
+VERSION = 4
 BUDGET = 24  # evaluations per controller
 TOLERANCE = 0.005  # the bracket's relative width at the end of a bisection
 MAX_DOUBLINGS = 6  # a bracket is looked for up to a factor 2^6 from the default
@@ -114,12 +119,23 @@ def _one(model: str) -> tuple[Gain, ...]:
     return (Gain(g.name, g.grid[0] / 8.0, g.grid[-1] * 8.0),)
 
 
+def _pair(model: str, other: str) -> tuple[Gain, ...]:
+    """The registry's free gain on its one-gain range and a second gain over 1/8 to 8 times its default (log scale)."""
+    d = CONTROLLERS[model].default(other)
+    return (*_one(model), Gain(other, d / 8.0, d * 8.0))
+
+
 TUNED_GAINS: dict[str, tuple[Gain, ...]] = {m: _one(m) for m in CONTROLLERS}
 TUNED_GAINS[PAPER_METHOD.model_name] = (
     Gain("k", 0.0025 / 8, 0.04 * 8),
     Gain("Gamma", 1.0, 800.0),
     Gain("theta_min", 0.0, 1.0, False),
 )
+# The controllers that fly, over the pairs of issue 26 (docs/benchmark.md, "Continuous tuning"): the cascade's rate and
+# attitude P scales, INDI's filter cutoff and attitude gain, the geometric law's k_R and k_Omega (`k_W`).
+TUNED_GAINS["CascadePIDController"] = _pair("CascadePIDController", "att_p_scale")
+TUNED_GAINS["INDIController"] = _pair("INDIController", "k_att")
+TUNED_GAINS["GeometricController"] = _pair("GeometricController", "k_W")
 
 
 def default(model: str, gain: Gain) -> float:
@@ -136,7 +152,8 @@ def evaluate(subject: R.Subject, config: R.Config, constraint: Constraint, budge
     (res,) = yield [R.loop(subject, config, name="nominal")]
     nominal = R.steady_rmse(res)
     if nominal is None or R.diverged(res):
-        return {"feasible": False, "why": ["the nominal run fails"], "slack": -1.0, "objective_deg": None}
+        # slack by part, as every other point's: the optimiser's constraint and `binding` read it so
+        return {"feasible": False, "why": ["the nominal run fails"], "slack": {"nominal": -1.0}, "objective_deg": None}
     parts: dict[str, Probe] = {"mc": R.monte_carlo(subject, config, nominal)}
     if constraint.name == "flight":
         parts["margins"] = draw_margins(subject, config)
@@ -253,6 +270,10 @@ def binding(p: dict[str, Any], beyond: dict[str, Any] | None = None) -> str | No
 # ---------------------------------------------------------------------------------------------------- the search
 
 
+def _same(a: float, b: float) -> bool:
+    return math.isclose(a, b, rel_tol=1e-12)
+
+
 @dataclass
 class Search:
     """One controller's tuning: the subject at its defaults, the gains, and every point evaluated."""
@@ -267,9 +288,9 @@ class Search:
     points: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
     def at(self, values: dict[str, float]) -> dict[str, Any]:
-        """The evaluation at these gains (from the record when evaluated before)."""
+        """The evaluation at these gains (from the record when evaluated before, to the last bits of a rescaling)."""
         for p in self.points:
-            if p["gains"] == values:
+            if p["gains"].keys() == values.keys() and all(_same(p["gains"][k], v) for k, v in values.items()):
                 return p
         if len(self.points) >= BUDGET:  # the optimiser asks for its constraint beyond the budget: not evaluated
             return {
@@ -298,6 +319,11 @@ def _score(p: dict[str, Any]) -> float:
     return p["objective_deg"] if p["objective_deg"] is not None else math.inf
 
 
+def _nearer(p: dict[str, Any]) -> tuple[bool, bool]:
+    """How near a point is to feasibility: feasible, else its nominal run completes (a draw or a margin fails)."""
+    return bool(p["feasible"]), p.get("nominal_rmse_deg") is not None
+
+
 def bisection(s: Search) -> dict[str, Any]:
     """One gain to its constraint's boundary (module docstring), within the gain's range: {bracket, direction,
     monotone, edge (no boundary inside the range: the bracket's failing end is None)}."""
@@ -305,6 +331,10 @@ def bisection(s: Search) -> dict[str, Any]:
     g0 = default(s.model, g)
     here, up, down = (s.at({g.name: v}) for v in (g0, min(g0 * 2.0, g.hi), max(g0 / 2.0, g.lo)))
     factor = 2.0 if _score(up) <= _score(down) else 0.5
+    if not here["feasible"] and _nearer(up) != _nearer(down):
+        # From an infeasible default the walk goes against `factor`: towards the neighbour nearer to feasibility (a
+        # neighbour whose nominal run fails has no objective to say which way the objective improves).
+        factor = 0.5 if _nearer(up) > _nearer(down) else 2.0
     ok, bad = (g0, None) if here["feasible"] else (None, g0)
     v = g0
     for _ in range(MAX_DOUBLINGS):
@@ -342,6 +372,42 @@ def monotone(s: Search, name: str) -> bool:
     return all(d <= 0 for d in diffs) or all(d >= 0 for d in diffs)
 
 
+def _slack(p: dict[str, Any]) -> float:
+    """A point's smallest slack (its constraint's value for the optimiser)."""
+    return float(min(p["slack"].values(), default=-1.0))
+
+
+def _nearness(p: dict[str, Any]) -> tuple[bool, bool, float]:
+    """How near a point is to feasibility, to choose the optimiser's start: feasible, its nominal run completes, and
+    its smallest slack clipped at -1 (a negative phase margin of -177 deg is as far as "no margin measured")."""
+    return bool(p["feasible"]), p.get("nominal_rmse_deg") is not None, max(_slack(p), -1.0)
+
+
+def start(s: Search) -> tuple[dict[str, float], dict[str, Any] | None]:
+    """The optimiser's start: the defaults, unless their nominal run fails (every slack then is -1 and tells the
+    optimiser nothing); then a walk of the registry's free gain, the others at their defaults, from the default by
+    doubling (or halving, when that neighbour is nearer to feasibility) until a point meets the constraint or the walk
+    leaves the range (at most MAX_DOUBLINGS steps); the start is its point nearest to feasibility (`_nearness`). The
+    walk's record, or None."""
+    x = {g.name: default(s.model, g) for g in s.gains}
+    if "nominal" not in s.at(x)["slack"]:
+        return x, None
+    g = next(g for g in s.gains if g.name == CONTROLLERS[s.model].free_gain.name)
+    up, down = (s.at({**x, g.name: min(max(x[g.name] * f, g.lo), g.hi)}) for f in (2.0, 0.5))
+    factor = 0.5 if _nearer(down) > _nearer(up) else 2.0
+    v = x[g.name]
+    for _ in range(MAX_DOUBLINGS):
+        if not g.lo <= v * factor <= g.hi or len(s.points) >= BUDGET:
+            break
+        v *= factor
+        if s.at({**x, g.name: v})["feasible"]:
+            break
+    walked = [p for p in s.points if all(p["gains"][k] == x[k] for k in x if k != g.name)]
+    best = max(walked, key=_nearness)
+    rec = {"gain": g.name, "direction": "up" if factor > 1 else "down", "points": [p["n"] for p in walked]}
+    return dict(best["gains"]), {**rec, "from": best["n"]}
+
+
 def optimiser(s: Search) -> dict[str, Any]:
     """Several gains by scipy's COBYQA within the budget (module docstring): its record."""
     import numpy as np
@@ -355,23 +421,32 @@ def optimiser(s: Search) -> dict[str, Any]:
         return math.log10(p["objective_deg"]) if p["objective_deg"] else 3.0
 
     def c(x: Any) -> float:
-        return float(min(s.at(values(x))["slack"].values(), default=-1.0))
+        return _slack(s.at(values(x)))
 
-    x0 = np.array([g.scaled(default(s.model, g)) for g in s.gains])
+    first, walk = start(s)
+    x0 = np.array([g.scaled(first[g.name]) for g in s.gains])
+    # the start is evaluated already after a walk: COBYQA's first call reads it from the record
+    maxfev = BUDGET if walk is None else BUDGET - len(s.points) + 1
     res = minimize(
         f,
         x0,
         method="COBYQA",
         bounds=[(0.0, 1.0)] * len(s.gains),
         constraints=[NonlinearConstraint(c, 0.0, np.inf)],
-        options={"maxfev": BUDGET, "initial_tr_radius": 0.15, "final_tr_radius": 1e-3},
+        options={"maxfev": maxfev, "initial_tr_radius": 0.15, "final_tr_radius": 1e-3},
+    )
+    logs = " and ".join(g.name for g in s.gains if g.log)
+    origin = (
+        "the defaults" if walk is None else f"point {walk['from']} of a walk of {walk['gain']} (the defaults' nominal run fails)"
     )
     return {
-        "method": "scipy.optimize.minimize(method='COBYQA'), gains scaled to [0, 1] (log for k and Gamma), from the defaults",
+        "method": f"scipy.optimize.minimize(method='COBYQA'), gains scaled to [0, 1] (log for {logs}), from {origin}",
         "budget": BUDGET,
         "evaluations": len(s.points),
         "message": str(res.message),
         "ranges": {g.name: [g.lo, g.hi, "log" if g.log else "linear"] for g in s.gains},
+        "start": first,
+        "walk": walk,
     }
 
 
@@ -400,8 +475,14 @@ def tune(
         if how["bracket"][1] is not None and how["bracket"][0] is not None:
             beyond = s.at({s.gains[0].name: how["bracket"][1]})
     out |= {"gains": best["gains"], "objective_deg": best["objective_deg"], "tuned_point": best["n"]}
+    out["at_edge"] = at_edge(s.gains, best["gains"])
     out.setdefault("binding", binding(best, beyond))
     return out
+
+
+def at_edge(gains: tuple[Gain, ...], values: dict[str, float]) -> list[str]:
+    """The gains whose tuned value lies within TOLERANCE of an end of its range (scaled): the optimum may lie beyond."""
+    return [g.name for g in gains if min(g.scaled(values[g.name]), 1.0 - g.scaled(values[g.name])) <= TOLERANCE]
 
 
 # ------------------------------------------------------------------------------------------- at the tuned gains

@@ -18,6 +18,7 @@ from fmu_src.control.controllers import CONTROLLERS, PAPER_METHOD
 
 from ..benchmark import loops as L
 from ..benchmark import matched as MT
+from ..benchmark import rates as RT
 from ..benchmark import robustness as R
 from ..benchmark import tuning as T
 from ..benchmark.compare import CACHE_DEFAULT, RULE, Cache, battery_config, compare_folder, missed, rank_key, write_set
@@ -37,6 +38,7 @@ class RobustnessStudy:
     previews: dict[str, bytes]  # the figures' screen previews by file
     tuned: dict[str, dict[str, Any]] = dataclasses.field(default_factory=dict)  # constraint -> {Model: record}
     constraint: str = "flight"  # the one robustness.json's matched.<Model> holds
+    rates: dict[str, Any] = dataclasses.field(default_factory=dict)  # benchmark.rates.summary, with --controller-rates
     other: dict[str, Any] | None = None  # with loop "both": the realistic loop's {batteries, matched}
 
 
@@ -61,17 +63,15 @@ def run(
     progress: bool | None = None,
     command: str = "robustness",
     loop: str = L.IDEAL,
+    rates: tuple[float, ...] = (),
 ) -> RobustnessStudy:
-    """The batteries, the matched comparison and the report into `out` (a "compare" folder, locked from before the
-    first run: compare.compare_folder), on the ideal loop, the realistic loop (benchmark/loops.py) or "both" side by
-    side; FMUs of `kind` or all from `fmu_dir`; batteries from the cache when their FMUs and definitions are unchanged.
+    """The batteries, the matched comparison and the report into a locked "compare" folder `out`, on the ideal loop,
+    the realistic loop (benchmark/loops.py) or "both"; FMUs of `kind` or all from `fmu_dir`; cached batteries reused.
     `constraint` ("flight", "delay-samples"; None: the grid alone): every controller also tuned continuously under
-    both on the ideal loop (benchmark.tuning; the realistic loop at the grid only), the named one in matched.<Model>;
-    `flight`: that constraint's bounds; `timeout` of one run; `progress` lines labelled `command`."""
+    both on the ideal loop, the named one in matched.<Model>; `flight`: its bounds; `timeout` of one run; `progress`
+    lines labelled `command`; `rates`: the controller's rates in Hz (at_rates, on the first loop of `loop`)."""
     t0 = time.perf_counter()
-    check_out_dir(out, "--out", "compare")
-    if cache_dir is not None:
-        check_out_dir(cache_dir, "--cache", "cache")
+    _check_folders(out, cache_dir)
     names = [L.IDEAL, L.REALISTIC] if loop == "both" else [loop]
     configs = {n: battery_config(quick, timeout, n) for n in names}
     subs = subjects(kind, fmu_dir)
@@ -86,25 +86,26 @@ def run(
     with compare_folder(out):
         got = {n: _batteries_and_grid(subs, configs[n], kind, fmu_dir, cache, batches, echo) for n in names}
         runs = sum(g[4] for g in got.values())
-        tuned = {}
-        if constraint is not None:
-            constraints = {**T.CONSTRAINTS, **({"flight": flight} if flight is not None else {})}
+        tuned, constraints = {}, _constraints(constraint, flight)
+        if constraints is not None:
             tuned = tunings(subs, configs[L.IDEAL], kind, fmu_dir, cache, batches, echo, constraints)
             runs += tuned.pop("runs")
         batteries, matched = ranked_batteries(got[names[0]][0], subs), got[names[0]][1]
+        args = (subs, configs[names[0]], kind, fmu_dir, cache, batches, echo)
+        by_rates, more = at_rates(rates, (batteries, matched, tuned), args, constraints)
         info = {
             "battery": "quick" if quick else "full",
             "loop": loop,
             "config": configs[names[0]].key(),
             "fmus": str(fmu_dir) if fmu_dir is not None else kind,
-            "runs": runs,
-            "wall_s": time.perf_counter() - t0,
-            **_from_cache(got),
+            **_counts(runs + more, t0, got),
             "constraint": constraint,
         }
         other = _other(got, subs) if loop == "both" else None
-        figs, previews = _write(out, batteries, matched, info, tuned, other)
-    return RobustnessStudy(out, batteries, matched, info["wall_s"], info, figs, previews, tuned, constraint or "grid", other)
+        figs, previews = _write(out, batteries, matched, info, tuned, other, by_rates)
+    return RobustnessStudy(
+        out, batteries, matched, info["wall_s"], info, figs, previews, tuned, constraint or "grid", by_rates, other
+    )
 
 
 def _constraint_on(names: list[str], constraint: str | None, echo: Callable[[str], None]) -> str | None:
@@ -120,6 +121,23 @@ def _other(got: dict[str, tuple], subs: list[R.Subject]) -> dict[str, Any]:
     """The realistic loop's batteries (ranked) and matched comparison, beside the ideal loop's (loop "both")."""
     real = got[L.REALISTIC]
     return {"batteries": ranked_batteries(real[0], subs), "matched": real[1]}
+
+
+def _check_folders(out: Path, cache_dir: Path | None) -> None:
+    """UsageError unless `out` can be a "compare" folder and `cache_dir` (if any) a cache folder."""
+    check_out_dir(out, "--out", "compare")
+    if cache_dir is not None:
+        check_out_dir(cache_dir, "--cache", "cache")
+
+
+def _constraints(constraint: str | None, flight: T.Constraint | None) -> dict[str, T.Constraint] | None:
+    """The constraints every controller is tuned under (None: the grid alone), the flight one with `flight`'s bounds."""
+    return {**T.CONSTRAINTS, **({"flight": flight} if flight is not None else {})} if constraint else None
+
+
+def _counts(runs: int, t0: float, got: dict[str, tuple]) -> dict[str, Any]:
+    """The runs made, the wall time since `t0` and what came from the cache (_from_cache)."""
+    return {"runs": runs, "wall_s": time.perf_counter() - t0, **_from_cache(got)}
 
 
 def _from_cache(got: dict[str, tuple]) -> dict[str, Any]:
@@ -169,6 +187,32 @@ def _batteries_and_grid(
                     cache.put(matched_key, matched)
             runs = batches.runs
     return results, matched, len(subs) - len(todo), matched_cached, runs  # type: ignore[return-value]
+
+
+def at_rates(
+    rates: tuple[float, ...], base: tuple, args: tuple, constraints: dict[str, T.Constraint] | None
+) -> tuple[dict[str, Any], int]:
+    """The battery, the grid and the tunings again with the controller at each rate in Hz (benchmark.rates), their
+    rankings side by side (benchmark.rates.summary: the report's and robustness.json's `rates`; {} without rates).
+    The plant's rate takes `base` (its batteries, grid comparison and tunings), every other rate its own batteries,
+    grid and (with `constraints`) tunings, cached as those are; `args`: (subjects, config, kind, fmu_dir, cache,
+    batches_of, echo). Returns them and the runs made."""
+    if not rates:
+        return {}, 0
+    subs, config, kind, fmu_dir, cache, batches_of, echo = args
+    by_rate, gains, runs = {}, {}, 0
+    for hz in rates:
+        cfg = RT.at_rate(config, hz)
+        if cfg == config:
+            by_rate[hz], gains[hz] = RT.rankings_at(*base), RT.tuned_gains(*base[1:])
+            continue
+        echo(f"robustness: the controller at {hz:g} Hz")
+        results, matched, _, _, n = _batteries_and_grid(subs, cfg, kind, fmu_dir, cache, batches_of, echo)
+        tuned = tunings(subs, cfg, kind, fmu_dir, cache, batches_of, echo, constraints) if constraints else {}
+        runs += n + (tuned.pop("runs") if tuned else 0)
+        by_rate[hz] = RT.rankings_at(ranked_batteries(results, subs), matched, tuned)
+        gains[hz] = RT.tuned_gains(matched, tuned)
+    return RT.summary(by_rate, gains), runs
 
 
 def ranked_batteries(results: list[dict[str, Any] | None], subs: list[R.Subject]) -> list[dict[str, Any]]:
@@ -457,6 +501,7 @@ def _write(
     info: dict[str, Any],
     tuned: dict | None = None,
     other: dict | None = None,
+    rates: dict[str, Any] | None = None,
 ) -> tuple[dict[str, dict], dict[str, bytes]]:
     """robustness.json, figures/, report.md and report.html into `out` (compare.write_set); the figures and their
     previews."""
@@ -475,6 +520,8 @@ def _write(
         parts.append("\n".join(f"- {c}" for c in conclusions(batteries, matched)))
         if tuned:
             parts += ["## Three rankings", *TR.rankings_section(matched, tuned)]
+        if rates:
+            parts += ["## The controller's sampling rate", *RT.section(rates)]
         parts.extend(body(batteries, matched, info, figs))
         if tuned:
             for name in ("flight", "delay-samples"):
@@ -495,6 +542,8 @@ def _write(
             + f" from the cache; {info['runs']} runs in {fmt(info['wall_s'])} s of wall time."
         )
         numbers: dict[str, Any] = {**info, "batteries": batteries, "matched": matched, "figures": figs}
+        if rates:
+            numbers["rates"] = rates
         if tuned:
             chosen = info.get("constraint") or "flight"
             numbers |= {"grid": matched, "matched": tuned[chosen], "tuning": tuned, "rankings": TR.rankings(matched, tuned)}
