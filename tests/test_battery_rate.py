@@ -163,7 +163,7 @@ def test_robustness_json_counts_the_runs_their_run_time_and_the_wall_time(tmp_pa
     assert 0.0 < info["engine_s"] < info["run_s"] < info["wall_s"]
 
 
-@pytest.mark.parametrize(("period", "lines", "top"), [(1000, 32, 200), (1000, 8, 100), (500, 16, 250), (997, 12, 100)])
+@pytest.mark.parametrize(("period", "lines", "top"), [(2000, 48, 1000), (1000, 32, 500), (500, 16, 250), (997, 12, 100)])
 def test_the_spectra_s_table_of_phases_is_the_basis_it_replaces_bit_for_bit(period, lines, top):
     """The spectra's basis taken from its table of exp(-2 pi i r / P) equals, element by element and bit for bit, the
     complex exponentials the basis was computed as before, at every chunk position of an 80 s run."""
