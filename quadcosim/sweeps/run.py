@@ -82,9 +82,11 @@ def _localize(sc: Scenario, upload: dict[str, Any]) -> Scenario:
     return sc
 
 
-def run_task(run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: float | None) -> dict[str, Any]:
+def run_task(
+    run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: float | None, lean: bool = False
+) -> dict[str, Any]:
     """One run, in a child process (sweeps.isolation); returns {status, error, fail_time_s, wall_s, worker, metrics}
-    and never raises."""
+    (`lean`: the lean metrics of sweeps.child) and never raises."""
     t0 = time.perf_counter()
     out: dict[str, Any] = {
         "id": run_id,
@@ -106,7 +108,7 @@ def run_task(run_id: str, sc: Scenario, upload: dict[str, Any] | None, timeout: 
             )
             return out
         shared = os.environ.get("QUADCOSIM_SWEEP_CHILD") != "1" and native_only(sc)
-        out.update(isolated(sc, timeout, shared, run_id))
+        out.update(isolated(sc, timeout, shared, run_id, lean))
         return out
     except Exception as exc:  # an infrastructure fault is this run's result, never the sweep's end
         out["error"] = f"{type(exc).__name__}: {exc}"
@@ -201,10 +203,20 @@ def _sigint_ignored() -> Iterator[None]:
         signal.signal(signal.SIGINT, old)
 
 
-def _resolved(sc: Scenario) -> Scenario:
+def resolved(sc: Scenario, memo: dict[Path, Path] | None = None) -> Scenario:
+    """The scenario with every FMU path resolved (the workers read them); `sc` itself when they are already (a battery's
+    loops: no copy of each). `memo`: paths resolved already, for a batch of scenarios of the same FMUs."""
+    memo = {} if memo is None else memo
+    real = {}
+    for name, c in sc.components.items():
+        if c.fmu not in memo:
+            memo[c.fmu] = c.fmu.resolve()
+        real[name] = memo[c.fmu]
+    if all(real[name] == c.fmu for name, c in sc.components.items()):
+        return sc
     sc = copy.deepcopy(sc)
-    for c in sc.components.values():
-        c.fmu = c.fmu.resolve()
+    for name, c in sc.components.items():
+        c.fmu = real[name]
     return sc
 
 
@@ -424,7 +436,7 @@ def _execute(
         echo(f"running on {where} with {n_workers} worker(s)")
         remap = _prepare_workers(client, sweep.fmu_files(), upload, echo)
         for r in todo:
-            fut = client.submit(run_task, r.id, _resolved(r.scenario), remap, sweep.timeout, key=f"quadcosim-run-{r.id}")
+            fut = client.submit(run_task, r.id, resolved(r.scenario), remap, sweep.timeout, key=f"quadcosim-run-{r.id}")
             futures[fut] = r
         bar, failed = _progress_bar(sweep, todo, record, progress)
         left = len(todo)
