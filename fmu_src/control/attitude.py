@@ -95,6 +95,11 @@ def body_motion(ref: Vec3, dref: Vec3, ddref: Vec3) -> tuple[Vec3, Vec3]:
     return omega, domega
 
 
+def euler_error(theta: Vec3, ref: Vec3) -> Vec3:
+    """Theta - Theta_d per axis: the e_roll/pitch/yaw outputs every law reports beside its own attitude error."""
+    return (theta[0] - ref[0], theta[1] - ref[1], theta[2] - ref[2])
+
+
 def relative(r: Mat3, r_d: Mat3) -> Mat3:
     """R^T R_d: the reference frame seen from the body frame."""
     (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = r

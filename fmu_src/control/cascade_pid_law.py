@@ -35,7 +35,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from . import portable_math as pmath
-from .attitude import Quat, body_motion, dcm, quat_conj, quat_from_euler, quat_mul, relative
+from .attitude import Quat, body_motion, dcm, euler_error, quat_conj, quat_from_euler, quat_mul, relative
 from .butterworth import LowPass3, coefficients, nyquist_error, vec3
 from .estimator import ControllerError, check_nonnegative, check_positive, check_torque
 from .laws import ControlLaw
@@ -252,7 +252,7 @@ class CascadePIDController:
         self.omega_prev = omega
         self.integral = tuple(integrate(self.integral[i], err[i], u[i], ki[i], lim[i], h) for i in range(3))
         self.tau, self.rate_sp = tau, sp
-        self.e_theta = (theta[0] - ref[0], theta[1] - ref[1], theta[2] - ref[2])
+        self.e_theta = euler_error(theta, ref)
         return tau
 
     @property

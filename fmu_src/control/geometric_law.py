@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .attitude import body_motion, dcm, quat_from_euler, reference_in_body, relative
+from .attitude import body_motion, dcm, euler_error, quat_from_euler, reference_in_body, relative
 from .butterworth import vec3
 from .estimator import check_positive, check_torque
 from .indi_law import NominalInertia
@@ -98,7 +98,7 @@ class GeometricController:
         )
         check_torque(t, tau)
         self.tau, self.e_R, self.e_Omega = tau, e_r, e_w
-        self.e_theta = (theta[0] - ref[0], theta[1] - ref[1], theta[2] - ref[2])
+        self.e_theta = euler_error(theta, ref)
         return tau
 
     @property

@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .attitude import body_motion, dcm, quat_conj, quat_from_euler, quat_mul, reference_in_body, relative
+from .attitude import body_motion, dcm, euler_error, quat_conj, quat_from_euler, quat_mul, reference_in_body, relative
 from .butterworth import LowPass3, coefficients, nyquist_error, vec3
 from .estimator import ControllerError, check_nonnegative, check_positive, check_torque
 from .laws import ControlLaw
@@ -158,7 +158,7 @@ class INDIController:
         self.rate_lpf.push(omega, y)
         self.tau_lpf.push(last, tf)
         self.tau, self.nu, self.alpha_f = tau, nu, af
-        self.e_theta = (theta[0] - ref[0], theta[1] - ref[1], theta[2] - ref[2])
+        self.e_theta = euler_error(theta, ref)
         return tau
 
     @property
