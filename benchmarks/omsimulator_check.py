@@ -13,6 +13,7 @@ and the second is the one our master records.
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import tempfile
 from pathlib import Path
@@ -77,6 +78,10 @@ def main() -> None:
     ap.add_argument("--stop", type=float, default=80.0, help="stop time of the scenarios [s] (default 80)")
     ap.add_argument("--work", type=Path, default=None, help="working folder (default: a temporary one)")
     args = ap.parse_args()
+    if not (args.omsimulator.is_file() and os.access(args.omsimulator, os.X_OK)):
+        ap.error(f"{args.omsimulator}: not an executable file (the OMSimulator program)")
+    if not (NATIVE / "fmi2").is_dir():
+        ap.error(f"{NATIVE / 'fmi2'}: no native FMUs (python build_fmu.py builds them)")
     work = args.work or Path(tempfile.mkdtemp(prefix="oms-check-"))
     work.mkdir(parents=True, exist_ok=True)
     print("every native FMU on its own, 1 s:")
