@@ -102,13 +102,44 @@ def test_doubling_the_excitation_moves_the_measured_loop_by_less_than_one_percen
     multisine's amplitude doubled (the measurement is of the linearised loop)."""
     sub = R.builtin("ESOController", KIND)
     with Batches(workers=0) as b:
-        once = MG.responses(b.run([MG.excited_loop(sub, R.QUICK, a) for a in MG.EXCITED]))["J0"]
-        twice = MG.responses(b.run([MG.excited_loop(sub, R.QUICK, a, amplitude=2 * MG.AMPLITUDE) for a in MG.EXCITED]))["J0"]
+        once = MG.responses(b.run(MG.excited_runs(sub, R.QUICK)))["J0"]
+        twice = MG.responses(b.run(MG.excited_runs(sub, R.QUICK, amplitude=2 * MG.AMPLITUDE)))["J0"]
     l1, l2 = MG.loops(once)[0][0], MG.loops(twice)[0][0]
     wc = MG.siso_margins(l1, once["omega"])["crossover_rad_s"]
     near = (once["omega"] > wc / 2) & (once["omega"] < 2 * wc)
     assert near.sum() >= 3
     assert np.max(np.abs(l2[near] / l1[near] - 1.0)) < 0.01
+
+
+def test_the_reference_run_has_the_excited_runs_lines_and_no_excitation():
+    """The unexcited reference of a measurement asks its actuator for the multisine's period and lines with no
+    amplitude, and gets spectra at the same lines as the excited runs; an actuator given neither gets none."""
+    sub = R.builtin("USDEController", KIND)
+    ref, *excited = MG.excited_runs(sub, R.Config())
+    act = ref.role("actuator").parameters
+    assert not any(k in act for k in ("excite_x", "excite_y", "excite_z")) and act["excite_period"] == 2000
+    assert SP.excitation_of(ref) == SP.excitation_of(excited[0]) and SP.excitation_of(ref) is not None
+    plain = R.loop(sub, R.Config(), actuator={"delay": 1})
+    assert SP.excitation_of(plain) is None
+
+
+@pytest.mark.integration
+def test_a_disturbance_beside_the_first_line_does_not_move_the_measured_loop(_session_fmus):
+    """Draw 0 of the battery puts the yaw disturbance's 1.5 w component (2.84 rad/s) within two bins of the first line
+    (0.5 Hz = 3.14 rad/s) at 42 times the excitation's amplitude: with the reference run subtracted, USDE only's margins
+    there equal those of the same plant with the disturbance at 1 rad/s to 1 % (without it the yaw disk margin read
+    0.69 against 1.44, and the phase margin -1.3 deg)."""
+    sub = R.builtin("USDEController", KIND)
+    draw = R.mc_plant(sub, 0)
+    assert 1.5 * draw["dist_freq"] > 2.8
+    with Batches(workers=0) as b:
+        near, far = (R.drive(MG.measure(sub, R.Config(), p), b) for p in (draw, draw | {"dist_freq": 1.0}))
+    for a, c in zip(near["inertias"], far["inertias"], strict=True):
+        for axis in R.AXES:
+            for f in ("disk_margin", "phase_margin_deg", "delay_margin_ms"):
+                assert a["axes"][axis][f] == pytest.approx(c["axes"][axis][f], rel=0.01), (a["inertia"], axis, f)
+        assert a["multiloop"]["disk_margin"] == pytest.approx(c["multiloop"]["disk_margin"], rel=0.01)
+    assert near["inertias"][0]["axes"]["yaw"]["disk_margin"] > 1.3
 
 
 @pytest.mark.integration

@@ -1,9 +1,11 @@
 """Stability margins of a controller FMU, measured on the nonlinear co-simulated loop (docs/margins.md).
 
 The loop is broken at the plant input: the ActuatorModel adds its test multisine d to the commanded torque u of one
-axis (plant_models/actuator.py: AMPLITUDE per line, LINES lines from 0.5 to 500 Hz, period PERIOD_S), the plant gets v = u + d,
-and the controller's commanded torque and the applied torque are transformed at the lines over the steady windows
-(cosim/spectra.py). With u = -L v, one run per excited axis j gives the column j of
+axis (plant_models/actuator.py: AMPLITUDE per line, LINES lines from 0.5 to 500 Hz, period PERIOD_S), the plant gets
+v = u + d, and the controller's commanded torque and the applied torque are transformed at the lines over the steady
+windows (cosim/spectra.py), less those of the same loop unexcited (a reference run: the tracking's, the disturbance's
+and the inertia switch's torques are in both, and a disturbance component within a few bins of a line is not rejected
+by any window). With u = -L v, one run per excited axis j gives the column j of
 
     U(jw) = -L(jw) V(jw),   so   L(jw) = -U(jw) V(jw)^-1      (3 x 3, the multi-loop loop at the plant input)
 
@@ -11,11 +13,12 @@ and the loop-at-a-time loop of axis i (broken at i, the other two closed) is L_i
 Each inertia phase of the paper scenario is its own window: J0 the steady window before the inertia switch (2-40 s),
 J1 the one after it (42-80 s). The margins are python-control's, not computed here:
 
-- classical gain and phase margins and crossovers: `stability_margins(..., returnall=True)` of `frd(L_i, w)` (smooth:
-  its spline interpolation between the lines): the gain margin is the smallest upward one over the -180 deg phase
-  crossings (dB; None when the phase crosses -180 deg nowhere in the band with |L| < 1), `gain_margin_low_db` the
-  largest downward one (a loop whose phase passes -180 deg at low frequency, where |L| > 1, is stable only above
-  that gain); the phase margin and crossover are python-control's (the crossover with the smallest |PM|);
+- classical gain and phase margins and crossovers: `stability_margins(..., returnall=True)` of `frd` of L_i densified
+  between the lines by shape-preserving interpolation of log |L| and phase in log w (`bode_dense`): the gain margin
+  is the smallest upward one over the -180 deg phase crossings (dB; None when the phase crosses -180 deg nowhere in
+  the band with |L| < 1), `gain_margin_low_db` the largest downward one (a loop whose phase passes -180 deg at low
+  frequency, where |L| > 1, is stable only above that gain); the phase margin and crossover are python-control's
+  (the crossover with the smallest |PM|);
 - continuous delay margin: the smallest, over the gain crossovers w_c, of the phase margin there (taken in [0, 360)
   deg) over w_c, in ms: the added loop delay that first brings the loop to the critical point;
 - disk margins (Seiler, Packard and Gahinet, "An introduction to disk margins", IEEE Control Systems Magazine 40(5),
@@ -67,22 +70,36 @@ FEED = "commanded"  # the estimators' torque feed in these loops
 Probe = Generator[list[Scenario], list[dict[str, Any]], Any]
 
 
-def excitation(config: R.Config, axis: str, amplitude: float = AMPLITUDE) -> dict[str, float]:
+def excitation(config: R.Config, axis: str | None, amplitude: float = AMPLITUDE) -> dict[str, float]:
     """The ActuatorModel's parameters of the multisine on `axis`: a period of PERIOD_S (2 s: 2000 samples at 1 ms,
     48 lines: every 0.5 Hz up to 11 Hz), halved until the first steady window holds SPECTRA.TAPER_FROM periods (the
-    quick battery's 1 s window: 0.25 s, lines from 4 Hz), its top line at the Nyquist frequency."""
+    quick battery's 1 s window: 0.25 s, lines from 4 Hz), its top line at the Nyquist frequency. With `axis` None, no
+    amplitude: the unexcited reference run, with the spectra at the same lines (cosim/spectra.py)."""
     window = round((min(config.stop, PHASES[0][2]) - PHASES[0][1]) / config.step)
     period = round(PERIOD_S / config.step)
     while period > 8 and window // period < SPECTRA.TAPER_FROM:
         period //= 2
-    return {f"excite_{axis}": amplitude, "excite_period": period, "excite_lines": LINES, "excite_top": period // 2}
+    lines = {"excite_period": period, "excite_lines": LINES, "excite_top": period // 2}
+    return lines if axis is None else {f"excite_{axis}": amplitude, **lines}
 
 
 def excited_loop(
-    subject: R.Subject, config: R.Config, axis: str, plant: dict[str, float] | None = None, amplitude: float = AMPLITUDE
+    subject: R.Subject,
+    config: R.Config,
+    axis: str | None,
+    plant: dict[str, float] | None = None,
+    amplitude: float = AMPLITUDE,
 ) -> Scenario:
-    """The battery's loop with the multisine on the commanded torque of `axis`."""
-    return R.loop(subject, config, plant=plant, actuator=excitation(config, axis, amplitude), name=f"excite_{axis}")
+    """The battery's loop with the multisine on the commanded torque of `axis` (None: the unexcited reference)."""
+    act = excitation(config, axis, amplitude)
+    return R.loop(subject, config, plant=plant, actuator=act, name=f"excite_{axis or 'none'}")
+
+
+def excited_runs(
+    subject: R.Subject, config: R.Config, plant: dict[str, float] | None = None, amplitude: float = AMPLITUDE
+) -> list[Scenario]:
+    """The runs of one measurement, in the order `responses` takes them: the unexcited reference, then one per axis."""
+    return [excited_loop(subject, config, a, plant, amplitude) for a in (None, *EXCITED)]
 
 
 def measure(
@@ -92,35 +109,43 @@ def measure(
     amplitude: float = AMPLITUDE,
     multiloop: bool = True,
 ) -> Probe:
-    """The three excited runs of one loop, then its margins per inertia phase (`margins_of`; without `multiloop`, the
-    screening form of the tuning's search: no multi-loop disk margin, the loop-at-a-time one by `disk_screen`)."""
-    results = yield [excited_loop(subject, config, a, plant, amplitude) for a in EXCITED]
+    """The reference run and the three excited runs of one loop (`excited_runs`), then its margins per inertia phase
+    (`margins_of`; without `multiloop`, the screening form of the tuning's search: no multi-loop disk margin, the
+    loop-at-a-time one by `disk_screen`)."""
+    results = yield excited_runs(subject, config, plant, amplitude)
     return margins_of(results, multiloop)
 
 
 def responses(results: list[dict[str, Any]]) -> dict[str, dict[str, Any]] | str:
-    """Per inertia phase measured, {omega (rad/s), U, V (lines x 3 x 3: output axis, excited axis)}; or why none."""
-    for a, res in zip(EXCITED, results, strict=True):
+    """Per inertia phase measured, {omega (rad/s), U, V (lines x 3 x 3: output axis, excited axis)} of the runs of
+    `excited_runs`, each excited run's spectra less the reference's: what the excitation alone causes (the reference
+    tracking, the disturbance and the inertia switch are in both and cancel, to the loop's departure from linearity);
+    or why none."""
+    for a, res in zip(("none", *EXCITED), results, strict=True):
         if res.get("status") != "ok":
             return f"the run exciting {a} did not complete ({res.get('error')})"
     spectra = [res["metrics"].get("spectra") for res in results]
     if any(s is None for s in spectra):
-        return "a run has no spectra (its actuator added no excitation)"
+        return "a run has no spectra (its actuator has no test multisine)"
     out = {}
     for phase, a, b in PHASES:
         name = _window(spectra[0], a, b)
         if name is None or any(name not in s["windows"] for s in spectra):
             continue
+        ref = _coefficients(spectra[0]["windows"][name])
         U = np.empty((len(spectra[0]["lines_hz"]), 3, 3), dtype=complex)
         V = np.empty_like(U)
-        for j, s in enumerate(spectra):
-            w = s["windows"][name]
-            for i, axis in enumerate(EXCITED):
-                U[:, i, j] = [complex(re, im) for re, im in w["u"][axis]]
-                V[:, i, j] = [complex(re, im) for re, im in w["v"][axis]]
+        for j, s in enumerate(spectra[1:]):
+            u, v = _coefficients(s["windows"][name])
+            U[:, :, j], V[:, :, j] = u - ref[0], v - ref[1]
         omega = 2.0 * math.pi * np.asarray(spectra[0]["lines_hz"])
         out[phase] = {"omega": omega, "U": U, "V": V, "window": name}
     return out or "the runs reach no steady window of a whole period"
+
+
+def _coefficients(window: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """The commanded and applied torques' coefficients of one spectra window, each lines x 3 (axes)."""
+    return tuple(np.array([[complex(re, im) for re, im in window[key][axis]] for axis in EXCITED]).T for key in ("u", "v"))
 
 
 def _window(spectra: dict[str, Any], a: float, b: float) -> str | None:
@@ -143,7 +168,7 @@ def loops(resp: dict[str, Any]) -> tuple[list[np.ndarray], np.ndarray]:
 
 
 def margins_of(results: list[dict[str, Any]], multiloop: bool = True) -> dict[str, Any]:
-    """The margins of the three excited runs: {"inertias": [{"inertia", "axes", "multiloop", "window"}, ...]}, or
+    """The margins of the runs of `excited_runs`: {"inertias": [{"inertia", "axes", "multiloop", "window"}, ...]}, or
     {"error"} when a run failed; without `multiloop` the multi-loop disk margin is left out (None)."""
     resp = responses(results)
     if isinstance(resp, str):
@@ -162,7 +187,7 @@ def siso_margins(L: np.ndarray, omega: np.ndarray, screen: bool = False) -> dict
     `disk_screen` with `screen`)."""
     import control
 
-    sys = control.frd(L, omega, smooth=True)
+    sys = control.frd(*bode_dense(L, omega))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # python-control warns of frequencies outside the data at the band's ends
         gms, pms, _, _, wcs, _ = control.stability_margins(sys, returnall=True)
@@ -180,6 +205,29 @@ def siso_margins(L: np.ndarray, omega: np.ndarray, screen: bool = False) -> dict
         "delay_margin_ms": 1000.0 * min(delays) if delays else None,
         **{k: d[k] for k in ("disk_margin", "disk_gain_margin_db", "disk_phase_margin_deg", "disk_frequency_rad_s")},
     }
+
+
+DENSE = 16  # points per interval between two lines of the response the classical margins are read from
+
+
+def bode_dense(L: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The measured loop at DENSE log-spaced points per interval between its (finite) lines, by shape-preserving cubic
+    interpolation (PCHIP) of log |L| and the unwrapped phase in log w: Bode's coordinates, where a loop's response is
+    smooth. python-control's own interpolation of frequency data is a spline of Re L and Im L, which span orders of
+    magnitude over the band: a 50 % change at the 3 rad/s line, where |L| is 500, moved INDI's pitch phase margin at
+    the second inertia from 4.7 to 5.3 deg between the lines at 12.6 and 15.7 rad/s (docs/margins.md)."""
+    from scipy.interpolate import PchipInterpolator
+
+    ok = np.isfinite(L) & (L != 0)
+    L, omega = L[ok], omega[ok]
+    if len(omega) < 2:
+        return L, omega
+    x = np.log(omega)
+    dense = np.concatenate([np.linspace(a, b, DENSE, endpoint=False) for a, b in zip(x[:-1], x[1:], strict=True)])
+    dense = np.append(dense, x[-1])
+    mag = PchipInterpolator(x, np.log(np.abs(L)))(dense)
+    phase = PchipInterpolator(x, np.unwrap(np.angle(L)))(dense)
+    return np.exp(mag + 1j * phase), np.exp(dense)
 
 
 def interpolant(L: np.ndarray, w: float) -> Any:

@@ -1,8 +1,9 @@
 """Spectra of a run with a test excitation: the commanded and the applied torque at the excitation's lines, per window.
 
-When the scenario's ActuatorModel adds its test multisine (any `excite_x/y/z` > 0; plant_models/actuator.py), the
-runner also gives, for every window of the metrics that starts at 2 s or later (the steady windows, and the one the
-inertia switch opens), the discrete Fourier coefficients
+When the scenario's ActuatorModel adds its test multisine (any `excite_x/y/z` > 0; plant_models/actuator.py), or is
+given its `excite_period` with every amplitude 0 (the unexcited reference run), the runner also gives, for every window
+of the metrics that starts at 2 s or later (the steady windows, and the one the inertia switch opens), the discrete
+Fourier coefficients
 
     U_l = sum_k u_k exp(-2 pi i m_l k / P),   V_l = sum_k v_k exp(-2 pi i m_l k / P)
 
@@ -10,12 +11,13 @@ of the controller's commanded torque u and the actuator's applied torque v on ea
 m_l of its period P (samples), k counted from the window's first sample, over the whole periods the window holds (the
 rest of it left out, so that every line is exactly on a DFT bin; a line at the Nyquist frequency, P/2, has the real
 coefficients (-1)^k, as a sampled loop's response there is real). With TAPER_FROM periods or more the samples are
-weighted by a Hann window w_k = (1 - cos(2 pi k / n)) / 2 over the window's n samples: the reference's and the
-disturbance's torque (below 0.35 Hz, on no bin, 25 bins or more below the first line of the full battery's 38-period
-window) then leak into the lines by less than 1e-4 of their amplitude (tests/test_margins.py) instead of about 1 %,
-which at the low lines, where the loop gain is high and V small, is as large as the response itself; the lines,
-TAPER_FROM bins apart at least, do not mix. These are what the loop's frequency response is computed from
-(benchmark/margins.py). metrics["spectra"] = {"lines_hz", "period",
+weighted by a Hann window w_k = (1 - cos(2 pi k / n)) / 2 over the window's n samples, so that a sinusoid many bins
+from every line leaks into them by little (less than 1e-4 of its amplitude from 32 bins away, tests/test_margins.py,
+against about 1 % untapered); the lines, TAPER_FROM bins apart at least, do not mix. A sinusoid near a line is not
+rejected by any window: the disturbance's 1.5 w yaw component lies within two bins of the full battery's first line
+(0.5 Hz) on draws with w near 2 rad/s, at up to 100 times the excitation's amplitude. The margins therefore take the
+loop's response from the difference between an excited run and the same loop unexcited (benchmark/margins.py).
+metrics["spectra"] = {"lines_hz", "period",
 "windows": {name: {"periods", "u": {x: [[re, im], ...]}, "v": {...}}}}.
 """
 
@@ -42,12 +44,14 @@ def _actuator_value(params: dict[str, Any], name: str) -> float:
 
 
 def excitation_of(sc: Scenario) -> tuple[int, list[int]] | None:
-    """(period in samples, harmonics) of the scenario's test excitation; None when it has none."""
+    """(period in samples, harmonics) of the scenario's test excitation; None when it has none. A scenario whose
+    actuator is given `excite_period` with every amplitude 0 has one that adds nothing: the spectra at its lines of the
+    unexcited loop, the reference the margins subtract (benchmark/margins.py)."""
     act = sc.role("actuator")
     if act is None:
         return None
     p = act.parameters
-    if not any(_actuator_value(p, f"excite_{a}") != 0.0 for a in AXES):
+    if "excite_period" not in p and not any(_actuator_value(p, f"excite_{a}") != 0.0 for a in AXES):
         return None
     period = int(_actuator_value(p, "excite_period"))
     lines = excitation_lines(int(_actuator_value(p, "excite_lines")), int(_actuator_value(p, "excite_top")))
