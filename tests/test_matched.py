@@ -113,6 +113,19 @@ def test_the_conclusions_say_which_ideal_loop_orderings_hold_at_matched_robustne
     # the rankings over the three with both figures: the ESO passed the paper's method and is now behind it
     assert ranking.startswith("Ranking on the ideal loop") and "2 of 3 pairwise orderings hold" in ranking
     assert "ESO tracked better than adaptive + USDE, now worse than it" in ranking
+    *on_rotors, ranking = conclusions(batteries, matched, "realistic")
+    assert ranking.startswith("Ranking on the realistic loop") and all(" on the realistic loop (" in a for a in on_rotors)
+
+
+def test_the_reports_lead_names_the_loop_it_ran_on():
+    """The report's first sentence says what is in the loop: a sensor and an actuator model on the ideal loop; rotors,
+    mixer, IMU and estimator on the realistic one."""
+    from quadcosim.study.robustness_study import lead
+
+    info = {"battery": "quick", "config": {"stop": 3.0, "draws": 2}}
+    assert "a sensor and an actuator model" in lead(info)
+    on_rotors = lead(info | {"loop": "realistic"})
+    assert "rotors and motors, mixer, IMU and attitude estimator" in on_rotors and "sensor and an actuator" not in on_rotors
 
 
 def test_steady_errors_within_one_percent_are_a_tie_and_a_tie_that_breaks_is_a_change():

@@ -142,7 +142,7 @@ def handle(args) -> int:
         rates=rates,
     )
     print(f"report in {args.out}/report.md and report.html ({time.perf_counter() - t0:.0f} s of wall time)")
-    for line in conclusions(res.batteries, res.matched):
+    for line in conclusions(res.batteries, res.matched, "realistic" if args.loop == "realistic" else "ideal"):
         print(f"  {line}")
     if res.tuned:
         from ..benchmark.tuning_report import rankings

@@ -324,9 +324,9 @@ def against_paper(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> l
     return out
 
 
-def conclusions(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> list[str]:
-    """Which orderings of the ideal loop (nominal steady RMSE at the defaults) hold at matched robustness (worst draw
-    at the tuned gains): one sentence per comparator against the paper's method (against_paper), then the two
+def conclusions(batteries: list[dict[str, Any]], matched: dict[str, Any], loop: str = L.IDEAL) -> list[str]:
+    """Which orderings at the defaults (nominal steady RMSE on the batteries' `loop`) hold at matched robustness (worst
+    draw at the tuned gains): one sentence per comparator against the paper's method (against_paper), then the two
     rankings and every pairwise ordering that changes (ranking_change)."""
     nominal, tuned = errors(batteries, matched)
     paper = PAPER_METHOD.model_name
@@ -346,19 +346,19 @@ def conclusions(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> lis
             )
             holds = f"{verdict} ({fmt(tuned[m])} against {fmt(tuned[paper])} deg worst draw at the tuned gains)"
         out.append(
-            f"{kind.label} tracks {ideal} the paper's method on the ideal loop ({fmt(nominal[m])} against "
+            f"{kind.label} tracks {ideal} the paper's method on the {loop} loop ({fmt(nominal[m])} against "
             f"{fmt(nominal[paper])} deg nominal steady RMSE at the defaults): this {holds}."
         )
-    change = ranking_change(batteries, matched)
+    change = ranking_change(batteries, matched, loop)
     if change is not None:
         out.append(change["sentence"])
     return out
 
 
-def ranking_change(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> dict[str, Any] | None:
-    """The ranking on the ideal loop beside the ranking at matched robustness (ties within TIE joined by "="), over
-    the controllers that have both figures: {pairs, held, changed: [(a, b, ideal relation, matched relation)],
-    sentence}; None with fewer than two such controllers."""
+def ranking_change(batteries: list[dict[str, Any]], matched: dict[str, Any], loop: str = L.IDEAL) -> dict[str, Any] | None:
+    """The ranking at the defaults on the batteries' `loop` beside the ranking at matched robustness (ties within TIE
+    joined by "="), over the controllers that have both figures: {pairs, held, changed: [(a, b, relation at the
+    defaults, matched relation)], sentence}; None with fewer than two such controllers."""
     nominal, tuned = errors(batteries, matched)
     both = [m for m in CONTROLLERS if m in nominal and m in tuned]
     if len(both) < 2:
@@ -367,7 +367,7 @@ def ranking_change(batteries: list[dict[str, Any]], matched: dict[str, Any]) -> 
 
     held = pairs - len(changed)
     sentence = (
-        f"Ranking on the ideal loop (nominal steady RMSE at the defaults): {_ranked(both, nominal)}; at matched "
+        f"Ranking on the {loop} loop (nominal steady RMSE at the defaults): {_ranked(both, nominal)}; at matched "
         f"robustness (worst draw at the tuned gains): {_ranked(both, tuned)}. {held} of {pairs} pairwise orderings hold"
     )
     if changed:
@@ -500,9 +500,16 @@ def lead(info: dict[str, Any]) -> str:
     cfg = info["config"]
     return (
         f"The {info['battery']} robustness battery ({fmt(cfg['stop'])} s runs of the paper scenario, {cfg['draws']} Monte "
-        "Carlo draws, a sensor and an actuator in the loop) on each controller at its defaults, and each controller's "
-        "free gain tuned under one constraint (matched robustness)."
+        f"Carlo draws, {_loop_words(info)}) on each controller at its defaults, and each controller's free gain tuned "
+        "under one constraint (matched robustness)."
     )
+
+
+def _loop_words(info: dict[str, Any]) -> str:
+    """The loop of a battery, in words."""
+    if info.get("loop") == L.REALISTIC:
+        return "on the realistic loop: rotors and motors, mixer, IMU and attitude estimator"
+    return "on the ideal loop: a sensor and an actuator model"
 
 
 def _write(
@@ -528,7 +535,7 @@ def _write(
         if tuned:
             figs.update(TR.pareto_figure(out / "figures", tuned["flight"], T.constraint_of(tuned["flight"]), previews))
         parts = ["# Robustness of the controllers", "## Summary", lead(info)]
-        parts.append("\n".join(f"- {c}" for c in conclusions(batteries, matched)))
+        parts.append("\n".join(f"- {c}" for c in conclusions(batteries, matched, info.get("loop", L.IDEAL))))
         if tuned:
             parts += ["## Three rankings", *TR.rankings_section(matched, tuned)]
         if rates:
