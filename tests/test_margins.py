@@ -111,6 +111,31 @@ def test_doubling_the_excitation_moves_the_measured_loop_by_less_than_one_percen
     assert np.max(np.abs(l2[near] / l1[near] - 1.0)) < 0.01
 
 
+def test_the_classical_margins_between_the_lines_follow_the_loop_not_a_spline_of_its_real_and_imaginary_parts():
+    """L(s) = k (s + 8)^2 / (s^3 (s/80 + 1)^2) with its crossover at 12 rad/s (|L| in the hundreds at the first lines,
+    the phase rising through -180 deg just before crossover, as INDI's at the second inertia) sampled at the full
+    battery's lines: the phase margin and crossover from `siso_margins` are python-control's of the transfer function
+    itself within 0.1 deg and 0.5 %; python-control's spline through the same lines reads the phase margin 1.8 deg low."""
+    import warnings
+
+    import control
+
+    from plant_models.actuator import excitation_lines
+
+    ex = MG.excitation(R.Config(), "x")
+    hz = np.array(excitation_lines(ex["excite_lines"], ex["excite_top"])) / (ex["excite_period"] * R.Config().step)
+    w = 2 * np.pi * hz
+    base = control.tf(np.polymul([1, 8.0], [1, 8.0]), np.polymul([1, 0, 0, 0], np.polymul([1 / 80, 1], [1 / 80, 1])))
+    tf = base / abs(base(12j))
+    _, pm, _, _, wc, _ = control.stability_margins(tf)
+    got = MG.siso_margins(tf(1j * w), w)
+    assert got["phase_margin_deg"] == pytest.approx(pm, abs=0.1) and got["crossover_rad_s"] == pytest.approx(wc, rel=0.005)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        _, spline, _, _, _, _ = control.stability_margins(control.frd(tf(1j * w), w, smooth=True))
+    assert pm - spline > 1.5
+
+
 def test_the_reference_run_has_the_excited_runs_lines_and_no_excitation():
     """The unexcited reference of a measurement asks its actuator for the multisine's period and lines with no
     amplitude, and gets spectra at the same lines as the excited runs; an actuator given neither gets none."""

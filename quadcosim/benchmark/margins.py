@@ -207,27 +207,33 @@ def siso_margins(L: np.ndarray, omega: np.ndarray, screen: bool = False) -> dict
     }
 
 
-DENSE = 16  # points per interval between two lines of the response the classical margins are read from
+DENSE = 4  # points per interval, in the intervals between two lines where the classical margins' crossings lie
 
 
 def bode_dense(L: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The measured loop at DENSE log-spaced points per interval between its (finite) lines, by shape-preserving cubic
-    interpolation (PCHIP) of log |L| and the unwrapped phase in log w: Bode's coordinates, where a loop's response is
-    smooth. python-control's own interpolation of frequency data is a spline of Re L and Im L, which span orders of
-    magnitude over the band: a 50 % change at the 3 rad/s line, where |L| is 500, moved INDI's pitch phase margin at
-    the second inertia from 4.7 to 5.3 deg between the lines at 12.6 and 15.7 rad/s (docs/margins.md)."""
+    """The measured loop with DENSE log-spaced points in every interval between two (finite) lines where |L| crosses 1
+    or the phase crosses -180 deg (mod 360), by shape-preserving cubic interpolation (PCHIP) of log |L| and the
+    unwrapped phase in log w: Bode's coordinates, where a loop's response is smooth. python-control's own
+    interpolation of frequency data is a spline of Re L and Im L, which span orders of magnitude over the band: a 50 %
+    change at the 3 rad/s line, where |L| is 500, moved INDI's pitch phase margin at the second inertia from 4.7 to 5.3
+    deg between the lines at 12.6 and 15.7 rad/s (docs/margins.md); on a loop of that shape sampled at the battery's
+    lines the spline is off by 1.8 deg and this by less than 0.1 (tests/test_margins.py). Only the intervals that hold
+    a crossing: densifying all of them reads INDI's margins within 0.02 deg, at several times python-control's cost
+    (every tuning evaluation computes 126 of these)."""
     from scipy.interpolate import PchipInterpolator
 
     ok = np.isfinite(L) & (L != 0)
     L, omega = L[ok], omega[ok]
     if len(omega) < 2:
         return L, omega
-    x = np.log(omega)
-    dense = np.concatenate([np.linspace(a, b, DENSE, endpoint=False) for a, b in zip(x[:-1], x[1:], strict=True)])
-    dense = np.append(dense, x[-1])
-    mag = PchipInterpolator(x, np.log(np.abs(L)))(dense)
-    phase = PchipInterpolator(x, np.unwrap(np.angle(L)))(dense)
-    return np.exp(mag + 1j * phase), np.exp(dense)
+    x, logmag, phase = np.log(omega), np.log(np.abs(L)), np.unwrap(np.angle(L))
+    turns = np.floor((phase + math.pi) / (2.0 * math.pi))  # changes where the phase passes -180 deg (mod 360)
+    cross = (np.diff(np.sign(logmag)) != 0) | (np.diff(turns) != 0)
+    parts = [np.linspace(x[i], x[i + 1], DENSE, endpoint=False) if cross[i] else x[i : i + 1] for i in range(len(x) - 1)]
+    dense = np.append(np.concatenate(parts), x[-1])
+    mag = PchipInterpolator(x, logmag)(dense)
+    ph = PchipInterpolator(x, phase)(dense)
+    return np.exp(mag + 1j * ph), np.exp(dense)
 
 
 def interpolant(L: np.ndarray, w: float) -> Any:

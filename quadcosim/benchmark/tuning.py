@@ -40,8 +40,8 @@ from . import robustness as R
 # Of this module's definitions: part of the cache key (2: the bisection keeps to the gain's range; 3: from an infeasible
 # default it walks towards the neighbour nearer to feasibility; 4: the flying controllers' pairs by the optimiser, which
 # starts from a walk of the free gain when the defaults' nominal run fails; 5: the margins less an unexcited reference
-# run's spectra, benchmark/margins.py)
-VERSION = 5
+# run's spectra, benchmark/margins.py; 6: the classical margins from the response densified where they cross)
+VERSION = 6
 BUDGET = 24  # evaluations per controller
 TOLERANCE = 0.005  # the bracket's relative width at the end of a bisection
 MAX_DOUBLINGS = 6  # a bracket is looked for up to a factor 2^6 from the default
