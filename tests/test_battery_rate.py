@@ -177,3 +177,52 @@ def test_the_spectra_s_table_of_phases_is_the_basis_it_replaces_bit_for_bit(peri
         residues = np.outer(m, j) % period
         direct = np.exp(-2j * math.pi * residues / period)
         assert acc.phases[residues].tobytes() == direct.tobytes()
+
+
+def _direct_sums(acc, t: np.ndarray, data: np.ndarray, chunk: int) -> dict:
+    """The spectra's window sums as SpectrumAccumulator.update computed them before the memoised basis: the basis built
+    afresh (SpectrumAccumulator.basis, the expression update had) for every chunk of every window."""
+    sums = {name: np.zeros((len(acc.m), 6), dtype=complex) for name in acc.windows}
+    for k0 in range(0, len(t), chunk):
+        tc, dc = t[k0 : k0 + chunk], data[k0 : k0 + chunk]
+        k = np.rint((tc - acc.start) / acc.step).astype(np.int64)
+        for name, (w0, n) in acc.windows.items():
+            sel = (k >= w0) & (k < w0 + n)
+            if not sel.any():
+                continue
+            sums[name] += acc.basis(k[sel] - w0, n) @ dc[np.ix_(sel, acc.cols)]
+    return sums
+
+
+@pytest.mark.parametrize(("period", "lines", "top", "chunk"), [(2000, 48, 1000, 8192), (1000, 32, 500, 3000), (50, 3, 25, 777)])
+def test_the_memoised_spectra_basis_gives_the_sums_of_the_basis_built_per_chunk_bit_for_bit(period, lines, top, chunk):
+    """The spectra's window sums equal bit for bit those of the basis built afresh for every chunk, on a run whose
+    bases are built and stored (the first), on runs that take them from the process's store (the next), with a store
+    too small to keep one (every basis built) and on a record with a gap (offsets not consecutive: built directly)."""
+    from plant_models.actuator import excitation_lines
+    from quadcosim.cosim import spectra as SP
+
+    m = list(excitation_lines(lines, top))
+    windows = {"0-2": (0.0, 2.0), "2-40": (2.0, 40.0), "40-42": (40.0, 42.0), "42-80": (42.0, 80.0)}
+    t = np.arange(80001) * 0.001
+    data = np.random.default_rng(period).standard_normal((len(t), 9)) * np.logspace(-3, 3, 9)
+    gap = np.r_[0:30000, 30007:80001]
+    cases = (("first", None, None, False), ("stored", None, None, True), ("small", 1, None, False), ("gap", None, gap, None))
+    try:
+        for label, limit, rows, hit in cases:
+            if label in ("first", "small"):
+                SP.BASES.clear()
+            old, SP.BASES.limit = SP.BASES.limit, limit or SP.BASES.limit
+            tt, dd = (t, data) if rows is None else (t[rows], data[rows])
+            acc = SP.SpectrumAccumulator(period, m, [0, 1, 2], [3, 4, 5], 0.001, 0.0, windows)
+            hits = SP.BASES.hits
+            for k0 in range(0, len(tt), chunk):
+                acc.update(tt[k0 : k0 + chunk], dd[k0 : k0 + chunk])
+            SP.BASES.limit = old
+            direct = _direct_sums(acc, tt, dd, chunk)
+            assert set(acc.sums) == set(direct) and acc.windows, label
+            for name, s in acc.sums.items():
+                assert s.tobytes() == direct[name].tobytes(), (label, name)
+            assert hit is None or (SP.BASES.hits > hits) == hit, label
+    finally:
+        SP.BASES.clear()

@@ -24,6 +24,7 @@ metrics["spectra"] = {"lines_hz", "period",
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import fields
 from typing import Any
 
@@ -35,6 +36,46 @@ from .scenario import Scenario
 
 STEADY_FROM = 2.0  # s: windows that start here or later get spectra
 TAPER_FROM = 4  # periods: a window of fewer is not tapered (its lines would be fewer than 3 bins apart)
+BASIS_CACHE_BYTES = 192 * 2**20  # the memoised bases of one process: an 80 s run's windows and chunks need about 60 MB
+
+
+class BasisCache:
+    """The tapered bases of the chunks a run's windows see, kept for the next run: every run of a battery has the same
+    period, lines, windows and chunk boundaries, so that all but the first of a process's runs index a stored basis
+    instead of building it (half the spectra's time). Keyed by everything the basis is a function of (period, lines,
+    the window's length n and the chunk's first offset and length); least recently used out first beyond `limit` bytes.
+    The stored arrays are read-only: the same values go into the same matrix product, bit for bit."""
+
+    def __init__(self, limit: int = BASIS_CACHE_BYTES) -> None:
+        self.limit = limit
+        self.bytes = 0
+        self.hits = self.misses = 0
+        self._store: OrderedDict[tuple, np.ndarray] = OrderedDict()
+
+    def get(self, key: tuple, build) -> np.ndarray:
+        """The basis of `key`, from the store or `build()` (stored when it fits the limit)."""
+        got = self._store.get(key)
+        if got is not None:
+            self._store.move_to_end(key)
+            self.hits += 1
+            return got
+        self.misses += 1
+        basis = build()
+        if basis.nbytes <= self.limit:
+            basis.setflags(write=False)
+            self._store[key] = basis
+            self.bytes += basis.nbytes
+            while self.bytes > self.limit:
+                self.bytes -= self._store.popitem(last=False)[1].nbytes
+        return basis
+
+    def clear(self) -> None:
+        """Forget every stored basis."""
+        self._store.clear()
+        self.bytes = 0
+
+
+BASES = BasisCache()  # this process's (a worker's long-lived run process serves every run of its battery)
 
 
 def _actuator_value(params: dict[str, Any], name: str) -> float:
@@ -92,12 +133,25 @@ class SpectrumAccumulator:
             if not sel.any():
                 continue
             j = k[sel] - k0
-            basis = self.phases[np.outer(self.m, j) % self.period]
-            basis[2 * self.m == self.period] = basis[2 * self.m == self.period].real  # the Nyquist line: exactly real
-            if n // self.period >= TAPER_FROM:
-                basis *= 0.5 - 0.5 * np.cos(2.0 * math.pi * j / n)
-            self.sums[name] += basis @ data[np.ix_(sel, self.cols)]
+            self.sums[name] += self._basis(j, n) @ data[np.ix_(sel, self.cols)]
             self.counts[name] += int(sel.sum())
+
+    def basis(self, j: np.ndarray, n: int) -> np.ndarray:
+        """The basis of the samples j (offsets in a window of n samples): exp(-2 pi i m_l j / P) per line, the Nyquist
+        line's real part only, Hann-tapered over the n samples when the window holds TAPER_FROM periods or more."""
+        basis = self.phases[np.outer(self.m, j) % self.period]
+        basis[2 * self.m == self.period] = basis[2 * self.m == self.period].real  # the Nyquist line: exactly real
+        if n // self.period >= TAPER_FROM:
+            basis *= 0.5 - 0.5 * np.cos(2.0 * math.pi * j / n)
+        return basis
+
+    def _basis(self, j: np.ndarray, n: int) -> np.ndarray:
+        """basis(j, n), from this process's BASES when j is a run of consecutive offsets (a chunk of a run that goes on:
+        a function of its first offset and length alone); built here otherwise."""
+        if len(j) > 1 and not bool((np.diff(j) == 1).all()):
+            return self.basis(j, n)
+        key = (self.period, self.m.tobytes(), n, int(j[0]), len(j))
+        return BASES.get(key, lambda: self.basis(j, n))
 
     def result(self) -> dict[str, Any]:
         """metrics["spectra"] (module docstring)."""
