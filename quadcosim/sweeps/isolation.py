@@ -83,6 +83,16 @@ def _child_tmp(label: str = "") -> str:
     )
 
 
+ONE_THREAD = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")  # as distributed's nanny gives its workers
+
+
+def child_env(tmp: str) -> dict[str, str]:
+    """A run's child's environment: this one with TMPDIR `tmp` and, unless set, one BLAS thread (a run's spectra are
+    one small matrix product per chunk, which a second thread slows on cores the other runs occupy; its result is the
+    same bits with one thread or several, as a Dask worker's runs always had it)."""
+    return {**{k: "1" for k in ONE_THREAD}, **os.environ, "TMPDIR": tmp}
+
+
 def fresh_child(sc: Scenario, timeout: float | None, label: str = "", lean: bool = False) -> dict[str, Any]:
     """One run in a new interpreter, killed at the timeout; its result (never raises for what the child does)."""
     d = _child_tmp(label)
@@ -92,7 +102,7 @@ def fresh_child(sc: Scenario, timeout: float | None, label: str = "", lean: bool
         try:
             proc = subprocess.run(
                 [sys.executable, "-m", "quadcosim.sweeps.child", d],
-                env=dict(os.environ, TMPDIR=d),
+                env=child_env(d),
                 capture_output=True,
                 text=True,
                 timeout=None if timeout is None else timeout + GRACE,
@@ -129,7 +139,7 @@ class RunProcess:
             self.proc = subprocess.Popen(
                 [sys.executable, "-m", "quadcosim.sweeps.child", "--serve", str(down_r), str(up_w)],
                 pass_fds=(down_r, up_w),
-                env=dict(os.environ, TMPDIR=self.tmp),
+                env=child_env(self.tmp),
                 stdin=subprocess.DEVNULL,
                 stdout=self.err,
                 stderr=self.err,
