@@ -35,6 +35,12 @@ def add_parser(sub) -> None:
     )
     p.add_argument("--retry-errors", action="store_true", help="with --resume: run again the runs recorded as errors too")
     p.add_argument(
+        "--full-metrics",
+        action="store_true",
+        help="every run computes the full metrics into its runs/<id>.json (by default a sweep whose recorded metrics "
+        "are all tracking errors and torque totals computes only those, the same numbers faster)",
+    )
+    p.add_argument(
         "--fmu-dir",
         type=Path,
         metavar="DIR",
@@ -114,6 +120,7 @@ def handle(args) -> int:
             progress=False if args.no_progress else None,
             echo=lambda s: print(s, file=sys.stderr, flush=True),
             retry_errors=args.retry_errors,
+            full_metrics=args.full_metrics,
         )
     except Interrupted as exc:
         again = " ".join(["quadcosim sweep", args.sweep, *(["--out", str(args.out)] if args.out else []), "--resume"])

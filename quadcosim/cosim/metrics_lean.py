@@ -29,6 +29,20 @@ from .metrics import AXES, BAND_DEG, LATE_S, VEC, SignalMap, windows_for
 from .scenario import Scenario, fmu_variables
 
 CHUNK = 8192  # rows: cosim.master.Master.run's chunk, whose boundaries the sums follow
+TRACKING_KEYS = ("rmse_deg", "max_abs_deg", "band_entry_s")  # what tracking[w][axis] holds here
+EFFORT_KEYS = ("effort", "peak", "peak_after_10ms", "dtau_rms")  # what effort[w]["total"] holds here
+
+
+def gives(path: str) -> bool:
+    """Whether the metric at the dotted `path` ("tracking.42-80.roll.max_abs_deg") is one the lean metrics give (bit
+    for bit the full metrics' number there, for every window the run covers)."""
+    parts = path.split(".")
+    if len(parts) != 4:
+        return False
+    kind, _, which, key = parts
+    if kind == "tracking":
+        return which in AXES and key in TRACKING_KEYS
+    return kind == "effort" and which == "total" and key in EFFORT_KEYS
 
 
 def columns(sc: Scenario) -> list[str] | None:

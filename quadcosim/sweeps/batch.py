@@ -29,16 +29,14 @@ from ..cosim.scenario import Scenario
 from ..lifetime import script_hidden_from_children
 from .isolation import close_run_processes
 from .plan import run_id
-from .run import connect, require_dask, resolved, run_task, shutdown
+from .run import TASKS_PER_THREAD, connect, require_dask, resolved, run_task, run_tasks, shutdown
 
-__all__ = ["Batches", "RoundProgress", "Spent", "require_dask", "run_batch"]
-
-TASKS_PER_THREAD = 4  # tasks of a round per worker thread: few enough to cost nothing, enough to balance the tail
+__all__ = ["TASKS_PER_THREAD", "Batches", "RoundProgress", "Spent", "require_dask", "run_batch"]
 
 
 def run_batch(specs: list[tuple[str, Scenario]], timeout: float | None, lean: bool) -> list[dict[str, Any]]:
     """The runs of one task, one after the other in this worker (run_task each: its child, its watchdog)."""
-    return [run_task(i, sc, None, timeout, lean) for i, sc in specs]
+    return run_tasks(specs, None, timeout, lean)
 
 
 class RoundProgress:

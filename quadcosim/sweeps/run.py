@@ -1,4 +1,11 @@
-"""Runs a sweep on Dask: one task per run, executed in a child process of the worker, recorded durably.
+"""Runs a sweep on Dask, each run in a child process of the worker, recorded durably as its result arrives.
+
+Runs of native FMUs this project built go to the cluster a few per task (at most PER_TASK, TASKS_PER_THREAD tasks per
+worker thread as far as the sweep allows; a task of a tenth of a second costs the scheduler and the worker milliseconds
+a run would otherwise pay), every other run one per task. A run's record (its row and runs/<id>.json) is written when
+its task returns, so that an interrupted sweep loses at most the runs of the tasks in hand, which `--resume` runs
+again. When every metric the sweep records is one the lean metrics give (cosim.metrics_lean.gives: bit for bit the full
+metrics' numbers), a run computes only those, on the record of the columns they read; otherwise the full metrics.
 
 Why a child process per run (sweeps/isolation.py): a per-run timeout can only be enforced on a process (a run stuck
 inside an FMU call cannot be interrupted from Python); an FMU crash (a segfault) or an `exit` ends one child, recorded
@@ -33,6 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..cosim import metrics_lean
 from ..cosim.results import (
     FolderLock,
     atomic_write_bytes,
@@ -50,6 +58,8 @@ from .plan import RunSpec, SweepDef
 from .record import RunRecord, columns_for, metric_value
 
 UPLOAD_DIR = "quadcosim-fmus"
+TASKS_PER_THREAD = 4  # tasks per worker thread: few enough to cost nothing, enough to balance the tail
+PER_TASK = 8  # a sweep's native runs per task at most: their records arrive at least every few seconds
 
 
 # ------------------------------------------------------------------------------------------ worker side
@@ -115,6 +125,13 @@ def run_task(
         return out
     finally:
         out["wall_s"] = time.perf_counter() - t0
+
+
+def run_tasks(
+    specs: list[tuple[str, Scenario]], upload: dict[str, Any] | None, timeout: float | None, lean: bool
+) -> list[dict[str, Any]]:
+    """The runs of one task, one after the other in this worker (run_task each: its child, its watchdog)."""
+    return [run_task(i, sc, upload, timeout, lean) for i, sc in specs]
 
 
 def readable(paths: list[str]) -> list[str]:
@@ -293,8 +310,11 @@ def definition_hash(plan: list, metrics: list[str]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _write_meta(meta_path: Path, sweep: SweepDef, runs: int, guids: dict[str, str], definition: str, resume: bool, echo) -> None:
-    """sweep.json: what was planned (and, on --resume, a warning when an FMU changed since the recorded runs)."""
+def _write_meta(
+    meta_path: Path, sweep: SweepDef, runs: int, guids: dict[str, str], definition: str, resume: bool, echo, lean: bool
+) -> None:
+    """sweep.json: what was planned, and whether the runs compute the lean metrics or the full (and, on --resume, a
+    warning when an FMU changed since the recorded runs)."""
     if resume and meta_path.is_file():
         old = json.loads(meta_path.read_text(encoding="utf-8")).get("fmus", {})
         changed = sorted(Path(p).stem for p, g in guids.items() if p in old and old[p] != g)
@@ -313,6 +333,7 @@ def _write_meta(meta_path: Path, sweep: SweepDef, runs: int, guids: dict[str, st
             "runs": runs,
             "varied": sweep.varied,
             "metrics": sweep.recorded_metrics,
+            "run_metrics": "lean" if lean else "full",
             "fmus": guids,
             "definition": definition,
         },
@@ -346,12 +367,17 @@ def run_sweep(
     progress: bool | None = None,
     echo: Callable[[str], None] = print,
     retry_errors: bool = False,
+    full_metrics: bool = False,
+    per_task: int | None = None,
 ) -> SweepOutcome:
     """Run every run of `sweep` not yet verifiably in out_dir/runs.csv (record.RunRecord.unverified; with
-    `retry_errors`, the runs recorded as errors too), record each as it finishes, then summarise."""
+    `retry_errors`, the runs recorded as errors too), record each as it finishes, then summarise. The runs compute the
+    lean metrics when every recorded metric is one of theirs, unless `full_metrics`; `per_task`: native runs per task
+    (None: `tasks`' choice; 1: one task per run)."""
     from .summary import write_summary
 
     t0 = time.perf_counter()
+    dispatch = Dispatch(not full_metrics and all(metrics_lean.gives(m) for m in sweep.recorded_metrics), per_task)
     plan = sweep.plan()
     columns = columns_for(sweep.varied, sweep.recorded_metrics)
     definition = definition_hash(plan, sweep.recorded_metrics)
@@ -366,7 +392,7 @@ def run_sweep(
         before = len(plan) - len(todo)
         files = sweep.fmu_files()
         meta_path = out_dir / "sweep.json"
-        _write_meta(meta_path, sweep, len(plan), _fmu_guids(files), definition, resume, echo)
+        _write_meta(meta_path, sweep, len(plan), _fmu_guids(files), definition, resume, echo, dispatch.lean)
         note = f"; {stale} recorded run(s) are not in this sweep file and are left out of the summary" if stale else ""
         if record.torn:
             note += "; a torn last row (interrupted write) was cut off and that run is done again"
@@ -376,24 +402,29 @@ def run_sweep(
         if todo:
             try:
                 with script_hidden_from_children():  # the cluster's workers: a script without a main guard works as pasted
-                    _execute(sweep, todo, record, out_dir, scheduler, workers, upload, progress, echo)
+                    _execute(sweep, todo, record, out_dir, (scheduler, workers, upload), progress, echo, dispatch)
             except KeyboardInterrupt:
                 recorded = sum(1 for r in plan if r.id in record)
                 raise Interrupted(
                     f"{recorded} of {len(plan)} runs recorded in {out_dir / 'runs.csv'} ({recorded - before} in this "
                     "session); no summary written"
                 ) from None
-        counts = {s: 0 for s in ("ok", "failed", "error")}
-        for row in (record.rows.get(r.id) for r in plan):
-            if row is not None:
-                counts[row["status"]] = counts.get(row["status"], 0) + 1
-        complete = all(r.id in record for r in plan)
+        counts, complete = _counts(plan, record)
         record.close()
         write_summary(sweep, out_dir, record.rows)
     finally:
         record.close()
         lock.release()
     return SweepOutcome(len(plan), before, len(todo), counts, stale, time.perf_counter() - t0, complete)
+
+
+def _counts(plan: list[RunSpec], record: RunRecord) -> tuple[dict[str, int], bool]:
+    """The planned runs recorded, by status, and whether every one is."""
+    counts = {s: 0 for s in ("ok", "failed", "error")}
+    for row in (record.rows.get(r.id) for r in plan):
+        if row is not None:
+            counts[row["status"]] = counts.get(row["status"], 0) + 1
+    return counts, all(r.id in record for r in plan)
 
 
 def _opened(
@@ -414,40 +445,54 @@ def _opened(
     return lock, record
 
 
+@dataclass(frozen=True)
+class Dispatch:
+    """How a sweep's runs go to the cluster: with the lean metrics or the full ones, and the native runs per task
+    (None: `tasks`' choice)."""
+
+    lean: bool
+    per_task: int | None = None
+
+    def tasks(self, runs: list[tuple[RunSpec, Scenario]], threads: int) -> list[list[tuple[RunSpec, Scenario]]]:
+        """The runs (each with its resolved scenario) as tasks: those of native FMUs this project built in consecutive
+        groups (`per_task` each, else enough for TASKS_PER_THREAD tasks per thread and at most PER_TASK), in the
+        order given; every other run a task of its own (a fresh child each, seconds long: nothing to share)."""
+        shared = [native_only(sc) for _, sc in runs]
+        native = [r for r, ok in zip(runs, shared, strict=True) if ok]
+        if self.per_task is not None:
+            size = max(1, self.per_task)
+        else:
+            size = max(1, min(PER_TASK, -(-len(native) // (max(1, threads) * TASKS_PER_THREAD))))
+        alone = [[r] for r, ok in zip(runs, shared, strict=True) if not ok]
+        return [native[k : k + size] for k in range(0, len(native), size)] + alone
+
+
 def _execute(
     sweep: SweepDef,
     todo: list[RunSpec],
     record: RunRecord,
     out_dir: Path,
-    scheduler: str | None,
-    workers: int | None,
-    upload: bool,
+    where: tuple[str | None, int | None, bool],
     progress: bool | None,
     echo: Callable[[str], None],
+    dispatch: Dispatch,
 ) -> None:
+    """The runs of `todo` on the cluster `where` (scheduler, workers, upload), each recorded as its task returns."""
     from distributed import as_completed
 
+    scheduler, workers, upload = where
     client, cluster = connect(scheduler, workers)
-    futures: dict[Any, RunSpec] = {}
+    futures: dict[Any, list[RunSpec]] = {}
     bar = None
     try:
         n_workers = len(client.scheduler_info().get("workers", {}))
-        where = f"Dask scheduler {scheduler}" if scheduler else "a local Dask cluster"
-        echo(f"running on {where} with {n_workers} worker(s)")
-        remap = _prepare_workers(client, sweep.fmu_files(), upload, echo)
-        for r in todo:
-            fut = client.submit(run_task, r.id, resolved(r.scenario), remap, sweep.timeout, key=f"quadcosim-run-{r.id}")
-            futures[fut] = r
+        place = f"Dask scheduler {scheduler}" if scheduler else "a local Dask cluster"
+        echo(f"running on {place} with {n_workers} worker(s)")
+        futures = _submit(client, sweep, todo, _prepare_workers(client, sweep.fmu_files(), upload, echo), dispatch)
         bar, failed = _progress_bar(sweep, todo, record, progress)
         left = len(todo)
         for fut in as_completed(list(futures)):
-            spec = futures[fut]
-            try:
-                res = fut.result()
-            except Exception as exc:  # KilledWorker after repeated worker deaths, cancellation by the scheduler...
-                res = {"status": "error", "error": f"{type(exc).__name__}: {exc}", "metrics": None}
-            row = _keep(sweep, spec, res, record, out_dir / "runs")
-            if row is not None:
+            for row in _keep_all(sweep, futures[fut], fut, record, out_dir / "runs"):
                 left -= 1
                 failed += row["status"] != "ok"
                 bar.set_postfix(failed=failed, left=left, refresh=False)
@@ -462,6 +507,37 @@ def _execute(
                 with contextlib.suppress(Exception):
                     client.cancel(pending)
             shutdown(client, cluster)
+
+
+def _submit(client, sweep: SweepDef, todo: list[RunSpec], remap, dispatch: Dispatch) -> dict[Any, list[RunSpec]]:
+    """Every run of `todo` submitted (Dispatch.tasks), each task's future with its runs."""
+    memo: dict = {}
+    runs = [(r, resolved(r.scenario, memo)) for r in todo]
+    threads = sum(client.nthreads().values())
+    futures = {}
+    for group in dispatch.tasks(runs, threads):
+        specs = [(r.id, sc) for r, sc in group]
+        if len(group) == 1:
+            fut = client.submit(run_task, *specs[0], remap, sweep.timeout, dispatch.lean, key=f"quadcosim-run-{specs[0][0]}")
+        else:
+            key = hashlib.sha256("\0".join(i for i, _ in specs).encode()).hexdigest()[:24]
+            fut = client.submit(run_tasks, specs, remap, sweep.timeout, dispatch.lean, key=f"quadcosim-runs-{key}")
+        futures[fut] = [r for r, _ in group]
+    return futures
+
+
+def _keep_all(sweep: SweepDef, specs: list[RunSpec], fut, record: RunRecord, runs_dir: Path) -> list[dict[str, Any]]:
+    """The finished task's runs recorded (`_keep`), the rows of those not recorded before; a task that ended without
+    results (KilledWorker after repeated worker deaths, a cancellation by the scheduler) is each run's error."""
+    try:
+        got = fut.result()
+    except Exception as exc:
+        got = {"status": "error", "error": f"{type(exc).__name__}: {exc}", "metrics": None}
+    results = [got] if isinstance(got, dict) else got
+    if len(results) != len(specs):  # one error for a whole task: each of its runs has it
+        results = [dict(results[0]) for _ in specs]
+    rows = (_keep(sweep, spec, res, record, runs_dir) for spec, res in zip(specs, results, strict=True))
+    return [row for row in rows if row is not None]
 
 
 @contextlib.contextmanager
