@@ -631,3 +631,108 @@ def test_run_with_an_unreadable_fmu_names_it(fmu_dir, tmp_path):
     res = run_task(spec.id, sc, None, None)
     assert res["status"] == "error" and str(tmp_path / "missing" / "QuadrotorPlant.fmu") in res["error"]
     assert "--upload-fmus" in res["error"]
+
+
+LEAN_RUNS = f"""
+[sweep]
+name = "lean"
+base = "{PAPER}"
+controllers = ["AdaptiveUSDEController", "ESOController"]
+stop = 3.0
+seed = 5
+draws = 6
+
+[random]
+inertia_scale_y = {{ dist = "uniform", low = 0.7, high = 1.3 }}
+"plant.dist_amp" = {{ dist = "uniform", low = 0.1, high = 0.4 }}
+
+[summary]
+metrics = ["tracking.all.roll.rmse_deg", "tracking.0-2.pitch.max_abs_deg", "effort.all.total.peak"]
+divergence = {{ "tracking.all.yaw.max_abs_deg" = 11.46 }}
+"""
+
+
+def _same_at_every_key(lean, full, path: str = "metrics") -> None:
+    """Every value of `lean` is at the same path of `full` and equal (floats bit for bit: JSON keeps repr)."""
+    if isinstance(lean, dict):
+        for k, v in lean.items():
+            assert k in full, f"{path}.{k}"
+            _same_at_every_key(v, full[k], f"{path}.{k}")
+    else:
+        assert lean == full, (path, lean, full)
+
+
+def test_a_sweep_of_native_runs_batched_with_the_lean_metrics_records_what_one_task_per_run_with_the_full_does(
+    native_dir, tmp_path
+):
+    """A sweep of the project's native FMUs whose recorded metrics are all lean ones runs them a few per task with the
+    lean metrics (sweep.json says so) and records exactly the rows, cell for cell, of the same sweep run one task per
+    run with the full metrics; each run's JSON holds the full metrics' numbers at every key it has; and --resume after
+    a run's JSON is lost runs that one again, recording the same row."""
+    from quadcosim.cosim.scenario import native_only
+    from quadcosim.sweeps.run import run_sweep
+
+    sweep = SW.load(_write(tmp_path, LEAN_RUNS), native_dir / "fmi2")
+    assert all(native_only(r.scenario) for r in sweep.plan())
+    outs = {"lean": tmp_path / "lean", "full": tmp_path / "full"}
+    res = run_sweep(sweep, outs["lean"], workers=2, progress=False, echo=lambda s: None)
+    assert res.complete and res.counts["ok"] == len(sweep.plan()) == 12
+    run_sweep(sweep, outs["full"], workers=2, progress=False, echo=lambda s: None, full_metrics=True, per_task=1)
+    kinds = {k: json.loads((d / "sweep.json").read_text())["run_metrics"] for k, d in outs.items()}
+    assert kinds == {"lean": "lean", "full": "full"}
+    rows = {k: _rows_by_id(d) for k, d in outs.items()}
+    cells = ["status", "error", "fail_time_s", *sweep.recorded_metrics]
+    assert {i: [r[c] for c in cells] for i, r in rows["lean"].items()} == {
+        i: [r[c] for c in cells] for i, r in rows["full"].items()
+    }
+    for rid in rows["lean"]:
+        lean, full = (json.loads((d / "runs" / f"{rid}.json").read_text())["metrics"] for d in outs.values())
+        assert "iae" not in lean["tracking"]["all"]["roll"] and "iae" in full["tracking"]["all"]["roll"]
+        _same_at_every_key(lean, full)
+    lost = next(iter(rows["lean"]))
+    (outs["lean"] / "runs" / f"{lost}.json").unlink()
+    again = run_sweep(sweep, outs["lean"], workers=2, resume=True, progress=False, echo=lambda s: None)
+    assert again.ran == 1 and again.complete
+    assert _rows_by_id(outs["lean"])[lost]["tracking.all.roll.rmse_deg"] == rows["lean"][lost]["tracking.all.roll.rmse_deg"]
+
+
+def test_native_runs_go_a_few_per_task_in_order_and_every_other_run_alone(monkeypatch):
+    """Dispatch.tasks groups the runs of native FMUs consecutively, at most PER_TASK a task and about TASKS_PER_THREAD
+    tasks per worker thread (`per_task` when given), every run exactly once, and gives every other run a task alone."""
+    from quadcosim.sweeps import run as RUN
+
+    monkeypatch.setattr(RUN, "native_only", lambda sc: sc == "native")
+    runs = [(n, "native" if n % 10 else "python") for n in range(100)]
+    tasks = RUN.Dispatch(lean=True).tasks(runs, threads=2)
+    batched = [t for t in tasks if t[0][1] == "native"]
+    assert [len(t) for t in batched] == [RUN.PER_TASK] * 11 + [2]
+    assert [r for t in batched for r in t] == [r for r in runs if r[1] == "native"]
+    assert [t for t in tasks if t[0][1] == "python"] == [[r] for r in runs if r[1] == "python"]
+    few = RUN.Dispatch(lean=True).tasks(runs[:20], threads=2)
+    assert len(few) == 2 + 6 and max(len(t) for t in few) == 3
+    assert all(len(t) == 1 for t in RUN.Dispatch(lean=False, per_task=1).tasks(runs, threads=2))
+
+
+def test_a_sweep_uses_the_lean_metrics_only_when_they_give_every_recorded_metric():
+    """metrics_lean.gives: the tracking errors per axis (RMSE, largest, band entry) and the torque totals the lean
+    metrics compute are theirs; sigma_e, IAE, the estimation's and per-axis effort are not."""
+    from quadcosim.cosim.metrics_lean import gives
+
+    for path in (
+        "tracking.all.roll.rmse_deg",
+        "tracking.42-80.yaw.max_abs_deg",
+        "tracking.0-2.pitch.band_entry_s",
+        "effort.all.total.peak",
+        "effort.2-40.total.dtau_rms",
+    ):
+        assert gives(path), path
+    for path in (
+        "tracking.all.roll.iae",
+        "tracking.all.pitch.sigma_e_deg",
+        "effort.all.total.tv",
+        "effort.all.roll.effort",
+        "estimation.42-80.theta_rmse.y",
+        "tracking.all.roll",
+        "tracking.all.total.rmse_deg",
+    ):
+        assert not gives(path), path
