@@ -107,18 +107,22 @@ def test_the_compiled_piece_sums_add_in_row_order_as_numpy_accumulate():
     assert piece_sums(x, edges).tobytes() == expected.tobytes()
 
 
-def test_a_round_is_dealt_to_a_few_tasks_per_worker_thread_each_run_once():
-    """With two worker threads a round of 100 runs goes to 2 x TASKS_PER_THREAD tasks dealt in turn, every run in
-    exactly one; `per_task` 1 gives one task per run; a round smaller than the tasks gives one task per run."""
-    from quadcosim.sweeps.batch import TASKS_PER_THREAD
+def test_a_round_is_dealt_to_tasks_of_decreasing_size_each_run_once():
+    """With two worker threads a round of 100 runs goes to tasks of decreasing size (the first a quarter of the runs,
+    each the GUIDE x threads-th part of those left, the last ones of one run), every run in exactly one and the first
+    runs dealt in turn; `per_task` 1 gives one task per run; a round of fewer runs than threads, one task per run."""
+    from quadcosim.sweeps.batch import GUIDE, guided
 
     b = Batches(workers=2)
     b.client = SimpleNamespace(nthreads=lambda: {"a": 1, "b": 1})
     groups = b.groups(100)
-    assert len(groups) == 2 * TASKS_PER_THREAD
+    sizes = [len(g) for g in groups]
+    assert sizes[0] == -(-100 // (GUIDE * 2)) and sizes == sorted(sizes, reverse=True) and sizes[-3:] == [1, 1, 1]
+    assert 8 <= len(groups) <= 20
     assert sorted(n for g in groups for n in g) == list(range(100))
-    assert groups[0][:3] == [0, len(groups), 2 * len(groups)]
-    assert len(b.groups(3)) == 3
+    assert [g[0] for g in groups] == list(range(len(groups)))
+    assert guided(100, 2) == groups and guided(1, 2) == [[0]] and guided(0, 2) == []
+    assert len(b.groups(1)) == 1
     assert len(Batches(workers=2, per_task=1).groups(100)) == 100
 
 

@@ -8,13 +8,15 @@ even inside a step that never returns, and the result is a dict {status, error, 
 never raises. `workers=0` runs the batch from this process one run after the other (the same `run_task` and children,
 no Dask).
 
-A round's runs go to the cluster as a few tasks per worker thread (TASKS_PER_THREAD, the runs dealt out in turn so that
-the long and the short ones spread), not one task per run: a task costs the scheduler and the worker milliseconds that
-a battery's runs of a tenth of a second would otherwise pay each. A worker lost in a task gives each of its runs that
-error (not cached: measured again next time). The runs are lean (sweeps.child: only the metrics a battery reads, bit
-for bit the full ones) unless `lean` is False. `runs` counts the runs made, `run_s` sums their wall times (in the worker,
-child included), `engine_s` the co-simulation loops' own (instantiation and loop, in the child: what the compiled
-engine takes for the same run) and `round_s` the rounds' wall times.
+A round's runs go to the cluster as a few tasks of decreasing size (`guided`: the largest first, the last of one run
+each, the runs dealt out in turn so that the long and the short ones spread), not one task per run: a task costs the
+scheduler and the worker milliseconds that a battery's runs of a tenth of a second would otherwise pay each, and tasks
+of equal size leave a thread idle at a round's end for half a task on average, the small last ones for less than a run.
+A worker lost in a task gives each of its runs that error (not cached: measured again next time). The runs are lean
+(sweeps.child: only the metrics a battery reads, bit for bit the full ones) unless `lean` is False. `runs` counts the
+runs made, `run_s` sums their wall times (in the worker, child included), `engine_s` the co-simulation loops' own
+(instantiation and loop, in the child: what the compiled engine takes for the same run) and `round_s` the rounds' wall
+times.
 """
 
 from __future__ import annotations
@@ -29,9 +31,31 @@ from ..cosim.scenario import Scenario
 from ..lifetime import script_hidden_from_children
 from .isolation import close_run_processes
 from .plan import run_id
-from .run import TASKS_PER_THREAD, connect, require_dask, resolved, run_task, run_tasks, shutdown
+from .run import connect, require_dask, resolved, run_task, run_tasks, shutdown
 
-__all__ = ["TASKS_PER_THREAD", "Batches", "RoundProgress", "Spent", "require_dask", "run_batch"]
+__all__ = ["Batches", "RoundProgress", "Spent", "guided", "require_dask", "run_batch"]
+
+
+GUIDE = 2  # a task of a round holds 1 / (GUIDE x threads) of the runs not yet given to one
+
+
+def guided(n: int, threads: int) -> list[list[int]]:
+    """The runs 0 .. n - 1 of a round as tasks of decreasing size, largest first (guided self-scheduling): each holds
+    1 / (GUIDE x threads) of the runs left, down to tasks of one run, so that the threads, taking the tasks in turn as
+    they free up, end the round within about one run of each other (equal tasks leave a thread idle for half a task
+    on average). The runs are dealt in turn to the tasks that have room, so that the long and the short spread."""
+    sizes, left = [], n
+    while left:
+        sizes.append(max(1, -(-left // (GUIDE * max(1, threads)))))
+        left -= sizes[-1]
+    out: list[list[int]] = [[] for _ in sizes]
+    run = 0
+    while run < n:
+        for g, size in enumerate(sizes):
+            if len(out[g]) < size and run < n:
+                out[g].append(run)
+                run += 1
+    return out
 
 
 def run_batch(specs: list[tuple[str, Scenario]], timeout: float | None, lean: bool) -> list[dict[str, Any]]:
@@ -132,7 +156,7 @@ class Batches:
         self.timeout = timeout
         self.label = label
         self.lean = lean
-        self.per_task = per_task  # runs per task (1: one task per run); None: TASKS_PER_THREAD tasks per worker thread
+        self.per_task = per_task  # runs per task (1: one task per run); None: `guided` tasks
         self.progress = RoundProgress(label, progress)
         self.client: Any = None
         self.cluster: Any = None
@@ -183,13 +207,11 @@ class Batches:
         return out
 
     def groups(self, n: int) -> list[list[int]]:
-        """The runs 0 .. n - 1 of a round dealt out to its tasks in turn (per_task, or TASKS_PER_THREAD per thread)."""
-        if self.per_task is not None:
-            tasks = -(-n // max(1, self.per_task))
-        else:
-            threads = sum(self.client.nthreads().values()) if self.client is not None else 1
-            tasks = max(1, threads) * TASKS_PER_THREAD
-        tasks = max(1, min(n, tasks))
+        """The runs 0 .. n - 1 of a round as tasks: `per_task` runs each, dealt in turn; else `guided` over the
+        cluster's worker threads."""
+        if self.per_task is None:
+            return guided(n, sum(self.client.nthreads().values()) if self.client is not None else 1)
+        tasks = max(1, min(n, -(-n // max(1, self.per_task))))
         return [list(range(t, n, tasks)) for t in range(tasks)]
 
     def _on_dask(self, specs: list[tuple[str, Scenario]]) -> list[dict[str, Any]]:
