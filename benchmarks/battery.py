@@ -4,9 +4,9 @@
     .venv/bin/python benchmarks/battery.py USDEController --quick    # the quick one
     .venv/bin/python benchmarks/battery.py USDEController --fmus python --workers 2
 
-Prints the load average before and after, the battery's wall time, its runs and rounds, and the wall time of its
-runs split into those run in process (every FMU native: the compiled engine's) and those run in a child process (a
-Python FMU in the loop: the sensor and actuator until their native forms exist).
+Prints the load average before and after, the battery's wall time, its runs and rounds, the runs' wall times summed
+(in the workers), their co-simulation loops' own (the compiled engine's time for them) and the rounds' wall time
+against the latter (workers x rounds / engine). benchmarks/battery_split.py splits a run's cost phase by phase.
 """
 
 from __future__ import annotations
@@ -46,14 +46,15 @@ def main() -> int:
         except StopIteration as stop:
             out = stop.value
     wall = time.perf_counter() - t0
-    native = [w for w, inproc in batches.walls if inproc]
-    child = [w for w, inproc in batches.walls if not inproc]
     size = "quick" if args.quick else "full"
-    print(f"{args.controller}, {size} battery, FMUs {args.fmus}, workers {args.workers or os.cpu_count()}")
+    workers = args.workers if args.workers is not None else os.cpu_count() or 1
+    print(f"{args.controller}, {size} battery, FMUs {args.fmus}, workers {workers}")
     print(f"  load average before {before[0]:.2f}, after {os.getloadavg()[0]:.2f}")
     print(f"  wall {wall:.1f} s ({t_ready - t0:.1f} s to start the cluster); {batches.runs} runs in {rounds} rounds")
-    print(f"  in process (all native): {len(native)} runs, {sum(native):.1f} s of run wall time")
-    print(f"  child process (a Python FMU in the loop): {len(child)} runs, {sum(child):.1f} s of run wall time")
+    print(
+        f"  the runs' wall times summed {batches.run_s:.1f} s, their loops' own {batches.engine_s:.1f} s; the rounds "
+        f"{batches.round_s:.1f} s: {max(1, workers) * batches.round_s / max(batches.engine_s, 1e-9):.2f}x the engine's time"
+    )
     dm, gm, tl = out.get("delay_margin", {}), out.get("gain_margin", {}), out.get("torque_limit", {})
     print(
         f"  delay margin {dm.get('samples')} samples, inertia scale {gm.get('scale_min')} to {gm.get('scale_max')}, "

@@ -14,7 +14,9 @@ cut to `--draws` draws, run three ways, interleaved `--repeat` times:
 
 Each sweep runs on a local cluster of `--workers` workers into a fresh folder; its runs' phase is the time from the
 cluster's being up to the last run's record (start-up, planning and the summary's figures apart, printed too). The
-per-run cost is workers x that phase / runs, and its ratio to the engine's time per run. Prints the load average
+per-run cost is workers x that phase / runs, and its ratio to the engine's time per run; beside it the CPU time of the
+whole sweep (the client with its scheduler, the workers and their run processes, start-up and summary included) per
+run against the engine's CPU time per run, the figure that a loaded machine moves least. Prints the load average
 before and after, and whether the two sweeps' records hold the same numbers (runs.csv's metric cells, bit for bit).
 """
 
@@ -24,6 +26,7 @@ import argparse
 import csv
 import dataclasses
 import os
+import resource
 import statistics
 import sys
 import tempfile
@@ -71,29 +74,37 @@ class _Clock:
         return self.spent["_execute"] - self.spent["connect"]
 
 
-def _engine(sweep) -> float:
-    """Seconds of the compiled engine alone over every run of the sweep, one after the other in this process."""
-    total = 0.0
+def _cpu() -> float:
+    """CPU seconds (user + system) of this process and of its children that ended (a local cluster's workers and
+    their run processes, once the cluster is closed)."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def _engine(sweep) -> tuple[float, float]:
+    """Wall and CPU seconds of the compiled engine alone over every run of the sweep, one after the other here."""
+    total = cpu = 0.0
     for r in sweep.plan():
         sc = RUN.resolved(r.scenario)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sc.master().run(sink=None, keep=False)
         total += time.perf_counter() - t0
-    return total
+        cpu += time.process_time() - c0
+    return total, cpu
 
 
-def _sweep(sweep, folder: Path, workers: int, **kw) -> tuple[float, float, float]:
-    """(the whole run_sweep's wall time, its runs' phase, the runs' own wall times in the workers summed) of the sweep
-    into `folder`."""
+def _sweep(sweep, folder: Path, workers: int, **kw) -> tuple[float, float, float, float]:
+    """(the whole run_sweep's wall time, its runs' phase, the runs' own wall times in the workers summed, the CPU time
+    of the whole sweep: client, workers and run processes) of the sweep into `folder`."""
     with _Clock() as clock:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu()
         out = RUN.run_sweep(sweep, folder, workers=workers, progress=False, echo=lambda s: None, **kw)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, _cpu() - c0
     if not out.complete or out.counts.get("ok", 0) != out.planned:
         raise SystemExit(f"the sweep into {folder} did not complete: {out.counts}")
     with open(folder / "runs.csv", encoding="utf-8", newline="") as f:
         run_s = sum(float(row["wall_s"]) for row in csv.DictReader(f))
-    return wall, clock.phase, run_s
+    return wall, clock.phase, run_s, cpu
 
 
 def _cells(folder: Path, metrics: list[str]) -> dict[str, list[str]]:
@@ -114,7 +125,7 @@ def main() -> int:
     sweep = dataclasses.replace(sweep, draws=args.draws, _plan=None)
     n = len(sweep.plan())
     ways = {"before": {"per_task": 1, "full_metrics": True}, "now": {}}
-    got: dict[str, list[tuple[float, float, float]]] = {k: [] for k in ways}
+    got: dict[str, list[tuple[float, float, float, float]]] = {k: [] for k in ways}
     engine = []
     with tempfile.TemporaryDirectory(prefix="sweep_rate-") as tmp:
         for rep in range(args.repeat):
@@ -123,16 +134,17 @@ def main() -> int:
                 got[name].append(_sweep(sweep, Path(tmp) / f"{name}{rep}", args.workers, **kw))
         engine.append(_engine(sweep))
         same = _cells(Path(tmp) / "before0", sweep.recorded_metrics) == _cells(Path(tmp) / "now0", sweep.recorded_metrics)
-    e = statistics.median(engine) / n
+    e, ecpu = (statistics.median(t[k] for t in engine) / n for k in range(2))
     print(f"{sweep.name}: {n} runs of {sweep.stop:g} s, {args.workers} worker(s), {args.repeat} round(s) (medians)")
     print(f"  load average before {load0[0]:.2f}, after {os.getloadavg()[0]:.2f}")
-    print(f"  compiled engine alone: {1e3 * e:.1f} ms a run")
+    print(f"  compiled engine alone: {1e3 * e:.1f} ms a run ({1e3 * ecpu:.1f} ms of CPU)")
     for name, times in got.items():
-        wall, phase, run_s = (statistics.median(t[k] for t in times) for k in range(3))
+        wall, phase, run_s, cpu = (statistics.median(t[k] for t in times) for k in range(4))
         per = args.workers * phase / n
         print(
             f"  sweep {name:6s}: {wall:.2f} s in all, runs' phase {phase:.2f} s: {1e3 * per:.1f} ms a run, "
-            f"{per / e:.3f}x the engine's (in the workers {1e3 * run_s / n:.1f} ms a run, {run_s / n / e:.3f}x)"
+            f"{per / e:.3f}x the engine's (in the workers {1e3 * run_s / n:.1f} ms a run, {run_s / n / e:.3f}x); "
+            f"CPU of the whole sweep {1e3 * cpu / n:.1f} ms a run, {cpu / n / ecpu:.3f}x the engine's"
         )
     print(f"  the two records' metric cells equal: {same}")
     return 0

@@ -230,3 +230,27 @@ def test_the_memoised_spectra_basis_gives_the_sums_of_the_basis_built_per_chunk_
             assert hit is None or (SP.BASES.hits > hits) == hit, label
     finally:
         SP.BASES.clear()
+
+
+def test_a_measurements_margins_computed_by_a_worker_are_those_computed_here_bit_for_bit():
+    """The margins of a measurement's runs computed by a worker of a local Dask cluster (the Call margins.measure
+    hands over) equal bit for bit those computed in this process from the same runs, with and without the multi-loop
+    disk margin, and a whole measurement driven on the cluster gives the margins of one driven without a cluster."""
+    from quadcosim.benchmark import margins as MG
+    from quadcosim.sweeps.batch import Call
+
+    subject, config = R.builtin("AdaptiveUSDEController", KIND), R.Config(stop=10.0, timeout=120.0)
+    with Batches(workers=0, timeout=config.timeout) as b:
+        results = b.run(MG.excited_runs(subject, config))
+        here = [MG.margins_of(results, multiloop) for multiloop in (True, False)]
+        local = R.drive(MG.measure(subject, config), b)
+    with Batches(workers=2, timeout=config.timeout) as b:
+        there = b.run([Call(MG.margins_of, (results, multiloop)) for multiloop in (True, False)])
+        driven = R.drive(MG.measure(subject, config), b)
+        assert b.runs == 4
+    axes = here[0]["inertias"][0]["axes"]
+    assert isinstance(axes["roll"]["disk_margin"], float) and isinstance(
+        here[0]["inertias"][0]["multiloop"]["disk_margin"], float
+    )
+    as_json = [json.dumps(m, sort_keys=True) for m in (*here, *there, local, driven)]
+    assert as_json[0] == as_json[2] == as_json[4] == as_json[5] and as_json[1] == as_json[3]

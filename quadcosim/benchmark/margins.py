@@ -44,6 +44,7 @@ import numpy as np
 
 from ..cosim import spectra as SPECTRA
 from ..cosim.scenario import Scenario
+from ..sweeps.batch import Call
 from . import robustness as R
 
 # The multisine's period (docs/margins.md, "The excitation"): 2 s, so that lines lie every 0.5 Hz up to 6 Hz. With 1 s
@@ -111,9 +112,11 @@ def measure(
 ) -> Probe:
     """The reference run and the three excited runs of one loop (`excited_runs`), then its margins per inertia phase
     (`margins_of`; without `multiloop`, the screening form of the tuning's search: no multi-loop disk margin, the
-    loop-at-a-time one by `disk_screen`)."""
+    loop-at-a-time one by `disk_screen`), computed by a worker of the cluster (a Call: 0.5 to 2 s of python-control
+    each, which the client would otherwise spend alone between two rounds while the workers wait)."""
     results = yield excited_runs(subject, config, plant, amplitude)
-    return margins_of(results, multiloop)
+    (margins,) = yield [Call(margins_of, (results, multiloop))]
+    return margins
 
 
 def responses(results: list[dict[str, Any]]) -> dict[str, dict[str, Any]] | str:

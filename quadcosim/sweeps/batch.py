@@ -24,6 +24,7 @@ from __future__ import annotations
 import sys
 import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TextIO
 
@@ -33,7 +34,18 @@ from .isolation import close_run_processes
 from .plan import run_id
 from .run import connect, require_dask, resolved, run_task, run_tasks, shutdown
 
-__all__ = ["Batches", "RoundProgress", "Spent", "guided", "require_dask", "run_batch"]
+__all__ = ["Batches", "Call", "RoundProgress", "Spent", "guided", "require_dask", "run_batch"]
+
+
+@dataclass(frozen=True)
+class Call:
+    """A computation a battery's coroutine hands over with its runs (in a batch of `Batches.run`): fn(*args) in a
+    worker of the cluster (here without one), its value in the place of a run's result. For what costs the client
+    seconds between two rounds while the workers wait, such as the margins of a measurement's runs; fn and args travel
+    by pickle, and fn must give the same value in any process (no state of the client's)."""
+
+    fn: Callable[..., Any]
+    args: tuple = ()
 
 
 GUIDE = 2  # a task of a round holds 1 / (GUIDE x threads) of the runs not yet given to one
@@ -185,11 +197,21 @@ class Batches:
         self.client = self.cluster = None
         self._hidden.__exit__(None, None, None)
 
-    def run(self, scenarios: list[Scenario]) -> list[dict[str, Any]]:
-        """The result of every scenario (run_task's dict), in the order given."""
+    def run(self, items: list[Scenario | Call]) -> list[Any]:
+        """The result of every item, in the order given: of a scenario its run (run_task's dict), of a Call its value.
+        The Calls go to the cluster before the runs, each a task of its own, and run beside them."""
         t0 = time.perf_counter()
-        self.runs += len(scenarios)
+        calls = self._submit([x for x in items if isinstance(x, Call)])
+        scenarios = [x for x in items if not isinstance(x, Call)]
+        runs = iter(self._runs(scenarios) if scenarios else [])
+        values = iter(self._values(calls))
         self._rounds += 1
+        self.round_s += time.perf_counter() - t0
+        return [next(values) if isinstance(x, Call) else next(runs) for x in items]
+
+    def _runs(self, scenarios: list[Scenario]) -> list[dict[str, Any]]:
+        """The result of every scenario (run_task's dict), in the order given."""
+        self.runs += len(scenarios)
         memo: dict = {}
         specs = [(run_id(sc), resolved(sc, memo)) for sc in scenarios]
         self.progress.start(len(specs))
@@ -203,7 +225,28 @@ class Batches:
         self.progress.end()
         self.run_s += sum(float(r.get("wall_s") or 0.0) for r in out)
         self.engine_s += sum(float(r.get("engine_s") or 0.0) for r in out)
-        self.round_s += time.perf_counter() - t0
+        return out
+
+    def _submit(self, calls: list[Call]) -> list[Any]:
+        """The calls as tasks of the cluster (their futures), or as they are without one (computed by _values)."""
+        if self.client is None:
+            return list(calls)
+        key = f"quadcosim-call-{self._tag}-{self._rounds}"
+        return [(c, self.client.submit(c.fn, *c.args, key=f"{key}-{n}", pure=False)) for n, c in enumerate(calls)]
+
+    def _values(self, calls: list[Any]) -> list[Any]:
+        """The calls' values: a future's result, or the call computed here (without a cluster, or when its task ended
+        without one: a lost worker; a fault of the computation itself is then raised here as it would be anyway)."""
+        out = []
+        for item in calls:
+            if isinstance(item, Call):
+                out.append(item.fn(*item.args))
+                continue
+            call, fut = item
+            try:
+                out.append(fut.result())
+            except Exception:
+                out.append(call.fn(*call.args))
         return out
 
     def groups(self, n: int) -> list[list[int]]:
