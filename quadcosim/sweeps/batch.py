@@ -8,13 +8,15 @@ even inside a step that never returns, and the result is a dict {status, error, 
 never raises. `workers=0` runs the batch from this process one run after the other (the same `run_task` and children,
 no Dask).
 
-A round's runs go to the cluster as a few tasks per worker thread (TASKS_PER_THREAD, the runs dealt out in turn so that
-the long and the short ones spread), not one task per run: a task costs the scheduler and the worker milliseconds that
-a battery's runs of a tenth of a second would otherwise pay each. A worker lost in a task gives each of its runs that
-error (not cached: measured again next time). The runs are lean (sweeps.child: only the metrics a battery reads, bit
-for bit the full ones) unless `lean` is False. `runs` counts the runs made, `run_s` sums their wall times (in the worker,
-child included), `engine_s` the co-simulation loops' own (instantiation and loop, in the child: what the compiled
-engine takes for the same run) and `round_s` the rounds' wall times.
+A round's runs go to the cluster as a few tasks of decreasing size (`guided`: the largest first, the last of one run
+each, the runs dealt out in turn so that the long and the short ones spread), not one task per run: a task costs the
+scheduler and the worker milliseconds that a battery's runs of a tenth of a second would otherwise pay each, and tasks
+of equal size leave a thread idle at a round's end for half a task on average, the small last ones for less than a run.
+A worker lost in a task gives each of its runs that error (not cached: measured again next time). The runs are lean
+(sweeps.child: only the metrics a battery reads, bit for bit the full ones) unless `lean` is False. `runs` counts the
+runs made, `run_s` sums their wall times (in the worker, child included), `engine_s` the co-simulation loops' own
+(instantiation and loop, in the child: what the compiled engine takes for the same run) and `round_s` the rounds' wall
+times.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from __future__ import annotations
 import sys
 import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, TextIO
 
@@ -29,16 +32,47 @@ from ..cosim.scenario import Scenario
 from ..lifetime import script_hidden_from_children
 from .isolation import close_run_processes
 from .plan import run_id
-from .run import connect, require_dask, resolved, run_task, shutdown
+from .run import connect, require_dask, resolved, run_task, run_tasks, shutdown
 
-__all__ = ["Batches", "RoundProgress", "Spent", "require_dask", "run_batch"]
+__all__ = ["Batches", "Call", "RoundProgress", "Spent", "guided", "require_dask", "run_batch"]
 
-TASKS_PER_THREAD = 4  # tasks of a round per worker thread: few enough to cost nothing, enough to balance the tail
+
+@dataclass(frozen=True)
+class Call:
+    """A computation a battery's coroutine hands over with its runs (in a batch of `Batches.run`): fn(*args) in a
+    worker of the cluster (here without one), its value in the place of a run's result. For what costs the client
+    seconds between two rounds while the workers wait, such as the margins of a measurement's runs; fn and args travel
+    by pickle, and fn must give the same value in any process (no state of the client's)."""
+
+    fn: Callable[..., Any]
+    args: tuple = ()
+
+
+GUIDE = 2  # a task of a round holds 1 / (GUIDE x threads) of the runs not yet given to one
+
+
+def guided(n: int, threads: int) -> list[list[int]]:
+    """The runs 0 .. n - 1 of a round as tasks of decreasing size, largest first (guided self-scheduling): each holds
+    1 / (GUIDE x threads) of the runs left, down to tasks of one run, so that the threads, taking the tasks in turn as
+    they free up, end the round within about one run of each other (equal tasks leave a thread idle for half a task
+    on average). The runs are dealt in turn to the tasks that have room, so that the long and the short spread."""
+    sizes, left = [], n
+    while left:
+        sizes.append(max(1, -(-left // (GUIDE * max(1, threads)))))
+        left -= sizes[-1]
+    out: list[list[int]] = [[] for _ in sizes]
+    run = 0
+    while run < n:
+        for g, size in enumerate(sizes):
+            if len(out[g]) < size and run < n:
+                out[g].append(run)
+                run += 1
+    return out
 
 
 def run_batch(specs: list[tuple[str, Scenario]], timeout: float | None, lean: bool) -> list[dict[str, Any]]:
     """The runs of one task, one after the other in this worker (run_task each: its child, its watchdog)."""
-    return [run_task(i, sc, None, timeout, lean) for i, sc in specs]
+    return run_tasks(specs, None, timeout, lean)
 
 
 class RoundProgress:
@@ -134,7 +168,7 @@ class Batches:
         self.timeout = timeout
         self.label = label
         self.lean = lean
-        self.per_task = per_task  # runs per task (1: one task per run); None: TASKS_PER_THREAD tasks per worker thread
+        self.per_task = per_task  # runs per task (1: one task per run); None: `guided` tasks
         self.progress = RoundProgress(label, progress)
         self.client: Any = None
         self.cluster: Any = None
@@ -163,11 +197,21 @@ class Batches:
         self.client = self.cluster = None
         self._hidden.__exit__(None, None, None)
 
-    def run(self, scenarios: list[Scenario]) -> list[dict[str, Any]]:
-        """The result of every scenario (run_task's dict), in the order given."""
+    def run(self, items: list[Scenario | Call]) -> list[Any]:
+        """The result of every item, in the order given: of a scenario its run (run_task's dict), of a Call its value.
+        The Calls go to the cluster before the runs, each a task of its own, and run beside them."""
         t0 = time.perf_counter()
-        self.runs += len(scenarios)
+        calls = self._submit([x for x in items if isinstance(x, Call)])
+        scenarios = [x for x in items if not isinstance(x, Call)]
+        runs = iter(self._runs(scenarios) if scenarios else [])
+        values = iter(self._values(calls))
         self._rounds += 1
+        self.round_s += time.perf_counter() - t0
+        return [next(values) if isinstance(x, Call) else next(runs) for x in items]
+
+    def _runs(self, scenarios: list[Scenario]) -> list[dict[str, Any]]:
+        """The result of every scenario (run_task's dict), in the order given."""
+        self.runs += len(scenarios)
         memo: dict = {}
         specs = [(run_id(sc), resolved(sc, memo)) for sc in scenarios]
         self.progress.start(len(specs))
@@ -181,17 +225,36 @@ class Batches:
         self.progress.end()
         self.run_s += sum(float(r.get("wall_s") or 0.0) for r in out)
         self.engine_s += sum(float(r.get("engine_s") or 0.0) for r in out)
-        self.round_s += time.perf_counter() - t0
+        return out
+
+    def _submit(self, calls: list[Call]) -> list[Any]:
+        """The calls as tasks of the cluster (their futures), or as they are without one (computed by _values)."""
+        if self.client is None:
+            return list(calls)
+        key = f"quadcosim-call-{self._tag}-{self._rounds}"
+        return [(c, self.client.submit(c.fn, *c.args, key=f"{key}-{n}", pure=False)) for n, c in enumerate(calls)]
+
+    def _values(self, calls: list[Any]) -> list[Any]:
+        """The calls' values: a future's result, or the call computed here (without a cluster, or when its task ended
+        without one: a lost worker; a fault of the computation itself is then raised here as it would be anyway)."""
+        out = []
+        for item in calls:
+            if isinstance(item, Call):
+                out.append(item.fn(*item.args))
+                continue
+            call, fut = item
+            try:
+                out.append(fut.result())
+            except Exception:
+                out.append(call.fn(*call.args))
         return out
 
     def groups(self, n: int) -> list[list[int]]:
-        """The runs 0 .. n - 1 of a round dealt out to its tasks in turn (per_task, or TASKS_PER_THREAD per thread)."""
-        if self.per_task is not None:
-            tasks = -(-n // max(1, self.per_task))
-        else:
-            threads = sum(self.client.nthreads().values()) if self.client is not None else 1
-            tasks = max(1, threads) * TASKS_PER_THREAD
-        tasks = max(1, min(n, tasks))
+        """The runs 0 .. n - 1 of a round as tasks: `per_task` runs each, dealt in turn; else `guided` over the
+        cluster's worker threads."""
+        if self.per_task is None:
+            return guided(n, sum(self.client.nthreads().values()) if self.client is not None else 1)
+        tasks = max(1, min(n, -(-n // max(1, self.per_task))))
         return [list(range(t, n, tasks)) for t in range(tasks)]
 
     def _on_dask(self, specs: list[tuple[str, Scenario]]) -> list[dict[str, Any]]:
