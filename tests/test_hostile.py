@@ -601,6 +601,13 @@ def _leftovers(out: Path, tmp: Path) -> list[str]:
     return left + [str(p) for p in tmp.iterdir()]
 
 
+def _stop_signals_default() -> None:
+    """The stop signals at their default in the command's process: the suite may run under nohup (SIGHUP ignored),
+    which the command keeps, as it should for a user's `nohup quadcosim ...`."""
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_DFL)
+
+
 @pytest.mark.integration
 @pytest.mark.parametrize(
     ("signum", "after"),
@@ -618,7 +625,7 @@ def test_reproduce_leaves_nothing_behind_at_any_stop_signal_and_moment(fmu_dir, 
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "TMPDIR": str(tmp)},
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        preexec_fn=_stop_signals_default,
     )
     deadline = time.time() + 120
     while time.time() < deadline and not list((out / "runs").glob("*.tmp-*")):
