@@ -24,9 +24,10 @@ KIND = "native-fmi2"
 EXAMPLE = ROOT / "examples" / "my_controller" / "MyController.py"
 
 
-@pytest.fixture
+@pytest.fixture(autouse=True)
 def _session_fmus(session_build: Path) -> Path:
-    """The session's FMUs as build/ of the working folder (a checkout in CI has no build/)."""
+    """The session's FMUs as build/ of the working folder, for every test here (a checkout in CI has no build/: a test
+    that loads a built-in controller without it fails there and only there)."""
     return session_build
 
 
@@ -136,7 +137,7 @@ def test_the_classical_margins_between_the_lines_follow_the_loop_not_a_spline_of
     assert pm - spline > 1.5
 
 
-def test_the_reference_run_has_the_excited_runs_lines_and_no_excitation():
+def test_the_reference_run_has_the_excited_runs_lines_and_no_excitation(_session_fmus):
     """The unexcited reference of a measurement asks its actuator for the multisine's period and lines with no
     amplitude, and gets spectra at the same lines as the excited runs; an actuator given neither gets none."""
     sub = R.builtin("USDEController", KIND)
