@@ -20,6 +20,7 @@ from quadcosim.cosim.sink import (
     CsvSink,
     NpzSink,
     TimeseriesFormat,
+    npz_lzma_bytes,
     npz_units,
     read_timeseries,
     timeseries_format,
@@ -69,12 +70,10 @@ def test_npz_default_is_one_np_load_with_named_float32_columns_and_exact_time(tm
     assert back.shape == (len(t), 4) and np.array_equal(back[:, 0], t)
 
 
-def test_npz_compact_holds_the_npz_values_in_fewer_bytes_with_lzma_where_deflate_fails(tmp_path: Path) -> None:
-    """npz-compact: np.load gives exactly the npz values; a column deflate does not shrink is an LZMA member (any zip
-    reader decodes it), the others deflated as in npz; a smooth noisy column takes at most 3/4 of its npz bytes; the same
+def test_npz_compact_holds_the_npz_values_in_fewer_bytes_every_column_lzma(tmp_path: Path) -> None:
+    """npz-compact: np.load gives exactly the npz values; every column is an LZMA member (any zip reader decodes it);
+    a smooth noisy column takes at most 3/4 of its npz bytes and the time column (float64 steps) at most 1/3; the same
     record gives the same bytes."""
-    import zipfile
-
     rows = 20000
     t = np.arange(rows) * 1e-3
     noisy = 0.2 * np.sin(0.5 * t) + 1e-4 * np.random.default_rng(3).standard_normal(rows)  # what deflate leaves alone
@@ -84,18 +83,43 @@ def test_npz_compact_holds_the_npz_values_in_fewer_bytes_with_lzma_where_deflate
         _write(timeseries_format(key).sink(tmp_path / key), t, data)
     plain, compact = (dict(np.load(tmp_path / key / "timeseries.npz")) for key in ("npz", "npz-compact"))
     assert plain.keys() == compact.keys() and all(np.array_equal(plain[k], compact[k]) for k in plain)
+    assert all(plain[k].dtype == compact[k].dtype for k in plain)
     with (
         zipfile.ZipFile(tmp_path / "npz" / "timeseries.npz") as a,
         zipfile.ZipFile(tmp_path / "npz-compact" / "timeseries.npz") as b,
     ):
         kinds = {i.filename: (a.getinfo(i.filename).compress_type, i.compress_type) for i in b.infolist()}
-        roll = "plant.roll.npy"
-        assert kinds[roll] == (zipfile.ZIP_STORED, zipfile.ZIP_LZMA)
-        assert b.getinfo(roll).compress_size <= 0.75 * a.getinfo(roll).compress_size
-        assert kinds["controller.theta_hat_x.npy"] == (zipfile.ZIP_DEFLATED, zipfile.ZIP_DEFLATED)
+        assert kinds["plant.roll.npy"] == (zipfile.ZIP_STORED, zipfile.ZIP_LZMA)
+        assert kinds["controller.theta_hat_x.npy"] == (zipfile.ZIP_DEFLATED, zipfile.ZIP_LZMA)
+        assert {k[1] for k in kinds.values()} == {zipfile.ZIP_LZMA}
+        for name, share in (("plant.roll.npy", 0.75), ("time.npy", 1 / 3)):
+            assert b.getinfo(name).compress_size <= share * a.getinfo(name).compress_size, name
     (tmp_path / "again").mkdir()
     _write(timeseries_format("npz-compact").sink(tmp_path / "again"), t, data)
     assert (tmp_path / "again" / "timeseries.npz").read_bytes() == (tmp_path / "npz-compact" / "timeseries.npz").read_bytes()
+
+
+def test_npz_lzma_bytes_reads_back_as_savez_wrote(tmp_path: Path) -> None:
+    """npz_lzma_bytes: np.load gives every array (names, dtypes, shapes, every bit) as from np.savez_compressed, in
+    fewer bytes for noisy float64 traces, every member LZMA, the same bytes for the same arrays."""
+    rng = np.random.default_rng(5)
+    arrays = {
+        "t": np.arange(8000) * 1e-2,
+        "angle": np.cumsum(rng.standard_normal((8000, 3)), axis=0) * 1e-3,
+        "n": np.arange(7, dtype=np.int32),
+        "empty": np.zeros((0, 3)),
+    }
+    packed = npz_lzma_bytes(arrays)
+    (tmp_path / "a.npz").write_bytes(packed)
+    np.savez_compressed(tmp_path / "b.npz", **arrays)
+    with np.load(tmp_path / "a.npz") as z:
+        assert z.files == list(arrays)
+        for k, v in arrays.items():
+            assert z[k].dtype == v.dtype and z[k].shape == v.shape and z[k].tobytes() == v.tobytes(), k
+    with zipfile.ZipFile(tmp_path / "a.npz") as z:
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_LZMA} and z.testzip() is None
+    assert len(packed) < (tmp_path / "b.npz").stat().st_size
+    assert npz_lzma_bytes(arrays) == packed
 
 
 def test_npz_exact_keeps_every_bit(tmp_path: Path) -> None:

@@ -216,10 +216,12 @@ def reproduce(
     timeseries: str = STUDY_FORMAT,
     robustness: str = "full",
     cache: str | Path | None = None,
+    run_figures: bool = False,
 ) -> StudyResult:
     """The paper's study as `quadcosim reproduce` runs it; returns its tables (`tables`, as tables.json) and the
     folder holding report.md and report.html (`out`). `robustness`: "full", "quick" or "off", the robustness section
-    (tables["robustness"]); `cache` the folder of its reused batteries (default results/battery_cache)."""
+    (tables["robustness"]); `cache` the folder of its reused batteries (default results/battery_cache);
+    `run_figures`: each run's own figures in its folder too (`--run-figures`)."""
     from ..benchmark.compare import CACHE_DEFAULT
     from ..cosim.scenario import fmu_dir_default
     from ..study.reproduce import run_study
@@ -236,6 +238,7 @@ def reproduce(
         timeseries=timeseries,
         robustness=None if robustness == "off" else robustness,
         cache_dir=Path(cache) if cache is not None else CACHE_DEFAULT,
+        run_figures=run_figures,
     )
 
 

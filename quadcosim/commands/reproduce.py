@@ -58,6 +58,12 @@ def add_parser(sub) -> None:
         "matched robustness, into DIR/robustness (full: 80 s runs, 20 draws, about 90 s on 2 idle cores; quick: 3 s "
         "runs, 2 draws; off: none); its batteries are cached (--cache)",
     )
+    p.add_argument(
+        "--run-figures",
+        action="store_true",
+        help="draw each run's own figures into DIR/runs/<scenario>/ too, as `quadcosim run` does (about 1 MB and "
+        "2 s of CPU a run; the report's figures are drawn either way)",
+    )
     p.add_argument("--cache", type=Path, help="folder of the cached batteries (default: results/battery_cache)")
     p.add_argument("--no-cache", action="store_true", help="run every battery of the robustness section again, cache none")
     from ..cosim.sink import STUDY_FORMAT
@@ -147,6 +153,7 @@ def handle(args) -> int:
         engine=args.engine,
         robustness=None if args.robustness == "off" else args.robustness,
         cache_dir=None if args.no_cache else (args.cache or CACHE_DEFAULT),
+        run_figures=args.run_figures,
     )
     print("\n".join(summary_lines(res.tables, res.wall, args.out)))
     lines = []

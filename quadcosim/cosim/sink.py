@@ -162,16 +162,17 @@ class _Passthrough:
 
 class _LzmaMember:
     """The compressed bytes of one LZMA zip member (APPNOTE 5.8: version, properties, a raw LZMA1 stream), its literal
-    coder aligned to 4-byte values (lc 0, lp 2, pb 2: a float32 column's bytes modelled by their place in the value)
-    at preset 0's dictionary; any zip reader (np.load) decodes it."""
+    coder aligned to the values (lc 0, lp = pb = log2 of the item size: 2 for float32, 3 for float64, each byte
+    modelled by its place in the value) at preset 0's dictionary; any zip reader (np.load) decodes it."""
 
     DICT = 1 << 18
-    LC, LP, PB = 0, 2, 2
+    LC = 0
 
-    def __init__(self) -> None:
-        filt = {"id": lzma.FILTER_LZMA1, "preset": 0, "dict_size": self.DICT, "lc": self.LC, "lp": self.LP, "pb": self.PB}
+    def __init__(self, itemsize: int = 4) -> None:
+        align = {1: 0, 2: 1, 4: 2}.get(itemsize, 3)  # lp and pb reach 4 at most; 3 (8 bytes) fits float64
+        filt = {"id": lzma.FILTER_LZMA1, "preset": 0, "dict_size": self.DICT, "lc": self.LC, "lp": align, "pb": align}
         self.comp = lzma.LZMACompressor(lzma.FORMAT_RAW, filters=[filt])
-        props = bytes([(self.PB * 5 + self.LP) * 9 + self.LC]) + struct.pack("<I", self.DICT)
+        props = bytes([(align * 5 + align) * 9 + self.LC]) + struct.pack("<I", self.DICT)
         self.head: bytes | None = struct.pack("<BBH", 9, 4, len(props)) + props  # LZMA SDK version 9.4, then props
 
     def compress(self, data: bytes) -> bytes:
@@ -182,12 +183,34 @@ class _LzmaMember:
         return (self.head or b"") + self.comp.flush()
 
 
+def npz_lzma_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    """The bytes of an .npz archive of `arrays`, np.load's arrays exactly as np.savez's, each member LZMA-compressed
+    as `_LzmaMember` (its coder aligned to the values): a run's float64 traces in about 15 % fewer bytes than
+    np.savez_compressed gives. The bytes depend on the arrays only."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        for name, arr in arrays.items():
+            raw = io.BytesIO()
+            np.lib.format.write_array(raw, np.asanyarray(arr), allow_pickle=False)
+            data = raw.getvalue()
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_LZMA
+            info.external_attr = 0o644 << 16
+            comp = _LzmaMember(np.asarray(arr).dtype.itemsize)
+            with z.open(info, "w", force_zip64=True) as member:
+                member._compressor = _Passthrough()
+                member.write(comp.compress(data) + comp.flush())
+                member._crc, member._file_size = zlib.crc32(data), len(data)
+    return buf.getvalue()
+
+
 class _Column:
     """One column of an NpzSink, written as its rows arrive into a spill file beside the archive, with the CRC-32 and
     size of its raw bytes. Its first PROBE rows decide how: deflated (raw deflate at LEVEL) when they shrink to at
-    most DEFLATE_BELOW of their size, else stored, or with `lzma` compressed with LZMA when the archive is written.
-    Most of a run's columns are noisy doubles that deflate saves 10 % of at 25 MB/s, far slower than the compiled run,
-    and LZMA 40 % of at about 15 MB/s; the constant and slow ones deflate shrinks to almost nothing, fast. The decision
+    most DEFLATE_BELOW of their size, else stored; with `lzma`, every column is compressed with LZMA when the archive
+    is written. Most of a run's columns are noisy doubles that deflate saves 10 % of at 25 MB/s, far slower than the
+    compiled run, and LZMA 40 % of at about 15 MB/s; the constant and slow ones deflate shrinks to almost nothing, fast,
+    and LZMA further (time, float64 steps of h: 27 kB for 80 000 rows against deflate's 174 kB). The decision
     depends on the values only, so the archive's bytes do too. The .npy header, whose row count is known only at the
     end, goes in front then (for a deflated column as a deflate block of its own: a valid stream, the data's
     references never reach back into it; an LZMA one is one stream of both)."""
@@ -199,9 +222,9 @@ class _Column:
     def __init__(self, spill: Path, dtype: np.dtype, lzma_stored: bool = False) -> None:
         self.spill = spill
         self.dtype = dtype
-        self.lzma = lzma_stored  # a column deflate does not shrink is LZMA-compressed instead of stored
+        self.lzma = lzma_stored  # every column LZMA-compressed: no deflate probe
         self.comp: Any = None  # the deflate stream, once deflated
-        self.deflate: bool | None = None  # undecided until PROBE rows or the end
+        self.deflate: bool | None = False if lzma_stored else None  # undecided until PROBE rows or the end
         self.probe = bytearray()
         self.crc = 0
         self.size = 0
@@ -263,7 +286,7 @@ class _Column:
 
     def _write_lzma(self, z: zipfile.ZipFile, info: zipfile.ZipInfo, header: bytes) -> None:
         """The column as an LZMA member: the header and the spilled values in one stream, compressed block by block."""
-        comp = _LzmaMember()
+        comp = _LzmaMember(self.dtype.itemsize)
         with z.open(info, "w", force_zip64=True) as member:
             member._compressor = _Passthrough()
             member.write(comp.compress(header))
@@ -375,7 +398,7 @@ FORMATS: dict[str, TimeseriesFormat] = {
         TimeseriesFormat(
             "npz-compact",
             "timeseries.npz",
-            "as npz, the columns deflate does not shrink compressed with LZMA: about 40 % smaller, a second more CPU a run",
+            "as npz, every column compressed with LZMA: about 40 % smaller, a second more CPU a run",
         ),
         TimeseriesFormat("csv-exact", "timeseries.csv", "CSV text, 17 significant digits (every bit; about 9 times larger)"),
     )

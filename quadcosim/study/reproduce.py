@@ -1,7 +1,7 @@
 """The paper's study (Tables 2-3, Figs. 3-15) as one job: runs every study scenario in parallel, then
 writes tables.json, the figures and the report (report.md, report.html) into one folder.
 
-    DIR/runs/<scenario>/   timeseries.csv, metrics.json and the per-run figures (quadcosim.cosim.runner.run)
+    DIR/runs/<scenario>/   timeseries.npz, metrics.json (quadcosim.cosim.runner.run; its figures with --run-figures)
     DIR/figures/*.png      the study's figures (paper Figs. 3-15 and torques)
     DIR/tables.json        every number of the report, with the paper's printed values beside ours
     DIR/report.md, DIR/report.html   the report (the HTML has the figures inline)
@@ -49,6 +49,7 @@ from ..fmus.catalog import ROOT
 from ..lifetime import script_hidden_from_children, signals_held
 from .analysis import analyse, delay_check, effective_parameters
 from .full import full_tables
+from .links import link_identical
 from .render import SWEEP_HINT, write
 from .runs import GAMMA_RUNS, LITERAL_RUNS, PAPER_TABLE, STUDY, StudyRun
 
@@ -93,11 +94,12 @@ def run_one(
     timeseries: str = STUDY_FORMAT,
     engine: str | None = None,
     slot: int | None = None,
+    figures: bool = False,
 ) -> dict:
     """Worker: run one scenario into out_dir with quadcosim.cosim.runner.run (`engine`, if given, overriding the
-    scenario's); return its metrics, log and traces (the steps done go to the shared progress counters, slot `slot`,
-    for the main process's bar). The run's folder keeps the analysis in full precision (ANALYSIS_FILES), so that
-    --resume reads back exactly this."""
+    scenario's; `figures`: the run's own figures too); return its metrics, log and traces (the steps done go to the
+    shared progress counters, slot `slot`, for the main process's bar). The run's folder keeps the analysis in full
+    precision (ANALYSIS_FILES), so that --resume reads back exactly this."""
     from ..cosim.runner import run
 
     t0 = time.perf_counter()
@@ -112,7 +114,7 @@ def run_one(
         analysed: dict = {}
         keep = partial(_keep_analysis, sc, params, analysed)
         # the folder is replaced as a whole: no stale figure
-        summary = run(sc, Path(out_dir), plots=True, progress=_counter(slot), timeseries=timeseries, extra=keep)
+        summary = run(sc, Path(out_dir), plots=figures, progress=_counter(slot), timeseries=timeseries, extra=keep)
         return _run_record(name, summary, params, analysed, t0)
     except ScenarioError:
         raise
@@ -169,14 +171,13 @@ ANALYSIS_FILES = ("study_analysis.json", "study_analysis.npz")
 
 def save_analysis(folder: Path, events: dict, traces: dict, log: list[str]) -> None:
     """Write a run's analysis into its (staging) folder, every number in full precision."""
-    import io
-
     import numpy as np
 
+    from ..cosim.sink import npz_lzma_bytes
+
     atomic_write_bytes(folder / ANALYSIS_FILES[0], json.dumps({"events": events, "log": log}).encode("utf-8"))
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **{k: np.asarray(v, dtype=np.float64) for k, v in traces.items()})
-    atomic_write_bytes(folder / ANALYSIS_FILES[1], buf.getvalue())
+    arrays = {k: np.asarray(v, dtype=np.float64) for k, v in traces.items()}
+    atomic_write_bytes(folder / ANALYSIS_FILES[1], npz_lzma_bytes(arrays))
 
 
 def load_analysis(folder: Path) -> tuple[dict, dict, list[str]]:
@@ -263,11 +264,11 @@ def _counter(slot: int | None) -> Callable[[int], None] | bool:
     return done
 
 
-def _worker_init(steps=None, reused: bool = False) -> None:
+def _worker_init(steps=None, reused: bool = False, figures: bool = False) -> None:
     """Worker processes: Ctrl-C at the terminal reaches the whole group, but the main process decides (it
     terminates the workers); SIGTERM is a clean stop (the run's temporary folder removed). `steps`: the shared
-    counters of steps done, one per run. A worker that serves several runs (`reused`) loads the plotting module
-    once, so that every run's forked writer has it already."""
+    counters of steps done, one per run. A worker that serves several runs (`reused`) and draws their `figures` loads
+    the plotting module once, so that every run's forked writer has it already."""
     import signal
 
     if steps is not None:
@@ -275,7 +276,7 @@ def _worker_init(steps=None, reused: bool = False) -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_term)
-    if reused:
+    if reused and figures:
         import importlib
 
         importlib.import_module("quadcosim.cosim.plots")
@@ -502,8 +503,10 @@ def run_study(
     engine: str | None = None,
     robustness: str | None = None,
     cache_dir: Path | None = None,
+    run_figures: bool = False,
 ) -> StudyResult:
-    """Run every study scenario (in parallel; `engine`, if given, overriding the scenarios' engine key), the in-process
+    """Run every study scenario (in parallel; `engine`, if given, overriding the scenarios' engine key; `run_figures`:
+    each run's own figures in its folder too, as `quadcosim run` draws them), the in-process
     checks and the cost measurement; write tables.json, the figures and the report into `out`. With `resume`, a run
     whose folder is complete and matches (manifest identity: scenario and FMU files) is read back instead of run
     again. `robustness` ("full" or "quick"; None: none) adds the robustness section: the five controllers through the
@@ -525,7 +528,9 @@ def run_study(
     try:
         clean_incomplete_report(out)
         with script_hidden_from_children():  # the workers: qc.reproduce in a script without a main guard works as pasted
-            return _run_study(out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries, engine, section)
+            return _run_study(
+                out, jobs, fmu_dir, paths, sweeps, progress, study, resume, t_start, timeseries, engine, section, run_figures
+            )
     finally:
         lock.release()
 
@@ -543,16 +548,19 @@ def _run_study(
     timeseries: str = STUDY_FORMAT,
     engine: str | None = None,
     section: RobustnessPlan | None = None,
+    run_figures: bool = False,
 ) -> StudyResult:
     if not jobs:
         jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     speak = progress is not False  # the writing phase's lines: on unless the caller asked for silence
     if progress is None:
         progress = sys.stderr.isatty()
-    phase = _RunPhase(out, fmu_dir, paths, study, timeseries, engine, progress)
+    phase = _RunPhase(out, fmu_dir, paths, study, timeseries, engine, progress, run_figures)
     phase.run(jobs, resume)
     results = phase.results
     say = _say if speak else (lambda msg: None)
+    if saved := link_identical(out / "runs"):
+        say(f"{saved / 1e6:.1f} MB of the runs' files equal other runs' files: kept once (hard links)")
     rob = _robustness_section(section, jobs, say, phase.interrupted_message, None if speak else False)
     say("measuring each controller's compute cost (quadcosim.perf.costs)")
     costs = controller_costs()
@@ -579,9 +587,10 @@ class _RunPhase:
         timeseries: str,
         engine: str | None,
         progress: bool,
+        figures: bool = False,
     ) -> None:
         self.out, self.fmu_dir, self.paths, self.study = out, fmu_dir, paths, study
-        self.timeseries, self.engine = timeseries, engine
+        self.timeseries, self.engine, self.figures = timeseries, engine, figures
         # Long runs first; the short ones (expected to stop early) and the in-process check fill in.
         self.order = sorted(study, key=lambda e: e.expect != "complete")
         self.slot = {e.scenario: i for i, e in enumerate(self.order)}
@@ -608,7 +617,7 @@ class _RunPhase:
             mp_context=self.ctx,
             max_tasks_per_child=None if share else 1,
             initializer=_worker_init,
-            initargs=(self.steps, share),
+            initargs=(self.steps, share, self.figures),
         )
         try:
             for e in self.order:
@@ -628,7 +637,11 @@ class _RunPhase:
     def _submit(self, pool: ProcessPoolExecutor, key: str, reuse: bool) -> Future:
         """Run study scenario `key` into out/runs/<name> (`reuse`: read its complete folder back instead)."""
         p, sc = self.paths[key]
-        job = load_one if reuse else partial(run_one, timeseries=self.timeseries, engine=self.engine, slot=self.slot[key])
+        job = (
+            load_one
+            if reuse
+            else partial(run_one, timeseries=self.timeseries, engine=self.engine, slot=self.slot[key], figures=self.figures)
+        )
         future = pool.submit(job, str(p), str(self.fmu_dir) if self.fmu_dir else None, str(self.out / "runs" / sc.name))
         self.futures[future] = key
         return future
