@@ -373,8 +373,10 @@ def clean_leftovers(target: Path) -> list[Path]:
     parent = target.parent
     if not parent.is_dir():
         return done
+    with os.scandir(parent) as entries:  # one pass over the parent (a glob per marker read /tmp twice, slowly)
+        names = sorted(e.name for e in entries if e.name.startswith(target.name))
     for marker in (".old-", ".tmp-"):
-        for p in sorted(parent.glob(f"{glob_escape(target.name)}{marker}*")):
+        for p in (parent / n for n in names if n.startswith(target.name + marker)):
             pid = _pid_of(p.name[len(target.name) :], marker)
             if pid is None or pid_alive(pid) or p.is_symlink() or not p.is_dir():
                 continue
@@ -426,12 +428,6 @@ def remove_stale_lock(target: Path) -> bool:
         return False
     finally:
         os.close(fd)
-
-
-def glob_escape(name: str) -> str:
-    import glob
-
-    return glob.escape(name)
 
 
 def stage_folder(beside: Path, option: str = "--out") -> Path:

@@ -632,7 +632,7 @@ def _component(cname: str, craw: Any, source, fmu_dir: Path, base_dir: Path | No
     except Exception as exc:  # a corrupt zip, no modelDescription.xml, bad XML: FMPy's many exception types
         raise ScenarioError(source, prefix + ".fmu", f"{path}: not a valid FMU ({_fmu_problem(exc)})") from None
     try:
-        check_fmu(path)  # a binary for this platform, of this model, with the FMI functions
+        check_fmu(path, model_description(path))  # a binary for this platform, of this model, with the FMI functions
     except FmuError as exc:
         raise ScenarioError(source, prefix + ".fmu", str(exc)) from None
     role = craw.get("role", KNOWN_ROLES.get(model))

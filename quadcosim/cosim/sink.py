@@ -441,6 +441,21 @@ def read_timeseries(path: Path) -> tuple[list[str], list[str], np.ndarray]:
     return names, [units.get(n, "") for n in names], data
 
 
+PIPE_BYTES = 1 << 20  # the rows' pipe: 16 times Linux's default, so that the loop rarely waits for the helper
+
+
+def _widen(fd: int) -> None:
+    """Give the pipe `fd` PIPE_BYTES of capacity where the system allows (Linux; its limit is
+    /proc/sys/fs/pipe-max-size, 1 MiB by default); elsewhere, or refused, it keeps its own."""
+    import fcntl
+
+    if hasattr(fcntl, "F_SETPIPE_SZ"):
+        try:
+            fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+        except OSError:
+            pass
+
+
 class ForkedSink:
     """A FileSink run by a forked helper process (started before any FMU is loaded). The parent sends each
     chunk through a pipe (the pipe's capacity is the only buffer: when the helper falls behind, the parent
@@ -456,6 +471,7 @@ class ForkedSink:
         self.cols: int | None = None
         self.done = False
         down_r, down_w = os.pipe()
+        _widen(down_w)
         up_r, up_w = os.pipe()
         self.pid = fork_helper()  # it dies with its parent: no orphan writes into a folder the clean-up removed
         if self.pid == 0:  # the helper
