@@ -373,11 +373,12 @@ def clean_leftovers(target: Path) -> list[Path]:
     parent = target.parent
     if not parent.is_dir():
         return done
+    name = target.name
     with os.scandir(parent) as entries:  # one pass over the parent (a glob per marker read /tmp twice, slowly)
-        names = sorted(e.name for e in entries if e.name.startswith(target.name))
+        names = sorted(e.name for e in entries if e.name.startswith(name))
     for marker in (".old-", ".tmp-"):
-        for p in (parent / n for n in names if n.startswith(target.name + marker)):
-            pid = _pid_of(p.name[len(target.name) :], marker)
+        for p in (parent / n for n in names if n.startswith(name + marker)):
+            pid = _pid_of(p.name[len(name) :], marker)
             if pid is None or pid_alive(pid) or p.is_symlink() or not p.is_dir():
                 continue
             if folder_manifest(p) is None and not _ours_unmarked(p):
