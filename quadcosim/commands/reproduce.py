@@ -62,7 +62,7 @@ def add_parser(sub) -> None:
         "--run-figures",
         action="store_true",
         help="draw each run's own figures into DIR/runs/<scenario>/ too, as `quadcosim run` does (about 1 MB and "
-        "2 s of CPU a run; the report's figures are drawn either way)",
+        "2.5 s of CPU a run; the report's figures are drawn either way)",
     )
     p.add_argument("--cache", type=Path, help="folder of the cached batteries (default: results/battery_cache)")
     p.add_argument("--no-cache", action="store_true", help="run every battery of the robustness section again, cache none")
