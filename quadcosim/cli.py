@@ -4,12 +4,15 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import gc
 import importlib
 import os
 import signal
 import sys
 import threading
 import warnings
+from collections.abc import Iterator
 
 from .errors import RUN_ERRORS, USER_ERRORS, FmuFallback, Interrupted, abbreviate
 
@@ -77,6 +80,24 @@ def _notes_as_one_line(name: str) -> None:
     warnings.simplefilter("once", FmuFallback)
 
 
+@contextlib.contextmanager
+def _no_collection(freeze: bool) -> Iterator[None]:
+    """No cyclic garbage collection inside, and with `freeze` every object then alive moved out of the collector's
+    reach (gc.freeze; only in the process of one command: a caller's garbage would be frozen too). The commands'
+    imports (numpy, FMPy, the registry's dataclasses) build objects that live as long as the process; collecting
+    while they are built, and walking them in every later full collection, cost 25-40 ms of a command's start at
+    load 3 for nothing freed. The collector's own state is restored after."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if freeze:
+            gc.freeze()
+        if enabled:
+            gc.enable()
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         prog="quadcosim",
@@ -86,8 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--version", action=_Version, nargs=0, help="print the version and exit")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in COMMANDS.values():
-        importlib.import_module(module).add_parser(sub)
+    with _no_collection(freeze=argv is None):
+        for module in COMMANDS.values():
+            importlib.import_module(module).add_parser(sub)
     args = ap.parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # for a command that runs itself again in a child
     _sigterm_as_interrupt()
