@@ -18,8 +18,10 @@ Ratios (wall time, same run; the cpu_* keys the same in CPU time): vs_naive = na
 libcosim / master_jacobi (how many times faster our master is), vs_floor = master / floor (what the FMI costs on
 top of the Python model), native_vs_python = native / master, compiled_vs_native_master = native / compiled (how
 many times faster the compiled engine is than our master over the same FMUs), compiled_vs_native_floor = compiled /
-native_floor (what FMI and the engine cost on top of the C model). Also measured: the cost of each FMU's calls in
-the master (calls.py), each controller's compute (costs.py), whole `quadcosim run` processes (sampler.py).
+native_floor (what FMI and the engine cost on top of the C model), from `floor_pairs`: the two alternately, many times,
+by the calling thread's CPU time (a run of each is some 60 ms: three wall-time rounds do not settle it). Also
+measured: the cost of each FMU's calls in the master (calls.py), each controller's compute (costs.py), whole
+`quadcosim run` processes (sampler.py).
 """
 
 from __future__ import annotations
@@ -108,6 +110,9 @@ def benchmark(
     out = _engine_figures(sc, repeat, walls, cpus, last, libcosim)
     med = out["wall_s"]
     _native_figures(out, nat)
+    if "compiled" in runs:
+        out["floor_pairs"] = floor_pairs(runs["compiled"], runs["native_floor"])
+        out["compiled_vs_native_floor"] = out["floor_pairs"]["cpu_ratio"]
     del last
     if nat is not None and "compiled" in med:
         from .realistic import realistic_row
@@ -130,6 +135,34 @@ def benchmark(
         _robustness_rates(out)
     out["loads"] = {**loads, "end": load()}
     return out
+
+
+FLOOR_PAIRS = 25  # the compiled engine and the native floor take some 60 ms a run: many pairs cost a few seconds
+
+
+def floor_pairs(compiled: Callable[[], Trajectory], floor: Callable[[], Trajectory], pairs: int = FLOOR_PAIRS) -> dict:
+    """The compiled engine against the native floor, run alternately `pairs` times each and timed by this thread's CPU
+    time (the engines' loops run in the calling thread; what other processes and a BLAS thread spinning take is not
+    theirs) and by wall time: the medians, the minima and the ratios of the medians. A run of some 60 ms timed by wall
+    time three times on a shared machine gave ratios from 0.8x to 2.2x; these give the same figure to about 1 %."""
+    cpu: dict[str, list[float]] = {"compiled": [], "native_floor": []}
+    wall: dict[str, list[float]] = {"compiled": [], "native_floor": []}
+    for _ in range(pairs):
+        for name, fn in (("compiled", compiled), ("native_floor", floor)):
+            c0, t0 = time.thread_time(), time.perf_counter()
+            fn()
+            wall[name].append(time.perf_counter() - t0)
+            cpu[name].append(time.thread_time() - c0)
+    med = {f"{kind}_{name}": statistics.median(xs[name]) for kind, xs in (("cpu", cpu), ("wall", wall)) for name in cpu}
+    low = {f"min_{kind}_{name}": min(xs[name]) for kind, xs in (("cpu", cpu), ("wall", wall)) for name in cpu}
+    return {
+        "pairs": pairs,
+        **med,
+        **low,
+        "cpu_ratio": med["cpu_compiled"] / med["cpu_native_floor"],
+        "wall_ratio": med["wall_compiled"] / med["wall_native_floor"],
+        "min_cpu_ratio": low["min_cpu_compiled"] / low["min_cpu_native_floor"],
+    }
 
 
 def _robustness_rates(out: dict) -> None:

@@ -72,9 +72,17 @@ def _native_lines(r: dict) -> list[str]:
             f"{r['cpu_compiled_vs_native_master']:.2f}x; target >= 3.5)"
         )
         out.append(
-            f"  native floor (the C cores, no FMI): {r['native_floor_rtf']:.0f}x real time; the compiled engine takes "
-            f"{r['compiled_vs_native_floor']:.2f}x its time (CPU time: {r['cpu_compiled_vs_native_floor']:.2f}x; "
-            "target <= 1.2)"
+            f"  native floor (the C cores, no FMI): {r['native_floor_rtf']:.0f}x real time; over the rounds above the "
+            f"compiled engine takes {r['wall_s']['compiled'] / r['wall_s']['native_floor']:.2f}x its wall time "
+            f"(CPU time: {r['cpu_compiled_vs_native_floor']:.2f}x)"
+        )
+    pairs = r.get("floor_pairs")
+    if pairs:
+        out.append(
+            f"  compiled engine / native floor, {pairs['pairs']} alternating pairs by this thread's CPU time: "
+            f"{pairs['cpu_ratio']:.3f}x of the medians ({pairs['cpu_compiled'] * 1e3:.1f} ms against "
+            f"{pairs['cpu_native_floor'] * 1e3:.1f} ms), {pairs['min_cpu_ratio']:.3f}x of the minima, wall time "
+            f"{pairs['wall_ratio']:.3f}x; target <= 1.2"
         )
     return out
 

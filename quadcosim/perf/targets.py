@@ -33,7 +33,7 @@ class Target:
 
 
 TARGETS = (
-    Target("compiled engine / native floor (paper scenario, wall time)", "compiled_vs_native_floor", 1.2, "x"),
+    Target("compiled engine / native floor (paper scenario, paired runs, CPU time)", "compiled_vs_native_floor", 1.2, "x"),
     Target("a battery run / the compiled engine's run of it (all overheads)", "battery_vs_compiled", 1.3, "x"),
     Target("quadcosim run paper.toml over native FMUs, with figures", "native_run_wall_s", 1.0, "s", "processes"),
     Target("quadcosim run paper.toml over native FMUs, --no-plots", "native_run_no_plots_wall_s", 0.5, "s", "processes"),
