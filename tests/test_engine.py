@@ -169,21 +169,28 @@ def test_the_deadline_stops_the_compiled_loop_with_the_rows_so_far(native_dir):
     assert r.error.time == pytest.approx(r.steps * 0.001)
 
 
+def _once_looping(master, act) -> None:
+    """`act()` once `master`'s compiled loop runs. A stop sent on a 0.3 s timer could land before the run had begun: a
+    cancel is cleared when a run starts, and a SIGINT then meets whatever handler Python has at that moment. At load 6
+    the SIGINT was lost that way once, and the run went to its end (189 s)."""
+    deadline = time.monotonic() + 120.0
+    while getattr(master, "_active", None) is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    act()
+
+
 def test_cancel_from_another_thread_and_sigint_stop_the_compiled_loop(native_dir):
     """Master.cancel() from another thread, and SIGINT, stop a long compiled run long before its end
     (KeyboardInterrupt, as Ctrl-C does in the Python loop); the FMUs are freed and the next run works."""
     sc = S.load(PAPER, native_dir / "fmi2").with_settings(engine="compiled", stop=90000.0)
-    m = sc.master()
-    threading.Timer(0.3, m.cancel).start()
-    t0 = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
-        m.run(keep=False)
-    assert time.perf_counter() - t0 < 30.0  # uncancelled, the run takes over a minute
-    threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT)).start()
-    t0 = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
-        sc.master().run(keep=False)
-    assert time.perf_counter() - t0 < 30.0
+    for stop in ("cancel", "sigint"):
+        m = sc.master()
+        act = m.cancel if stop == "cancel" else lambda: os.kill(os.getpid(), signal.SIGINT)
+        threading.Thread(target=_once_looping, args=(m, act), daemon=True).start()
+        t0 = time.perf_counter()
+        with pytest.raises(KeyboardInterrupt):
+            m.run(keep=False)
+        assert time.perf_counter() - t0 < 60.0, stop  # uncancelled, the run takes over a minute idle
     assert sc.with_settings(stop=0.01).master().run().rows == 10
 
 
