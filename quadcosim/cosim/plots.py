@@ -14,7 +14,9 @@ from __future__ import annotations
 import io
 import os
 import pickle
+import struct
 import traceback
+import zlib
 from pathlib import Path
 
 import matplotlib
@@ -118,7 +120,6 @@ def png_drawn_once(fig, dpi: int, compress_level: int = 1, width_in: float | Non
     canvas's edge (nothing says what lies beyond) is written by `png`. With `width_in`, the crop runs from the canvas's
     left edge to at least `width_in` inches (figures of one width)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from PIL import Image
 
     fig.set_dpi(dpi)
     canvas = FigureCanvasAgg(fig)
@@ -135,11 +136,24 @@ def png_drawn_once(fig, dpi: int, compress_level: int = 1, width_in: float | Non
     left, right = max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, width)
     if width_in is not None:
         left, right = 0, min(max(right, round(width_in * dpi)), width)
-    buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(rgba[top:bottom, left:right, :3]), "RGB").save(
-        buf, format="png", compress_level=compress_level
-    )
-    return buf.getvalue()
+    return png_of_pixels(rgba[top:bottom, left:right, :3], compress_level)
+
+
+def png_of_pixels(rgb: np.ndarray, compress_level: int = 1) -> bytes:
+    """The PNG of an 8-bit RGB image (rows x columns x 3): every row unfiltered, the whole deflated at
+    `compress_level`, no metadata. A drawn figure is mostly runs of one colour, which deflate finds unfiltered as well
+    as after PIL's adaptive choice of a filter per row (the same size within 1 %), at a quarter of its CPU."""
+    height, width, _ = rgb.shape
+    rows = np.empty((height, 1 + 3 * width), np.uint8)
+    rows[:, 0] = 0  # filter type None
+    np.ndarray((height, width, 3), np.uint8, buffer=rows, offset=1, strides=(rows.strides[0], 3, 1))[...] = rgb
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8 bits, RGB, deflate, no interlace
+    image = chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(rows, compress_level)) + chunk(b"IEND", b"")
+    return b"\x89PNG\r\n\x1a\n" + image
 
 
 def _on_canvas(fig, renderer, width: int, height: int) -> bool:
@@ -169,10 +183,12 @@ def saved_png(fig) -> bytes:
 
 def _save(fig, path: Path) -> None:
     legends_outside(fig)
+    saved = False
     try:
         atomic_write_bytes(path, saved_png(fig), parents=False)  # never recreate a run's folder removed meanwhile
+        saved = True
     finally:
-        plt.close(fig)
+        _done_with(fig, reuse=saved)
 
 
 def figures(
@@ -225,12 +241,46 @@ def figures_in_two(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path,
     return [got[n] for n in names if n in got]
 
 
+# This process's run figure, drawn, saved and emptied, for its next figure: a new figure's axes and their ticks (made
+# at its first drawing: 40 % of drawing it) cost a third of a figure; they are laid out the same for every run figure.
+_SPARE: list = []
+
+
 def _three_axes():
     """One figure with a row per axis (roll, pitch, yaw or x, y, z) over a shared time axis: the axes where a
-    WIDTH_IN-wide figure has them, on a canvas ROOM_IN wider for the legends beside them (png_drawn_once crops it)."""
+    WIDTH_IN-wide figure has them, on a canvas ROOM_IN wider for the legends beside them (png_drawn_once crops it).
+    The one this process emptied after saving its last figure (`_done_with`), or a new one."""
+    if _SPARE:
+        fig = _SPARE.pop()
+        return fig, fig.run_axes
+    from matplotlib.figure import Figure
+
     wide = WIDTH_IN + ROOM_IN
     margins = {"left": 0.125 * WIDTH_IN / wide, "right": 0.9 * WIDTH_IN / wide}  # matplotlib's defaults, in a 9-in figure
-    return plt.subplots(3, 1, figsize=(wide, 7), sharex=True, gridspec_kw=margins)
+    fig = Figure(figsize=(wide, 7))
+    fig.run_axes = fig.subplots(3, 1, sharex=True, gridspec_kw=margins)
+    return fig, fig.run_axes
+
+
+def _done_with(fig, reuse: bool) -> None:
+    """Close a figure; a run figure (`_three_axes`) is emptied to what a new one holds and kept for the next instead
+    (when `reuse`: saved whole): its lines, texts, insets and legends removed, its limits automatic again, its colour
+    cycle from the start; the axes and their ticks stay (each drawing sets the ticks' places and labels anew)."""
+    axs = getattr(fig, "run_axes", None)
+    if axs is None or not reuse or _SPARE:
+        plt.close(fig)
+        return
+    for ax in axs:
+        for artist in [*ax.child_axes, *ax.lines, *ax.texts]:
+            artist.remove()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        ax.set_title("")
+        ax.set_ylabel("")
+        ax.set_prop_cycle(None)
+        ax.relim()
+        ax.set_autoscale_on(True)
+    _SPARE.append(fig)
 
 
 def _line(ax, t: np.ndarray, y: np.ndarray, *fmt, **kw) -> None:
