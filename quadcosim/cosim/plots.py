@@ -11,12 +11,14 @@ two renderings); the time-series files keep every row."""
 
 from __future__ import annotations
 
+import gc
 import io
 import os
 import pickle
 import struct
 import traceback
 import zlib
+from contextlib import contextmanager
 from pathlib import Path
 
 import matplotlib
@@ -122,7 +124,9 @@ def png_drawn_once(fig, dpi: int, compress_level: int = 1, width_in: float | Non
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     fig.set_dpi(dpi)
-    canvas = FigureCanvasAgg(fig)
+    # An Agg canvas the figure has already (pyplot's, or that of an earlier drawing of a reused run figure) keeps its
+    # renderer, and with it the renderer's caches of each text's layout and of each label's mathtext.
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
     canvas.draw()
     rgba = np.asarray(canvas.buffer_rgba())
     face = (np.array(matplotlib.colors.to_rgba(fig.get_facecolor())) * 255).round().astype(np.uint8)
@@ -146,7 +150,8 @@ def png_of_pixels(rgb: np.ndarray, compress_level: int = 1) -> bytes:
     height, width, _ = rgb.shape
     rows = np.empty((height, 1 + 3 * width), np.uint8)
     rows[:, 0] = 0  # filter type None
-    np.ndarray((height, width, 3), np.uint8, buffer=rows, offset=1, strides=(rows.strides[0], 3, 1))[...] = rgb
+    for k in range(3):  # channel by channel: a sixth of the time of one copy of the interleaved pixels
+        rows[:, 1 + k :: 3] = rgb[:, :, k]
 
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)))
@@ -207,10 +212,34 @@ def figures(
     return paths
 
 
+@contextmanager
+def _collector_off():
+    """Python's cyclic garbage collector stopped (and what exists frozen, out of its reach) meanwhile: drawing makes
+    thousands of objects a figure, whose collections scanned matplotlib's whole heap again and again (a fifth of a
+    figure's CPU in the writer's helper) and, after a fork, wrote to the pages the two processes share."""
+    was = gc.isenabled()
+    gc.disable()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+        if was:
+            gc.enable()
+
+
 def figures_in_two(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str, controller_model: str) -> list[Path]:
     """`figures`, drawn by this process and a forked second one, about half each (2 cores); the same files."""
+    with _collector_off():
+        return _in_two(time, data, sm, out, title, controller_model)
+
+
+def _in_two(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str, controller_model: str) -> list[Path]:
     names = list(FIGURES)
-    mine, theirs = set(names[:2]), set(names[2:])  # tracking + errors (insets) | torques, theta_hat, G1_hat
+    # By their measured CPU (paper scenario, after warm()): the two with steady-state insets, 0.19 s each | tracking
+    # 0.13 s, theta_hat 0.12 s, G1_hat 0.14 s (either of the last two absent for some controllers).
+    mine = {"errors.png", "torques.png"}
+    theirs = set(names) - mine
     args = (sm, out, title, controller_model)
     r, w = os.pipe()
     pid = fork_helper()  # the writer helper killed (an aborted run): this half of the figures ends with it
@@ -376,23 +405,41 @@ def _g1_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
 
 
 def warm() -> None:
-    """Draw once, unseen, what the run figures draw: the fonts, the mathtext parser and each label's layout are then
-    cached in this process and in the processes it forks (figures_in_two), which would each pay for them with their
-    first figure. The writer's helper calls it while the run goes on (cosim.sink: a preloaded module's warm())."""
+    """Lay out once, unseen, what the run figures draw: the fonts, the mathtext parser, each label's layout and the
+    axes with their ticks are then ready in this process and in the processes it forks (figures_in_two), which would
+    each pay for them with their first figure. The writer's helper calls it while the run goes on (cosim.sink: a
+    preloaded module's warm()). Each figure is made by its own function from a made-up record with every signal (the
+    lumped-term figure once for each kind of lumped truth), and its labels, titles and legends are laid out on the
+    renderer the run figures are then drawn with (the spare figure's, `_done_with`), where their mathtext stays
+    parsed; nothing is rasterised. The record ends before 2 s: no steady-state insets, which each figure makes anew."""
+    rows = 64
+    t = np.linspace(0.0, 1.9, rows)
+    data = np.random.default_rng(0).standard_normal((rows, 21))  # angle, ref, tau, theta_hat, theta_true, G1 hat, true
+    data[rows // 2 :, 12:15] += 1.0  # an inertia switch: its marker and label
+    sm = SignalMap(*(list(range(3 * k, 3 * k + 3)) for k in range(7)))
+    first, *others = {c.lumped_truth: name for name, c in CONTROLLERS.items() if c.lumped_truth}.values()
+    with _collector_off(), plt.rc_context(FIXED_TITLES):
+        for draw, model in [(draw, first) for draw in FIGURES.values()] + [(_g1_hat, model) for model in others]:
+            _lay_out(draw(t, data, sm, "warm", model))
+
+
+def _lay_out(fig) -> None:
+    """warm()'s part for one figure (None: nothing to lay out)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    t = np.linspace(0.0, 1.0, 8)
-    with plt.rc_context(FIXED_TITLES):
-        fig, axs = _three_axes()
-        for i, ax in enumerate(axs):
-            for quantity in ("angle", "ref", "theta_true", "theta_hat", "G1_true", "G1_hat"):
-                ax.plot(t, t, label=label(quantity, i))
-            ax.set_ylabel(f"{label('e', i, 'deg')} {label('tau', i, 'N.m')} {ANGLE[i]} [deg] " + r"[rad/s$^2$]")
-        _finish(axs, "warm", legend=True, at=0.5)
-        legends_outside(fig)
-        fig.set_dpi(DPI)
-        FigureCanvasAgg(fig).draw()
-    plt.close(fig)
+    if fig is None:
+        return
+    legends_outside(fig)
+    fig.set_dpi(DPI)
+    renderer = (fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)).get_renderer()
+    for ax in fig.run_axes:
+        legend = ax.get_legend()
+        for text in [ax.title, ax.xaxis.label, ax.yaxis.label, *ax.texts, *(legend.get_texts() if legend else [])]:
+            if text.get_text():
+                text.get_window_extent(renderer)
+        for axis in (ax.xaxis, ax.yaxis):  # the ticks a drawing makes, made once here for both figure processes
+            axis.get_major_ticks(len(axis.get_majorticklocs()))
+    _done_with(fig, reuse=True)
 
 
 # The figures, in order; each draws one or returns None when the run has nothing to show for it.
