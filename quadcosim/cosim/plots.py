@@ -282,11 +282,13 @@ def _three_axes():
     if _SPARE:
         fig = _SPARE.pop()
         return fig, fig.run_axes
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     wide = WIDTH_IN + ROOM_IN
     margins = {"left": 0.125 * WIDTH_IN / wide, "right": 0.9 * WIDTH_IN / wide}  # matplotlib's defaults, in a 9-in figure
     fig = Figure(figsize=(wide, 7))
+    FigureCanvasAgg(fig)  # drawn on Agg, as pyplot's figures here are (outside pyplot: closing it is dropping it)
     fig.run_axes = fig.subplots(3, 1, sharex=True, gridspec_kw=margins)
     return fig, fig.run_axes
 
