@@ -406,20 +406,22 @@ def _g1_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
     return fig
 
 
-def warm() -> None:
+def warm(controller_model: str = "") -> None:
     """Lay out once, unseen, what the run figures draw: the fonts, the mathtext parser, each label's layout and the
     axes with their ticks are then ready in this process and in the processes it forks (figures_in_two), which would
     each pay for them with their first figure. The writer's helper calls it while the run goes on (cosim.sink: a
     preloaded module's warm()). Each figure is made by its own function from a made-up record with every signal (the
-    lumped-term figure once for each kind of lumped truth), and its labels, titles and legends are laid out on the
-    renderer the run figures are then drawn with (the spare figure's, `_done_with`), where their mathtext stays
-    parsed; nothing is rasterised. The record ends before 2 s: no steady-state insets, which each figure makes anew."""
+    lumped-term figure as `controller_model` draws it, or once for each kind of lumped truth), and its labels, titles
+    and legends are laid out on the renderer the run figures are then drawn with (the spare figure's, `_done_with`),
+    where their mathtext stays parsed; nothing is rasterised. The record ends before 2 s: no steady-state insets,
+    which each figure makes anew."""
     rows = 64
     t = np.linspace(0.0, 1.9, rows)
     data = np.random.default_rng(0).standard_normal((rows, 21))  # angle, ref, tau, theta_hat, theta_true, G1 hat, true
     data[rows // 2 :, 12:15] += 1.0  # an inertia switch: its marker and label
     sm = SignalMap(*(list(range(3 * k, 3 * k + 3)) for k in range(7)))
-    first, *others = {c.lumped_truth: name for name, c in CONTROLLERS.items() if c.lumped_truth}.values()
+    kinds = {c.lumped_truth: name for name, c in CONTROLLERS.items() if c.lumped_truth}
+    first, *others = [controller_model] if controller_model in CONTROLLERS else kinds.values()
     with _collector_off(), plt.rc_context(FIXED_TITLES):
         for draw, model in [(draw, first) for draw in FIGURES.values()] + [(_g1_hat, model) for model in others]:
             _lay_out(draw(t, data, sm, "warm", model))

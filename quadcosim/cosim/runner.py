@@ -152,15 +152,17 @@ def _spectra(sc: Scenario, sm: M.SignalMap, windows: dict) -> SP.SpectrumAccumul
     return SP.SpectrumAccumulator(*excitation, sm.tau, sm.applied, sc.step, sc.start, windows)
 
 
-def _file_sink(out_dir: Path | None, keep_rows: int, draw: bool, fmt: str = DEFAULT_FORMAT) -> FileSink | None:
+def _file_sink(
+    out_dir: Path | None, keep_rows: int, draw: bool, fmt: str = DEFAULT_FORMAT, controller: str = ""
+) -> FileSink | None:
     """The time series in `out_dir` in format `fmt` (sink.FORMATS), written by a forked helper where that is safe
-    (and there the figures drawn too)."""
+    (and there the figures drawn too: their module warmed up for the run's `controller` model meanwhile)."""
     if out_dir is None:
         return None
     file = timeseries_format(fmt).sink(out_dir)
     if not can_fork():
         return file
-    return ForkedSink(file, keep_rows=keep_rows, preload=("quadcosim.cosim.plots",) if draw else ())
+    return ForkedSink(file, keep_rows=keep_rows, preload=(("quadcosim.cosim.plots", controller),) if draw else ())
 
 
 def _progress_bar(
@@ -260,7 +262,7 @@ def _run(
     draw = plots and keep
     # The CSV writer (and, at the end, the figures) in a helper process on another core; forked first,
     # before any FMU is loaded or a progress thread runs.
-    file = _file_sink(folder.path if folder else None, master.n_steps if draw else 0, draw, fmt)
+    file = _file_sink(folder.path if folder else None, master.n_steps if draw else 0, draw, fmt, controller_model(sc))
     bar = None
     try:
         cb, bar = _progress_bar(sc, master.n_steps, progress)

@@ -424,9 +424,10 @@ class ForkedSink:
     waits, so memory stays flat). `commit()` waits until the file is in place; `call(target, ...)` has the
     helper run fn(time, data, ...) on the rows it kept; `abort()` stops the helper and removes the file."""
 
-    def __init__(self, sink: FileSink, keep_rows: int = 0, preload: tuple[str, ...] = ()) -> None:
+    def __init__(self, sink: FileSink, keep_rows: int = 0, preload: tuple[str | tuple[str, ...], ...] = ()) -> None:
         """keep_rows: the number of rows expected, kept by the helper for `call` (0: none kept);
-        preload: modules the helper imports at once, while the parent simulates."""
+        preload: modules the helper imports at once, while the parent simulates, and whose warm() it runs (an entry
+        (name, *args): warm(*args))."""
         self.sink = sink
         self.path = sink.path
         self.rows = 0
@@ -532,18 +533,20 @@ class _KeptRows:
         return np.concatenate([first, *self.blocks[1:]]) if len(self.blocks) > 1 else first
 
 
-def _preload(modules: tuple[str, ...]) -> None:
-    """Import each module and run its warm(), if it has one; a failure here is the call's to report, not the helper's."""
-    for name in modules:
+def _preload(modules: tuple[str | tuple[str, ...], ...]) -> None:
+    """Import each module and run its warm(*args), if it has one (an entry: the module's name, or (name, *args)); a
+    failure here is the call's to report, not the helper's."""
+    for entry in modules:
+        name, *args = (entry,) if isinstance(entry, str) else entry
         try:
             warm = getattr(importlib.import_module(name), "warm", None)
             if callable(warm):
-                warm()
+                warm(*args)
         except Exception:  # the call that needs the module imports it again and reports what is wrong
             pass
 
 
-def _serve(down: Connection, up: Connection, sink: FileSink, keep_rows: int, preload: tuple[str, ...]) -> None:
+def _serve(down: Connection, up: Connection, sink: FileSink, keep_rows: int, preload: tuple) -> None:
     """The helper's loop: columns, rows, commit, call, exit, in the order the parent sends them."""
     kept = _KeptRows(keep_rows)
     cols = 1
