@@ -270,6 +270,34 @@ def _in_two(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title:
     return [got[n] for n in names if n in got]
 
 
+def _own_font_files() -> None:
+    """In a forked process (run at every fork): each font file it inherited open gets an open file of its own, on the
+    same descriptor. FreeType reads a font's glyphs from its file as it draws them (seek, then read), and a descriptor
+    inherited through a fork shares its file offset with the parent's: the fonts warm() opened, held by the mathtext
+    the reused renderer keeps parsed, were otherwise read by both figure processes at once, now and then a glyph from
+    the other's offset (FT_Load_Glyph: "invalid outline", "too many hints"). Where /proc/self/fd does not say which
+    they are, the parsed mathtext is dropped instead: this process parses its labels again, with fonts of its own."""
+    try:
+        names = os.listdir("/proc/self/fd")
+    except OSError:
+        from matplotlib.mathtext import MathTextParser
+
+        MathTextParser._parse_cached.cache_clear()
+        return
+    for name in names:
+        try:
+            path = os.readlink(f"/proc/self/fd/{name}")
+        except OSError:  # the listing's own descriptor, closed since
+            continue
+        if path.lower().endswith((".ttf", ".otf", ".ttc", ".pfb")):
+            own = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+            os.dup2(own, int(name), inheritable=False)
+            os.close(own)
+
+
+os.register_at_fork(after_in_child=_own_font_files)  # figures_in_two's second process, and any other fork of this one
+
+
 # This process's run figure, drawn, saved and emptied, for its next figure: a new figure's axes and their ticks (made
 # at its first drawing: 40 % of drawing it) cost a third of a figure; they are laid out the same for every run figure.
 _SPARE: list = []
@@ -295,23 +323,32 @@ def _three_axes():
 
 def _done_with(fig, reuse: bool) -> None:
     """Close a figure; a run figure (`_three_axes`) is emptied to what a new one holds and kept for the next instead
-    (when `reuse`: saved whole): its lines, texts, insets and legends removed, its limits automatic again, its colour
-    cycle from the start; the axes and their ticks stay (each drawing sets the ticks' places and labels anew)."""
+    (when `reuse`: saved whole): its lines, texts and legends removed, its limits automatic again, its colour cycle
+    from the start, its insets emptied so and hidden (`_steady_inset` shows one again); the axes and their ticks stay
+    (each drawing sets the ticks' places and labels anew)."""
     axs = getattr(fig, "run_axes", None)
     if axs is None or not reuse or _SPARE:
         plt.close(fig)
         return
     for ax in axs:
-        for artist in [*ax.child_axes, *ax.lines, *ax.texts]:
-            artist.remove()
-        if ax.get_legend() is not None:
-            ax.get_legend().remove()
+        for inset in ax.child_axes:
+            _empty(inset)
+            inset.set_visible(False)
+        _empty(ax)
         ax.set_title("")
         ax.set_ylabel("")
-        ax.set_prop_cycle(None)
-        ax.relim()
-        ax.set_autoscale_on(True)
     _SPARE.append(fig)
+
+
+def _empty(ax) -> None:
+    """`ax` without the lines, texts and legend a figure drew on it, its limits automatic, its colour cycle reset."""
+    for artist in [*ax.lines, *ax.texts]:
+        artist.remove()
+    if ax.get_legend() is not None:
+        ax.get_legend().remove()
+    ax.set_prop_cycle(None)
+    ax.relim()
+    ax.set_autoscale_on(True)
 
 
 def _line(ax, t: np.ndarray, y: np.ndarray, *fmt, **kw) -> None:
@@ -349,7 +386,9 @@ def _steady_inset(ax, t: np.ndarray, y: np.ndarray, at: float | None) -> None:
     if not steady.any():
         return
     lim = float(np.abs(y[steady]).max()) or 1.0
-    inset = ax.inset_axes([0.55, 0.5, 0.43, 0.45])
+    hidden = [child for child in ax.child_axes if not child.get_visible()]  # the last figure's, emptied (_done_with)
+    inset = hidden[0] if hidden else ax.inset_axes([0.55, 0.5, 0.43, 0.45])
+    inset.set_visible(True)
     _line(inset, t[steady], y[steady], lw=0.6)
     inset.set_ylim(-1.1 * lim, 1.1 * lim)
     inset.tick_params(labelsize=8)
