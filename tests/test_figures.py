@@ -204,3 +204,73 @@ def test_warm_up_leaves_the_figures_as_they_are(tmp_path: Path) -> None:
     before = drawn()
     plots.warm()
     assert drawn() == before
+
+
+def _made_up_run(rows: int = 4000) -> tuple[np.ndarray, np.ndarray, M.SignalMap]:
+    """An 80 s record with every signal the run figures show (angle, ref, tau, theta_hat, theta_true, G1 hat, truth)."""
+    t = np.linspace(0.0, 80.0, rows)
+    data = 0.1 * np.sin(np.outer(t, np.arange(1, 22) * 0.05)) + np.arange(21) * 0.01
+    data[rows // 2 :, 12:15] += 0.5  # the inertia switch at 40 s
+    return t, data, M.SignalMap(*(list(range(3 * k, 3 * k + 3)) for k in range(7)))
+
+
+def test_a_reused_run_figure_draws_what_a_new_one_draws(tmp_path: Path) -> None:
+    """Each run figure drawn on the figure the one before it left (its axes, ticks, hidden insets and renderer kept)
+    has the pixels of the same figure drawn on a new figure, whatever came before: clipped limits, insets, legends."""
+    t, data, sm = _made_up_run()
+
+    def drawn(name: str, where: Path) -> np.ndarray:
+        where.mkdir(exist_ok=True)
+        (path,) = plots.figures(t, data, sm, where, "made up", "AdaptiveUSDEController", only={name})
+        return _grey(path.read_bytes())
+
+    order = [
+        "G1_hat.png",
+        "tracking.png",
+        "errors.png",
+        "torques.png",
+        "theta_hat.png",
+        "errors.png",
+        "G1_hat.png",
+        "tracking.png",
+    ]
+    for k, name in enumerate(order):
+        reused = drawn(name, tmp_path / f"reused{k}")
+        plots._SPARE.clear()
+        new = drawn(name, tmp_path / f"new{k}")
+        assert reused.shape == new.shape and (reused == new).all(), (k, name)
+
+
+def test_png_of_pixels_decodes_to_those_pixels() -> None:
+    """The run figures' PNG writer gives a PNG any reader decodes to the very pixels it was given."""
+    import io
+
+    from PIL import Image
+
+    rgb = np.random.default_rng(3).integers(0, 256, (37, 53, 3), dtype=np.uint8)
+    rgb[5:20] = 255  # runs of one colour, as in a figure
+    decoded = np.asarray(Image.open(io.BytesIO(plots.png_of_pixels(rgb))).convert("RGB"))
+    assert decoded.shape == rgb.shape and (decoded == rgb).all()
+
+
+def test_a_forked_process_reads_its_fonts_at_an_offset_of_its_own() -> None:
+    """After warm() (its fonts open, held by the parsed labels), a forked process that moves a font file's offset
+    leaves the parent's where it was: the two figure processes never read a glyph at the other's offset."""
+    import os
+
+    plots.warm()
+    fonts = []
+    for name in os.listdir("/proc/self/fd"):
+        try:
+            if os.readlink(f"/proc/self/fd/{name}").endswith(".ttf"):
+                fonts.append(int(name))
+        except OSError:
+            continue
+    assert fonts
+    os.lseek(fonts[0], 100, os.SEEK_SET)
+    pid = os.fork()
+    if pid == 0:
+        os.lseek(fonts[0], 5000, os.SEEK_SET)
+        os._exit(0)
+    os.waitpid(pid, 0)
+    assert os.lseek(fonts[0], 0, os.SEEK_CUR) == 100
