@@ -217,13 +217,14 @@ def _collector_off():
     """Python's cyclic garbage collector stopped (and what exists frozen, out of its reach) meanwhile: drawing makes
     thousands of objects a figure, whose collections scanned matplotlib's whole heap again and again (a fifth of a
     figure's CPU in the writer's helper) and, after a fork, wrote to the pages the two processes share."""
-    was = gc.isenabled()
+    was, frozen = gc.isenabled(), gc.get_freeze_count()
     gc.disable()
     gc.freeze()
     try:
         yield
     finally:
-        gc.unfreeze()
+        if not frozen:  # what was frozen before (a command's imports: cli.py) stays so, and what this froze with it
+            gc.unfreeze()
         if was:
             gc.enable()
 

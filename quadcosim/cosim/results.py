@@ -373,9 +373,12 @@ def clean_leftovers(target: Path) -> list[Path]:
     parent = target.parent
     if not parent.is_dir():
         return done
+    name = target.name
+    with os.scandir(parent) as entries:  # one pass over the parent (a glob per marker read /tmp twice, slowly)
+        names = sorted(e.name for e in entries if e.name.startswith(name))
     for marker in (".old-", ".tmp-"):
-        for p in sorted(parent.glob(f"{glob_escape(target.name)}{marker}*")):
-            pid = _pid_of(p.name[len(target.name) :], marker)
+        for p in (parent / n for n in names if n.startswith(name + marker)):
+            pid = _pid_of(p.name[len(name) :], marker)
             if pid is None or pid_alive(pid) or p.is_symlink() or not p.is_dir():
                 continue
             if folder_manifest(p) is None and not _ours_unmarked(p):
@@ -426,12 +429,6 @@ def remove_stale_lock(target: Path) -> bool:
         return False
     finally:
         os.close(fd)
-
-
-def glob_escape(name: str) -> str:
-    import glob
-
-    return glob.escape(name)
 
 
 def stage_folder(beside: Path, option: str = "--out") -> Path:
