@@ -281,19 +281,24 @@ def _own_font_files() -> None:
     try:
         names = os.listdir("/proc/self/fd")
     except OSError:
-        from matplotlib.mathtext import MathTextParser
-
-        MathTextParser._parse_cached.cache_clear()
-        return
-    for name in names:
+        names = None
+    for name in names or ():
         try:
             path = os.readlink(f"/proc/self/fd/{name}")
         except OSError:  # the listing's own descriptor, closed since
             continue
         if path.lower().endswith((".ttf", ".otf", ".ttc", ".pfb")):
-            own = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+            try:
+                own = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+            except OSError:  # the file gone since it was opened: nothing to reopen it from
+                names = None
+                continue
             os.dup2(own, int(name), inheritable=False)
             os.close(own)
+    if names is None:
+        from matplotlib.mathtext import MathTextParser
+
+        MathTextParser._parse_cached.cache_clear()
 
 
 os.register_at_fork(after_in_child=_own_font_files)  # figures_in_two's second process, and any other fork of this one
