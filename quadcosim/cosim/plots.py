@@ -11,10 +11,14 @@ two renderings); the time-series files keep every row."""
 
 from __future__ import annotations
 
+import gc
 import io
 import os
 import pickle
+import struct
 import traceback
+import zlib
+from contextlib import contextmanager
 from pathlib import Path
 
 import matplotlib
@@ -118,10 +122,11 @@ def png_drawn_once(fig, dpi: int, compress_level: int = 1, width_in: float | Non
     canvas's edge (nothing says what lies beyond) is written by `png`. With `width_in`, the crop runs from the canvas's
     left edge to at least `width_in` inches (figures of one width)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from PIL import Image
 
     fig.set_dpi(dpi)
-    canvas = FigureCanvasAgg(fig)
+    # An Agg canvas the figure has already (pyplot's, or that of an earlier drawing of a reused run figure) keeps its
+    # renderer, and with it the renderer's caches of each text's layout and of each label's mathtext.
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
     canvas.draw()
     rgba = np.asarray(canvas.buffer_rgba())
     face = (np.array(matplotlib.colors.to_rgba(fig.get_facecolor())) * 255).round().astype(np.uint8)
@@ -135,11 +140,25 @@ def png_drawn_once(fig, dpi: int, compress_level: int = 1, width_in: float | Non
     left, right = max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, width)
     if width_in is not None:
         left, right = 0, min(max(right, round(width_in * dpi)), width)
-    buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(rgba[top:bottom, left:right, :3]), "RGB").save(
-        buf, format="png", compress_level=compress_level
-    )
-    return buf.getvalue()
+    return png_of_pixels(rgba[top:bottom, left:right, :3], compress_level)
+
+
+def png_of_pixels(rgb: np.ndarray, compress_level: int = 1) -> bytes:
+    """The PNG of an 8-bit RGB image (rows x columns x 3): every row unfiltered, the whole deflated at
+    `compress_level`, no metadata. A drawn figure is mostly runs of one colour, which deflate finds unfiltered as well
+    as after PIL's adaptive choice of a filter per row (the same size within 1 %), at a quarter of its CPU."""
+    height, width, _ = rgb.shape
+    rows = np.empty((height, 1 + 3 * width), np.uint8)
+    rows[:, 0] = 0  # filter type None
+    for k in range(3):  # channel by channel: a sixth of the time of one copy of the interleaved pixels
+        rows[:, 1 + k :: 3] = rgb[:, :, k]
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)))
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)  # 8 bits, RGB, deflate, no interlace
+    image = chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(rows, compress_level)) + chunk(b"IEND", b"")
+    return b"\x89PNG\r\n\x1a\n" + image
 
 
 def _on_canvas(fig, renderer, width: int, height: int) -> bool:
@@ -169,10 +188,12 @@ def saved_png(fig) -> bytes:
 
 def _save(fig, path: Path) -> None:
     legends_outside(fig)
+    saved = False
     try:
         atomic_write_bytes(path, saved_png(fig), parents=False)  # never recreate a run's folder removed meanwhile
+        saved = True
     finally:
-        plt.close(fig)
+        _done_with(fig, reuse=saved)
 
 
 def figures(
@@ -191,10 +212,35 @@ def figures(
     return paths
 
 
+@contextmanager
+def _collector_off():
+    """Python's cyclic garbage collector stopped (and what exists frozen, out of its reach) meanwhile: drawing makes
+    thousands of objects a figure, whose collections scanned matplotlib's whole heap again and again (a fifth of a
+    figure's CPU in the writer's helper) and, after a fork, wrote to the pages the two processes share."""
+    was, frozen = gc.isenabled(), gc.get_freeze_count()
+    gc.disable()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        if not frozen:  # what was frozen before (a command's imports: cli.py) stays so, and what this froze with it
+            gc.unfreeze()
+        if was:
+            gc.enable()
+
+
 def figures_in_two(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str, controller_model: str) -> list[Path]:
     """`figures`, drawn by this process and a forked second one, about half each (2 cores); the same files."""
+    with _collector_off():
+        return _in_two(time, data, sm, out, title, controller_model)
+
+
+def _in_two(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path, title: str, controller_model: str) -> list[Path]:
     names = list(FIGURES)
-    mine, theirs = set(names[:2]), set(names[2:])  # tracking + errors (insets) | torques, theta_hat, G1_hat
+    # By their measured CPU (paper scenario, after warm()): the two with steady-state insets, 0.19 s each | tracking
+    # 0.13 s, theta_hat 0.12 s, G1_hat 0.14 s (either of the last two absent for some controllers).
+    mine = {"errors.png", "torques.png"}
+    theirs = set(names) - mine
     args = (sm, out, title, controller_model)
     r, w = os.pipe()
     pid = fork_helper()  # the writer helper killed (an aborted run): this half of the figures ends with it
@@ -225,12 +271,90 @@ def figures_in_two(time: np.ndarray, data: np.ndarray, sm: SignalMap, out: Path,
     return [got[n] for n in names if n in got]
 
 
+def _own_font_files() -> None:
+    """In a forked process (run at every fork): each font file it inherited open gets an open file of its own, on the
+    same descriptor. FreeType reads a font's glyphs from its file as it draws them (seek, then read), and a descriptor
+    inherited through a fork shares its file offset with the parent's: the fonts warm() opened, held by the mathtext
+    the reused renderer keeps parsed, were otherwise read by both figure processes at once, now and then a glyph from
+    the other's offset (FT_Load_Glyph: "invalid outline", "too many hints"). Where /proc/self/fd does not say which
+    they are, the parsed mathtext is dropped instead: this process parses its labels again, with fonts of its own."""
+    try:
+        names = os.listdir("/proc/self/fd")
+    except OSError:
+        names = None
+    for name in names or ():
+        try:
+            path = os.readlink(f"/proc/self/fd/{name}")
+        except OSError:  # the listing's own descriptor, closed since
+            continue
+        if path.lower().endswith((".ttf", ".otf", ".ttc", ".pfb")):
+            try:
+                own = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+            except OSError:  # the file gone since it was opened: nothing to reopen it from
+                names = None
+                continue
+            os.dup2(own, int(name), inheritable=False)
+            os.close(own)
+    if names is None:
+        from matplotlib.mathtext import MathTextParser
+
+        MathTextParser._parse_cached.cache_clear()
+
+
+os.register_at_fork(after_in_child=_own_font_files)  # figures_in_two's second process, and any other fork of this one
+
+
+# This process's run figure, drawn, saved and emptied, for its next figure: a new figure's axes and their ticks (made
+# at its first drawing: 40 % of drawing it) cost a third of a figure; they are laid out the same for every run figure.
+_SPARE: list = []
+
+
 def _three_axes():
     """One figure with a row per axis (roll, pitch, yaw or x, y, z) over a shared time axis: the axes where a
-    WIDTH_IN-wide figure has them, on a canvas ROOM_IN wider for the legends beside them (png_drawn_once crops it)."""
+    WIDTH_IN-wide figure has them, on a canvas ROOM_IN wider for the legends beside them (png_drawn_once crops it).
+    The one this process emptied after saving its last figure (`_done_with`), or a new one."""
+    if _SPARE:
+        fig = _SPARE.pop()
+        return fig, fig.run_axes
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     wide = WIDTH_IN + ROOM_IN
     margins = {"left": 0.125 * WIDTH_IN / wide, "right": 0.9 * WIDTH_IN / wide}  # matplotlib's defaults, in a 9-in figure
-    return plt.subplots(3, 1, figsize=(wide, 7), sharex=True, gridspec_kw=margins)
+    fig = Figure(figsize=(wide, 7))
+    FigureCanvasAgg(fig)  # drawn on Agg, as pyplot's figures here are (outside pyplot: closing it is dropping it)
+    fig.run_axes = fig.subplots(3, 1, sharex=True, gridspec_kw=margins)
+    return fig, fig.run_axes
+
+
+def _done_with(fig, reuse: bool) -> None:
+    """Close a figure; a run figure (`_three_axes`) is emptied to what a new one holds and kept for the next instead
+    (when `reuse`: saved whole): its lines, texts and legends removed, its limits automatic again, its colour cycle
+    from the start, its insets emptied so and hidden (`_steady_inset` shows one again); the axes and their ticks stay
+    (each drawing sets the ticks' places and labels anew)."""
+    axs = getattr(fig, "run_axes", None)
+    if axs is None or not reuse or _SPARE:
+        plt.close(fig)
+        return
+    for ax in axs:
+        for inset in ax.child_axes:
+            _empty(inset)
+            inset.set_visible(False)
+        _empty(ax)
+        ax.set_title("")
+        ax.set_ylabel("")
+    _SPARE.append(fig)
+
+
+def _empty(ax) -> None:
+    """`ax` without the lines, texts and legend a figure drew on it, its limits automatic, its colour cycle reset."""
+    for artist in [*ax.lines, *ax.texts]:
+        artist.remove()
+    if ax.get_legend() is not None:
+        ax.get_legend().remove()
+    ax.set_prop_cycle(None)
+    ax.relim()
+    ax.set_autoscale_on(True)
 
 
 def _line(ax, t: np.ndarray, y: np.ndarray, *fmt, **kw) -> None:
@@ -268,7 +392,9 @@ def _steady_inset(ax, t: np.ndarray, y: np.ndarray, at: float | None) -> None:
     if not steady.any():
         return
     lim = float(np.abs(y[steady]).max()) or 1.0
-    inset = ax.inset_axes([0.55, 0.5, 0.43, 0.45])
+    hidden = [child for child in ax.child_axes if not child.get_visible()]  # the last figure's, emptied (_done_with)
+    inset = hidden[0] if hidden else ax.inset_axes([0.55, 0.5, 0.43, 0.45])
+    inset.set_visible(True)
     _line(inset, t[steady], y[steady], lw=0.6)
     inset.set_ylim(-1.1 * lim, 1.1 * lim)
     inset.tick_params(labelsize=8)
@@ -325,24 +451,44 @@ def _g1_hat(t: np.ndarray, d: np.ndarray, sm: SignalMap, title: str, controller_
     return fig
 
 
-def warm() -> None:
-    """Draw once, unseen, what the run figures draw: the fonts, the mathtext parser and each label's layout are then
-    cached in this process and in the processes it forks (figures_in_two), which would each pay for them with their
-    first figure. The writer's helper calls it while the run goes on (cosim.sink: a preloaded module's warm())."""
+def warm(controller_model: str = "") -> None:
+    """Lay out once, unseen, what the run figures draw: the fonts, the mathtext parser, each label's layout and the
+    axes with their ticks are then ready in this process and in the processes it forks (figures_in_two), which would
+    each pay for them with their first figure. The writer's helper calls it while the run goes on (cosim.sink: a
+    preloaded module's warm()). Each figure is made by its own function from a made-up record with every signal (the
+    lumped-term figure as `controller_model` draws it, or once for each kind of lumped truth), and its labels, titles
+    and legends are laid out on the renderer the run figures are then drawn with (the spare figure's, `_done_with`),
+    where their mathtext stays parsed; nothing is rasterised. The record ends before 2 s: no steady-state insets,
+    which each figure makes anew."""
+    rows = 64
+    t = np.linspace(0.0, 1.9, rows)
+    data = np.random.default_rng(0).standard_normal((rows, 21))  # angle, ref, tau, theta_hat, theta_true, G1 hat, true
+    data[rows // 2 :, 12:15] += 1.0  # an inertia switch: its marker and label
+    sm = SignalMap(*(list(range(3 * k, 3 * k + 3)) for k in range(7)))
+    kinds = {c.lumped_truth: name for name, c in CONTROLLERS.items() if c.lumped_truth}
+    first, *others = [controller_model] if controller_model in CONTROLLERS else kinds.values()
+    with _collector_off(), plt.rc_context(FIXED_TITLES):
+        for draw, model in [(draw, first) for draw in FIGURES.values()] + [(_g1_hat, model) for model in others]:
+            _lay_out(draw(t, data, sm, "warm", model))
+
+
+def _lay_out(fig) -> None:
+    """warm()'s part for one figure (None: nothing to lay out)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    t = np.linspace(0.0, 1.0, 8)
-    with plt.rc_context(FIXED_TITLES):
-        fig, axs = _three_axes()
-        for i, ax in enumerate(axs):
-            for quantity in ("angle", "ref", "theta_true", "theta_hat", "G1_true", "G1_hat"):
-                ax.plot(t, t, label=label(quantity, i))
-            ax.set_ylabel(f"{label('e', i, 'deg')} {label('tau', i, 'N.m')} {ANGLE[i]} [deg] " + r"[rad/s$^2$]")
-        _finish(axs, "warm", legend=True, at=0.5)
-        legends_outside(fig)
-        fig.set_dpi(DPI)
-        FigureCanvasAgg(fig).draw()
-    plt.close(fig)
+    if fig is None:
+        return
+    legends_outside(fig)
+    fig.set_dpi(DPI)
+    renderer = (fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)).get_renderer()
+    for ax in fig.run_axes:
+        legend = ax.get_legend()
+        for text in [ax.title, ax.xaxis.label, ax.yaxis.label, *ax.texts, *(legend.get_texts() if legend else [])]:
+            if text.get_text():
+                text.get_window_extent(renderer)
+        for axis in (ax.xaxis, ax.yaxis):  # the ticks a drawing makes, made once here for both figure processes
+            axis.get_major_ticks(len(axis.get_majorticklocs()))
+    _done_with(fig, reuse=True)
 
 
 # The figures, in order; each draws one or returns None when the run has nothing to show for it.
