@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import fmpy
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2ValueReference
@@ -150,6 +151,16 @@ class Connection:
 
 
 EXTRACT_PREFIX = "quadcosim-fmu-"  # <tmp>/quadcosim-fmu-<pid>-<model>-<random>/: an unpacked FMU of process <pid>
+# The binary folders an instance of this platform loads from (FMI 2's name and FMI 3's).
+OWN_BINARIES = (f"binaries/{fmpy.platform}/", f"binaries/{fmpy.platform_tuple}/")
+
+
+def needed_to_run(name: str) -> bool:
+    """Whether an FMU's file `name` is one an instance here reads: not its C sources, its documentation or the
+    binaries of other platforms (a native FMU's files are two thirds sources; unpacking them cost 20 ms a run)."""
+    if name.startswith(("sources/", "documentation/")):
+        return False
+    return not name.startswith("binaries/") or name.startswith(OWN_BINARIES)
 
 
 def clean_stale_extractions(tmp: str | None = None) -> list[str]:
@@ -195,7 +206,9 @@ class ExtractedFmus:
             if not cls.cleaned:
                 cls.cleaned = True
                 clean_stale_extractions()
-            d = extract(str(key), unzipdir=tempfile.mkdtemp(prefix=f"{EXTRACT_PREFIX}{os.getpid()}-{key.stem}-"))
+            d = extract(
+                str(key), unzipdir=tempfile.mkdtemp(prefix=f"{EXTRACT_PREFIX}{os.getpid()}-{key.stem}-"), include=needed_to_run
+            )
             cls.dirs[key] = d
         return d
 
