@@ -170,9 +170,7 @@ def test_the_deadline_stops_the_compiled_loop_with_the_rows_so_far(native_dir):
 
 
 def _once_looping(master, act) -> None:
-    """`act()` once `master`'s compiled loop runs. A stop sent on a 0.3 s timer could land before the run had begun: a
-    cancel is cleared when a run starts, and a SIGINT then meets whatever handler Python has at that moment. At load 6
-    the SIGINT was lost that way once, and the run went to its end (189 s)."""
+    """`act()` once `master`'s compiled loop runs: a cancel that lands before the run begins is cleared by the run."""
     deadline = time.monotonic() + 120.0
     while getattr(master, "_active", None) is None and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -181,16 +179,22 @@ def _once_looping(master, act) -> None:
 
 def test_cancel_from_another_thread_and_sigint_stop_the_compiled_loop(native_dir):
     """Master.cancel() from another thread, and SIGINT, stop a long compiled run long before its end
-    (KeyboardInterrupt, as Ctrl-C does in the Python loop); the FMUs are freed and the next run works."""
+    (KeyboardInterrupt, as Ctrl-C does in the Python loop); the FMUs are freed and the next run works. SIGINT is
+    handled as in an interactive Python meanwhile: a test process started in the background of a shell inherits it
+    ignored, and a run leaves an ignored SIGINT ignored (as for a background job), so the run went to its end."""
     sc = S.load(PAPER, native_dir / "fmi2").with_settings(engine="compiled", stop=90000.0)
-    for stop in ("cancel", "sigint"):
-        m = sc.master()
-        act = m.cancel if stop == "cancel" else lambda: os.kill(os.getpid(), signal.SIGINT)
-        threading.Thread(target=_once_looping, args=(m, act), daemon=True).start()
-        t0 = time.perf_counter()
-        with pytest.raises(KeyboardInterrupt):
-            m.run(keep=False)
-        assert time.perf_counter() - t0 < 60.0, stop  # uncancelled, the run takes over a minute idle
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        for stop in ("cancel", "sigint"):
+            m = sc.master()
+            act = m.cancel if stop == "cancel" else lambda: os.kill(os.getpid(), signal.SIGINT)
+            threading.Thread(target=_once_looping, args=(m, act), daemon=True).start()
+            t0 = time.perf_counter()
+            with pytest.raises(KeyboardInterrupt):
+                m.run(keep=False)
+            assert time.perf_counter() - t0 < 60.0, stop  # uncancelled, the run takes over a minute idle
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert sc.with_settings(stop=0.01).master().run().rows == 10
 
 
