@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import importlib
 import io
+import itertools
 import json
 import lzma
 import os
@@ -29,7 +30,7 @@ import threading
 import traceback
 import zipfile
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -183,6 +184,28 @@ class _LzmaMember:
         return (self.head or b"") + self.comp.flush()
 
 
+def _member_info(name: str, compress_type: int) -> zipfile.ZipInfo:
+    """Member `name`.npy of an archive: a fixed date and mode, so that its bytes depend on the data only."""
+    info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+    info.compress_type = compress_type
+    info.external_attr = 0o644 << 16
+    return info
+
+
+def _write_lzma_member(
+    z: zipfile.ZipFile, info: zipfile.ZipInfo, itemsize: int, chunks: Iterable[bytes], crc: int, size: int
+) -> None:
+    """Member `info` of `z` from the raw bytes `chunks` (their CRC-32 `crc` and length `size`), compressed as
+    `_LzmaMember` for values of `itemsize` bytes, one stream block by block."""
+    comp = _LzmaMember(itemsize)
+    with z.open(info, "w", force_zip64=True) as member:
+        member._compressor = _Passthrough()
+        for chunk in chunks:
+            member.write(comp.compress(chunk))
+        member.write(comp.flush())
+        member._crc, member._file_size = crc, size
+
+
 def npz_lzma_bytes(arrays: dict[str, np.ndarray]) -> bytes:
     """The bytes of an .npz archive of `arrays`, np.load's arrays exactly as np.savez's, each member LZMA-compressed
     as `_LzmaMember` (its coder aligned to the values): a run's float64 traces in about 15 % fewer bytes than
@@ -193,14 +216,8 @@ def npz_lzma_bytes(arrays: dict[str, np.ndarray]) -> bytes:
             raw = io.BytesIO()
             np.lib.format.write_array(raw, np.asanyarray(arr), allow_pickle=False)
             data = raw.getvalue()
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_LZMA
-            info.external_attr = 0o644 << 16
-            comp = _LzmaMember(np.asarray(arr).dtype.itemsize)
-            with z.open(info, "w", force_zip64=True) as member:
-                member._compressor = _Passthrough()
-                member.write(comp.compress(data) + comp.flush())
-                member._crc, member._file_size = zlib.crc32(data), len(data)
+            info = _member_info(name, zipfile.ZIP_LZMA)
+            _write_lzma_member(z, info, np.asarray(arr).dtype.itemsize, (data,), zlib.crc32(data), len(data))
     return buf.getvalue()
 
 
@@ -263,9 +280,7 @@ class _Column:
         self.f.close()
         self.f = None
         header = _npy_header(self.dtype, rows)
-        info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-        info.compress_type = zipfile.ZIP_DEFLATED if self.deflate else zipfile.ZIP_LZMA if self.lzma else zipfile.ZIP_STORED
-        info.external_attr = 0o644 << 16
+        info = _member_info(name, zipfile.ZIP_DEFLATED if self.deflate else zipfile.ZIP_LZMA if self.lzma else zipfile.ZIP_STORED)
         if not self.deflate and self.lzma:
             self._write_lzma(z, info, header)
             return
@@ -276,9 +291,8 @@ class _Column:
                 member.write(hcomp.compress(header) + hcomp.flush(zlib.Z_SYNC_FLUSH))  # not final: the data's follow
             else:
                 member.write(header)
-            with open(self.spill, "rb") as f:
-                while block := f.read(1 << 20):
-                    member.write(block)
+            for block in self._blocks():
+                member.write(block)
             if self.deflate:  # zipfile records the CRC and size of the uncompressed member: the header and the values
                 member._crc = _crc32_concat(zlib.crc32(header), self.crc, self.size)
                 member._file_size = len(header) + self.size
@@ -286,17 +300,15 @@ class _Column:
 
     def _write_lzma(self, z: zipfile.ZipFile, info: zipfile.ZipInfo, header: bytes) -> None:
         """The column as an LZMA member: the header and the spilled values in one stream, compressed block by block."""
-        comp = _LzmaMember(self.dtype.itemsize)
-        with z.open(info, "w", force_zip64=True) as member:
-            member._compressor = _Passthrough()
-            member.write(comp.compress(header))
-            with open(self.spill, "rb") as f:
-                while block := f.read(1 << 20):
-                    member.write(comp.compress(block))
-            member.write(comp.flush())
-            member._crc = _crc32_concat(zlib.crc32(header), self.crc, self.size)
-            member._file_size = len(header) + self.size
+        crc = _crc32_concat(zlib.crc32(header), self.crc, self.size)
+        _write_lzma_member(z, info, self.dtype.itemsize, itertools.chain((header,), self._blocks()), crc, len(header) + self.size)
         self.spill.unlink()
+
+    def _blocks(self) -> Iterator[bytes]:
+        """The spilled values, 1 MiB at a time."""
+        with open(self.spill, "rb") as f:
+            while block := f.read(1 << 20):
+                yield block
 
     def discard(self) -> None:
         if self.f is not None:
